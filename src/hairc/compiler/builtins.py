@@ -1,0 +1,352 @@
+"""Built-in functions evaluated while a style is evaluated: arithmetic helpers, random draws,
+rigid transforms, and the curliness presets of §4.1 (which expand into `offset(...)`).
+
+Constructors (`point_charge(...)`, `render` blocks, ...) are not here: they stay objects and
+`check` validates them against `schema.SCHEMAS`."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from .diagnostics import Diagnostics, Span
+from .schema import SCHEMAS
+from .values import ANGLE, LENGTH, SCALAR, Dim, Num, Obj, Transform, Value, Vec, type_name
+
+
+class EvalError(Exception):
+    """Aborts the evaluation of one expression; the diagnostic is already reported."""
+
+
+@dataclass
+class CallContext:
+    diags: Diagnostics
+    span: Span
+    draw: Callable[[], float]  # a uniform draw in [0, 1) from the statement's stream
+    gauss: Callable[[float, float], float]
+
+    def fail(self, code: str, message: str, span: Span | None = None, hint: str | None = None):
+        self.diags.error(code, message, span or self.span, hint)
+        raise EvalError(message)
+
+
+Args = list[tuple[str | None, Value, Span]]
+
+
+def _bind(ctx: CallContext, name: str, args: Args, params: list[tuple[str, object]]) -> dict:
+    """Positional then named binding with arity errors; params: (name, default or REQ)."""
+    out: dict[str, tuple[Value, Span]] = {}
+    names = [p for p, _ in params]
+    seen_named = False
+    for i, (key, value, span) in enumerate(args):
+        if key is None:
+            if seen_named:
+                ctx.fail("E0406", f"positional argument after named ones in {name}()", span)
+            if i >= len(params):
+                ctx.fail(
+                    "E0405",
+                    f"{name}() takes {len(params)} argument{'s' if len(params) != 1 else ''}, "
+                    f"got {len(args)}",
+                    span,
+                )
+            key = names[i]
+        else:
+            seen_named = True
+            if key not in names:
+                from .diagnostics import did_you_mean
+
+                ctx.fail(
+                    "E0402",
+                    f"{name}() has no argument '{key}'",
+                    span,
+                    did_you_mean(key, names) or f"its arguments: {', '.join(names)}",
+                )
+        if key in out:
+            ctx.fail("E0404", f"argument '{key}' given twice in {name}()", span)
+        out[key] = (value, span)
+    for p, default in params:
+        if p not in out:
+            if default is _REQ:
+                ctx.fail("E0403", f"{name}() needs the argument '{p}'", ctx.span)
+            out[p] = (default, ctx.span)
+    return out
+
+
+_REQ = object()
+
+
+def _num(ctx: CallContext, v: Value, span: Span, dim: Dim | None = None, what: str = "") -> Num:
+    if not isinstance(v, Num):
+        ctx.fail("E0303", f"expected a number{what}, found {type_name(v)}", span)
+    if dim is not None and v.dim != dim and not (v.value == 0 and v.dim == SCALAR):
+        from .values import describe_dim
+
+        ctx.fail(
+            "E0304",
+            f"expected {describe_dim(dim)}{what}, found {describe_dim(v.dim)}",
+            span,
+            _unit_hint(dim),
+        )
+    return v
+
+
+def _unit_hint(dim: Dim) -> str | None:
+    if dim == LENGTH:
+        return "write a length with a unit: mm, cm or m (e.g. 2cm)"
+    if dim == ANGLE:
+        return "write an angle with a unit: deg or rad (e.g. 30deg)"
+    return None
+
+
+def _vec3(ctx: CallContext, v: Value, span: Span, dim: Dim) -> tuple[float, float, float]:
+    if not isinstance(v, Vec) or len(v.items) != 3:
+        ctx.fail("E0303", f"expected a vector (x, y, z), found {type_name(v)}", span)
+    return tuple(_num(ctx, x, x.span, dim).value for x in v.items)  # type: ignore[return-value]
+
+
+def _same_dim(ctx: CallContext, name: str, values: list[tuple[Value, Span]]) -> list[Num]:
+    nums = [_num(ctx, v, s) for v, s in values]
+    for n in nums[1:]:
+        if n.dim != nums[0].dim:
+            ctx.fail(
+                "E0301",
+                f"{name}() mixes {n.dim.describe()} with {nums[0].dim.describe()}",
+                n.span,
+            )
+    return nums
+
+
+# ---------------------------------------------------------------- numeric functions
+def _minmax(fn):
+    def impl(ctx: CallContext, args: Args) -> Value:
+        name = fn.__name__
+        if len(args) < 1:
+            ctx.fail("E0403", f"{name}() needs at least one argument", ctx.span)
+        for key, _, span in args:
+            if key is not None:
+                ctx.fail("E0402", f"{name}() takes no named arguments", span)
+        nums = _same_dim(ctx, name, [(v, s) for _, v, s in args])
+        best = fn(nums, key=lambda n: n.value)
+        return Num(best.value, best.dim, ctx.span, all(n.integral for n in nums))
+
+    return impl
+
+
+def _clamp(ctx: CallContext, args: Args) -> Value:
+    b = _bind(ctx, "clamp", args, [("x", _REQ), ("lo", _REQ), ("hi", _REQ)])
+    x, lo, hi = _same_dim(ctx, "clamp", [b["x"], b["lo"], b["hi"]])
+    if lo.value > hi.value:
+        ctx.fail("E0503", "clamp() needs lo <= hi", ctx.span)
+    return Num(min(max(x.value, lo.value), hi.value), x.dim, ctx.span)
+
+
+def _trig(fn, name):
+    def impl(ctx: CallContext, args: Args) -> Value:
+        b = _bind(ctx, name, args, [("x", _REQ)])
+        x = _num(ctx, *b["x"])
+        if x.dim not in (ANGLE, SCALAR):
+            ctx.fail("E0304", f"{name}() takes an angle, found {x.dim.describe()}", x.span)
+        return Num(fn(x.value), SCALAR, ctx.span)
+
+    return impl
+
+
+def _sqrt(ctx: CallContext, args: Args) -> Value:
+    b = _bind(ctx, "sqrt", args, [("x", _REQ)])
+    x = _num(ctx, *b["x"])
+    half = x.dim.half()
+    if half is None:
+        ctx.fail("E0304", f"sqrt() of {x.dim.describe()} has no unit", x.span)
+    if x.value < 0:
+        ctx.fail("E0307", "sqrt() of a negative number", x.span)
+    return Num(math.sqrt(x.value), half, ctx.span)
+
+
+def _abs(ctx: CallContext, args: Args) -> Value:
+    b = _bind(ctx, "abs", args, [("x", _REQ)])
+    x = _num(ctx, *b["x"])
+    return Num(abs(x.value), x.dim, ctx.span, x.integral)
+
+
+def _floor(ctx: CallContext, args: Args) -> Value:
+    b = _bind(ctx, "floor", args, [("x", _REQ)])
+    x = _num(ctx, *b["x"], dim=SCALAR)
+    return Num(float(math.floor(x.value)), SCALAR, ctx.span, True)
+
+
+# ---------------------------------------------------------------- random draws
+def _uniform(ctx: CallContext, args: Args) -> Value:
+    b = _bind(ctx, "uniform", args, [("lo", _REQ), ("hi", _REQ)])
+    lo, hi = _same_dim(ctx, "uniform", [b["lo"], b["hi"]])
+    if hi.value < lo.value:
+        ctx.fail("E0503", "uniform(lo, hi) needs lo <= hi", ctx.span)
+    return Num(lo.value + (hi.value - lo.value) * ctx.draw(), lo.dim, ctx.span)
+
+
+def _normal(ctx: CallContext, args: Args) -> Value:
+    b = _bind(ctx, "normal", args, [("mean", _REQ), ("std", _REQ)])
+    mean, std = _same_dim(ctx, "normal", [b["mean"], b["std"]])
+    if std.value < 0:
+        ctx.fail("E0503", "normal(mean, std) needs std >= 0", std.span)
+    return Num(ctx.gauss(mean.value, std.value), mean.dim, ctx.span)
+
+
+# ---------------------------------------------------------------- transforms
+def mat_mul(a: tuple[float, ...], b: tuple[float, ...]) -> tuple[float, ...]:
+    return tuple(
+        sum(a[4 * r + k] * b[4 * k + c] for k in range(4)) for r in range(4) for c in range(4)
+    )
+
+
+def _rotation(axis: tuple[float, float, float], angle: float) -> tuple[float, ...]:
+    x, y, z = axis
+    c, s, t = math.cos(angle), math.sin(angle), 1 - math.cos(angle)
+    return (
+        t * x * x + c, t * x * y - s * z, t * x * z + s * y, 0.0,
+        t * x * y + s * z, t * y * y + c, t * y * z - s * x, 0.0,
+        t * x * z - s * y, t * y * z + s * x, t * z * z + c, 0.0,
+        0.0, 0.0, 0.0, 1.0,
+    )  # fmt: skip
+
+
+def _unit(ctx: CallContext, v: tuple[float, float, float], span: Span, what: str):
+    n = math.sqrt(sum(c * c for c in v))
+    if n < 1e-12:
+        ctx.fail("E0503", f"{what} must not be the zero vector", span)
+    return (v[0] / n, v[1] / n, v[2] / n)
+
+
+def _translate(ctx: CallContext, args: Args) -> Value:
+    b = _bind(ctx, "translate", args, [("offset", _REQ)])
+    x, y, z = _vec3(ctx, *b["offset"], dim=LENGTH)
+    m = (1.0, 0.0, 0.0, x, 0.0, 1.0, 0.0, y, 0.0, 0.0, 1.0, z, 0.0, 0.0, 0.0, 1.0)
+    return Transform(m, ctx.span)
+
+
+def _rotate(ctx: CallContext, args: Args) -> Value:
+    b = _bind(ctx, "rotate", args, [("axis", _REQ), ("angle", _REQ)])
+    axis = _unit(ctx, _vec3(ctx, *b["axis"], dim=SCALAR), b["axis"][1], "the rotation axis")
+    angle = _num(ctx, *b["angle"], dim=ANGLE).value
+    return Transform(_rotation(axis, angle), ctx.span)
+
+
+def _euler(ctx: CallContext, args: Args) -> Value:
+    """Rotation about x, then y, then z (fixed axes): R = Rz Ry Rx."""
+    b = _bind(ctx, "euler", args, [("x", 0.0), ("y", 0.0), ("z", 0.0)])
+    angles = []
+    for key in ("x", "y", "z"):
+        v, span = b[key]
+        angles.append(0.0 if isinstance(v, float) else _num(ctx, v, span, dim=ANGLE).value)
+    m = _rotation((1.0, 0.0, 0.0), angles[0])
+    m = mat_mul(_rotation((0.0, 1.0, 0.0), angles[1]), m)
+    m = mat_mul(_rotation((0.0, 0.0, 1.0), angles[2]), m)
+    return Transform(m, ctx.span)
+
+
+def _look_at(ctx: CallContext, args: Args) -> Value:
+    """A frame at `position` whose local +z points at `target` and local +y towards `up`."""
+    b = _bind(ctx, "look_at", args, [("position", _REQ), ("target", _REQ), ("up", None)])
+    p = _vec3(ctx, *b["position"], dim=LENGTH)
+    t = _vec3(ctx, *b["target"], dim=LENGTH)
+    up_v, up_span = b["up"]
+    up = (0.0, 1.0, 0.0) if up_v is None else _vec3(ctx, up_v, up_span, dim=SCALAR)
+    z = _unit(ctx, (t[0] - p[0], t[1] - p[1], t[2] - p[2]), ctx.span, "target - position")
+    x = (up[1] * z[2] - up[2] * z[1], up[2] * z[0] - up[0] * z[2], up[0] * z[1] - up[1] * z[0])
+    if math.sqrt(sum(c * c for c in x)) < 1e-9:
+        x = (1.0, 0.0, 0.0) if abs(z[0]) < 0.9 else (0.0, 1.0, 0.0)
+        x = (x[1] * z[2] - x[2] * z[1], x[2] * z[0] - x[0] * z[2], x[0] * z[1] - x[1] * z[0])
+    x = _unit(ctx, x, ctx.span, "the frame's x axis")
+    y = (z[1] * x[2] - z[2] * x[1], z[2] * x[0] - z[0] * x[2], z[0] * x[1] - z[1] * x[0])
+    m = (
+        x[0], y[0], z[0], p[0],
+        x[1], y[1], z[1], p[1],
+        x[2], y[2], z[2], p[2],
+        0.0, 0.0, 0.0, 1.0,
+    )  # fmt: skip
+    return Transform(m, ctx.span)
+
+
+# ---------------------------------------------------------------- curliness presets (§4.1)
+def _preset(name: str):
+    def impl(ctx: CallContext, args: Args) -> Value:
+        b = _bind(
+            ctx,
+            name,
+            args,
+            [("magnitude", _REQ), ("period", _REQ), ("phase", None), ("noise", None)],
+        )
+        mag = _num(ctx, *b["magnitude"], dim=LENGTH, what=" for the magnitude").value
+        period = _num(ctx, *b["period"], dim=LENGTH, what=" for the period").value
+        if period <= 0:
+            ctx.fail("E0503", f"{name}() needs a period > 0", b["period"][1])
+        ph_v, ph_span = b["phase"]
+        phase = 0.0 if ph_v is None else _num(ctx, ph_v, ph_span, dim=ANGLE).value
+        x, y = preset_waves(name, mag, period, phase)
+        s = ctx.span
+        offset = Obj(
+            "offset",
+            {"x": _wave_obj(x, s), "y": _wave_obj(y, s)},
+            [],
+            s,
+            {"x": s, "y": s},
+            preset=name,
+        )
+        noise_v, noise_span = b["noise"]
+        if noise_v is not None:
+            offset.args["noise"] = noise_v
+            offset.arg_spans["noise"] = noise_span
+        return offset
+
+    return impl
+
+
+def preset_waves(name: str, magnitude: float, period: float, phase: float):
+    """The three natural waves of §4.1 as (x, y) parameter dicts of Eq. (4)/(5).
+    uniplanar: a sine on x, nothing on y; helix: a sine on x and a cosine on y;
+    dished: a sine on x and on y a positive wave of half the period (so y in [0, magnitude])."""
+    f = 1.0 / period
+    x = {"A": magnitude, "P0": f, "phi0": phase}
+    if name == "uniplanar":
+        y: dict[str, float] = {}
+    elif name == "helix":
+        y = {"A": magnitude, "P0": f, "phi0": phase + math.pi / 2}
+    else:
+        y = {"A": magnitude / 2, "P0": 2 * f, "phi0": 2 * phase - math.pi / 2, "bias": magnitude / 2}
+    return x, y
+
+
+_WAVE_DIMS: dict[str, Dim] = {}
+
+
+def _wave_obj(params: dict[str, float], span: Span) -> Obj:
+    from .schema import WAVE_PARAMS
+
+    args: dict[str, Value] = {k: Num(v, WAVE_PARAMS[k], span) for k, v in params.items()}
+    return Obj("wave", args, [], span, {k: span for k in args})
+
+
+FUNCTIONS: dict[str, Callable[[CallContext, Args], Value]] = {
+    "min": _minmax(min),
+    "max": _minmax(max),
+    "clamp": _clamp,
+    "sin": _trig(math.sin, "sin"),
+    "cos": _trig(math.cos, "cos"),
+    "tan": _trig(math.tan, "tan"),
+    "sqrt": _sqrt,
+    "abs": _abs,
+    "floor": _floor,
+    "uniform": _uniform,
+    "normal": _normal,
+    "translate": _translate,
+    "rotate": _rotate,
+    "euler": _euler,
+    "look_at": _look_at,
+    "uniplanar": _preset("uniplanar"),
+    "helix": _preset("helix"),
+    "dished": _preset("dished"),
+}
+
+RANDOM_FUNCTIONS = frozenset({"uniform", "normal"})
+CONSTRUCTORS = frozenset(k for k in SCHEMAS if k != "none")
+CALLABLE_NAMES = frozenset(FUNCTIONS) | CONSTRUCTORS

@@ -1,0 +1,520 @@
+"""Stage 4, check: the settings tree against the schemas (`schema.py`).
+
+Rules:
+- Every constructor call binds its arguments: positional ones first (only as many as the schema
+  allows, E0405), named ones known (E0402, did-you-mean), none twice (E0404), the required ones
+  present (E0403), mutually exclusive ones not together (E0507).
+- Every value has the type and the unit its parameter declares (E0303 type, E0304 unit), and
+  lies in its range (E0503); a bare name must be one of the parameter's choices (E0505) or a
+  binding (E0201). Budgets (hairs, steps, image size) give E0506 and name the limit.
+- Every setting of a block is known (E0501, did-you-mean).
+The result is a tree of `Checked` nodes holding plain Python values in SI units, with the
+defaults filled in; `lower` turns it into the IR."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from .diagnostics import Diagnostics, Span, did_you_mean
+from .schema import (
+    BLOCKS,
+    PRIMITIVES,
+    REGION,
+    REQUIRED,
+    SCHEMAS,
+    STYLE,
+    BoolT,
+    ColourT,
+    Enum,
+    Int,
+    ListT,
+    ObjT,
+    OneOf,
+    Optional,
+    Q,
+    RegionRefs,
+    Schema,
+    StrT,
+    TransformT,
+    VecT,
+)
+from .values import (
+    SCALAR,
+    Bool,
+    Colour,
+    ListV,
+    Num,
+    Obj,
+    Record,
+    Str,
+    Sym,
+    Transform,
+    Value,
+    Vec,
+    describe_dim,
+    format_quantity,
+    type_name,
+)
+
+
+class CheckFail(Exception):
+    """Stops checking one value; its diagnostic is already reported."""
+
+
+@dataclass
+class Checked:
+    kind: str
+    values: dict[str, Any]
+    span: Span
+    spans: dict[str, Span] = field(default_factory=dict)
+    preset: str = ""
+
+    def __getitem__(self, key: str) -> Any:
+        return self.values[key]
+
+
+@dataclass
+class Context:
+    diags: Diagnostics
+    names_in_scope: set[str]
+
+
+def check_style(tree: Record, ctx: Context) -> Checked | None:
+    try:
+        return _check_record(tree, STYLE, ctx, "the style")
+    except CheckFail:
+        return None
+
+
+# ---------------------------------------------------------------- records and objects
+def _check_record(rec: Record | Obj, schema: Schema, ctx: Context, what: str) -> Checked:
+    entries = rec.entries if isinstance(rec, Record) else rec.args
+    spans = rec.entry_spans if isinstance(rec, Record) else rec.arg_spans
+    if isinstance(rec, Obj) and rec.positional:
+        ctx.diags.error("E0405", f"{what} takes no positional arguments", rec.positional[0].span)
+    out = Checked(schema.kind, {}, rec.span, dict(spans))
+    failed = False
+    for key in entries:
+        if key not in schema.by_name:
+            kind = "setting" if isinstance(rec, Record) else "argument"
+            ctx.diags.error(
+                "E0501" if isinstance(rec, Record) else "E0402",
+                f"unknown {kind} '{key}' in {what}",
+                spans.get(key, rec.span),
+                did_you_mean(key, schema.by_name)
+                or f"known: {', '.join(p.name for p in schema.params)}",
+            )
+            failed = True
+    for p in schema.params:
+        if p.name in entries:
+            span = spans.get(p.name, rec.span)
+            try:
+                out.values[p.name] = _convert(entries[p.name], p.type, ctx, p.name, span)
+            except CheckFail:
+                failed = True
+        elif p.default is REQUIRED:
+            ctx.diags.error(
+                "E0403", f"{what} needs '{p.name}'", rec.span, f"add `{p.name} = ...`"
+            )
+            failed = True
+        else:
+            out.values[p.name] = _default(p.default, p.type, ctx, rec.span)
+    if failed:
+        raise CheckFail(what)
+    return out
+
+
+def _default(default: Any, type_: Any, ctx: Context, span: Span) -> Any:
+    if isinstance(default, str) and isinstance(type_, ObjT) and default in SCHEMAS:
+        return _check_obj(Obj(default, {}, [], span), SCHEMAS[default], ctx)
+    if isinstance(default, str) and isinstance(type_, str) and default in SCHEMAS:
+        return _check_obj(Obj(default, {}, [], span), SCHEMAS[default], ctx)
+    if type_ == "record":
+        return None
+    return default
+
+
+def _check_obj(obj: Obj, schema: Schema, ctx: Context) -> Checked:
+    what = f"{schema.kind}()"
+    named = dict(obj.args)
+    spans = dict(obj.arg_spans)
+    if len(obj.positional) > schema.positional:
+        extra = obj.positional[schema.positional]
+        if schema.positional == 0:
+            names = ", ".join(p.name for p in schema.params) or "none"
+            ctx.diags.error(
+                "E0405",
+                f"{what} takes only named arguments",
+                extra.span,
+                f"name it, e.g. {schema.params[0].name}: ... (arguments: {names})"
+                if schema.params
+                else None,
+            )
+        else:
+            ctx.diags.error(
+                "E0405",
+                f"{what} takes at most {schema.positional} positional argument"
+                f"{'s' if schema.positional > 1 else ''}, got {len(obj.positional)}",
+                extra.span,
+                "name the others",
+            )
+        raise CheckFail(what)
+    for i, v in enumerate(obj.positional):
+        name = schema.params[i].name
+        if name in named:
+            ctx.diags.error("E0404", f"argument '{name}' given twice in {what}", spans[name])
+            raise CheckFail(what)
+        named[name] = v
+        spans[name] = v.span
+    for group in schema.exclusive:
+        given = [g for g in group if g in named]
+        if len(given) > 1:
+            ctx.diags.error(
+                "E0507",
+                f"{what} takes either {' or '.join(repr(g) for g in group)}, not both",
+                spans[given[1]],
+                f"remove '{given[1]}'",
+            )
+            raise CheckFail(what)
+    for group in schema.one_required:
+        if not any(g in named for g in group):
+            ctx.diags.error(
+                "E0403",
+                f"{what} needs one of {', '.join(repr(g) for g in group)}",
+                obj.span,
+                f"e.g. {schema.kind}({group[0]}: ...)",
+            )
+            raise CheckFail(what)
+    checked = _check_record(Obj(obj.kind, named, [], obj.span, spans), schema, ctx, what)
+    checked.preset = obj.preset
+    return checked
+
+
+# ---------------------------------------------------------------- values
+def _fail(ctx: Context, code: str, message: str, span: Span, hint: str | None = None):
+    ctx.diags.error(code, message, span, hint)
+    raise CheckFail(message)
+
+
+def _unknown_name(ctx: Context, sym: Sym, expected: str) -> None:
+    hint = did_you_mean(sym.name, ctx.names_in_scope)
+    _fail(
+        ctx,
+        "E0201",
+        f"unknown name '{sym.name}' (expected {expected})",
+        sym.span,
+        hint or "define it with `let` before using it",
+    )
+
+
+def _describe_type(t: Any) -> str:
+    if isinstance(t, Q):
+        return describe_dim(t.dim)
+    if isinstance(t, Int):
+        return "a whole number"
+    if isinstance(t, BoolT):
+        return "true or false"
+    if isinstance(t, StrT):
+        return "a string"
+    if isinstance(t, ColourT):
+        return "a colour #rrggbb"
+    if isinstance(t, Enum):
+        return "one of " + ", ".join(t.choices)
+    if isinstance(t, VecT):
+        return f"a vector of {t.n} components"
+    if isinstance(t, ListT):
+        return "a list [...]"
+    if isinstance(t, ObjT):
+        return " or ".join(f"{k}(...)" for k in t.kinds)
+    if isinstance(t, OneOf):
+        return " or ".join(_describe_type(o) for o in t.options)
+    if isinstance(t, TransformT):
+        return "a transform (translate, rotate, euler, look_at)"
+    if isinstance(t, RegionRefs):
+        return "a list of region names"
+    if isinstance(t, Optional):
+        return _describe_type(t.inner) + " or none"
+    return str(t)
+
+
+def _matches(v: Value, t: Any) -> bool:
+    """A shallow test used to pick the branch of a OneOf."""
+    if isinstance(t, (Q, Int)):
+        return isinstance(v, Num)
+    if isinstance(t, ObjT):
+        return (isinstance(v, Obj) and v.kind in t.kinds) or (
+            isinstance(v, Sym) and v.name in t.kinds
+        ) or isinstance(v, Record)
+    if isinstance(t, Enum):
+        return isinstance(v, (Sym, Str)) and (v.name if isinstance(v, Sym) else v.value) in t.choices
+    if isinstance(t, ColourT):
+        return isinstance(v, Colour)
+    return False
+
+
+def _convert(v: Value, t: Any, ctx: Context, name: str, span: Span) -> Any:
+    if isinstance(t, Optional):
+        if isinstance(v, Sym) and v.name == "none":
+            return None
+        return _convert(v, t.inner, ctx, name, span)
+    if isinstance(t, OneOf):
+        for option in t.options:
+            if _matches(v, option):
+                return _convert(v, option, ctx, name, span)
+        if isinstance(v, Sym):
+            symbols = [c for o in t.options if isinstance(o, Enum) for c in o.choices]
+            symbols += [k for o in t.options if isinstance(o, ObjT) for k in o.kinds]
+            if symbols:
+                hint = did_you_mean(v.name, symbols) or did_you_mean(v.name, ctx.names_in_scope)
+                _fail(
+                    ctx,
+                    "E0505",
+                    f"'{v.name}' is not a valid {name}: expected {_describe_type(t)}",
+                    v.span,
+                    hint,
+                )
+        _fail(
+            ctx,
+            "E0303",
+            f"'{name}' expects {_describe_type(t)}, found {type_name(v)}",
+            v.span,
+        )
+    if isinstance(t, Q):
+        return _quantity(v, t, ctx, name)
+    if isinstance(t, Int):
+        return _integer(v, t, ctx, name)
+    if isinstance(t, BoolT):
+        if isinstance(v, Bool):
+            return v.value
+        if isinstance(v, Sym):
+            _unknown_name(ctx, v, "true or false")
+        _fail(ctx, "E0303", f"'{name}' expects true or false, found {type_name(v)}", v.span)
+    if isinstance(t, StrT):
+        if isinstance(v, Str):
+            return v.value
+        _fail(
+            ctx,
+            "E0303",
+            f"'{name}' expects a string, found {type_name(v)}",
+            v.span,
+            'quote it: "file.obj"',
+        )
+    if isinstance(t, ColourT):
+        if isinstance(v, Colour):
+            return v.rgb
+        _fail(ctx, "E0303", f"'{name}' expects a colour, found {type_name(v)}", v.span, "#rrggbb")
+    if isinstance(t, Enum):
+        if isinstance(v, (Sym, Str)):
+            choice = v.name if isinstance(v, Sym) else v.value
+            if choice in t.choices:
+                return choice
+            _fail(
+                ctx,
+                "E0505",
+                f"'{choice}' is not a valid {name}: expected one of {', '.join(t.choices)}",
+                v.span,
+                did_you_mean(choice, t.choices),
+            )
+        _fail(ctx, "E0303", f"'{name}' expects {_describe_type(t)}, found {type_name(v)}", v.span)
+    if isinstance(t, VecT):
+        if not isinstance(v, Vec):
+            _fail(
+                ctx,
+                "E0303",
+                f"'{name}' expects {_describe_type(t)}, found {type_name(v)}",
+                v.span,
+                "write vectors as (x, y, z)" if t.n == 3 else f"write ({', '.join('...' * 1 for _ in range(t.n))})",
+            )
+        if len(v.items) != t.n:
+            _fail(
+                ctx,
+                "E0303",
+                f"'{name}' expects {t.n} components, found {len(v.items)}",
+                v.span,
+            )
+        return tuple(_convert(x, t.elem, ctx, name, x.span) for x in v.items)
+    if isinstance(t, ListT):
+        items = v.items if isinstance(v, ListV) else (v,)
+        if not t.min_len <= len(items) <= t.max_len:
+            _fail(
+                ctx,
+                "E0503",
+                f"'{name}' needs between {t.min_len} and {t.max_len} items, found {len(items)}",
+                v.span,
+            )
+        out = []
+        failed = False
+        for x in items:
+            try:
+                out.append(_convert(x, t.elem, ctx, name, x.span))
+            except CheckFail:
+                failed = True
+        if failed:
+            raise CheckFail(name)
+        return tuple(out)
+    if isinstance(t, ObjT):
+        if isinstance(v, Obj):
+            if v.kind not in t.kinds:
+                _fail(
+                    ctx,
+                    "E0303",
+                    f"'{name}' expects {_describe_type(t)}, found {v.kind}(...)",
+                    v.span,
+                )
+            return _check_obj(v, SCHEMAS[v.kind], ctx)
+        if isinstance(v, Record):
+            kind = t.kinds[0]
+            return _check_obj(Obj(kind, v.entries, [], v.span, v.entry_spans), SCHEMAS[kind], ctx)
+        if isinstance(v, Sym):
+            if v.name in t.kinds:
+                schema = SCHEMAS[v.name]
+                if any(p.default is REQUIRED for p in schema.params):
+                    _fail(
+                        ctx,
+                        "E0403",
+                        f"'{v.name}' needs arguments: {v.name}(...)",
+                        v.span,
+                        "required: "
+                        + ", ".join(p.name for p in schema.params if p.default is REQUIRED),
+                    )
+                return _check_obj(Obj(v.name, {}, [], v.span), schema, ctx)
+            _fail(
+                ctx,
+                "E0505",
+                f"'{v.name}' is not a valid {name}: expected {_describe_type(t)}",
+                v.span,
+                did_you_mean(v.name, t.kinds) or did_you_mean(v.name, ctx.names_in_scope),
+            )
+        _fail(ctx, "E0303", f"'{name}' expects {_describe_type(t)}, found {type_name(v)}", v.span)
+    if isinstance(t, TransformT):
+        if isinstance(v, Transform):
+            return v.matrix
+        _fail(ctx, "E0303", f"'{name}' expects {_describe_type(t)}, found {type_name(v)}", v.span)
+    if isinstance(t, RegionRefs):
+        items = v.items if isinstance(v, ListV) else (v,)
+        names = []
+        for x in items:
+            if isinstance(x, (Sym, Str)):
+                names.append((x.name if isinstance(x, Sym) else x.value, x.span))
+            else:
+                _fail(ctx, "E0303", f"a domain lists region names, found {type_name(x)}", x.span)
+        return tuple(names)
+    if t == "record":
+        schema = BLOCKS[name]
+        if isinstance(v, (Record, Obj)):
+            return _check_record(v, schema, ctx, f"'{name}'")
+        _fail(ctx, "E0303", f"'{name}' is a block: write `{name} {{ ... }}`", v.span)
+    if t == "regions":
+        return _check_regions(v, ctx)
+    if t == "fields":
+        return _check_fields(v, ctx)
+    raise AssertionError(t)
+
+
+def _quantity(v: Value, t: Q, ctx: Context, name: str) -> float:
+    if isinstance(v, Sym):
+        _unknown_name(ctx, v, describe_dim(t.dim))
+    if not isinstance(v, Num):
+        _fail(
+            ctx, "E0303", f"'{name}' expects {describe_dim(t.dim)}, found {type_name(v)}", v.span
+        )
+    if v.dim != t.dim and not (v.value == 0 and v.dim == SCALAR):
+        hint = None
+        if v.dim == SCALAR:
+            unit = {1: "mm, cm or m", 0: ""}.get(t.dim.length, "")
+            if t.dim.angle == 1:
+                unit = "deg or rad"
+            if t.dim.length == -1:
+                unit = "1/cm (e.g. 1/2cm)"
+            hint = f"add a unit: {unit}" if unit else None
+        elif t.dim == SCALAR:
+            hint = "this parameter is a plain number: drop the unit"
+        _fail(
+            ctx,
+            "E0304",
+            f"'{name}' expects {describe_dim(t.dim)}, found {describe_dim(v.dim)}",
+            v.span,
+            hint,
+        )
+    x = v.value
+    too_low = t.lo is not None and (x <= t.lo if t.lo_open else x < t.lo)
+    too_high = t.hi is not None and (x >= t.hi if t.hi_open else x > t.hi)
+    if too_low or too_high:
+        lo = "-inf" if t.lo is None else format_quantity(t.lo, t.dim)
+        hi = "inf" if t.hi is None else format_quantity(t.hi, t.dim)
+        left = "(" if t.lo_open or t.lo is None else "["
+        right = ")" if t.hi_open or t.hi is None else "]"
+        _fail(
+            ctx,
+            "E0503",
+            f"'{name}' is {format_quantity(x, v.dim if v.dim == t.dim else t.dim)}, "
+            f"outside {left}{lo}, {hi}{right}",
+            v.span,
+        )
+    return float(x)
+
+
+def _integer(v: Value, t: Int, ctx: Context, name: str) -> int:
+    if isinstance(v, Sym):
+        _unknown_name(ctx, v, "a whole number")
+    if not isinstance(v, Num) or v.dim != SCALAR:
+        _fail(ctx, "E0303", f"'{name}' expects a whole number, found {type_name(v)}", v.span)
+    if not v.integral and v.value != int(v.value):
+        _fail(ctx, "E0303", f"'{name}' expects a whole number, found {v.value:g}", v.span)
+    n = int(v.value)
+    if t.hi is not None and n > t.hi and t.limit:
+        _fail(
+            ctx,
+            "E0506",
+            f"'{name}' is {n}, over the {t.limit} of {t.hi}",
+            v.span,
+            "the limit keeps a job within memory and time; lower the value",
+        )
+    if (t.lo is not None and n < t.lo) or (t.hi is not None and n > t.hi):
+        _fail(
+            ctx,
+            "E0503",
+            f"'{name}' is {n}, outside [{t.lo}, {t.hi if t.hi is not None else 'inf'}]",
+            v.span,
+        )
+    return n
+
+
+def _check_regions(v: Value, ctx: Context) -> dict[str, Checked]:
+    if not isinstance(v, Record):
+        _fail(ctx, "E0303", "'regions' is set by `region NAME { ... }` blocks", v.span)
+    out = {}
+    failed = False
+    for name, rec in v.entries.items():
+        if not isinstance(rec, (Record, Obj)):
+            ctx.diags.error("E0303", f"region '{name}' must be a block", rec.span)
+            failed = True
+            continue
+        try:
+            out[name] = _check_record(rec, REGION, ctx, f"region '{name}'")
+            out[name].spans["__name__"] = v.entry_spans.get(name, rec.span)
+        except CheckFail:
+            failed = True
+    if failed:
+        raise CheckFail("regions")
+    return out
+
+
+def _check_fields(v: Value, ctx: Context) -> list[tuple[str, Checked]]:
+    if not isinstance(v, Record):
+        _fail(ctx, "E0303", "'fields' is set by `field NAME = ...` declarations", v.span)
+    out: list[tuple[str, Checked]] = []
+    failed = False
+    kinds = ObjT(PRIMITIVES)
+    for name, value in v.entries.items():
+        items = list(value.items) if isinstance(value, ListV) else [value]
+        for i, item in enumerate(items):
+            label = f"{name}.{i}" if isinstance(value, ListV) else name
+            try:
+                out.append((label, _convert(item, kinds, ctx, f"field '{label}'", item.span)))
+            except CheckFail:
+                failed = True
+    if failed:
+        raise CheckFail("fields")
+    return out

@@ -1,0 +1,146 @@
+"""Diagnostics: collected, never raised one by one (mypy's `Errors` is the model).
+
+Each diagnostic has a stable code (see `errorcodes.py`), a span, a message that says what was
+found and what was expected, and a hint when one is knowable. They are rendered once as
+
+    file:line:col: error: message  [E0301]
+       |
+     4 |     step = 2cm + 3deg
+       |            ^~~~~~~~~~
+       = hint: ...
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+
+
+@dataclass(frozen=True, order=True)
+class Span:
+    """A source range: 1-based line and column, end exclusive; `file` as the user named it."""
+
+    file: str
+    line: int
+    col: int
+    end_line: int
+    end_col: int
+
+    @staticmethod
+    def point(file: str, line: int, col: int) -> Span:
+        return Span(file, line, col, line, col + 1)
+
+    def to(self, other: Span) -> Span:
+        return Span(self.file, self.line, self.col, other.end_line, other.end_col)
+
+
+NO_SPAN = Span("<command line>", 1, 1, 1, 2)
+
+
+@dataclass(frozen=True)
+class Diagnostic:
+    code: str
+    message: str
+    span: Span
+    hint: str | None = None
+    severity: str = "error"
+    notes: tuple[tuple[Span, str], ...] = ()
+
+
+class HaircCompileError(Exception):
+    """Raised only at the boundary (the pipeline) once diagnostics exist; carries them all."""
+
+    def __init__(self, diagnostics: list[Diagnostic]):
+        super().__init__(f"{len(diagnostics)} error(s)")
+        self.diagnostics = diagnostics
+
+
+@dataclass
+class Diagnostics:
+    """The collector every pass writes to."""
+
+    items: list[Diagnostic] = field(default_factory=list)
+
+    def error(
+        self,
+        code: str,
+        message: str,
+        span: Span,
+        hint: str | None = None,
+        notes: Iterable[tuple[Span, str]] = (),
+    ) -> None:
+        diag = Diagnostic(code, message, span, hint, "error", tuple(notes))
+        if diag not in self.items:
+            self.items.append(diag)
+
+    def extend(self, other: Iterable[Diagnostic]) -> None:
+        for d in other:
+            if d not in self.items:
+                self.items.append(d)
+
+    @property
+    def has_errors(self) -> bool:
+        return any(d.severity == "error" for d in self.items)
+
+    def sorted(self) -> list[Diagnostic]:
+        return sorted(self.items, key=lambda d: (d.span.file, d.span.line, d.span.col, d.code))
+
+
+def did_you_mean(word: str, candidates: Iterable[str]) -> str | None:
+    """A hint naming the closest candidate, or None when nothing is close."""
+    pool = sorted(set(candidates))
+    matches = difflib.get_close_matches(word, pool, n=1, cutoff=0.6)
+    if not matches:
+        lowered = {c.lower(): c for c in pool}
+        matches = [lowered[word.lower()]] if word.lower() in lowered else []
+    return f"did you mean '{matches[0]}'?" if matches else None
+
+
+class SourceCache:
+    """Source texts by file name, for rendering the offending line."""
+
+    def __init__(self) -> None:
+        self._texts: dict[str, list[str]] = {}
+
+    def add(self, file: str, text: str) -> None:
+        self._texts[file] = text.splitlines()
+
+    def line(self, file: str, number: int) -> str | None:
+        lines = self._texts.get(file)
+        if lines is None or not 1 <= number <= len(lines):
+            return None
+        return lines[number - 1]
+
+
+def render(diag: Diagnostic, sources: SourceCache) -> str:
+    s = diag.span
+    out = [f"{s.file}:{s.line}:{s.col}: {diag.severity}: {diag.message}  [{diag.code}]"]
+    out.extend(_excerpt(s, sources))
+    for span, note in diag.notes:
+        out.append(f"{span.file}:{span.line}:{span.col}: note: {note}")
+        out.extend(_excerpt(span, sources))
+    if diag.hint:
+        out.append(f"  = hint: {diag.hint}")
+    return "\n".join(out)
+
+
+def _excerpt(s: Span, sources: SourceCache) -> list[str]:
+    text = sources.line(s.file, s.line)
+    if text is None:
+        return []
+    text = text.replace("\t", " ")
+    number = str(s.line)
+    gutter = " " * len(number)
+    end_col = s.end_col if s.end_line == s.line else len(text) + 1
+    width = max(1, min(end_col, len(text) + 1) - s.col)
+    marker = " " * (s.col - 1) + "^" + "~" * (width - 1)
+    return [f" {gutter} |", f" {number} | {text}", f" {gutter} | {marker}"]
+
+
+def render_all(diags: Iterable[Diagnostic], sources: SourceCache) -> str:
+    items = list(diags)
+    body = "\n".join(render(d, sources) for d in items)
+    errors = sum(1 for d in items if d.severity == "error")
+    summary = f"found {errors} error{'s' if errors != 1 else ''}"
+    return body + "\n" + summary + "\n"

@@ -1,0 +1,407 @@
+"""Stage 1, parse: source text -> AST (`ast.Module`) plus syntax diagnostics.
+
+Rules: the grammar is `grammar/hair.lark` (LALR); no lark Tree or Token leaves this module;
+lark's raw failures become named syntax errors (E01xx) with a caret at the offending token.
+Comments are kept on the module (fmt puts them back)."""
+
+from __future__ import annotations
+
+import functools
+import re
+from importlib import resources
+
+from lark import Lark, Token, Transformer, v_args
+from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
+
+from . import ast
+from .diagnostics import Diagnostics, Span
+
+KEYWORDS = frozenset({"import", "as", "let", "style", "extends", "region", "field", "repeat"})
+_NUMBER = re.compile(r"((\d+\.\d*|\.\d+|\d+)([eE][+-]?\d+)?)([a-zA-Z_%][a-zA-Z_0-9%]*)?")
+
+# Human names of terminals, for "expected ..." messages.
+_TOKEN_NAMES = {
+    "NAME": "a name",
+    "NUMBER": "a number",
+    "STRING": "a string",
+    "COLOUR": "a colour",
+    "LBRACE": "'{'",
+    "RBRACE": "'}'",
+    "LPAR": "'('",
+    "RPAR": "')'",
+    "LSQB": "'['",
+    "RSQB": "']'",
+    "COMMA": "','",
+    "COLON": "':'",
+    "EQUAL": "'='",
+    "DOT": "'.'",
+    "PLUS": "'+'",
+    "MINUS": "'-'",
+    "STAR": "'*'",
+    "SLASH": "'/'",
+    "$END": "the end of the file",
+}
+
+
+@functools.cache
+def _parser() -> Lark:
+    grammar = resources.files("hairc.grammar").joinpath("hair.lark").read_text(encoding="utf-8")
+    return Lark(
+        grammar,
+        parser="lalr",
+        propagate_positions=True,
+        maybe_placeholders=True,
+        cache=True,
+    )
+
+
+def _span(file: str, obj: object) -> Span:
+    line = getattr(obj, "line", 1) or 1
+    col = getattr(obj, "column", 1) or 1
+    end_line = getattr(obj, "end_line", line) or line
+    end_col = getattr(obj, "end_column", col + 1) or col + 1
+    return Span(file, line, col, end_line, end_col)
+
+
+class _ToAst(Transformer):
+    def __init__(self, file: str):
+        super().__init__()
+        self.file = file
+
+    def _s(self, meta: object) -> Span:
+        return _span(self.file, meta)
+
+    # ------------------------------------------------------------ expressions
+    @v_args(meta=True)
+    def number(self, meta, children):
+        tok: Token = children[0]
+        m = _NUMBER.fullmatch(str(tok))
+        assert m is not None  # the lexer only makes NUMBER tokens that match
+        return ast.Number(str(tok), float(m.group(1)), m.group(4) or "", self._s(tok))
+
+    @v_args(meta=True)
+    def colour(self, meta, children):
+        return ast.ColourLit(str(children[0]), self._s(children[0]))
+
+    @v_args(meta=True)
+    def string(self, meta, children):
+        tok = children[0]
+        return ast.String(_unescape(str(tok)[1:-1]), str(tok), self._s(tok))
+
+    @v_args(meta=True)
+    def dotted(self, meta, children):
+        return ast.Name(tuple(str(c) for c in children), self._s(meta))
+
+    path = dotted
+
+    @v_args(meta=True)
+    def name(self, meta, children):
+        return children[0]
+
+    @v_args(meta=True)
+    def call(self, meta, children):
+        callee, *args = children
+        args = tuple(a for a in args if a is not None)
+        return ast.Call(callee, args, self._s(meta))
+
+    @v_args(meta=True)
+    def named_arg(self, meta, children):
+        name, value = children
+        return ast.Arg(str(name), value, self._s(meta), self._s(name))
+
+    @v_args(meta=True)
+    def pos_arg(self, meta, children):
+        return ast.Arg(None, children[0], self._s(meta))
+
+    @v_args(meta=True)
+    def paren(self, meta, children):
+        return ast.Paren(children[0], self._s(meta))
+
+    @v_args(meta=True)
+    def vector(self, meta, children):
+        return ast.Vector(tuple(c for c in children if c is not None), self._s(meta))
+
+    @v_args(meta=True)
+    def list(self, meta, children):
+        return ast.ListExpr(tuple(c for c in children if c is not None), self._s(meta))
+
+    def _bin(op):  # noqa: N805 - a factory used in the class body
+        @v_args(meta=True)
+        def method(self, meta, children):
+            return ast.BinOp(op, children[0], children[1], self._s(meta))
+
+        return method
+
+    add = _bin("+")
+    sub = _bin("-")
+    mul = _bin("*")
+    div = _bin("/")
+
+    @v_args(meta=True)
+    def neg(self, meta, children):
+        return ast.Unary("-", children[0], self._s(meta))
+
+    @v_args(meta=True)
+    def pos(self, meta, children):
+        return ast.Unary("+", children[0], self._s(meta))
+
+    # ------------------------------------------------------------ statements
+    @v_args(meta=True)
+    def assign(self, meta, children):
+        path, value = children
+        return ast.Assign(path.parts, value, self._s(meta), path.span)
+
+    @v_args(meta=True)
+    def block(self, meta, children):
+        path, *body = children
+        return ast.Block(path.parts, tuple(body), self._s(meta), path.span)
+
+    @v_args(meta=True)
+    def region_decl(self, meta, children):
+        name, *body = children
+        return ast.RegionDecl(str(name), tuple(body), self._s(meta), self._s(name))
+
+    @v_args(meta=True)
+    def field_decl(self, meta, children):
+        name, value = children
+        return ast.FieldDecl(str(name), value, self._s(meta), self._s(name))
+
+    @v_args(meta=True)
+    def repeat_stmt(self, meta, children):
+        count, var, *body = children
+        return ast.Repeat(count, str(var) if var is not None else None, tuple(body), self._s(meta))
+
+    @v_args(meta=True)
+    def let_decl(self, meta, children):
+        name, value = children
+        return ast.Let(str(name), value, self._s(meta), self._s(name))
+
+    @v_args(meta=True)
+    def import_decl(self, meta, children):
+        target, alias = children
+        return ast.Import(
+            _unescape(str(target)[1:-1]), str(alias) if alias is not None else None, self._s(meta)
+        )
+
+    @v_args(meta=True)
+    def style_decl(self, meta, children):
+        name, extends, *body = children
+        return ast.StyleDecl(str(name), extends, tuple(body), self._s(meta), self._s(name))
+
+    def start(self, children):
+        return tuple(children)
+
+
+def _unescape(text: str) -> str:
+    out = []
+    i = 0
+    while i < len(text):
+        c = text[i]
+        if c == "\\" and i + 1 < len(text):
+            nxt = text[i + 1]
+            out.append({"n": "\n", "t": "\t", '"': '"', "\\": "\\"}.get(nxt, nxt))
+            i += 2
+        else:
+            out.append(c)
+            i += 1
+    return "".join(out)
+
+
+def parse(text: str, file: str, diags: Diagnostics) -> ast.Module | None:
+    """Parse one file. On a syntax error, report it (E01xx) and return None."""
+    comments: list[ast.Comment] = []
+
+    def keep_comment(tok: Token) -> None:
+        comments.append(ast.Comment(str(tok), _span(file, tok)))
+
+    try:
+        tree = _parse_with_comments(_parser(), text, keep_comment)
+    except UnexpectedInput as exc:
+        _report_syntax_error(exc, text, file, diags)
+        return None
+    items = _ToAst(file).transform(tree)
+    return ast.Module(file, items, tuple(comments))
+
+
+def _parse_with_comments(parser: Lark, text: str, keep):
+    # lark calls lexer callbacks for ignored terminals as well; we collect comments per parse.
+    lexer_conf = parser.lexer_conf
+    saved = dict(lexer_conf.callbacks)
+    lexer_conf.callbacks["LINE_COMMENT"] = keep
+    lexer_conf.callbacks["BLOCK_COMMENT"] = keep
+    try:
+        return parser.parse(text)
+    finally:
+        lexer_conf.callbacks.clear()
+        lexer_conf.callbacks.update(saved)
+
+
+def _describe(token_type: str, value: str = "") -> str:
+    if token_type == "NAME" and value:
+        return f"'{value}'" if value not in KEYWORDS else f"the keyword '{value}'"
+    if token_type in ("NUMBER", "STRING", "COLOUR") and value:
+        return f"{_TOKEN_NAMES[token_type][2:]} {value}"
+    if token_type.startswith("__ANON") or token_type not in _TOKEN_NAMES:
+        return f"'{value}'" if value else token_type.lower()
+    return _TOKEN_NAMES[token_type]
+
+
+def _expected(names: set[str]) -> str:
+    human = []
+    for n in sorted(names):
+        if n in _TOKEN_NAMES:
+            human.append(_TOKEN_NAMES[n])
+        elif n.isupper() and n.lower() in KEYWORDS:
+            human.append(f"'{n.lower()}'")
+    human = sorted(set(human))
+    if not human:
+        return "something else"
+    if len(human) == 1:
+        return human[0]
+    return ", ".join(human[:-1]) + " or " + human[-1]
+
+
+def _open_brackets(text: str, upto: int) -> list[tuple[str, int]]:
+    """The brackets still open at offset `upto`, ignoring strings and comments."""
+    stack: list[tuple[str, int]] = []
+    i = 0
+    pairs = {")": "(", "]": "[", "}": "{"}
+    while i < upto and i < len(text):
+        c = text[i]
+        if c == '"':
+            j = i + 1
+            while j < len(text) and text[j] not in '"\n':
+                j += 2 if text[j] == "\\" else 1
+            i = j + 1
+            continue
+        if text.startswith("//", i):
+            j = text.find("\n", i)
+            i = len(text) if j < 0 else j
+            continue
+        if text.startswith("/*", i):
+            j = text.find("*/", i + 2)
+            i = len(text) if j < 0 else j + 2
+            continue
+        if c in "([{":
+            stack.append((c, i))
+        elif c in ")]}" and stack and stack[-1][0] == pairs[c]:
+            stack.pop()
+        i += 1
+    return stack
+
+
+def _pos(text: str, offset: int) -> tuple[int, int]:
+    line = text.count("\n", 0, offset) + 1
+    col = offset - (text.rfind("\n", 0, offset) + 1) + 1
+    return line, col
+
+
+def _report_syntax_error(exc: UnexpectedInput, text: str, file: str, diags: Diagnostics) -> None:
+    closing = {"(": "')'", "[": "']'", "{": "'}'"}
+    if isinstance(exc, UnexpectedCharacters):
+        ch = text[exc.pos_in_stream] if exc.pos_in_stream < len(text) else ""
+        span = Span.point(file, exc.line, exc.column)
+        if ch == '"':
+            end = text.find("\n", exc.pos_in_stream)
+            end = len(text) if end < 0 else end
+            span = Span(file, exc.line, exc.column, exc.line, exc.column + (end - exc.pos_in_stream))
+            diags.error(
+                "E0103",
+                "unterminated string: the closing '\"' is missing",
+                span,
+                'strings end on the line they start: "like this"',
+            )
+            return
+        if text.startswith("/*", exc.pos_in_stream):
+            diags.error("E0103", "unterminated comment: '*/' is missing", span, None)
+            return
+        if ch == "#":
+            diags.error(
+                "E0108",
+                "malformed colour: expected '#' and six hex digits",
+                span,
+                "write colours as #rrggbb, e.g. #3b2314; comments start with //",
+            )
+            return
+        shown = repr(ch)[1:-1] if ch else "end of input"
+        diags.error(
+            "E0101",
+            f"unexpected character '{shown}'",
+            span,
+            "comments start with //; names use letters, digits and '_'",
+        )
+        return
+    if isinstance(exc, UnexpectedEOF) or (
+        isinstance(exc, UnexpectedToken) and exc.token.type == "$END"
+    ):
+        stack = _open_brackets(text, len(text))
+        if stack:
+            bracket, offset = stack[-1]
+            line, col = _pos(text, offset)
+            diags.error(
+                "E0104",
+                f"unclosed '{bracket}': the file ends before its {closing[bracket]}",
+                Span.point(file, line, col),
+                f"add {closing[bracket]} to close the '{bracket}' opened here",
+            )
+            return
+        line, col = _pos(text, max(0, len(text.rstrip()) - 1))
+        diags.error(
+            "E0107",
+            "unexpected end of file: the last statement is incomplete",
+            Span.point(file, line, col),
+            "finish the statement, e.g. `name = value`",
+        )
+        return
+    assert isinstance(exc, UnexpectedToken)
+    tok = exc.token
+    expected = set(exc.expected)
+    span = _span(file, tok)
+    found = _describe(tok.type, str(tok))
+    if tok.type == "NUMBER" and not _NUMBER.fullmatch(str(tok)):
+        diags.error("E0108", f"malformed number {tok}", span, "write numbers like 2.5cm or 30deg")
+        return
+    if "EQUAL" in expected and ("LBRACE" in expected or "DOT" in expected):
+        if tok.type == "COLON":
+            hint = "settings use '=': write `name = value` (':' is for named arguments)"
+        else:
+            hint = "a setting reads `name = value`; a block reads `name { ... }`"
+        diags.error("E0105", f"expected '=' or '{{' after the setting name, found {found}", span, hint)
+        return
+    if "COMMA" in expected and tok.type in ("NAME", "NUMBER", "STRING", "COLOUR", "LPAR", "LSQB"):
+        diags.error(
+            "E0106",
+            f"missing ',' before {found}",
+            span,
+            "separate arguments and list items with commas",
+        )
+        return
+    if tok.type == "NAME" and str(tok) in KEYWORDS and "NAME" in expected:
+        diags.error(
+            "E0102",
+            f"the keyword '{tok}' cannot be used as a name",
+            span,
+            f"rename it, e.g. '{tok}_'",
+        )
+        return
+    if tok.type in ("RPAR", "RSQB", "RBRACE"):
+        stack = _open_brackets(text, tok.start_pos or 0)
+        want = {"RPAR": "(", "RSQB": "[", "RBRACE": "{"}[tok.type]
+        if not stack or stack[-1][0] != want:
+            hint = (
+                f"this {found} closes nothing here"
+                if not stack
+                else f"the '{stack[-1][0]}' still open needs {closing[stack[-1][0]]} first"
+            )
+            diags.error("E0104", f"unbalanced {found}", span, hint)
+            return
+    top_level = {"IMPORT", "LET", "STYLE"}
+    if expected and expected <= top_level | {"$END"}:
+        diags.error(
+            "E0102",
+            f"unexpected {found} at the top level",
+            span,
+            "a file holds `import`, `let` and `style NAME { ... }` declarations",
+        )
+        return
+    diags.error("E0102", f"unexpected {found}; expected {_expected(expected)}", span, None)

@@ -1,0 +1,289 @@
+"""Stage 2, resolve: load a file and everything it imports; bind names.
+
+Rules:
+- `import "x.hair"` is relative to the importing file's folder; `import "stdlib:NAME"` is a style
+  of the standard library. The alias defaults to the file's stem.
+- An import cycle is an error (E0203) naming the chain; at most MAX_IMPORTS modules load.
+- Within a module, `let`, `style` and import aliases share one namespace (duplicates: E0204).
+- `extends` must name a style: `NAME` in this module or `alias.NAME` of an import (E0205).
+- A call must name a built-in function or constructor (E0401, with did-you-mean).
+- A dotted name `alias.member` must name a `let` of that module (E0201).
+Bare names that are no binding stay symbols (enumeration choices); `check` validates them."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+from . import ast
+from .diagnostics import Diagnostics, SourceCache, Span, did_you_mean
+from .parse import parse
+
+MAX_IMPORTS = 256
+MAX_SOURCE_BYTES = 4 * 1024 * 1024
+
+
+@dataclass(eq=False)
+class ModuleInfo:
+    name: str  # as shown in diagnostics
+    folder: Path | None  # for relative imports and file arguments
+    module: ast.Module
+    imports: dict[str, ModuleInfo] = field(default_factory=dict)
+    lets: dict[str, ast.Let] = field(default_factory=dict)
+    styles: dict[str, ast.StyleDecl] = field(default_factory=dict)
+
+
+def stdlib_names() -> list[str]:
+    folder = resources.files("hairc.stdlib_styles")
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".hair"))
+
+
+def stdlib_text(name: str) -> str | None:
+    f = resources.files("hairc.stdlib_styles").joinpath(f"{name}.hair")
+    return f.read_text(encoding="utf-8") if f.is_file() else None
+
+
+def stdlib_folder() -> Path:
+    return Path(str(resources.files("hairc.stdlib_styles")))
+
+
+class Loader:
+    """Loads modules once each, detects cycles, and keeps every source text for diagnostics."""
+
+    def __init__(self, diags: Diagnostics, sources: SourceCache):
+        self.diags = diags
+        self.sources = sources
+        self._by_key: dict[str, ModuleInfo | None] = {}
+        self._loading: list[str] = []
+
+    # ------------------------------------------------------------ entry points
+    def load_text(self, text: str, name: str, folder: Path | None) -> ModuleInfo | None:
+        key = f"text:{name}"
+        return self._load(key, name, folder, text)
+
+    def load_target(self, target: str, span: Span | None, base: Path | None) -> ModuleInfo | None:
+        """A command-line FILE argument or an import target."""
+        if target.startswith("stdlib:"):
+            name = target[len("stdlib:") :]
+            text = stdlib_text(name) if name.replace("_", "").isalnum() else None
+            if text is None:
+                self.diags.error(
+                    "E0208",
+                    f"no style '{name}' in the standard library",
+                    span or Span.point(target, 1, 1),
+                    did_you_mean(name, stdlib_names())
+                    or "`hairc styles` lists the standard library",
+                )
+                return None
+            return self._load(f"stdlib:{name}", f"stdlib:{name}", stdlib_folder(), text)
+        path = (base / target) if base is not None and not os.path.isabs(target) else Path(target)
+        shown = _display_path(path)
+        key = f"file:{os.path.normcase(os.path.abspath(path))}"
+        if key in self._by_key or key in self._loading:
+            return self._load(key, shown, path.parent, None, span)
+        try:
+            size = path.stat().st_size
+            if size > MAX_SOURCE_BYTES:
+                self.diags.error(
+                    "E0209",
+                    f"'{shown}' is {size} bytes; scripts are limited to {MAX_SOURCE_BYTES} bytes",
+                    span or Span.point(shown, 1, 1),
+                    "split it into modules and import them",
+                )
+                return None
+            text = path.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            reason = "it is not UTF-8 text" if isinstance(exc, UnicodeDecodeError) else (
+                exc.strerror or str(exc)
+            )
+            self.diags.error(
+                "E0202",
+                f"cannot read '{shown}': {reason}",
+                span or Span.point(shown, 1, 1),
+                "paths in `import` are relative to the importing file"
+                if span
+                else "check the file name",
+            )
+            return None
+        return self._load(key, shown, path.parent, text, span)
+
+    # ------------------------------------------------------------ internals
+    def _load(
+        self,
+        key: str,
+        name: str,
+        folder: Path | None,
+        text: str | None,
+        span: Span | None = None,
+    ) -> ModuleInfo | None:
+        if key in self._loading:
+            chain = self._loading[self._loading.index(key) :] + [key]
+            shown = " -> ".join(_key_name(k) for k in chain)
+            self.diags.error(
+                "E0203",
+                f"import cycle: {shown}",
+                span or Span.point(name, 1, 1),
+                "move what both files need into a third file that neither imports",
+            )
+            return None
+        if key in self._by_key:
+            return self._by_key[key]
+        if len(self._by_key) >= MAX_IMPORTS:
+            self.diags.error(
+                "E0207",
+                f"more than {MAX_IMPORTS} modules imported (the import limit)",
+                span or Span.point(name, 1, 1),
+                "a style needs few modules; look for an import that pulls in too much",
+            )
+            return None
+        assert text is not None
+        self.sources.add(name, text)
+        module = parse(text, name, self.diags)
+        if module is None:
+            self._by_key[key] = None
+            return None
+        info = ModuleInfo(name, folder, module)
+        self._loading.append(key)
+        try:
+            self._bind(info)
+        finally:
+            self._loading.pop()
+        self._by_key[key] = info
+        _check_references(info, self.diags)
+        return info
+
+    def _bind(self, info: ModuleInfo) -> None:
+        seen: dict[str, Span] = {}
+
+        def declare(name: str, span: Span) -> bool:
+            if name in seen:
+                self.diags.error(
+                    "E0204",
+                    f"'{name}' is defined twice in this file",
+                    span,
+                    "rename one of them",
+                    notes=[(seen[name], "first defined here")],
+                )
+                return False
+            seen[name] = span
+            return True
+
+        for item in info.module.items:
+            if isinstance(item, ast.Import):
+                alias = item.alias or _default_alias(item.target)
+                target = self.load_target(item.target, item.span, info.folder)
+                if declare(alias, item.span) and target is not None:
+                    info.imports[alias] = target
+            elif isinstance(item, ast.Let):
+                if declare(item.name, item.name_span):
+                    info.lets[item.name] = item
+            elif isinstance(item, ast.StyleDecl) and declare(item.name, item.name_span):
+                info.styles[item.name] = item
+
+
+def _default_alias(target: str) -> str:
+    stem = target[len("stdlib:") :] if target.startswith("stdlib:") else Path(target).stem
+    return "".join(c if c.isalnum() or c == "_" else "_" for c in stem) or "module"
+
+
+def _display_path(path: Path) -> str:
+    try:
+        rel = os.path.relpath(path)
+    except ValueError:
+        return str(path)
+    return rel if not rel.startswith("..") else str(path)
+
+
+def _key_name(key: str) -> str:
+    kind, _, rest = key.partition(":")
+    if kind == "file":
+        return _display_path(Path(rest))
+    return rest if kind == "text" else key
+
+
+def find_style(info: ModuleInfo, ref: ast.Name) -> tuple[ModuleInfo, ast.StyleDecl] | None:
+    if len(ref.parts) == 1:
+        decl = info.styles.get(ref.parts[0])
+        return (info, decl) if decl else None
+    if len(ref.parts) == 2 and ref.parts[0] in info.imports:
+        mod = info.imports[ref.parts[0]]
+        decl = mod.styles.get(ref.parts[1])
+        return (mod, decl) if decl else None
+    return None
+
+
+def _check_references(info: ModuleInfo, diags: Diagnostics) -> None:
+    """Static name checks: extends targets, callees, alias members."""
+    from .builtins import CALLABLE_NAMES
+
+    def visit_expr(e: ast.Expr) -> None:
+        if isinstance(e, ast.Call):
+            name = e.callee.dotted
+            if name not in CALLABLE_NAMES:
+                diags.error(
+                    "E0401",
+                    f"unknown function '{name}'",
+                    e.callee.span,
+                    did_you_mean(name, CALLABLE_NAMES),
+                )
+            for a in e.args:
+                visit_expr(a.value)
+        elif isinstance(e, ast.Name) and len(e.parts) > 1:
+            head, member = e.parts[0], e.parts[1]
+            if head in info.imports:
+                mod = info.imports[head]
+                if len(e.parts) != 2 or member not in mod.lets:
+                    kind = "a style, not a value" if member in mod.styles else "not defined there"
+                    diags.error(
+                        "E0201",
+                        f"'{e.dotted}': '{member}' of module '{head}' is {kind}",
+                        e.span,
+                        did_you_mean(member, mod.lets) or f"{head} defines: "
+                        + (", ".join(sorted(mod.lets)) or "no lets"),
+                    )
+            else:
+                diags.error(
+                    "E0201",
+                    f"unknown module '{head}' in '{e.dotted}'",
+                    e.span,
+                    did_you_mean(head, info.imports) or "import the module first",
+                )
+        elif isinstance(e, (ast.Vector, ast.ListExpr)):
+            for x in e.items:
+                visit_expr(x)
+        elif isinstance(e, ast.BinOp):
+            visit_expr(e.left)
+            visit_expr(e.right)
+        elif isinstance(e, (ast.Unary,)):
+            visit_expr(e.operand)
+        elif isinstance(e, ast.Paren):
+            visit_expr(e.inner)
+
+    def visit_body(body: tuple[ast.Stmt, ...]) -> None:
+        for s in body:
+            if isinstance(s, (ast.Assign, ast.FieldDecl, ast.Let)):
+                visit_expr(s.value)
+            elif isinstance(s, ast.Repeat):
+                visit_expr(s.count)
+                visit_body(s.body)
+            elif isinstance(s, (ast.Block, ast.RegionDecl)):
+                visit_body(s.body)
+
+    for item in info.module.items:
+        if isinstance(item, ast.Let):
+            visit_expr(item.value)
+        elif isinstance(item, ast.StyleDecl):
+            if item.extends is not None and find_style(info, item.extends) is None:
+                candidates = list(info.styles) + [
+                    f"{a}.{s}" for a, m in info.imports.items() for s in m.styles
+                ]
+                diags.error(
+                    "E0205",
+                    f"'{item.name}' extends '{item.extends.dotted}', which is no style in scope",
+                    item.extends.span,
+                    did_you_mean(item.extends.dotted, candidates)
+                    or "import the file that defines it, then write `extends alias.NAME`",
+                )
+            visit_body(item.body)

@@ -1,0 +1,200 @@
+"""Values of the language after evaluation: numbers with dimensions (SI magnitudes), strings,
+colours, symbols, vectors, lists, transforms, constructor objects and setting records.
+
+A style evaluates to one `Record` (its settings tree); `check` validates it against the schemas
+and `lower` turns it into the IR. Every value keeps the span of the expression that made it."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from .diagnostics import Span
+
+
+@dataclass(frozen=True)
+class Dim:
+    """Exponents of length and angle; Dim() is a plain number."""
+
+    length: int = 0
+    angle: int = 0
+
+    def __mul__(self, other: Dim) -> Dim:
+        return Dim(self.length + other.length, self.angle + other.angle)
+
+    def __truediv__(self, other: Dim) -> Dim:
+        return Dim(self.length - other.length, self.angle - other.angle)
+
+    def half(self) -> Dim | None:
+        if self.length % 2 or self.angle % 2:
+            return None
+        return Dim(self.length // 2, self.angle // 2)
+
+    def describe(self) -> str:
+        return describe_dim(self)
+
+
+SCALAR = Dim()
+LENGTH = Dim(length=1)
+ANGLE = Dim(angle=1)
+
+# unit -> (SI factor, dimension)
+UNITS: dict[str, tuple[float, Dim]] = {
+    "m": (1.0, LENGTH),
+    "cm": (0.01, LENGTH),
+    "mm": (0.001, LENGTH),
+    "um": (1e-6, LENGTH),
+    "deg": (math.pi / 180.0, ANGLE),
+    "rad": (1.0, ANGLE),
+    "%": (0.01, SCALAR),
+}
+
+
+def describe_dim(d: Dim) -> str:
+    names = {
+        SCALAR: "a plain number",
+        LENGTH: "a length",
+        ANGLE: "an angle",
+        Dim(-1, 0): "an inverse length (1/length)",
+        Dim(-2, 0): "an inverse area (1/length^2)",
+        Dim(2, 0): "an area",
+    }
+    if d in names:
+        return names[d]
+    parts = []
+    if d.length:
+        parts.append(f"m^{d.length}")
+    if d.angle:
+        parts.append(f"rad^{d.angle}")
+    return "a quantity in " + " ".join(parts)
+
+
+def format_quantity(value: float, d: Dim) -> str:
+    if d == LENGTH:
+        return f"{value * 100:g}cm" if abs(value) < 1 else f"{value:g}m"
+    if d == ANGLE:
+        return f"{math.degrees(value):g}deg"
+    if d == SCALAR:
+        return f"{value:g}"
+    return f"{value:g} ({describe_dim(d)})"
+
+
+@dataclass(frozen=True)
+class Num:
+    value: float  # SI
+    dim: Dim
+    span: Span
+    integral: bool = False  # written as an integer literal without unit (or made of such)
+
+
+@dataclass(frozen=True)
+class Str:
+    value: str
+    span: Span
+
+
+@dataclass(frozen=True)
+class Colour:
+    rgb: tuple[float, float, float]
+    span: Span
+
+
+@dataclass(frozen=True)
+class Bool:
+    value: bool
+    span: Span
+
+
+@dataclass(frozen=True)
+class Sym:
+    """A bare name that is no binding: an enumeration choice such as `front` or `poisson`."""
+
+    name: str
+    span: Span
+
+
+@dataclass(frozen=True)
+class Vec:
+    items: tuple[Value, ...]
+    span: Span
+
+
+@dataclass(frozen=True)
+class ListV:
+    items: tuple[Value, ...]
+    span: Span
+
+
+@dataclass(frozen=True)
+class Transform:
+    matrix: tuple[float, ...]  # 16, row-major, local -> world
+    span: Span
+
+
+@dataclass
+class Obj:
+    """A constructor call such as `point_charge(strength: 2)`: its arguments, not yet checked.
+    Mutable while a style body is applied (a later `curl.x.R = ...` sets an argument)."""
+
+    kind: str
+    args: dict[str, Value]
+    positional: list[Value]
+    span: Span
+    arg_spans: dict[str, Span] = field(default_factory=dict)
+    preset: str = ""
+
+
+@dataclass
+class Record:
+    """A block of settings (`render { ... }`, a region, the style itself)."""
+
+    entries: dict[str, Value]
+    span: Span
+    entry_spans: dict[str, Span] = field(default_factory=dict)
+
+
+Value = Num | Str | Colour | Bool | Sym | Vec | ListV | Transform | Obj | Record
+
+
+def type_name(v: Value) -> str:
+    if isinstance(v, Num):
+        return describe_dim(v.dim)
+    return {
+        Str: "a string",
+        Colour: "a colour",
+        Bool: "a boolean",
+        Sym: f"the name '{getattr(v, 'name', '')}'",
+        Vec: "a vector",
+        ListV: "a list",
+        Transform: "a transform",
+        Obj: f"{getattr(v, 'kind', '')}(...)",
+        Record: "a block of settings",
+    }[type(v)]
+
+
+def with_span(v: Value, span: Span) -> Value:
+    if isinstance(v, Obj):
+        return Obj(v.kind, dict(v.args), list(v.positional), span, dict(v.arg_spans), v.preset)
+    if isinstance(v, Record):
+        return Record(dict(v.entries), span, dict(v.entry_spans))
+    return type(v)(**{**{k: getattr(v, k) for k in v.__dataclass_fields__}, "span": span})
+
+
+def deep_copy(v: Value) -> Value:
+    """Objects and records are mutable while a body applies: copy before sharing a binding."""
+    if isinstance(v, Obj):
+        return Obj(
+            v.kind,
+            {k: deep_copy(a) for k, a in v.args.items()},
+            [deep_copy(a) for a in v.positional],
+            v.span,
+            dict(v.arg_spans),
+            v.preset,
+        )
+    if isinstance(v, Record):
+        return Record({k: deep_copy(a) for k, a in v.entries.items()}, v.span, dict(v.entry_spans))
+    if isinstance(v, ListV):
+        return ListV(tuple(deep_copy(a) for a in v.items), v.span)
+    if isinstance(v, Vec):
+        return Vec(tuple(deep_copy(a) for a in v.items), v.span)
+    return v
