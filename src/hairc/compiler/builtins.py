@@ -194,20 +194,27 @@ def _normal(ctx: CallContext, args: Args) -> Value:
 
 # ---------------------------------------------------------------- transforms
 def mat_mul(a: tuple[float, ...], b: tuple[float, ...]) -> tuple[float, ...]:
-    return tuple(
-        sum(a[4 * r + k] * b[4 * k + c] for k in range(4)) for r in range(4) for c in range(4)
+    return _snap(
+        tuple(
+            sum(a[4 * r + k] * b[4 * k + c] for k in range(4)) for r in range(4) for c in range(4)
+        )
     )
+
+
+def _snap(m: tuple[float, ...]) -> tuple[float, ...]:
+    """Round away float dust (cos 90deg = 6e-17) so the IR prints the same on every machine."""
+    return tuple(0.0 if abs(v) < 1e-12 else v for v in m)
 
 
 def _rotation(axis: tuple[float, float, float], angle: float) -> tuple[float, ...]:
     x, y, z = axis
     c, s, t = math.cos(angle), math.sin(angle), 1 - math.cos(angle)
-    return (
+    return _snap((
         t * x * x + c, t * x * y - s * z, t * x * z + s * y, 0.0,
         t * x * y + s * z, t * y * y + c, t * y * z - s * x, 0.0,
         t * x * z - s * y, t * y * z + s * x, t * z * z + c, 0.0,
         0.0, 0.0, 0.0, 1.0,
-    )  # fmt: skip
+    ))  # fmt: skip
 
 
 def _unit(ctx: CallContext, v: tuple[float, float, float], span: Span, what: str):
@@ -314,9 +321,6 @@ def preset_waves(name: str, magnitude: float, period: float, phase: float):
     else:
         y = {"A": magnitude / 2, "P0": 2 * f, "phi0": 2 * phase - math.pi / 2, "bias": magnitude / 2}
     return x, y
-
-
-_WAVE_DIMS: dict[str, Dim] = {}
 
 
 def _wave_obj(params: dict[str, float], span: Span) -> Obj:

@@ -188,6 +188,9 @@ def _check_obj(obj: Obj, schema: Schema, ctx: Context) -> Checked:
             raise CheckFail(what)
     checked = _check_record(Obj(obj.kind, named, [], obj.span, spans), schema, ctx, what)
     checked.preset = obj.preset
+    for holds, blame, message in schema.rules:
+        if not holds(checked.values):
+            _fail(ctx, "E0503", f"{what}: {message}", checked.spans.get(blame, obj.span))
     return checked
 
 
@@ -265,8 +268,11 @@ def _convert(v: Value, t: Any, ctx: Context, name: str, span: Span) -> Any:
         if isinstance(v, Sym):
             symbols = [c for o in t.options if isinstance(o, Enum) for c in o.choices]
             symbols += [k for o in t.options if isinstance(o, ObjT) for k in o.kinds]
+            has_enum = any(isinstance(o, Enum) for o in t.options)
+            if did_you_mean(v.name, ctx.names_in_scope) or not has_enum:
+                _unknown_name(ctx, v, _describe_type(t))
             if symbols:
-                hint = did_you_mean(v.name, symbols) or did_you_mean(v.name, ctx.names_in_scope)
+                hint = did_you_mean(v.name, symbols)
                 _fail(
                     ctx,
                     "E0505",
@@ -333,7 +339,8 @@ def _convert(v: Value, t: Any, ctx: Context, name: str, span: Span) -> Any:
                 f"'{name}' expects {t.n} components, found {len(v.items)}",
                 v.span,
             )
-        return tuple(_convert(x, t.elem, ctx, name, x.span) for x in v.items)
+        elems = t.elem if isinstance(t.elem, tuple) else (t.elem,) * t.n
+        return tuple(_convert(x, e, ctx, name, x.span) for x, e in zip(v.items, elems))
     if isinstance(t, ListT):
         items = v.items if isinstance(v, ListV) else (v,)
         if not t.min_len <= len(items) <= t.max_len:

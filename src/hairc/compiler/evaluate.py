@@ -288,7 +288,7 @@ class Evaluator:
             for s in stmt.body:
                 if not isinstance(s, (ast.FieldDecl, ast.Let, ast.Repeat)):
                     self.diags.error(
-                        "E0509",
+                        "E0508",
                         "only `field`, `let` and `repeat` may appear inside `repeat`",
                         s.span,
                         "move settings out of the repeat",

@@ -169,18 +169,7 @@ class Lowerer:
         all_explicit = True
         failed = False
         for name, r in regions.items():
-            points = []
-            for (azimuth, polar), pspan in zip(r["contour"], _item_spans(r, "contour")):
-                if not 0.0 <= polar <= math.pi:
-                    self.diags.error(
-                        "E0503",
-                        f"region '{name}': polar angle {math.degrees(polar):g}deg is outside "
-                        "[0deg, 180deg]",
-                        pspan,
-                        "the polar angle is measured from the top of the scalp",
-                    )
-                    failed = True
-                points.append(ir.ContourPoint(azimuth, polar))
+            points = [ir.ContourPoint(azimuth, polar) for azimuth, polar in r["contour"]]
             length = None
             if r["length"] is not None:
                 try:
@@ -225,20 +214,11 @@ class Lowerer:
         if c.kind == "bsp":
             return ir.BspLength(self.bsp_node(c["root"]))
         values = {k: c[k] for k in ("top", "bottom", "front", "back", "left", "right")}
-        if max(values.values()) <= 0:
-            self.fail(
-                "E0503",
-                "every diamond length is <= 0, so no hair would grow",
-                c.span,
-                "give the top, back or sides a positive length",
-            )
         return ir.DiamondLength(**values)
 
     def step(self, c: Any, span: Span) -> ir.Step:
         if isinstance(c, float):
             return ir.FixedStep(c)
-        if c["min"] > c["max"]:
-            self.fail("E0503", "adaptive(): min must not exceed max", c.span)
         return ir.AdaptiveStep(c["tolerance"], c["min"], c["max"])
 
     def step_budget(self, parts: dict[str, Any], max_steps: int, span: Span) -> None:
@@ -275,14 +255,6 @@ class Lowerer:
         if k == "inverse_power":
             return ir.InversePowerFalloff(c["s0"], c["r0"], c["e"])
         if k == "smooth":
-            if not c["r0"] < c["r1"]:
-                self.fail(
-                    "E0503",
-                    f"smooth(): r0 ({c['r0'] * 100:g}cm) must be less than r1 "
-                    f"({c['r1'] * 100:g}cm)",
-                    c.spans.get("r0", c.span),
-                    "Eq. (2) blends from s0 at r0 to s1 at r1",
-                )
             return ir.SmoothFalloff(c["s0"], c["s1"], c["r0"], c["r1"])
         if k == "exponential":
             return ir.ExponentialFalloff(c["s0"], c["scale"])
@@ -478,7 +450,3 @@ class Lowerer:
             shadow_resolution=c["shadow_resolution"],
         )
 
-
-def _item_spans(c: Checked, key: str) -> list[Span]:
-    span = c.spans.get(key, c.span)
-    return [span] * len(c[key])

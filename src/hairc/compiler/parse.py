@@ -51,8 +51,19 @@ def _parser() -> Lark:
         parser="lalr",
         propagate_positions=True,
         maybe_placeholders=True,
+        lexer_callbacks={"LINE_COMMENT": _keep_comment, "BLOCK_COMMENT": _keep_comment},
         cache=True,
     )
+
+
+# lark calls lexer callbacks for ignored terminals too; the lexer is built once, so its
+# callback appends to the comment list of the parse in progress.
+_comment_sink: list[Token] = []
+
+
+def _keep_comment(tok: Token) -> Token:
+    _comment_sink.append(tok)
+    return tok
 
 
 def _span(file: str, obj: object) -> Span:
@@ -209,31 +220,16 @@ def _unescape(text: str) -> str:
 
 def parse(text: str, file: str, diags: Diagnostics) -> ast.Module | None:
     """Parse one file. On a syntax error, report it (E01xx) and return None."""
-    comments: list[ast.Comment] = []
-
-    def keep_comment(tok: Token) -> None:
-        comments.append(ast.Comment(str(tok), _span(file, tok)))
-
+    _comment_sink.clear()
     try:
-        tree = _parse_with_comments(_parser(), text, keep_comment)
+        tree = _parser().parse(text)
     except UnexpectedInput as exc:
         _report_syntax_error(exc, text, file, diags)
         return None
+    comments = [ast.Comment(str(t), _span(file, t)) for t in _comment_sink]
+    _comment_sink.clear()
     items = _ToAst(file).transform(tree)
     return ast.Module(file, items, tuple(comments))
-
-
-def _parse_with_comments(parser: Lark, text: str, keep):
-    # lark calls lexer callbacks for ignored terminals as well; we collect comments per parse.
-    lexer_conf = parser.lexer_conf
-    saved = dict(lexer_conf.callbacks)
-    lexer_conf.callbacks["LINE_COMMENT"] = keep
-    lexer_conf.callbacks["BLOCK_COMMENT"] = keep
-    try:
-        return parser.parse(text)
-    finally:
-        lexer_conf.callbacks.clear()
-        lexer_conf.callbacks.update(saved)
 
 
 def _describe(token_type: str, value: str = "") -> str:
@@ -388,11 +384,9 @@ def _report_syntax_error(exc: UnexpectedInput, text: str, file: str, diags: Diag
         stack = _open_brackets(text, tok.start_pos or 0)
         want = {"RPAR": "(", "RSQB": "[", "RBRACE": "{"}[tok.type]
         if not stack or stack[-1][0] != want:
-            hint = (
-                f"this {found} closes nothing here"
-                if not stack
-                else f"the '{stack[-1][0]}' still open needs {closing[stack[-1][0]]} first"
-            )
+            hint = f"this {found} has no matching '{want}'"
+            if stack and stack[-1][0] in "([":
+                hint = f"the '{stack[-1][0]}' still open needs {closing[stack[-1][0]]} first"
             diags.error("E0104", f"unbalanced {found}", span, hint)
             return
     top_level = {"IMPORT", "LET", "STYLE"}

@@ -5,6 +5,7 @@ did-you-mean hints read them too. Defaults are in SI units."""
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from .values import ANGLE, LENGTH, SCALAR, Dim
@@ -54,7 +55,7 @@ class Enum:
 @dataclass(frozen=True)
 class VecT:
     n: int
-    elem: object
+    elem: object  # one type for every component, or a tuple of n types
 
 
 @dataclass(frozen=True)
@@ -108,6 +109,8 @@ class Schema:
     positional: int = 0  # how many leading params may be given positionally
     exclusive: tuple[tuple[str, ...], ...] = ()  # at most one of each group
     one_required: tuple[tuple[str, ...], ...] = ()  # exactly one of each group
+    # cross-parameter rules: (predicate on the checked values, parameter to blame, message)
+    rules: tuple[tuple[Callable[[dict], bool], str, str], ...] = ()
     by_name: dict[str, Param] = field(default_factory=dict, compare=False)
 
     def __post_init__(self) -> None:
@@ -228,6 +231,13 @@ SCHEMAS: dict[str, Schema] = {
                 for n in ("top", "bottom", "front", "back", "left", "right")
             ),
             "lengths at six points, interpolated over the octahedron (§2); <= 0: no hair",
+            rules=(
+                (
+                    lambda v: max(v.values()) > 0,
+                    "top",
+                    "every diamond length is <= 0, so no hair would grow",
+                ),
+            ),
         ),
         # ---------------------------------------------------------- tracing
         Schema(
@@ -238,6 +248,7 @@ SCHEMAS: dict[str, Schema] = {
                 _p("max", POS_LEN, 4e-3),
             ),
             "curvature-adaptive steps: turn at most `tolerance` per step",
+            rules=((lambda v: v["min"] <= v["max"], "min", "min must not exceed max"),),
         ),
         Schema("straight", (), "the default sweep: straight along the root normal"),
         Schema(
@@ -269,6 +280,7 @@ SCHEMAS: dict[str, Schema] = {
                 _p("r1", POS_LEN),
             ),
             "Eq. (2): s0 inside r0, a cosine to s1 at r1",
+            rules=((lambda v: v["r0"] < v["r1"], "r0", "r0 must be less than r1"),),
         ),
         Schema(
             "exponential",
@@ -381,7 +393,7 @@ CAMERA_PRESETS = ("front", "back", "left", "right", "three_quarter")
 REGION = Schema(
     "region",
     (
-        _p("contour", ListT(VecT(2, ANG), 3, 256)),
+        _p("contour", ListT(VecT(2, (ANG, Q(ANGLE, lo=0.0, hi=math.pi))), 3, 256)),
         _p("share", Optional(FRACTION), None),
         _p("length", Optional(LENGTH_MODEL), None),
         _p("sampling", Enum(("uniform", "poisson")), "uniform"),

@@ -1,0 +1,89 @@
+"""Strand file formats: cyHair `.hair`, USC-HairSalon `.data`, TressFX `.tfx`.
+
+`read_strands(path, format=None)` reads any of them into (points float32 (V, 3),
+offsets int64 (N+1,)), choosing the reader by `format` ("cyhair" | "usc" | "tfx") or else by
+the file's extension. The readers live in the submodules; this module also holds the helpers
+they share (whole-file reads that raise InputError, atomic writes that raise OutputError).
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from hairc.runtime.errors import InputError, OutputError
+
+EXTENSIONS = {".hair": "cyhair", ".data": "usc", ".tfx": "tfx"}
+
+
+def read_strands(
+    path: str | os.PathLike[str], format: str | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """(points float32 (V, 3), offsets int64 (N+1,)) of a strand file, in file units."""
+    if format is None:
+        format = EXTENSIONS.get(Path(path).suffix.lower())
+        if format is None:
+            known = ", ".join(sorted(EXTENSIONS))
+            raise InputError(
+                f"unknown strand file extension {Path(path).suffix!r}",
+                hint=f"use one of {known}",
+                path=str(path),
+            )
+    if format == "cyhair":
+        from hairc.runtime.formats.cyhair import read_cyhair
+
+        points, offsets, *_ = read_cyhair(path)
+    elif format == "usc":
+        from hairc.runtime.formats.usc import read_usc
+
+        points, offsets = read_usc(path)
+    elif format == "tfx":
+        from hairc.runtime.formats.tfx import read_tfx
+
+        hair = read_tfx(path)
+        points, offsets = hair.points, hair.offsets
+    else:
+        raise InputError(f"unknown strand format {format!r}", hint="cyhair, usc or tfx")
+    return points, offsets
+
+
+# ---------------------------------------------------------------- helpers for the readers
+def read_bytes(path: str | os.PathLike[str], what: str) -> bytes:
+    """The whole file, or InputError naming it."""
+    try:
+        return Path(path).read_bytes()
+    except FileNotFoundError:
+        raise InputError(f"{what} file not found", path=str(path)) from None
+    except OSError as exc:
+        raise InputError(f"cannot read {what} file: {exc.strerror}", path=str(path)) from None
+
+
+def write_atomic(path: str | os.PathLike[str], chunks: list[bytes]) -> None:
+    """Write to a temporary file in the same folder, then os.replace it over `path`, so a
+    reader never sees a half-written file."""
+    target = Path(path)
+    tmp_name = None
+    try:
+        fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", dir=target.parent)
+        with os.fdopen(fd, "wb") as fh:
+            for chunk in chunks:
+                fh.write(chunk)
+        os.replace(tmp_name, target)
+        tmp_name = None
+    except OSError as exc:
+        raise OutputError(f"cannot write file: {exc.strerror}", path=str(path)) from None
+    finally:
+        if tmp_name is not None and os.path.exists(tmp_name):
+            os.unlink(tmp_name)
+
+
+def check_curves(points: np.ndarray, offsets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Validated little-endian float32 (V, 3) points and int64 (N+1,) offsets for a writer."""
+    pts = np.ascontiguousarray(points, dtype="<f4").reshape(-1, 3)
+    offs = np.asarray(offsets, dtype=np.int64).reshape(-1)
+    if offs.shape[0] < 1 or offs[0] != 0 or offs[-1] != len(pts) or np.any(np.diff(offs) < 0):
+        raise ValueError("offsets must rise from 0 to the number of points")
+    return pts, offs

@@ -1,0 +1,130 @@
+"""Hair clustering (§4.4): strands of one grid cell are pulled towards a representative.
+
+Cells are the polar grid cluster.rings x cluster.sectors over the flattened scalp map, with the
+convention of noise.cell_index. The representative of a cell is a seeded uniform pick among
+its strands (not the one nearest the centre: random picks keep the clumps off a visible grid).
+Vertex k of another strand moves towards vertex k of the representative (correspondence by
+index, i.e. by arc length for traced strands of equal step; beyond the representative's tip,
+towards its tip):
+- "fraction": by amount x the gap;
+- "distance": by min(amount, |gap|);
+with `grow`, the pull is scaled by the vertex's arc-length fraction of its own strand (0 at
+the root, 1 at the tip). Roots never move; amount == 0 returns the input.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from hairc.compiler import ir
+from hairc.runtime.noise import cell_index
+from hairc.runtime.strands import Strands
+
+MODES = ("fraction", "distance")
+
+
+def representatives(
+    root_map: np.ndarray,
+    rings: int,
+    sectors: int,
+    seed: int | np.random.SeedSequence | np.random.Generator,
+) -> np.ndarray:
+    """int64 (N,): for each strand, the index of its cell's representative (a seeded pick)."""
+    cells = cell_index(root_map, rings, sectors)
+    n = cells.shape[0]
+    if n == 0:
+        return np.zeros(0, dtype=np.int64)
+    keys = np.random.default_rng(seed).random(n)
+    order = np.lexsort((keys, cells))  # by cell, then by key: each cell's first is its pick
+    sorted_cells = cells[order]
+    first = np.ones(n, dtype=bool)
+    first[1:] = sorted_cells[1:] != sorted_cells[:-1]
+    group = np.cumsum(first) - 1
+    rep = np.empty(n, dtype=np.int64)
+    rep[order] = order[first][group]
+    return rep
+
+
+@njit(cache=True, parallel=True)
+def _cluster_kernel(
+    points: np.ndarray,
+    offsets: np.ndarray,
+    rep: np.ndarray,
+    by_distance: bool,
+    amount: float,
+    grow: bool,
+    out: np.ndarray,
+) -> None:
+    n = offsets.shape[0] - 1
+    for i in prange(n):
+        a = offsets[i]
+        b = offsets[i + 1]
+        r = rep[i]
+        ra = offsets[r]
+        rlast = offsets[r + 1] - 1
+        for c in range(3):
+            out[a, c] = points[a, c]  # the root never moves
+        if r == i:
+            for k in range(a + 1, b):
+                for c in range(3):
+                    out[k, c] = points[k, c]
+            continue
+        total = 0.0
+        if grow:
+            for k in range(a + 1, b):
+                ex = np.float64(points[k, 0]) - np.float64(points[k - 1, 0])
+                ey = np.float64(points[k, 1]) - np.float64(points[k - 1, 1])
+                ez = np.float64(points[k, 2]) - np.float64(points[k - 1, 2])
+                total += math.sqrt(ex * ex + ey * ey + ez * ez)
+        t = 0.0
+        for k in range(a + 1, b):
+            px = np.float64(points[k, 0])
+            py = np.float64(points[k, 1])
+            pz = np.float64(points[k, 2])
+            pull = amount
+            if grow:
+                ex = px - np.float64(points[k - 1, 0])
+                ey = py - np.float64(points[k - 1, 1])
+                ez = pz - np.float64(points[k - 1, 2])
+                t += math.sqrt(ex * ex + ey * ey + ez * ez)
+                pull = amount * (t / total if total > 0.0 else 0.0)
+            q = min(ra + (k - a), rlast)
+            gx = np.float64(points[q, 0]) - px
+            gy = np.float64(points[q, 1]) - py
+            gz = np.float64(points[q, 2]) - pz
+            if by_distance:
+                gap = math.sqrt(gx * gx + gy * gy + gz * gz)
+                f = min(pull, gap) / gap if gap > 0.0 else 0.0
+            else:
+                f = pull
+            out[k, 0] = px + f * gx
+            out[k, 1] = py + f * gy
+            out[k, 2] = pz + f * gz
+
+
+def cluster_strands(
+    strands: Strands,
+    cluster: ir.Cluster,
+    seed: int | np.random.SeedSequence | np.random.Generator,
+) -> Strands:
+    """§4.4: pull each cell's strands towards its representative (see the module doc)."""
+    if cluster.mode not in MODES:
+        raise ValueError(f"cluster mode must be one of {MODES}, got {cluster.mode!r}")
+    if cluster.amount == 0.0 or strands.count == 0:
+        return strands
+    rep = representatives(strands.root_map, cluster.rings, cluster.sectors, seed)
+    points = np.ascontiguousarray(strands.points, dtype=np.float32)
+    out = np.empty_like(points)
+    _cluster_kernel(
+        points,
+        np.ascontiguousarray(strands.offsets, dtype=np.int64),
+        rep,
+        cluster.mode == "distance",
+        float(cluster.amount),
+        bool(cluster.grow),
+        out,
+    )
+    return strands.with_points(out)

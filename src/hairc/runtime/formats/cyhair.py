@@ -1,0 +1,134 @@
+"""Cem Yuksel's cyHair `.hair` files (layout in shared/docs/FORMATS.md).
+
+A 128-byte little-endian header (signature, counts, flags, defaults, 88 bytes of text), then the
+arrays named by the flags: uint16 segments, float32 points (x, y, z), thickness, transparency,
+colours (r, g, b). Without a segments array every strand has the default segment count.
+"""
+
+from __future__ import annotations
+
+import os
+import struct
+
+import numpy as np
+
+from hairc.runtime.errors import InputError, OutputError
+from hairc.runtime.formats import check_curves, read_bytes, write_atomic
+
+HEADER = struct.Struct("<4sIIII f f 3f 88s")  # 128 bytes
+SIGNATURE = b"HAIR"
+HAS_SEGMENTS = 1
+HAS_POINTS = 2
+HAS_THICKNESS = 4
+HAS_TRANSPARENCY = 8
+HAS_COLOURS = 16
+MAX_POINTS_PER_STRAND = 65536  # uint16 segment counts
+
+CyHair = tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None, np.ndarray | None]
+
+
+def read_cyhair(path: str | os.PathLike[str]) -> CyHair:
+    """(points float32 (V, 3), offsets int64 (N+1,), thickness float32 (V,) | None,
+    transparency float32 (V,) | None, colour float32 (V, 3) | None); an absent array is None.
+    InputError for a bad signature or flags, counts that disagree, or a wrong file size."""
+    data = read_bytes(path, "cyHair")
+    where = str(path)
+    if len(data) < HEADER.size:
+        raise InputError("not a cyHair file: shorter than its 128-byte header", path=where)
+    sig, strands, points, flags, default_seg, *_rest = HEADER.unpack_from(data)
+    if sig != SIGNATURE:
+        raise InputError(f"not a cyHair file: signature {sig!r}, expected b'HAIR'", path=where)
+    if flags & ~31:
+        raise InputError(f"cyHair flags {flags:#x} set unknown bits (only 1..16)", path=where)
+    if not flags & HAS_POINTS:
+        raise InputError("cyHair file carries no points array (flag 2)", path=where)
+    sizes = [
+        (HAS_SEGMENTS, 2 * strands),
+        (HAS_POINTS, 12 * points),
+        (HAS_THICKNESS, 4 * points),
+        (HAS_TRANSPARENCY, 4 * points),
+        (HAS_COLOURS, 12 * points),
+    ]
+    expected = HEADER.size + sum(size for bit, size in sizes if flags & bit)
+    if len(data) != expected:
+        state = "truncated" if len(data) < expected else "followed by extra bytes"
+        raise InputError(
+            f"cyHair file is {state}: {len(data)} bytes, the header's {strands} strands and "
+            f"{points} points need {expected}",
+            path=where,
+        )
+    pos = HEADER.size
+    if flags & HAS_SEGMENTS:
+        segments = np.frombuffer(data, dtype="<u2", count=strands, offset=pos).astype(np.int64)
+        pos += 2 * strands
+    else:
+        segments = np.full(strands, default_seg, dtype=np.int64)
+    offsets = np.zeros(strands + 1, dtype=np.int64)
+    np.cumsum(segments + 1, out=offsets[1:])
+    if offsets[-1] != points:
+        raise InputError(
+            f"cyHair segment counts give {offsets[-1]} points, the header says {points}",
+            path=where,
+        )
+    arrays: dict[int, np.ndarray | None] = {}
+    for bit, width in ((HAS_POINTS, 3), (HAS_THICKNESS, 1), (HAS_TRANSPARENCY, 1), (HAS_COLOURS, 3)):
+        if flags & bit:
+            a = np.frombuffer(data, dtype="<f4", count=points * width, offset=pos)
+            pos += 4 * points * width
+            arrays[bit] = a.reshape(points, 3).astype(np.float32) if width == 3 else a.copy()
+        else:
+            arrays[bit] = None
+    pts = arrays[HAS_POINTS]
+    assert pts is not None
+    if not np.all(np.isfinite(pts)):
+        raise InputError("cyHair points hold NaN or infinity", path=where)
+    return pts, offsets, arrays[HAS_THICKNESS], arrays[HAS_TRANSPARENCY], arrays[HAS_COLOURS]
+
+
+def write_cyhair(
+    path: str | os.PathLike[str],
+    points: np.ndarray,
+    offsets: np.ndarray,
+    thickness: np.ndarray | None = None,
+    transparency: np.ndarray | None = None,
+    colour: np.ndarray | None = None,
+    info: bytes = b"hairc",
+) -> None:
+    """Write a cyHair file atomically. When every strand has the same number of points the
+    segments array is left out (the header's default count says it). OutputError when a strand
+    has no point or more than 65,536, or `info` exceeds 88 bytes."""
+    pts, offs = check_curves(points, offsets)
+    counts = np.diff(offs)
+    if np.any(counts < 1) or np.any(counts > MAX_POINTS_PER_STRAND):
+        raise OutputError(
+            f"a cyHair strand needs 1..{MAX_POINTS_PER_STRAND} points "
+            f"(found {int(counts.min(initial=1))}..{int(counts.max(initial=1))})",
+            path=str(path),
+        )
+    if len(info) > 88:
+        raise OutputError("cyHair info text is longer than 88 bytes", path=str(path))
+    v = len(pts)
+    uniform = len(counts) > 0 and bool(np.all(counts == counts[0]))
+    flags = HAS_POINTS
+    chunks: list[bytes] = []
+    default_seg = int(counts[0] - 1) if uniform else 0
+    if not uniform:
+        flags |= HAS_SEGMENTS
+        chunks.append((counts - 1).astype("<u2").tobytes())
+    chunks.append(pts.tobytes())
+    for bit, arr, width in (
+        (HAS_THICKNESS, thickness, 1),
+        (HAS_TRANSPARENCY, transparency, 1),
+        (HAS_COLOURS, colour, 3),
+    ):
+        if arr is None:
+            continue
+        a = np.ascontiguousarray(arr, dtype="<f4")
+        if a.size != v * width:
+            raise ValueError(f"per-point array of {a.size} values for {v} points x {width}")
+        flags |= bit
+        chunks.append(a.tobytes())
+    header = HEADER.pack(
+        SIGNATURE, len(counts), v, flags, default_seg, 1.0, 0.0, 1.0, 1.0, 1.0, info
+    )
+    write_atomic(path, [header, *chunks])

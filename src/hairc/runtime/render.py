@@ -1,0 +1,1163 @@
+"""§5 rendering: hair as one-pixel lines in a supersampled image, filtered down.
+
+The paper renders every strand segment as a one-pixel-wide line in a super-resolution image
+and filters it down "regarding the diameter of the strands"; each strand is shaded with
+Kajiya-Kay [10] and self-shadowed with a shadow buffer [12], or better, with deep shadows [14].
+This module does exactly that, on whole arrays with numba kernels:
+
+1. widths and colours per vertex (from `ir.Render` when the strands carry none);
+2. deep opacity maps per light (the hair's opacity accumulated in depth layers that start at
+   the first hair seen from the light, Yuksel & Keyser's refinement of [14]) and a depth map of
+   the head, so the head shadows the hair;
+3. per segment: projection, Kajiya-Kay shading, shadow lookup, a front-to-back depth key;
+4. the head mesh z-buffered in the supersampled image;
+5. segments binned to horizontal bands of the image (sorted front to back in each band, so
+   bands rasterise in parallel without write races) and drawn with a DDA; each covered pixel
+   gains the opacity w / pixel_size of the hair there, composited front to back;
+6. the head (Lambert + ambient, shadowed by the hair) and the background under the hair;
+7. a box (or tent) filter down to the output size.
+
+The result is linear RGBA float32 with premultiplied (associated) alpha. Every parallel loop
+writes disjoint memory or reduces over a fixed number of chunks, so the same input gives the
+same bytes whatever the number of threads.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import numpy as np
+from numba import njit, prange
+
+from hairc.compiler import ir
+from hairc.runtime.camera import NEAR, camera_basis, focal_pixels
+from hairc.runtime.errors import BudgetError
+from hairc.runtime.mesh import TriangleMesh
+from hairc.runtime.strands import Strands
+
+BAND_ROWS = 32  # rows of the supersampled image per raster band
+DEPTH_BUCKETS = 2048  # front-to-back ordering resolution within a band
+OPACITY_LAYERS = 16  # deep opacity map layers per texel
+SHADOW_CHUNKS = 2  # fixed reduction chunks (independent of the thread count: determinism)
+BIN_CHUNKS = 4
+SHADOW_DENSITY = 1.0  # transmittance = exp(-density * accumulated coverage) (Beer-Lambert)
+OPAQUE = 0.9995  # a pixel this opaque takes no more hair
+HAIR_DEPTH_BIAS = 0.001  # metres: hair this close behind the head surface still shows
+MAX_SUPERSAMPLED_PIXELS = 8192 * 8192
+MAX_SHADOW_RESOLUTION = 4096
+FILTERS = ("box", "tent")
+
+
+# ---------------------------------------------------------------- colour
+def srgb_to_linear(c: Any) -> np.ndarray:
+    """The sRGB transfer function inverted (IEC 61966-2-1): encoded 0..1 -> linear."""
+    c = np.asarray(c, dtype=np.float64)
+    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+
+
+def linear_to_srgb(c: Any) -> np.ndarray:
+    """Linear 0..1 -> sRGB-encoded 0..1 (values are clipped to 0..1 first)."""
+    c = np.clip(np.asarray(c, dtype=np.float64), 0.0, 1.0)
+    return np.where(c <= 0.0031308, 12.92 * c, 1.055 * c ** (1.0 / 2.4) - 0.055)
+
+
+# ---------------------------------------------------------------- Kajiya-Kay [10]
+def kajiya_kay(
+    tangent: np.ndarray, light: np.ndarray, view: np.ndarray, shininess: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Kajiya-Kay's diffuse and specular terms for unit vectors (..., 3).
+
+    `light` points from the hair towards the light, `view` from the hair towards the eye.
+    diffuse = sin(T, L); specular = max(0, sin(T, L) sin(T, V) - (T.L)(T.V))^shininess, i.e.
+    Kajiya-Kay's (T.L' T.V + sin sin)^p with L' = -L the direction the light travels: the
+    highlight lies on the cone of mirror directions about the tangent."""
+    t = np.asarray(tangent, dtype=np.float64)
+    tl = np.sum(t * np.asarray(light, dtype=np.float64), axis=-1)
+    tv = np.sum(t * np.asarray(view, dtype=np.float64), axis=-1)
+    sl = np.sqrt(np.maximum(0.0, 1.0 - tl * tl))
+    sv = np.sqrt(np.maximum(0.0, 1.0 - tv * tv))
+    spec = np.maximum(0.0, sl * sv - tl * tv) ** shininess
+    return sl, spec
+
+
+# ---------------------------------------------------------------- widths and colours
+@njit(parallel=True, cache=True)
+def _taper_widths(points, offsets, root_width, tip_width, out):
+    n = offsets.shape[0] - 1
+    for s in prange(n):
+        a = offsets[s]
+        b = offsets[s + 1]
+        total = 0.0
+        for i in range(a + 1, b):
+            dx = points[i, 0] - points[i - 1, 0]
+            dy = points[i, 1] - points[i - 1, 1]
+            dz = points[i, 2] - points[i - 1, 2]
+            total += math.sqrt(dx * dx + dy * dy + dz * dz)
+        run = 0.0
+        out[a] = root_width
+        for i in range(a + 1, b):
+            dx = points[i, 0] - points[i - 1, 0]
+            dy = points[i, 1] - points[i - 1, 1]
+            dz = points[i, 2] - points[i - 1, 2]
+            run += math.sqrt(dx * dx + dy * dy + dz * dz)
+            f = run / total if total > 0.0 else 0.0
+            out[i] = root_width + (tip_width - root_width) * f
+
+
+def strand_widths(strands: Strands, settings: ir.Render) -> np.ndarray:
+    """float32 (V,): the strands' own widths, or root_width tapering linearly by arc length
+    to tip_width."""
+    if strands.width is not None:
+        return np.ascontiguousarray(strands.width, dtype=np.float32)
+    out = np.empty(strands.points.shape[0], dtype=np.float32)
+    if out.shape[0]:
+        _taper_widths(
+            np.ascontiguousarray(strands.points, dtype=np.float32),
+            np.ascontiguousarray(strands.offsets, dtype=np.int64),
+            float(settings.root_width),
+            float(settings.tip_width),
+            out,
+        )
+    return out
+
+
+def strand_colours(strands: Strands, settings: ir.Render, rng: np.random.Generator) -> np.ndarray:
+    """float32 (N, 3) linear colour per strand: hair_colour (sRGB in the IR) with a seeded
+    per-strand relative brightness jitter of +-hair_colour_variation."""
+    base = srgb_to_linear(settings.hair_colour)
+    jitter = rng.uniform(-1.0, 1.0, size=strands.count) * settings.hair_colour_variation
+    return np.clip(base[None, :] * (1.0 + jitter[:, None]), 0.0, 1.0).astype(np.float32)
+
+
+# ---------------------------------------------------------------- deep opacity maps
+@njit(cache=True)
+def _light_coords(x, y, z, basis):
+    u = x * basis[0, 0] + y * basis[0, 1] + z * basis[0, 2]
+    v = x * basis[1, 0] + y * basis[1, 1] + z * basis[1, 2]
+    d = x * basis[2, 0] + y * basis[2, 1] + z * basis[2, 2]
+    return u, v, d
+
+
+@njit(parallel=True, cache=True)
+def _shadow_first_depth(points, offsets, basis, u0, v0, texel, out):
+    """Per chunk of strands: the nearest segment midpoint depth splatted into 2x2 texels."""
+    nch = out.shape[0]
+    res = out.shape[1]
+    n = offsets.shape[0] - 1
+    for c in prange(nch):
+        for s in range(c * n // nch, (c + 1) * n // nch):
+            for i in range(offsets[s], offsets[s + 1] - 1):
+                mx = 0.5 * (points[i, 0] + points[i + 1, 0])
+                my = 0.5 * (points[i, 1] + points[i + 1, 1])
+                mz = 0.5 * (points[i, 2] + points[i + 1, 2])
+                u, v, d = _light_coords(mx, my, mz, basis)
+                fx = (u - u0) / texel - 0.5
+                fy = (v - v0) / texel - 0.5
+                ix = int(math.floor(fx))
+                iy = int(math.floor(fy))
+                for j in range(2):
+                    ty = iy + j
+                    if ty < 0 or ty >= res:
+                        continue
+                    for k in range(2):
+                        tx = ix + k
+                        if tx < 0 or tx >= res:
+                            continue
+                        if d < out[c, ty, tx]:
+                            out[c, ty, tx] = d
+
+
+@njit(parallel=True, cache=True)
+def _shadow_deposit(points, offsets, widths, basis, u0, v0, texel, delta, first, out):
+    """Per chunk of strands: each segment's coverage (width x length across the light / texel
+    area) added bilinearly into the depth layer of its midpoint."""
+    nch = out.shape[0]
+    res = out.shape[1]
+    layers = out.shape[3]
+    n = offsets.shape[0] - 1
+    inv_area = 1.0 / (texel * texel)
+    for c in prange(nch):
+        for s in range(c * n // nch, (c + 1) * n // nch):
+            for i in range(offsets[s], offsets[s + 1] - 1):
+                mx = 0.5 * (points[i, 0] + points[i + 1, 0])
+                my = 0.5 * (points[i, 1] + points[i + 1, 1])
+                mz = 0.5 * (points[i, 2] + points[i + 1, 2])
+                u, v, d = _light_coords(mx, my, mz, basis)
+                su, sv, sd = _light_coords(
+                    points[i + 1, 0] - points[i, 0],
+                    points[i + 1, 1] - points[i, 1],
+                    points[i + 1, 2] - points[i, 2],
+                    basis,
+                )
+                area = 0.5 * (widths[i] + widths[i + 1]) * math.sqrt(su * su + sv * sv)
+                area *= inv_area
+                fx = (u - u0) / texel - 0.5
+                fy = (v - v0) / texel - 0.5
+                ix = int(math.floor(fx))
+                iy = int(math.floor(fy))
+                ax = fx - ix
+                ay = fy - iy
+                for j in range(2):
+                    ty = iy + j
+                    if ty < 0 or ty >= res:
+                        continue
+                    wy = ay if j == 1 else 1.0 - ay
+                    for k in range(2):
+                        tx = ix + k
+                        if tx < 0 or tx >= res:
+                            continue
+                        wx = ax if k == 1 else 1.0 - ax
+                        rel = d - first[ty, tx]
+                        layer = int(math.sqrt(max(rel, 0.0) / delta))
+                        if layer >= layers:
+                            layer = layers - 1
+                        out[c, ty, tx, layer] += wx * wy * area
+
+
+@njit(cache=True)
+def _edge(ax, ay, bx, by, px, py):
+    return (bx - ax) * (py - ay) - (by - ay) * (px - ax)
+
+
+@njit(cache=True)
+def _head_shadow_depth(verts, faces, basis, u0, v0, texel, out):
+    """The head's nearest depth from the light per texel (orthographic z-buffer)."""
+    res = out.shape[0]
+    nv = verts.shape[0]
+    tu = np.empty(nv)
+    tv = np.empty(nv)
+    td = np.empty(nv)
+    for i in range(nv):
+        u, v, d = _light_coords(verts[i, 0], verts[i, 1], verts[i, 2], basis)
+        tu[i] = (u - u0) / texel
+        tv[i] = (v - v0) / texel
+        td[i] = d
+    for f in range(faces.shape[0]):
+        a = faces[f, 0]
+        b = faces[f, 1]
+        c = faces[f, 2]
+        area = _edge(tu[a], tv[a], tu[b], tv[b], tu[c], tv[c])
+        if abs(area) < 1e-12:
+            continue
+        x_lo = max(0, int(math.ceil(min(tu[a], tu[b], tu[c]) - 0.5)))
+        x_hi = min(res - 1, int(math.floor(max(tu[a], tu[b], tu[c]) - 0.5)))
+        y_lo = max(0, int(math.ceil(min(tv[a], tv[b], tv[c]) - 0.5)))
+        y_hi = min(res - 1, int(math.floor(max(tv[a], tv[b], tv[c]) - 0.5)))
+        for y in range(y_lo, y_hi + 1):
+            py = y + 0.5
+            for x in range(x_lo, x_hi + 1):
+                px = x + 0.5
+                w0 = _edge(tu[b], tv[b], tu[c], tv[c], px, py) / area
+                w1 = _edge(tu[c], tv[c], tu[a], tv[a], px, py) / area
+                w2 = 1.0 - w0 - w1
+                if w0 < 0.0 or w1 < 0.0 or w2 < 0.0:
+                    continue
+                d = w0 * td[a] + w1 * td[b] + w2 * td[c]
+                if d < out[y, x]:
+                    out[y, x] = d
+
+
+@njit(cache=True)
+def _transmittance(x, y, z, light, sh_basis, sh_frame, sh_first, sh_cum, sh_head):
+    """The fraction of `light` reaching (x, y, z): the head's shadow (percentage-closer,
+    bilinear) times exp(-density x the hair coverage above the point), read from the deep
+    opacity map with bilinear weights and linear interpolation inside a layer."""
+  
+    basis = sh_basis[light]
+    u0 = sh_frame[light, 0]
+    v0 = sh_frame[light, 1]
+    texel = sh_frame[light, 2]
+    delta = sh_frame[light, 3]
+    res = sh_first.shape[1]
+    layers = sh_cum.shape[3] - 1
+    u, v, d = _light_coords(x, y, z, basis)
+    fx = (u - u0) / texel - 0.5
+    fy = (v - v0) / texel - 0.5
+    ix = int(math.floor(fx))
+    iy = int(math.floor(fy))
+    ax = fx - ix
+    ay = fy - iy
+    lit = 0.0
+    opacity = 0.0
+    for j in range(2):
+        ty = iy + j
+        wy = ay if j == 1 else 1.0 - ay
+        for k in range(2):
+            tx = ix + k
+            wx = ax if k == 1 else 1.0 - ax
+            w = wx * wy
+            if ty < 0 or ty >= res or tx < 0 or tx >= res:
+                lit += w
+                continue
+            if d <= sh_head[light, ty, tx] + texel:
+                lit += w
+            rel = d - sh_first[light, ty, tx]
+            if rel > 0.0:
+                kf = math.sqrt(rel / delta)
+                if kf >= layers:
+                    o = sh_cum[light, ty, tx, layers]
+                else:
+                    layer = int(kf)
+                    lo = delta * layer * layer
+                    hi = delta * (layer + 1) * (layer + 1)
+                    frac = (rel - lo) / (hi - lo)
+                    c0 = sh_cum[light, ty, tx, layer]
+                    o = c0 + frac * (sh_cum[light, ty, tx, layer + 1] - c0)
+                opacity += w * o
+    return lit * math.exp(-SHADOW_DENSITY * opacity)
+
+
+class ShadowMaps:
+    """Per light: an orthonormal light frame, a head depth map and a deep opacity map."""
+
+    def __init__(self, basis, frame, first, cum, head):
+        self.basis = basis  # float64 (L, 3, 3): rows u, v, w (w: the direction light travels)
+        self.frame = frame  # float64 (L, 4): u0, v0, texel size, layer depth unit
+        self.first = first  # float32 (L, R, R): depth of the first hair per texel (inf: none)
+        self.cum = cum  # float32 (L, R, R, K + 1): coverage accumulated before each layer
+        self.head = head  # float32 (L, R, R): the head's depth per texel (inf: none)
+
+    @staticmethod
+    def empty() -> ShadowMaps:
+        return ShadowMaps(
+            np.zeros((1, 3, 3)),
+            np.ones((1, 4)),
+            np.full((1, 1, 1), np.inf, dtype=np.float32),
+            np.zeros((1, 1, 1, 2), dtype=np.float32),
+            np.full((1, 1, 1), np.inf, dtype=np.float32),
+        )
+
+    def transmittance(self, points: np.ndarray, light: int = 0) -> np.ndarray:
+        """float64 (N,): the light reaching each point (for tests and visualisations)."""
+        pts = np.asarray(points, dtype=np.float64)
+        return _transmittance_many(pts, light, self.basis, self.frame, self.first, self.cum, self.head)
+
+
+@njit(cache=True)
+def _transmittance_many(pts, light, sh_basis, sh_frame, sh_first, sh_cum, sh_head):
+    out = np.empty(pts.shape[0])
+    for i in range(pts.shape[0]):
+        out[i] = _transmittance(
+            pts[i, 0], pts[i, 1], pts[i, 2], light, sh_basis, sh_frame, sh_first, sh_cum, sh_head
+        )
+    return out
+
+
+def _light_basis(direction: np.ndarray) -> np.ndarray:
+    w = -direction / np.linalg.norm(direction)
+    helper = np.array([0.0, 1.0, 0.0]) if abs(w[1]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    u = np.cross(helper, w)
+    u /= np.linalg.norm(u)
+    v = np.cross(w, u)
+    return np.stack([u, v, w])
+
+
+def build_shadow_maps(
+    points: np.ndarray,
+    offsets: np.ndarray,
+    widths: np.ndarray,
+    head: TriangleMesh | None,
+    light_dirs: np.ndarray,
+    resolution: int,
+) -> ShadowMaps:
+    """Deep opacity maps and head depth maps for each light direction (towards the light)."""
+    if light_dirs.shape[0] == 0:
+        return ShadowMaps.empty()
+    res = int(resolution)
+    corners = []
+    if points.shape[0]:
+        corners += [points.min(axis=0), points.max(axis=0)]
+    if head is not None and head.vertices.shape[0]:
+        corners += [head.vertices.min(axis=0), head.vertices.max(axis=0)]
+    if not corners:
+        return ShadowMaps.empty()
+    lo = np.min(np.array(corners, dtype=np.float64), axis=0)
+    hi = np.max(np.array(corners, dtype=np.float64), axis=0)
+    box = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+    n_lights = light_dirs.shape[0]
+    basis = np.zeros((n_lights, 3, 3))
+    frame = np.zeros((n_lights, 4))
+    first = np.full((n_lights, res, res), np.inf, dtype=np.float32)
+    cum = np.zeros((n_lights, res, res, OPACITY_LAYERS + 1), dtype=np.float32)
+    head_depth = np.full((n_lights, res, res), np.inf, dtype=np.float32)
+    pts = np.ascontiguousarray(points, dtype=np.float32)
+    offs = np.ascontiguousarray(offsets, dtype=np.int64)
+    for light in range(n_lights):
+        b = _light_basis(np.asarray(light_dirs[light], dtype=np.float64))
+        proj = box @ b.T
+        pmin = proj.min(axis=0)
+        pmax = proj.max(axis=0)
+        extent = max(pmax[0] - pmin[0], pmax[1] - pmin[1], 1e-6) * 1.04
+        texel = extent / res
+        u0 = 0.5 * (pmin[0] + pmax[0]) - 0.5 * extent
+        v0 = 0.5 * (pmin[1] + pmax[1]) - 0.5 * extent
+        delta = max(extent, pmax[2] - pmin[2]) / 2000.0  # layer k starts delta * k^2 deep
+        basis[light] = b
+        frame[light] = (u0, v0, texel, delta)
+        if head is not None and head.faces.shape[0]:
+            _head_shadow_depth(
+                np.ascontiguousarray(head.vertices, dtype=np.float64),
+                np.ascontiguousarray(head.faces, dtype=np.int64),
+                b,
+                u0,
+                v0,
+                texel,
+                head_depth[light],
+            )
+        if pts.shape[0]:
+            chunk_first = np.full((SHADOW_CHUNKS, res, res), np.inf, dtype=np.float32)
+            _shadow_first_depth(pts, offs, b, u0, v0, texel, chunk_first)
+            first[light] = chunk_first.min(axis=0)
+            chunk_layers = np.zeros((SHADOW_CHUNKS, res, res, OPACITY_LAYERS), dtype=np.float32)
+            _shadow_deposit(pts, offs, widths, b, u0, v0, texel, delta, first[light], chunk_layers)
+            layers = chunk_layers[0]
+            for c in range(1, SHADOW_CHUNKS):
+                layers += chunk_layers[c]
+            np.cumsum(layers, axis=2, out=cum[light, :, :, 1:])
+    return ShadowMaps(basis, frame, first, cum, head_depth)
+
+
+# ---------------------------------------------------------------- per segment shading
+@njit(parallel=True, cache=True)
+def _prepare_segments(
+    points,
+    offsets,
+    widths,
+    colours,
+    colour_per_vertex,
+    view,
+    image,
+    lights,
+    shading,
+    use_shadows,
+    sh_basis,
+    sh_frame,
+    sh_first,
+    sh_cum,
+    sh_head,
+    proj,
+    seg_rgb,
+    seg_key,
+):
+    """Project every vertex to (x, y, depth, width in pixels); shade every segment (Kajiya-Kay
+    per light, shadowed) and give it a depth bucket, or -1 when it is not drawn."""
+    ex, ey, ez = view[0, 0], view[0, 1], view[0, 2]
+    focal = image[0]
+    cx = image[1]
+    cy = image[2]
+    width = image[3]
+    height = image[4]
+    zmin = image[5]
+    zscale = image[6]
+    nbuckets = int(image[7])
+    ambient = shading[0]
+    specular = shading[1]
+    shininess = shading[2]
+    n_lights = lights.shape[0]
+    n = offsets.shape[0] - 1
+    for s in prange(n):
+        a = offsets[s]
+        b = offsets[s + 1]
+        for i in range(a, b):
+            dx = points[i, 0] - ex
+            dy = points[i, 1] - ey
+            dz = points[i, 2] - ez
+            z = dx * view[3, 0] + dy * view[3, 1] + dz * view[3, 2]
+            if z > NEAR:
+                proj[i, 0] = cx + focal * (dx * view[1, 0] + dy * view[1, 1] + dz * view[1, 2]) / z
+                proj[i, 1] = cy - focal * (dx * view[2, 0] + dy * view[2, 1] + dz * view[2, 2]) / z
+                proj[i, 3] = widths[i] * focal / z
+            else:
+                proj[i, 0] = 0.0
+                proj[i, 1] = 0.0
+                proj[i, 3] = 0.0
+            proj[i, 2] = z
+        seg_key[b - 1] = -1
+        for i in range(a, b - 1):
+            seg_key[i] = -1
+            z0 = proj[i, 2]
+            z1 = proj[i + 1, 2]
+            if z0 <= NEAR or z1 <= NEAR:
+                continue
+            x0 = proj[i, 0]
+            x1 = proj[i + 1, 0]
+            y0 = proj[i, 1]
+            y1 = proj[i + 1, 1]
+            if max(x0, x1) < 0.0 or min(x0, x1) >= width:
+                continue
+            if max(y0, y1) < 0.0 or min(y0, y1) >= height:
+                continue
+            tx = points[i + 1, 0] - points[i, 0]
+            ty = points[i + 1, 1] - points[i, 1]
+            tz = points[i + 1, 2] - points[i, 2]
+            length = math.sqrt(tx * tx + ty * ty + tz * tz)
+            if length <= 0.0:
+                continue
+            tx /= length
+            ty /= length
+            tz /= length
+            mx = 0.5 * (points[i, 0] + points[i + 1, 0])
+            my = 0.5 * (points[i, 1] + points[i + 1, 1])
+            mz = 0.5 * (points[i, 2] + points[i + 1, 2])
+            vx = ex - mx
+            vy = ey - my
+            vz = ez - mz
+            vn = math.sqrt(vx * vx + vy * vy + vz * vz)
+            tv = (tx * vx + ty * vy + tz * vz) / vn
+            sv = math.sqrt(max(0.0, 1.0 - tv * tv))
+            if colour_per_vertex:
+                br = 0.5 * (colours[i, 0] + colours[i + 1, 0])
+                bg = 0.5 * (colours[i, 1] + colours[i + 1, 1])
+                bb = 0.5 * (colours[i, 2] + colours[i + 1, 2])
+            else:
+                br = colours[s, 0]
+                bg = colours[s, 1]
+                bb = colours[s, 2]
+            r = br * ambient
+            g = bg * ambient
+            bl = bb * ambient
+            for li in range(n_lights):
+                tl = tx * lights[li, 0] + ty * lights[li, 1] + tz * lights[li, 2]
+                sl = math.sqrt(max(0.0, 1.0 - tl * tl))
+                spec = max(0.0, sl * sv - tl * tv) ** shininess  # Kajiya-Kay [10]
+                t = 1.0
+                if use_shadows:
+                    t = _transmittance(mx, my, mz, li, sh_basis, sh_frame, sh_first, sh_cum, sh_head)
+                r += t * lights[li, 3] * (br * sl + specular * spec)
+                g += t * lights[li, 4] * (bg * sl + specular * spec)
+                bl += t * lights[li, 5] * (bb * sl + specular * spec)
+            seg_rgb[i, 0] = r
+            seg_rgb[i, 1] = g
+            seg_rgb[i, 2] = bl
+            bucket = int((0.5 * (z0 + z1) - zmin) * zscale)
+            seg_key[i] = min(max(bucket, 0), nbuckets - 1)
+
+
+# ---------------------------------------------------------------- binning to bands
+@njit(cache=True)
+def _band_range(y0, y1, height, band_rows):
+    r_lo = int(math.floor(min(y0, y1)))
+    r_hi = int(math.floor(max(y0, y1)))
+    r_lo = max(r_lo, 0)
+    r_hi = min(r_hi, height - 1)
+    return r_lo // band_rows, r_hi // band_rows
+
+
+@njit(parallel=True, cache=True)
+def _bin_count(proj, seg_key, height, band_rows, nbuckets, counts):
+    nch = counts.shape[0]
+    nseg = seg_key.shape[0]
+    for c in prange(nch):
+        for i in range(c * nseg // nch, (c + 1) * nseg // nch):
+            key = seg_key[i]
+            if key < 0:
+                continue
+            b0, b1 = _band_range(proj[i, 1], proj[i + 1, 1], height, band_rows)
+            for band in range(b0, b1 + 1):
+                counts[c, band * nbuckets + key] += 1
+
+
+@njit(parallel=True, cache=True)
+def _bin_fill(proj, seg_key, height, band_rows, nbuckets, cursor, entries):
+    nch = cursor.shape[0]
+    nseg = seg_key.shape[0]
+    for c in prange(nch):
+        for i in range(c * nseg // nch, (c + 1) * nseg // nch):
+            key = seg_key[i]
+            if key < 0:
+                continue
+            b0, b1 = _band_range(proj[i, 1], proj[i + 1, 1], height, band_rows)
+            for band in range(b0, b1 + 1):
+                slot = band * nbuckets + key
+                entries[cursor[c, slot]] = i
+                cursor[c, slot] += 1
+
+
+def bin_segments(
+    proj: np.ndarray, seg_key: np.ndarray, height: int, band_rows: int = BAND_ROWS
+) -> tuple[np.ndarray, np.ndarray]:
+    """A stable counting sort of the drawn segments by (band, depth bucket), a segment listed
+    in every band its rows touch: (entries int32, band_start int64 (bands + 1,))."""
+    nbands = (height + band_rows - 1) // band_rows
+    counts = np.zeros((BIN_CHUNKS, nbands * DEPTH_BUCKETS), dtype=np.int64)
+    _bin_count(proj, seg_key, height, band_rows, DEPTH_BUCKETS, counts)
+    per_slot = counts.sum(axis=0)
+    start = np.zeros(per_slot.shape[0] + 1, dtype=np.int64)
+    np.cumsum(per_slot, out=start[1:])
+    cursor = start[None, :-1] + np.cumsum(counts, axis=0) - counts  # chunks in order
+    entries = np.empty(int(start[-1]), dtype=np.int32)
+    _bin_fill(proj, seg_key, height, band_rows, DEPTH_BUCKETS, np.ascontiguousarray(cursor), entries)
+    band_start = start[:: DEPTH_BUCKETS].copy()
+    return entries, band_start
+
+
+def _band_order(nbands: int) -> np.ndarray:
+    """Even bands then odd ones: prange's contiguous split gives each thread every other band,
+    which balances hair that crowds the middle of the picture."""
+    return np.concatenate([np.arange(0, nbands, 2), np.arange(1, nbands, 2)]).astype(np.int64)
+
+
+# ---------------------------------------------------------------- hair rasteriser
+@njit(cache=True)
+def _fragment(acc, head_depth, r, c, z, alpha, cr, cg, cb):
+    if z > head_depth[r, c] + HAIR_DEPTH_BIAS:
+        return
+    a_old = acc[r, c, 3]
+    if a_old >= OPAQUE:
+        return
+    w = (1.0 - a_old) * alpha
+    acc[r, c, 0] += w * cr
+    acc[r, c, 1] += w * cg
+    acc[r, c, 2] += w * cb
+    acc[r, c, 3] = a_old + w
+
+
+@njit(cache=True)
+def _draw_segment(acc, head_depth, r0, r1, x0, y0, z0, w0, x1, y1, z1, w1, cr, cg, cb):
+    """DDA over the pixel centres the segment crosses along its major axis, half-open
+    (t in [0, 1)) so consecutive segments of a strand never cover a pixel twice; only rows
+    r0 <= row < r1 (one band) are written."""
+    width = acc.shape[1]
+    dx = x1 - x0
+    dy = y1 - y0
+    if abs(dx) >= abs(dy):
+        if dx == 0.0:
+            return
+        step = math.sqrt(1.0 + (dy / dx) * (dy / dx))  # hair length per column
+        if dx > 0.0:
+            c_lo = int(math.ceil(x0 - 0.5))
+            c_hi = int(math.ceil(x1 - 0.5)) - 1
+        else:
+            c_lo = int(math.floor(x1 - 0.5)) + 1
+            c_hi = int(math.floor(x0 - 0.5))
+        c_lo = max(c_lo, 0)
+        c_hi = min(c_hi, width - 1)
+        inv = 1.0 / dx
+        for c in range(c_lo, c_hi + 1):
+            t = (c + 0.5 - x0) * inv
+            r = int(math.floor(y0 + t * dy))
+            if r < r0 or r >= r1:
+                continue
+            alpha = min(1.0, (w0 + t * (w1 - w0)) * step)
+            _fragment(acc, head_depth, r, c, z0 + t * (z1 - z0), alpha, cr, cg, cb)
+    else:
+        step = math.sqrt(1.0 + (dx / dy) * (dx / dy))
+        if dy > 0.0:
+            r_lo = int(math.ceil(y0 - 0.5))
+            r_hi = int(math.ceil(y1 - 0.5)) - 1
+        else:
+            r_lo = int(math.floor(y1 - 0.5)) + 1
+            r_hi = int(math.floor(y0 - 0.5))
+        r_lo = max(r_lo, r0)
+        r_hi = min(r_hi, r1 - 1)
+        inv = 1.0 / dy
+        for r in range(r_lo, r_hi + 1):
+            t = (r + 0.5 - y0) * inv
+            c = int(math.floor(x0 + t * dx))
+            if c < 0 or c >= width:
+                continue
+            alpha = min(1.0, (w0 + t * (w1 - w0)) * step)
+            _fragment(acc, head_depth, r, c, z0 + t * (z1 - z0), alpha, cr, cg, cb)
+
+
+@njit(parallel=True, cache=True)
+def _raster_hair(proj, seg_rgb, entries, band_start, order, band_rows, head_depth, acc):
+    height = acc.shape[0]
+    for k in prange(order.shape[0]):
+        band = order[k]
+        r0 = band * band_rows
+        r1 = min(height, r0 + band_rows)
+        for e in range(band_start[band], band_start[band + 1]):
+            i = entries[e]
+            _draw_segment(
+                acc,
+                head_depth,
+                r0,
+                r1,
+                proj[i, 0],
+                proj[i, 1],
+                proj[i, 2],
+                proj[i, 3],
+                proj[i + 1, 0],
+                proj[i + 1, 1],
+                proj[i + 1, 2],
+                proj[i + 1, 3],
+                seg_rgb[i, 0],
+                seg_rgb[i, 1],
+                seg_rgb[i, 2],
+            )
+
+
+# ---------------------------------------------------------------- head rasteriser
+@njit(parallel=True, cache=True)
+def _raster_head(sx, sy, sz, faces, order, band_rows, depth, tri, bary):
+    """Perspective-correct z-buffered triangles, parallel over bands of rows."""
+    height = depth.shape[0]
+    width = depth.shape[1]
+    for k in prange(order.shape[0]):
+        band = order[k]
+        r0 = band * band_rows
+        r1 = min(height, r0 + band_rows)
+        for f in range(faces.shape[0]):
+            a = faces[f, 0]
+            b = faces[f, 1]
+            c = faces[f, 2]
+            if sz[a] <= NEAR or sz[b] <= NEAR or sz[c] <= NEAR:
+                continue
+            y_lo = max(r0, int(math.ceil(min(sy[a], sy[b], sy[c]) - 0.5)))
+            y_hi = min(r1 - 1, int(math.floor(max(sy[a], sy[b], sy[c]) - 0.5)))
+            if y_lo > y_hi:
+                continue
+            x_lo = max(0, int(math.ceil(min(sx[a], sx[b], sx[c]) - 0.5)))
+            x_hi = min(width - 1, int(math.floor(max(sx[a], sx[b], sx[c]) - 0.5)))
+            if x_lo > x_hi:
+                continue
+            area = _edge(sx[a], sy[a], sx[b], sy[b], sx[c], sy[c])
+            if abs(area) < 1e-12:
+                continue
+            for y in range(y_lo, y_hi + 1):
+                py = y + 0.5
+                for x in range(x_lo, x_hi + 1):
+                    px = x + 0.5
+                    l0 = _edge(sx[b], sy[b], sx[c], sy[c], px, py) / area
+                    l1 = _edge(sx[c], sy[c], sx[a], sy[a], px, py) / area
+                    l2 = 1.0 - l0 - l1
+                    if l0 < 0.0 or l1 < 0.0 or l2 < 0.0:
+                        continue
+                    iz = l0 / sz[a] + l1 / sz[b] + l2 / sz[c]
+                    z = 1.0 / iz
+                    if z < depth[y, x]:
+                        depth[y, x] = z
+                        tri[y, x] = f
+                        bary[y, x, 0] = l1 / sz[b] * z
+                        bary[y, x, 1] = l2 / sz[c] * z
+
+
+# ---------------------------------------------------------------- head shading + composite
+@njit(parallel=True, cache=True)
+def _composite(
+    acc,
+    tri,
+    bary,
+    verts,
+    faces,
+    normals,
+    eye,
+    head_rgb,
+    lights,
+    ambient,
+    use_shadows,
+    sh_basis,
+    sh_frame,
+    sh_first,
+    sh_cum,
+    sh_head,
+    background,
+):
+    """Put the head (Lambert + ambient, shadowed by hair and head) or the background under the
+    hair (premultiplied `over`)."""
+    height = acc.shape[0]
+    width = acc.shape[1]
+    n_lights = lights.shape[0]
+    for y in prange(height):
+        for x in range(width):
+            keep = 1.0 - acc[y, x, 3]
+            if keep <= 0.0:
+                continue
+            f = tri[y, x]
+            if f < 0:
+                acc[y, x, 0] += keep * background[0]
+                acc[y, x, 1] += keep * background[1]
+                acc[y, x, 2] += keep * background[2]
+                acc[y, x, 3] += keep * background[3]
+                continue
+            b1 = bary[y, x, 0]
+            b2 = bary[y, x, 1]
+            b0 = 1.0 - b1 - b2
+            ia = faces[f, 0]
+            ib = faces[f, 1]
+            ic = faces[f, 2]
+            px = b0 * verts[ia, 0] + b1 * verts[ib, 0] + b2 * verts[ic, 0]
+            py = b0 * verts[ia, 1] + b1 * verts[ib, 1] + b2 * verts[ic, 1]
+            pz = b0 * verts[ia, 2] + b1 * verts[ib, 2] + b2 * verts[ic, 2]
+            nx = b0 * normals[ia, 0] + b1 * normals[ib, 0] + b2 * normals[ic, 0]
+            ny = b0 * normals[ia, 1] + b1 * normals[ib, 1] + b2 * normals[ic, 1]
+            nz = b0 * normals[ia, 2] + b1 * normals[ib, 2] + b2 * normals[ic, 2]
+            nn = math.sqrt(nx * nx + ny * ny + nz * nz)
+            if nn > 0.0:
+                nx /= nn
+                ny /= nn
+                nz /= nn
+            if (eye[0] - px) * nx + (eye[1] - py) * ny + (eye[2] - pz) * nz < 0.0:
+                nx = -nx  # an open mesh seen from inside
+                ny = -ny
+                nz = -nz
+            r = ambient
+            g = ambient
+            b = ambient
+            for li in range(n_lights):
+                ndl = nx * lights[li, 0] + ny * lights[li, 1] + nz * lights[li, 2]
+                if ndl <= 0.0:
+                    continue
+                t = 1.0
+                if use_shadows:
+                    off = 1.5 * sh_frame[li, 2]  # normal offset against self-shadow acne
+                    t = _transmittance(
+                        px + off * nx,
+                        py + off * ny,
+                        pz + off * nz,
+                        li,
+                        sh_basis,
+                        sh_frame,
+                        sh_first,
+                        sh_cum,
+                        sh_head,
+                    )
+                r += t * ndl * lights[li, 3]
+                g += t * ndl * lights[li, 4]
+                b += t * ndl * lights[li, 5]
+            acc[y, x, 0] += keep * r * head_rgb[0]
+            acc[y, x, 1] += keep * g * head_rgb[1]
+            acc[y, x, 2] += keep * b * head_rgb[2]
+            acc[y, x, 3] += keep
+
+
+# ---------------------------------------------------------------- filters
+@njit(parallel=True, cache=True)
+def _downsample_box(src, factor, out):
+    h = out.shape[0]
+    w = out.shape[1]
+    nc = out.shape[2]
+    scale = 1.0 / (factor * factor)
+    for y in prange(h):
+        for x in range(w):
+            for ch in range(nc):
+                s = 0.0
+                for j in range(factor):
+                    for i in range(factor):
+                        s += src[y * factor + j, x * factor + i, ch]
+                out[y, x, ch] = s * scale
+
+
+@njit(parallel=True, cache=True)
+def _tent_rows(src, factor, out):
+    """Filter along axis 1: a tent of radius `factor` input pixels about each output centre."""
+    h = src.shape[0]
+    n_in = src.shape[1]
+    n_out = out.shape[1]
+    nc = src.shape[2]
+    for y in prange(h):
+        for x in range(n_out):
+            centre = (x + 0.5) * factor
+            lo = max(0, int(math.floor(centre - factor)))
+            hi = min(n_in - 1, int(math.ceil(centre + factor)))
+            for ch in range(nc):
+                s = 0.0
+                wsum = 0.0
+                for i in range(lo, hi + 1):
+                    w = 1.0 - abs(i + 0.5 - centre) / factor
+                    if w > 0.0:
+                        s += w * src[y, i, ch]
+                        wsum += w
+                out[y, x, ch] = s / wsum
+
+
+def downsample(image: np.ndarray, factor: int, kind: str = "box") -> np.ndarray:
+    """Filter a supersampled (H*f, W*f, C) image down to (H, W, C) float32.
+
+    "box" averages each f x f block (it preserves the mean exactly); "tent" is a separable
+    triangle filter of radius f supersampled pixels (smoother, normalised at the borders)."""
+    if kind not in FILTERS:
+        raise ValueError(f"unknown filter {kind!r}; expected one of {', '.join(FILTERS)}")
+    src = np.ascontiguousarray(image, dtype=np.float32)
+    h, w, nc = src.shape[0] // factor, src.shape[1] // factor, src.shape[2]
+    if factor == 1:
+        return src[:h, :w].copy()
+    if kind == "box":
+        out = np.empty((h, w, nc), dtype=np.float32)
+        _downsample_box(src, factor, out)
+        return out
+    tmp = np.empty((src.shape[0], w, nc), dtype=np.float32)
+    _tent_rows(src, factor, tmp)
+    tmp_t = np.ascontiguousarray(tmp.transpose(1, 0, 2))
+    out_t = np.empty((w, h, nc), dtype=np.float32)
+    _tent_rows(tmp_t, factor, out_t)
+    return np.ascontiguousarray(out_t.transpose(1, 0, 2))
+
+
+# ---------------------------------------------------------------- the pipeline
+def _check_budget(settings: ir.Render) -> tuple[int, int, int]:
+    ss = int(settings.supersample)
+    w = int(settings.width) * ss
+    h = int(settings.height) * ss
+    if ss < 1 or settings.width < 1 or settings.height < 1:
+        raise BudgetError(
+            f"image size {settings.width}x{settings.height} x{ss} is empty",
+            hint="width, height and supersample must be at least 1",
+        )
+    if w * h > MAX_SUPERSAMPLED_PIXELS:
+        raise BudgetError(
+            f"the supersampled image would have {w}x{h} pixels, over the limit of "
+            f"{MAX_SUPERSAMPLED_PIXELS} pixels",
+            hint="lower width, height or supersample",
+        )
+    if settings.shadows and not 1 <= settings.shadow_resolution <= MAX_SHADOW_RESOLUTION:
+        raise BudgetError(
+            f"shadow_resolution {settings.shadow_resolution} is outside 1..{MAX_SHADOW_RESOLUTION}",
+            hint=f"use a shadow resolution of at most {MAX_SHADOW_RESOLUTION}",
+        )
+    return ss, w, h
+
+
+def _light_table(settings: ir.Render) -> np.ndarray:
+    """float64 (L, 6): unit direction towards the light, linear radiance (colour x intensity)."""
+    rows = []
+    for light in settings.lights:
+        d = np.asarray(light.direction, dtype=np.float64)
+        norm = np.linalg.norm(d)
+        if norm <= 0.0:
+            continue
+        rows.append(np.concatenate([d / norm, srgb_to_linear(light.colour) * light.intensity]))
+    return np.array(rows, dtype=np.float64).reshape(-1, 6)
+
+
+class _Frame:
+    """The supersampled frame: camera, head buffers and the hair accumulation buffer."""
+
+    def __init__(self, settings: ir.Render, head: TriangleMesh | None):
+        self.ss, self.w, self.h = _check_budget(settings)
+        eye, right, up, forward = camera_basis(settings.camera)
+        self.eye = eye
+        self.view = np.stack([eye, right, up, forward])
+        self.focal = focal_pixels(settings.camera, self.h)
+        self.order = _band_order((self.h + BAND_ROWS - 1) // BAND_ROWS)
+        self.head = head
+        self.depth = np.full((self.h, self.w), np.inf, dtype=np.float32)
+        self.tri = np.full((self.h, self.w), -1, dtype=np.int32)
+        self.bary = np.zeros((self.h, self.w, 2), dtype=np.float32)
+        self.acc = np.zeros((self.h, self.w, 4), dtype=np.float32)
+        if head is not None and head.faces.shape[0]:
+            d = np.asarray(head.vertices, dtype=np.float64) - eye
+            z = d @ forward
+            safe = np.where(z > NEAR, z, 1.0)
+            sx = 0.5 * self.w + self.focal * (d @ right) / safe
+            sy = 0.5 * self.h - self.focal * (d @ up) / safe
+            _raster_head(
+                np.ascontiguousarray(sx),
+                np.ascontiguousarray(sy),
+                np.ascontiguousarray(z),
+                np.ascontiguousarray(head.faces, dtype=np.int64),
+                self.order,
+                BAND_ROWS,
+                self.depth,
+                self.tri,
+                self.bary,
+            )
+
+    def project(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        d = np.asarray(points, dtype=np.float64) - self.eye
+        z = d @ self.view[3]
+        safe = np.where(z > NEAR, z, 1.0)
+        sx = 0.5 * self.w + self.focal * (d @ self.view[1]) / safe
+        sy = 0.5 * self.h - self.focal * (d @ self.view[2]) / safe
+        return sx, sy, z
+
+    def finish(
+        self,
+        settings: ir.Render,
+        lights: np.ndarray,
+        shadows: ShadowMaps,
+        use_shadows: bool,
+        filter_kind: str,
+    ) -> np.ndarray:
+        head = self.head
+        if head is not None and head.faces.shape[0]:
+            verts = np.ascontiguousarray(head.vertices, dtype=np.float64)
+            faces = np.ascontiguousarray(head.faces, dtype=np.int64)
+            normals = np.ascontiguousarray(head.vertex_normals(), dtype=np.float64)
+        else:
+            verts = np.zeros((1, 3))
+            faces = np.zeros((1, 3), dtype=np.int64)
+            normals = np.zeros((1, 3))
+        if settings.transparent:
+            background = np.zeros(4)
+        else:
+            background = np.concatenate([srgb_to_linear(settings.background), [1.0]])
+        _composite(
+            self.acc,
+            self.tri,
+            self.bary,
+            verts,
+            faces,
+            normals,
+            self.eye,
+            srgb_to_linear(settings.head_colour),
+            lights,
+            float(settings.ambient),
+            use_shadows,
+            shadows.basis,
+            shadows.frame,
+            shadows.first,
+            shadows.cum,
+            shadows.head,
+            background,
+        )
+        return downsample(self.acc, self.ss, filter_kind)
+
+
+def render(
+    strands: Strands | None,
+    head: TriangleMesh | None,
+    settings: ir.Render,
+    seed: int | np.random.SeedSequence | np.random.Generator = 0,
+    *,
+    filter: str = "box",
+    stats: dict[str, float] | None = None,
+) -> np.ndarray:
+    """Render the groom and the head (§5): linear RGBA float32 (height, width, 4), alpha
+    premultiplied; alpha 0 where nothing is drawn on a transparent background.
+
+    `seed` drives the per-strand colour jitter only. When `stats` is a dict it receives the
+    seconds spent in each stage."""
+    if filter not in FILTERS:
+        raise ValueError(f"unknown filter {filter!r}; expected one of {', '.join(FILTERS)}")
+    clock = _Clock(stats)
+    frame = _Frame(settings, head)
+    clock.lap("head")
+    lights = _light_table(settings)
+    use_shadows = bool(settings.shadows) and lights.shape[0] > 0
+    shadows = ShadowMaps.empty()
+    if strands is not None and strands.count > 0:
+        points = np.ascontiguousarray(strands.points, dtype=np.float32)
+        offsets = np.ascontiguousarray(strands.offsets, dtype=np.int64)
+        widths = strand_widths(strands, settings)
+        if strands.colour is not None:
+            colours = np.ascontiguousarray(strands.colour, dtype=np.float32)
+            per_vertex = True
+        else:
+            colours = strand_colours(strands, settings, np.random.default_rng(seed))
+            per_vertex = False
+        clock.lap("attributes")
+        if use_shadows:
+            shadows = build_shadow_maps(
+                points, offsets, widths, head, lights[:, :3], settings.shadow_resolution
+            )
+        clock.lap("shadow maps")
+        _draw_strands(frame, points, offsets, widths, colours, per_vertex, lights, settings,
+                      use_shadows, shadows, clock)
+    elif use_shadows and head is not None:
+        shadows = build_shadow_maps(
+            np.zeros((0, 3), np.float32), np.zeros(1, np.int64), np.zeros(0, np.float32),
+            head, lights[:, :3], settings.shadow_resolution,
+        )
+        clock.lap("shadow maps")
+    image = frame.finish(settings, lights, shadows, use_shadows, filter)
+    clock.lap("composite + filter")
+    return image
+
+
+def _draw_strands(frame, points, offsets, widths, colours, per_vertex, lights, settings,
+                  use_shadows, shadows, clock) -> None:
+    nv = points.shape[0]
+    lo = points.min(axis=0).astype(np.float64)
+    hi = points.max(axis=0).astype(np.float64)
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                        for z in (lo[2], hi[2])])
+    depths = (corners - frame.eye) @ frame.view[3]
+    zmin = max(float(depths.min()), NEAR)
+    zmax = max(float(depths.max()), zmin + 1e-6)
+    image = np.array([frame.focal, 0.5 * frame.w, 0.5 * frame.h, frame.w, frame.h, zmin,
+                      DEPTH_BUCKETS / (zmax - zmin), DEPTH_BUCKETS])
+    light_rows = np.ascontiguousarray(lights) if lights.shape[0] else np.zeros((0, 6))
+    shading = np.array([settings.ambient, settings.specular, settings.shininess], dtype=np.float64)
+    proj = np.empty((nv, 4), dtype=np.float32)
+    seg_rgb = np.empty((nv, 3), dtype=np.float32)
+    seg_key = np.empty(nv, dtype=np.int32)
+    _prepare_segments(points, offsets, widths, colours, per_vertex, frame.view, image,
+                      light_rows, shading, use_shadows, shadows.basis, shadows.frame,
+                      shadows.first, shadows.cum, shadows.head, proj, seg_rgb, seg_key)
+    clock.lap("segments")
+    entries, band_start = bin_segments(proj, seg_key, frame.h)
+    clock.lap("binning")
+    _raster_hair(proj, seg_rgb, entries, band_start, frame.order, BAND_ROWS, frame.depth,
+                 frame.acc)
+    clock.lap("raster")
+
+
+def render_points(
+    head: TriangleMesh | None,
+    points: np.ndarray,
+    colours: np.ndarray,
+    settings: ir.Render,
+    radius: float = 2.0,
+    *,
+    depth_tolerance: float = 0.004,
+) -> np.ndarray:
+    """The head (as in `render`, without hair) with opaque dots of `radius` output pixels at
+    `points` (N, 3) coloured `colours` (N, 3) linear; a dot hidden by the head more than
+    `depth_tolerance` metres is not drawn. Linear premultiplied RGBA float32 (for figures)."""
+    frame = _Frame(settings, head)
+    lights = _light_table(settings)
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    if pts.shape[0]:
+        sx, sy, z = frame.project(pts)
+        order = np.argsort(-z, kind="stable")  # far first: nearer dots paint over
+        _splat_dots(sx[order], sy[order], z[order],
+                    np.ascontiguousarray(np.asarray(colours, dtype=np.float64)[order]),
+                    radius * frame.ss, depth_tolerance, frame.depth, frame.acc)
+    return frame.finish(settings, lights, ShadowMaps.empty(), False, "box")
+
+
+@njit(cache=True)
+def _splat_dots(sx, sy, z, colours, radius, tolerance, depth, acc):
+    height = acc.shape[0]
+    width = acc.shape[1]
+    for i in range(sx.shape[0]):
+        if z[i] <= NEAR:
+            continue
+        y_lo = max(0, int(math.floor(sy[i] - radius)))
+        y_hi = min(height - 1, int(math.ceil(sy[i] + radius)))
+        x_lo = max(0, int(math.floor(sx[i] - radius)))
+        x_hi = min(width - 1, int(math.ceil(sx[i] + radius)))
+        for y in range(y_lo, y_hi + 1):
+            for x in range(x_lo, x_hi + 1):
+                dx = x + 0.5 - sx[i]
+                dy = y + 0.5 - sy[i]
+                if dx * dx + dy * dy > radius * radius:
+                    continue
+                if z[i] > depth[y, x] + tolerance:
+                    continue
+                acc[y, x, 0] = colours[i, 0]
+                acc[y, x, 1] = colours[i, 1]
+                acc[y, x, 2] = colours[i, 2]
+                acc[y, x, 3] = 1.0
+
+
+class _Clock:
+    def __init__(self, stats: dict[str, float] | None):
+        self.stats = stats
+        self.t = time.perf_counter()
+
+    def lap(self, name: str) -> None:
+        now = time.perf_counter()
+        if self.stats is not None:
+            self.stats[name] = self.stats.get(name, 0.0) + now - self.t
+        self.t = now
+
+
+__all__ = [
+    "BAND_ROWS",
+    "ShadowMaps",
+    "bin_segments",
+    "build_shadow_maps",
+    "downsample",
+    "kajiya_kay",
+    "linear_to_srgb",
+    "render",
+    "render_points",
+    "srgb_to_linear",
+    "strand_colours",
+    "strand_widths",
+]

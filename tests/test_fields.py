@@ -1,0 +1,387 @@
+"""Falloffs (§3.1, Eq. 1-2) and vector-field primitives (§3.3)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from hairc.compiler import ir
+from hairc.runtime import falloff as fo
+from hairc.runtime.fields import (
+    field_at,
+    field_at_packed,
+    pack_field,
+    primitive_field,
+    strand_candidates,
+)
+
+RNG_SEED = 20010101
+
+
+def prim(
+    kind: str,
+    params: dict | None = None,
+    strength: float = 1.0,
+    falloff: ir.Falloff = ir.ConstantFalloff(),
+    transform: ir.Mat4 = ir.IDENTITY,
+    domain: tuple[str, ...] = ("all",),
+    name: str = "p",
+) -> ir.Primitive:
+    return ir.Primitive(
+        name=name,
+        kind=kind,
+        strength=strength,
+        falloff=falloff,
+        transform=transform,
+        domain=domain,
+        params=tuple(sorted((params or {}).items())),
+    )
+
+
+def rigid(angle: float, axis: tuple[float, float, float], t: tuple[float, float, float]) -> ir.Mat4:
+    """A rotation about `axis` by `angle`, then a translation, as a row-major 16-tuple."""
+    a = np.asarray(axis, dtype=np.float64)
+    a /= np.linalg.norm(a)
+    k = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+    r = np.eye(3) + math.sin(angle) * k + (1 - math.cos(angle)) * k @ k
+    m = np.eye(4)
+    m[:3, :3] = r
+    m[:3, 3] = t
+    return tuple(float(v) for v in m.reshape(16))
+
+
+ALL_KINDS = [
+    prim("uniform", {"direction": (0.0, 0.6, 0.8)}),
+    prim("point_charge"),
+    prim("line_charge", {"length": 0.1}),
+    prim("ellipsoid_charge", {"a": 1.0, "b": 2.0, "c": 0.5}),
+    prim("linear_current", {"length": 0.2, "twist": 0.3}),
+    prim("arc_current", {"radius": 0.05, "sweep": 4.0, "twist": 0.2}),
+    prim("comb", {"length": 0.05}),
+    prim("wave", {"width_x": 0.6, "width_y": 0.5, "period": 0.2, "phase": 0.4}),
+]
+
+
+# ---------------------------------------------------------------- falloffs
+def test_inverse_power_matches_eq1_and_stays_finite_at_the_singularity():
+    """GIVEN Eq. (1) with s0=2, r0=0.01, e=2
+    WHEN it is evaluated beyond r0 and at/inside r0
+    THEN beyond r0 it equals s0/(r-r0)^e; at and inside r0 it is large and finite (clamped)."""
+    f = ir.InversePowerFalloff(s0=2.0, r0=0.01, e=2.0)
+    r = np.linspace(0.02, 1.0, 50)
+    np.testing.assert_allclose(fo.evaluate_falloff(f, r), 2.0 / (r - 0.01) ** 2, rtol=1e-12)
+    inside = fo.evaluate_falloff(f, np.array([0.0, 0.005, 0.01]))
+    assert np.all(np.isfinite(inside))
+    assert np.all(inside >= 2.0 / 0.01**2)
+    big = fo.evaluate_falloff(ir.InversePowerFalloff(s0=1.0, r0=0.5, e=40.0), np.array([0.5]))
+    assert np.isfinite(big[0]) and big[0] == fo.IP_MAX_VALUE
+
+
+def test_smooth_falloff_matches_eq2_and_is_continuous_at_r0_and_r1():
+    """GIVEN Eq. (2) with s0=3, s1=0.5, r0=0.1, r1=0.3
+    WHEN evaluated inside the band and on either side of r0 and r1
+    THEN it equals the cosine blend, s0 before r0, s1 after r1, with no jump at r0 or r1."""
+    f = ir.SmoothFalloff(s0=3.0, s1=0.5, r0=0.1, r1=0.3)
+    r = np.linspace(0.11, 0.29, 19)
+    expected = 1.75 + 1.25 * np.cos((r - 0.1) / 0.2 * np.pi)
+    np.testing.assert_allclose(fo.evaluate_falloff(f, r), expected, rtol=1e-12)
+    eps = 1e-9
+    v = fo.evaluate_falloff(f, np.array([0.1 - eps, 0.1 + eps, 0.3 - eps, 0.3 + eps, 0.0, 9.0]))
+    assert abs(v[0] - v[1]) < 1e-6 and abs(v[0] - 3.0) < 1e-12
+    assert abs(v[2] - v[3]) < 1e-6 and abs(v[3] - 0.5) < 1e-12
+    assert v[4] == 3.0 and v[5] == 0.5
+
+
+def test_exponential_product_and_support_radius():
+    """GIVEN exponential, product and constant falloffs
+    WHEN evaluated and asked for their support radius
+    THEN values follow s0 exp(-r/scale) and the product of factors; the support radius is r1
+    for Eq. (2) with s1 == 0, the smallest such radius in a product, inf otherwise, 0 for zero."""
+    e = ir.ExponentialFalloff(s0=2.0, scale=0.05)
+    r = np.linspace(0.0, 0.5, 11)
+    np.testing.assert_allclose(fo.evaluate_falloff(e, r), 2.0 * np.exp(-r / 0.05), rtol=1e-12)
+    sd = ir.SmoothFalloff(s0=1.0, s1=0.0, r0=0.02, r1=0.08)
+    ip = ir.InversePowerFalloff(s0=1.0, r0=0.0, e=1.0)
+    prod = ir.ProductFalloff(factors=(ip, sd, ir.ProductFalloff(factors=(e,))))
+    rr = np.linspace(0.01, 0.2, 40)
+    expect = (
+        fo.evaluate_falloff(ip, rr) * fo.evaluate_falloff(sd, rr) * fo.evaluate_falloff(e, rr)
+    )
+    np.testing.assert_allclose(fo.evaluate_falloff(prod, rr), expect, rtol=1e-12)
+    assert np.all(fo.evaluate_falloff(prod, np.array([0.08, 0.1, 5.0])) == 0.0)
+    assert fo.support_radius(sd) == 0.08
+    assert fo.support_radius(prod) == 0.08
+    tight = ir.SmoothFalloff(s0=1.0, s1=0.0, r0=0.01, r1=0.03)
+    assert fo.support_radius(ir.ProductFalloff(factors=(sd, tight))) == 0.03
+    assert math.isinf(fo.support_radius(ip))
+    assert math.isinf(fo.support_radius(ir.SmoothFalloff(s0=1.0, s1=0.2, r0=0.0, r1=0.1)))
+    assert fo.support_radius(ir.ConstantFalloff(0.0)) == 0.0
+
+
+def test_numba_falloff_equals_numpy_falloff():
+    """GIVEN a product of every falloff kind
+    WHEN the kernels' scalar `falloff_product` and numpy's `evaluate_falloff` are compared
+    THEN they agree to rounding at sampled radii, including inside Eq. (1)'s singularity."""
+    f = ir.ProductFalloff(
+        factors=(
+            ir.ConstantFalloff(1.5),
+            ir.InversePowerFalloff(s0=0.3, r0=0.02, e=1.5),
+            ir.SmoothFalloff(s0=1.0, s1=0.1, r0=0.05, r1=0.2),
+            ir.ExponentialFalloff(s0=1.0, scale=0.3),
+        )
+    )
+    recs = fo.flatten_falloff(f)
+    codes = np.array([c for c, _ in recs], dtype=np.int64)
+    params = np.array([p for _, p in recs], dtype=np.float64)
+    r = np.linspace(0.0, 0.5, 101)
+    scalar = np.array([fo.falloff_product(0, len(codes), codes, params, x) for x in r])
+    np.testing.assert_allclose(scalar, fo.evaluate_falloff(f, r), rtol=1e-12)
+
+
+# ---------------------------------------------------------------- primitives
+def test_point_charge_points_away_from_its_centre_with_the_falloff_magnitude():
+    """GIVEN a point charge moved to c = (0.1, 0.2, -0.3) and rotated, with Eq. (1) falloff
+    WHEN its field is evaluated at random points
+    THEN each vector lies along p - c (outwards for strength > 0, inwards for < 0) with
+    magnitude strength * IP(|p - c|)."""
+    rng = np.random.default_rng(RNG_SEED)
+    c = np.array([0.1, 0.2, -0.3])
+    f = ir.InversePowerFalloff(s0=0.01, r0=0.0, e=2.0)
+    for strength in (2.0, -0.5):
+        p = prim("point_charge", strength=strength, falloff=f, transform=rigid(0.7, (1, 2, 3), c))
+        pts = c + rng.normal(size=(200, 3)) * 0.1
+        v = primitive_field(p, pts, np.zeros(3))
+        d = pts - c
+        r = np.linalg.norm(d, axis=1)
+        np.testing.assert_allclose(v, d / r[:, None] * (strength * 0.01 / r**2)[:, None], rtol=1e-9)
+
+
+def test_ellipsoid_orientation_is_the_eq3_normal_and_r_its_parameter():
+    """GIVEN an ellipsoidal charge a=1, b=2, c=0.5 with falloff SD (s1 = 0, r1 = 0.3)
+    WHEN the field is evaluated
+    THEN the direction is the gradient of x^2/a^2 + y^2/b^2 + z^2/c^2 (the normal of the
+    Eq. (3) ellipsoid through the point, checked by finite differences) and the magnitude is
+    SD(r) with r from Eq. (3)."""
+    rng = np.random.default_rng(RNG_SEED)
+    sd = ir.SmoothFalloff(s0=1.0, s1=0.0, r0=0.05, r1=0.3)
+    p = prim("ellipsoid_charge", {"a": 1.0, "b": 2.0, "c": 0.5}, falloff=sd)
+    pts = rng.normal(size=(100, 3)) * 0.1
+    v = primitive_field(p, pts, np.zeros(3))
+
+    def g(q: np.ndarray) -> np.ndarray:
+        return q[:, 0] ** 2 + q[:, 1] ** 2 / 4.0 + q[:, 2] ** 2 / 0.25
+
+    h = 1e-6
+    grad = np.stack(
+        [(g(pts + h * e) - g(pts - h * e)) / (2 * h) for e in np.eye(3)], axis=1
+    )  # numerical normal of the level set
+    normal = grad / np.linalg.norm(grad, axis=1, keepdims=True)
+    r = np.sqrt(g(pts))
+    mag = fo.evaluate_falloff(sd, r)
+    np.testing.assert_allclose(v, normal * mag[:, None], atol=1e-7)
+    live = mag > 0
+    assert live.sum() > 20 and (~live).sum() > 5
+
+
+def test_line_charge_and_comb_use_the_distance_to_the_segment():
+    """GIVEN a line charge and a comb of length 0.2 along local z
+    WHEN evaluated beside the segment and beyond its ends
+    THEN the line charge points from the nearest segment point (radial beside it, from the
+    end cap beyond it) and the comb points along +z; both use the distance to the segment."""
+    sd = ir.SmoothFalloff(s0=1.0, s1=0.0, r0=0.0, r1=0.1)
+    line = prim("line_charge", {"length": 0.2}, falloff=sd)
+    comb = prim("comb", {"length": 0.2}, falloff=sd)
+    pts = np.array([[0.03, 0.04, 0.05], [0.0, 0.03, 0.14], [0.0, 0.0, -0.15], [0.2, 0, 0]])
+    near = np.array([[0, 0, 0.05], [0, 0, 0.1], [0, 0, -0.1], [0, 0, 0]])
+    d = pts - near
+    r = np.linalg.norm(d, axis=1)
+    mag = fo.evaluate_falloff(sd, r)
+    np.testing.assert_allclose(
+        primitive_field(line, pts, np.zeros(3)), d / r[:, None] * mag[:, None], atol=1e-12
+    )
+    np.testing.assert_allclose(
+        primitive_field(comb, pts, np.zeros(3)), np.outer(mag, [0, 0, 1]), atol=1e-12
+    )
+
+
+def test_linear_current_circulates_about_its_axis_and_twist_tilts_along_it():
+    """GIVEN a linear current on a rotated, translated axis
+    WHEN evaluated at random points, with twist 0 and twist 0.4
+    THEN with twist 0 the field is perpendicular to both the axis and the radial offset
+    (tangent to circles about the axis, right-handed for strength > 0); with twist 0.4 its
+    component along the axis is sin(0.4) of its magnitude."""
+    rng = np.random.default_rng(RNG_SEED)
+    tr = rigid(1.1, (0.3, 1.0, -0.2), (0.05, 0.1, 0.0))
+    m = np.asarray(tr).reshape(4, 4)
+    axis, origin = m[:3, 2], m[:3, 3]
+    pts = origin + rng.normal(size=(300, 3)) * 0.05
+    rel = pts - origin
+    radial = rel - np.outer(rel @ axis, axis)
+    for twist in (0.0, 0.4):
+        p = prim("linear_current", {"length": 0.3, "twist": twist}, transform=tr)
+        v = primitive_field(p, pts, np.zeros(3))
+        np.testing.assert_allclose(np.linalg.norm(v, axis=1), 1.0, rtol=1e-12)
+        np.testing.assert_allclose(v @ axis, math.sin(twist), atol=1e-12)
+        np.testing.assert_allclose(np.sum(v * radial, axis=1), 0.0, atol=1e-12)
+        handed = np.sum(np.cross(radial, v) * axis, axis=1)
+        assert np.all(handed > 0)
+
+
+def test_arc_current_circulates_about_its_nearest_wire_point():
+    """GIVEN an arc current of radius 0.05 sweeping 4 rad in the local xy plane
+    WHEN evaluated at random points
+    THEN the field is perpendicular to the offset from the nearest arc point and to the wire's
+    tangent there (twist 0), and the points beyond the arc use its nearest end point."""
+    rng = np.random.default_rng(RNG_SEED)
+    p = prim("arc_current", {"radius": 0.05, "sweep": 4.0, "twist": 0.0})
+    pts = rng.normal(size=(300, 3)) * 0.05
+    v = primitive_field(p, pts, np.zeros(3))
+    t = np.linspace(0.0, 4.0, 40001)
+    arc = 0.05 * np.stack([np.cos(t), np.sin(t), np.zeros_like(t)], axis=1)
+    k = np.argmin(((pts[:, None, :] - arc[None, ::50, :]) ** 2).sum(-1), axis=1) * 50
+    lo, hi = np.maximum(k - 50, 0), np.minimum(k + 50, len(t) - 1)
+    best = np.array(
+        [lo[i] + np.argmin(((arc[lo[i] : hi[i] + 1] - pts[i]) ** 2).sum(-1)) for i in range(300)]
+    )  # brute-force nearest arc point
+    q = arc[best]
+    tangent = np.stack([-np.sin(t[best]), np.cos(t[best]), np.zeros(300)], axis=1)
+    off = pts - q
+    assert np.max(np.abs(np.sum(v * off, axis=1)) / np.linalg.norm(off, axis=1)) < 1e-3
+    assert np.max(np.abs(np.sum(v * tangent, axis=1))) < 1e-3
+    np.testing.assert_allclose(np.linalg.norm(v, axis=1), 1.0, rtol=1e-9)
+
+
+def test_wave_is_radial_from_the_centroid_with_an_angular_sinusoid_inside_its_pyramid():
+    """GIVEN a wave primitive whose axis is world -z (rotated pi about y) and a scalp centroid
+    WHEN evaluated inside and outside the pyramid
+    THEN outside it is 0; inside it points along p - centroid with signed magnitude
+    sin(2 pi theta_y / period + phase), theta_y the local angle atan2(y, z)."""
+    rng = np.random.default_rng(RNG_SEED)
+    centroid = np.array([0.0, 0.05, 0.01])
+    tr = rigid(math.pi, (0, 1, 0), (5.0, 5.0, 5.0))  # translation is ignored (apex = centroid)
+    p = prim("wave", {"width_x": 0.5, "width_y": 0.4, "period": 0.25, "phase": 0.3}, transform=tr)
+    pts = centroid + rng.normal(size=(2000, 3)) * 0.1
+    v = primitive_field(p, pts, centroid)
+    d = pts - centroid
+    local = d * np.array([-1.0, 1.0, -1.0])  # the inverse of the rotation by pi about y
+    ty = np.arctan2(local[:, 1], local[:, 2])
+    inside = (
+        (local[:, 2] > 0) & (np.abs(np.arctan2(local[:, 0], local[:, 2])) <= 0.5) & (np.abs(ty) <= 0.4)
+    )
+    assert 50 < inside.sum() < 1900
+    assert np.all(v[~inside] == 0.0)
+    expect = d / np.linalg.norm(d, axis=1, keepdims=True) * np.sin(
+        2 * np.pi * ty / 0.25 + 0.3
+    )[:, None]
+    np.testing.assert_allclose(v[inside], expect[inside], atol=1e-12)
+
+
+def test_superposition_is_the_sum_of_the_primitive_vectors():
+    """GIVEN every primitive kind with random rigid transforms
+    WHEN the superimposed field is evaluated
+    THEN it equals the sum of the single-primitive fields (§3), in numpy and in the packed
+    numba form the tracer uses."""
+    rng = np.random.default_rng(RNG_SEED)
+    prims = [
+        ir.Primitive(
+            name=f"p{i}", kind=p.kind, strength=float(rng.uniform(0.5, 2.0)),
+            falloff=ir.ExponentialFalloff(s0=1.0, scale=0.2),
+            transform=rigid(float(rng.uniform(0, 3)), tuple(rng.normal(size=3)),
+                            tuple(rng.normal(size=3) * 0.05)),
+            domain=("all",), params=p.params,
+        )  # fmt: skip
+        for i, p in enumerate(ALL_KINDS)
+    ]
+    centroid = np.array([0.0, 0.02, 0.0])
+    pts = rng.normal(size=(500, 3)) * 0.1
+    total = field_at(prims, pts, centroid)
+    parts = sum(primitive_field(p, pts, centroid) for p in prims)
+    np.testing.assert_allclose(total, parts, atol=1e-14)
+    packed = pack_field(prims, centroid, ["all"])
+    np.testing.assert_allclose(field_at_packed(packed, pts), total, atol=1e-12)
+    assert np.all(np.linalg.norm(total, axis=1) > 0)
+
+
+@pytest.mark.parametrize("template", ALL_KINDS, ids=lambda p: p.kind)
+def test_packed_kernel_matches_numpy_reference_per_kind(template):
+    """GIVEN one primitive of a kind with a rigid transform and a product falloff
+    WHEN the numba kernel and the numpy reference evaluate it at random points
+    THEN they agree to rounding."""
+    rng = np.random.default_rng(RNG_SEED)
+    falloff = ir.ProductFalloff(
+        factors=(
+            ir.InversePowerFalloff(s0=0.02, r0=0.0, e=1.0),
+            ir.SmoothFalloff(s0=1.0, s1=0.0, r0=0.05, r1=0.15),
+        )
+    )
+    p = ir.Primitive(
+        name="x", kind=template.kind, strength=-1.3, falloff=falloff,
+        transform=rigid(0.9, (1, -1, 2), (0.01, 0.02, 0.03)), domain=("all",),
+        params=template.params,
+    )  # fmt: skip
+    centroid = np.array([0.0, 0.01, 0.0])
+    pts = rng.normal(size=(400, 3)) * 0.08
+    ref = primitive_field(p, pts, centroid)
+    got = field_at_packed(pack_field([p], centroid, ["all"]), pts)
+    np.testing.assert_allclose(got, ref, atol=1e-9 * max(1.0, np.abs(ref).max()))
+
+
+def test_domain_excludes_strands_of_other_regions():
+    """GIVEN a point charge whose domain is region "top" only
+    WHEN the field is evaluated for points of regions "top" and "side"
+    THEN "side" points feel nothing and "top" points feel the full charge."""
+    p = prim("point_charge", domain=("top",))
+    pts = np.array([[0.1, 0.0, 0.0], [0.0, 0.1, 0.0]])
+    v = field_at([p], pts, np.zeros(3), strand_regions=np.array([0, 1]), region_names=("top", "side"))
+    np.testing.assert_allclose(v[0], [1.0, 0.0, 0.0])
+    assert np.all(v[1] == 0.0)
+    packed = pack_field([p], np.zeros(3), ("top", "side"))
+    vp = field_at_packed(packed, pts, np.array([0, 1]))
+    np.testing.assert_array_equal(vp, v)
+
+
+def test_mutually_exclusive_rollers_give_one_candidate_per_strand():
+    """GIVEN 273 linear currents, each with its own region as domain (Fig. 6(d)), and 5,000
+    roots spread over those regions
+    WHEN per-strand candidates are built
+    THEN every strand has exactly one candidate, its own region's roller: O(N) work in tracing."""
+    m = 273
+    names = [f"r{i}" for i in range(m)]
+    prims = [
+        prim("linear_current", {"length": 0.02, "twist": 0.0}, domain=(names[i],), name=f"c{i}")
+        for i in range(m)
+    ]
+    packed = pack_field(prims, np.zeros(3), names)
+    rng = np.random.default_rng(RNG_SEED)
+    regions = rng.integers(0, m, size=5000)
+    roots = rng.normal(size=(5000, 3)) * 0.1
+    offsets, index = strand_candidates(packed, roots, np.full(5000, 0.3), regions)
+    np.testing.assert_array_equal(np.diff(offsets), 1)
+    np.testing.assert_array_equal(index, regions)
+
+
+def test_support_spheres_cull_distant_primitives_exactly():
+    """GIVEN 50 point charges with a compact Eq. (2) support (r1 = 2 cm) on a 1 m line
+    WHEN candidates are built for roots with a reach of 5 cm
+    THEN a strand's candidates are exactly the charges within 7 cm of its root, and a charge
+    that is not a candidate contributes exactly 0 anywhere within the reach."""
+    sd = ir.SmoothFalloff(s0=1.0, s1=0.0, r0=0.005, r1=0.02)
+    xs = np.linspace(0.0, 1.0, 50)
+    prims = [
+        prim("point_charge", falloff=sd, transform=rigid(0.0, (0, 0, 1), (x, 0, 0)), name=f"q{i}")
+        for i, x in enumerate(xs)
+    ]
+    packed = pack_field(prims, np.zeros(3), ["all"])
+    rng = np.random.default_rng(RNG_SEED)
+    roots = np.stack([rng.uniform(0, 1, 300), rng.normal(size=300) * 0.03, np.zeros(300)], 1)
+    offsets, index = strand_candidates(packed, roots, np.full(300, 0.05), np.zeros(300, int))
+    dist = np.linalg.norm(roots[:, None, :] - np.stack([xs, 0 * xs, 0 * xs], 1)[None], axis=2)
+    for i in range(300):
+        got = set(index[offsets[i] : offsets[i + 1]].tolist())
+        assert got == set(np.nonzero(dist[i] < 0.07)[0].tolist())
+        others = [p for j, p in enumerate(prims) if j not in got]
+        probe = roots[i] + rng.normal(size=(20, 3)) * 0.02
+        probe = probe[np.linalg.norm(probe - roots[i], axis=1) <= 0.05]
+        assert np.all(field_at(others, probe, np.zeros(3)) == 0.0)
