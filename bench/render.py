@@ -185,9 +185,11 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     groom = synthetic_groom(args.strands, args.vertices)
     head = sphere_mesh()
-    print(f"synthetic groom {groom.count} x {args.vertices} "
-          f"({groom.points.shape[0] / 1e6:.1f} M vertices) built in "
-          f"{time.perf_counter() - t0:.1f} s")
+    print(
+        f"synthetic groom {groom.count} x {args.vertices} "
+        f"({groom.points.shape[0] / 1e6:.1f} M vertices) built in "
+        f"{time.perf_counter() - t0:.1f} s"
+    )
     render(groom, head, target_settings(64, 64, 1))  # warm-up (compile or load the cache)
 
     rows = []

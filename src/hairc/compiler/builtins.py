@@ -194,16 +194,22 @@ def _normal(ctx: CallContext, args: Args) -> Value:
 
 # ---------------------------------------------------------------- transforms
 def mat_mul(a: tuple[float, ...], b: tuple[float, ...]) -> tuple[float, ...]:
-    return _snap(
-        tuple(
-            sum(a[4 * r + k] * b[4 * k + c] for k in range(4)) for r in range(4) for c in range(4)
+    b0, b1, b2, b3, b4, b5, b6, b7, b8, b9, b10, b11, b12, b13, b14, b15 = b
+    out: list[float] = []
+    for r in (0, 4, 8, 12):
+        x, y, z, w = a[r], a[r + 1], a[r + 2], a[r + 3]
+        out += (
+            x * b0 + y * b4 + z * b8 + w * b12,
+            x * b1 + y * b5 + z * b9 + w * b13,
+            x * b2 + y * b6 + z * b10 + w * b14,
+            x * b3 + y * b7 + z * b11 + w * b15,
         )
-    )
+    return _snap(tuple(out))
 
 
 def _snap(m: tuple[float, ...]) -> tuple[float, ...]:
     """Round away float dust (cos 90deg = 6e-17) so the IR prints the same on every machine."""
-    return tuple(0.0 if abs(v) < 1e-12 else v for v in m)
+    return tuple([0.0 if -1e-12 < v < 1e-12 else v for v in m])
 
 
 def _rotation(axis: tuple[float, float, float], angle: float) -> tuple[float, ...]:
@@ -245,10 +251,12 @@ def _euler(ctx: CallContext, args: Args) -> Value:
     for key in ("x", "y", "z"):
         v, span = b[key]
         angles.append(0.0 if isinstance(v, float) else _num(ctx, v, span, dim=ANGLE).value)
-    m = _rotation((1.0, 0.0, 0.0), angles[0])
-    m = mat_mul(_rotation((0.0, 1.0, 0.0), angles[1]), m)
-    m = mat_mul(_rotation((0.0, 0.0, 1.0), angles[2]), m)
-    return Transform(m, ctx.span)
+    m: tuple[float, ...] | None = None
+    for axis, angle in zip(((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)), angles):
+        if angle != 0.0:
+            r = _rotation(axis, angle)
+            m = r if m is None else mat_mul(r, m)
+    return Transform(m or _rotation((1.0, 0.0, 0.0), 0.0), ctx.span)
 
 
 def _look_at(ctx: CallContext, args: Args) -> Value:

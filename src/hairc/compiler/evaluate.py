@@ -390,27 +390,13 @@ class Evaluator:
 
     # ------------------------------------------------------------ expressions
     def expr(self, e: ast.Expr, scope: _Scope) -> Value:
-        if isinstance(e, ast.Number):
-            return self._number(e)
-        if isinstance(e, ast.String):
-            return Str(e.value, e.span)
-        if isinstance(e, ast.ColourLit):
-            return self._colour(e)
-        if isinstance(e, ast.Paren):
-            return self.expr(e.inner, scope)
-        if isinstance(e, ast.Name):
-            return self._name(e, scope)
-        if isinstance(e, ast.Vector):
-            return Vec(tuple(self.expr(x, scope) for x in e.items), e.span)
-        if isinstance(e, ast.ListExpr):
-            return ListV(tuple(self.expr(x, scope) for x in e.items), e.span)
-        if isinstance(e, ast.Unary):
-            return self._unary(e, self.expr(e.operand, scope))
-        if isinstance(e, ast.BinOp):
-            return self._binop(e, self.expr(e.left, scope), self.expr(e.right, scope))
-        if isinstance(e, ast.Call):
-            return self._call(e, scope)
-        raise AssertionError(e)
+        return _EXPR[type(e)](self, e, scope)
+
+    def _vector(self, e: ast.Vector, scope: _Scope) -> Value:
+        return Vec(tuple(self.expr(x, scope) for x in e.items), e.span)
+
+    def _list(self, e: ast.ListExpr, scope: _Scope) -> Value:
+        return ListV(tuple(self.expr(x, scope) for x in e.items), e.span)
 
     def _fail(self, code: str, message: str, span: Span, hint: str | None = None):
         self.diags.error(code, message, span, hint)
@@ -619,6 +605,20 @@ class Evaluator:
 
     def _gauss(self, mean: float, std: float) -> float:
         return self._rng().gauss(mean, std)
+
+
+_EXPR = {
+    ast.Number: lambda ev, e, scope: ev._number(e),
+    ast.String: lambda ev, e, scope: Str(e.value, e.span),
+    ast.ColourLit: lambda ev, e, scope: ev._colour(e),
+    ast.Paren: lambda ev, e, scope: ev.expr(e.inner, scope),
+    ast.Name: lambda ev, e, scope: ev._name(e, scope),
+    ast.Vector: lambda ev, e, scope: ev._vector(e, scope),
+    ast.ListExpr: lambda ev, e, scope: ev._list(e, scope),
+    ast.Unary: lambda ev, e, scope: ev._unary(e, ev.expr(e.operand, scope)),
+    ast.BinOp: lambda ev, e, scope: ev._binop(e, ev.expr(e.left, scope), ev.expr(e.right, scope)),
+    ast.Call: lambda ev, e, scope: ev._call(e, scope),
+}
 
 
 def _respan(v: Value, span: Span) -> Value:

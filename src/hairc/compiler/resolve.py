@@ -46,7 +46,7 @@ def stdlib_text(name: str) -> str | None:
 
 
 def stdlib_folder() -> Path:
-    return Path(str(resources.files("hairc.stdlib_styles")))
+    return Path(__file__).resolve().parent.parent / "stdlib_styles"
 
 
 class Loader:
@@ -130,7 +130,7 @@ class Loader:
             return None
         if key in self._by_key:
             return self._by_key[key]
-        if len(self._by_key) >= MAX_IMPORTS:
+        if len(self._by_key) + len(self._loading) >= MAX_IMPORTS:
             self.diags.error(
                 "E0207",
                 f"more than {MAX_IMPORTS} modules imported (the import limit)",

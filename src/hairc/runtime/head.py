@@ -115,8 +115,8 @@ def _skull(px, py, pz):
 def _face(px, py, pz, d):
     """The features of the face, added to (or carved from) the skull's distance d."""
     for side in (-1.0, 1.0):
-        cheek = _ell(px, py, pz, side * 0.045, -0.044, 0.043, 0.020, 0.014, 0.018)
-        d = _smin(d, cheek, 0.012)
+        cheek = _ell(px, py, pz, side * 0.049, -0.040, 0.040, 0.014, 0.011, 0.020)
+        d = _smin(d, cheek, 0.014)
     d = _smin(d, _ell(px, py, pz, 0.0, -0.008, 0.077, 0.047, 0.0095, 0.013), 0.012)  # brow
     for side in (-1.0, 1.0):
         ex = side * 0.032
@@ -156,7 +156,7 @@ def _head_sdf(px, py, pz):
     """Signed distance (approximate, negative inside) of the procedural head, metres.
     Feature groups are skipped where their bounding sphere is farther than their blend."""
     d = _skull(px, py, pz)
-    if (px * px + (py + 0.055) ** 2 + (pz - 0.085) ** 2) < 0.09**2:
+    if (px * px + (py + 0.055) ** 2 + (pz - 0.07) ** 2) < 0.105**2:
         d = _face(px, py, pz, d)
     for side in (-1.0, 1.0):
         if ((px - side * 0.075) ** 2 + (py + 0.04) ** 2 + (pz + 0.014) ** 2) < 0.05**2:
@@ -338,8 +338,10 @@ def _neighbours(faces: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
 
 # The hairline (§2's scalp, where hair may grow): the lowest height of the scalp at each
 # |azimuth| about the skull centre, piecewise linear; the ears are cut out of it.
-_HAIRLINE_AZ = np.radians([0.0, 30.0, 55.0, 70.0, 80.0, 95.0, 120.0, 150.0, 180.0])
-_HAIRLINE_Y = np.array([0.050, 0.046, 0.024, 0.004, -0.036, -0.008, -0.035, -0.072, -0.086])
+_HAIRLINE_AZ = np.radians([0.0, 30.0, 55.0, 68.0, 78.0, 84.0, 92.0, 120.0, 150.0, 165.0, 180.0])
+_HAIRLINE_Y = np.array(
+    [0.047, 0.042, 0.020, -0.002, -0.022, -0.045, -0.010, -0.040, -0.075, -0.085, -0.088]
+)
 
 
 @njit(cache=True)

@@ -28,6 +28,7 @@ import math
 import time
 from typing import Any
 
+import numba
 import numpy as np
 from numba import njit, prange
 
@@ -40,13 +41,13 @@ from hairc.runtime.strands import Strands
 BAND_ROWS = 32  # rows of the supersampled image per raster band
 DEPTH_BUCKETS = 2048  # front-to-back ordering resolution within a band
 OPACITY_LAYERS = 16  # deep opacity map layers per texel
-SHADOW_CHUNKS = 2  # fixed reduction chunks (independent of the thread count: determinism)
 BIN_CHUNKS = 4
 SHADOW_DENSITY = 1.0  # transmittance = exp(-density * accumulated coverage) (Beer-Lambert)
 OPAQUE = 0.9995  # a pixel this opaque takes no more hair
 HAIR_DEPTH_BIAS = 0.001  # metres: hair this close behind the head surface still shows
 MAX_SUPERSAMPLED_PIXELS = 8192 * 8192
 MAX_SHADOW_RESOLUTION = 4096
+MIN_SHADOW_RESOLUTION = 8
 FILTERS = ("box", "tent")
 
 
@@ -132,6 +133,32 @@ def strand_colours(strands: Strands, settings: ir.Render, rng: np.random.Generat
 
 
 # ---------------------------------------------------------------- deep opacity maps
+# Each light's map is one float32 array (R, R, K + 3) per texel: [0] the depth of the first
+# hair seen from the light (inf: none), [1] the head's depth (inf: none), [2 + k] the hair
+# coverage accumulated before layer k (k = 0..K). Layer k starts delta * k^2 behind the first
+# hair: thin layers where shadows change fastest, at the lit surface of the hair.
+_FIRST = 0
+_HEAD = 1
+_CUM = 2
+
+
+def spatial_order(points: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """int64 (N,): the strands sorted by the Morton code of their roots, so that kernels
+    walking strands in this order touch neighbouring texels and pixels (cache locality)."""
+    n = offsets.shape[0] - 1
+    if n == 0:
+        return np.zeros(0, dtype=np.int64)
+    roots = np.asarray(points[offsets[:-1]], dtype=np.float64)
+    lo = roots.min(axis=0)
+    span = np.maximum(roots.max(axis=0) - lo, 1e-12)
+    cells = ((roots - lo) / span * 1023.0).astype(np.uint64)
+    code = np.zeros(n, dtype=np.uint64)
+    for bit in range(10):
+        for axis in range(3):
+            code |= ((cells[:, axis] >> np.uint64(bit)) & np.uint64(1)) << np.uint64(3 * bit + axis)
+    return np.argsort(code, kind="stable").astype(np.int64)
+
+
 @njit(cache=True)
 def _light_coords(x, y, z, basis):
     u = x * basis[0, 0] + y * basis[0, 1] + z * basis[0, 2]
@@ -141,49 +168,59 @@ def _light_coords(x, y, z, basis):
 
 
 @njit(parallel=True, cache=True)
-def _shadow_first_depth(points, offsets, basis, u0, v0, texel, out):
-    """Per chunk of strands: the nearest segment midpoint depth splatted into 2x2 texels."""
-    nch = out.shape[0]
-    res = out.shape[1]
-    n = offsets.shape[0] - 1
-    for c in prange(nch):
-        for s in range(c * n // nch, (c + 1) * n // nch):
+def _shadow_first_depth(points, offsets, order, basis, u0, v0, texel, nbands, out):
+    """The nearest segment midpoint depth splatted into its 2x2 texels; parallel over bands
+    of texel rows (each band scans every segment and keeps its own rows: no races)."""
+    res = out.shape[0]
+    for band in prange(nbands):
+        r0 = band * res // nbands
+        r1 = (band + 1) * res // nbands
+        for k in range(order.shape[0]):
+            s = order[k]
             for i in range(offsets[s], offsets[s + 1] - 1):
                 mx = 0.5 * (points[i, 0] + points[i + 1, 0])
                 my = 0.5 * (points[i, 1] + points[i + 1, 1])
                 mz = 0.5 * (points[i, 2] + points[i + 1, 2])
+                v = mx * basis[1, 0] + my * basis[1, 1] + mz * basis[1, 2]
+                iy = int(math.floor((v - v0) / texel - 0.5))
+                if iy + 1 < r0 or iy >= r1:
+                    continue
                 u, v, d = _light_coords(mx, my, mz, basis)
-                fx = (u - u0) / texel - 0.5
-                fy = (v - v0) / texel - 0.5
-                ix = int(math.floor(fx))
-                iy = int(math.floor(fy))
+                ix = int(math.floor((u - u0) / texel - 0.5))
                 for j in range(2):
                     ty = iy + j
-                    if ty < 0 or ty >= res:
+                    if ty < r0 or ty >= r1:
                         continue
-                    for k in range(2):
-                        tx = ix + k
+                    for c in range(2):
+                        tx = ix + c
                         if tx < 0 or tx >= res:
                             continue
-                        if d < out[c, ty, tx]:
-                            out[c, ty, tx] = d
+                        if d < out[ty, tx, _FIRST]:
+                            out[ty, tx, _FIRST] = d
 
 
 @njit(parallel=True, cache=True)
-def _shadow_deposit(points, offsets, widths, basis, u0, v0, texel, delta, first, out):
-    """Per chunk of strands: each segment's coverage (width x length across the light / texel
-    area) added bilinearly into the depth layer of its midpoint."""
-    nch = out.shape[0]
-    res = out.shape[1]
-    layers = out.shape[3]
-    n = offsets.shape[0] - 1
+def _shadow_deposit(points, offsets, order, widths, basis, u0, v0, texel, delta, nbands, out):
+    """Each segment's coverage (width x its length across the light / texel area) added
+    bilinearly into the layer of its midpoint (out[..., _CUM + 1 + k] holds layer k);
+    parallel over bands of texel rows, each texel summed in strand order (deterministic)."""
+    res = out.shape[0]
+    layers = out.shape[2] - 3
     inv_area = 1.0 / (texel * texel)
-    for c in prange(nch):
-        for s in range(c * n // nch, (c + 1) * n // nch):
+    for band in prange(nbands):
+        r0 = band * res // nbands
+        r1 = (band + 1) * res // nbands
+        for k in range(order.shape[0]):
+            s = order[k]
             for i in range(offsets[s], offsets[s + 1] - 1):
                 mx = 0.5 * (points[i, 0] + points[i + 1, 0])
                 my = 0.5 * (points[i, 1] + points[i + 1, 1])
                 mz = 0.5 * (points[i, 2] + points[i + 1, 2])
+                v = mx * basis[1, 0] + my * basis[1, 1] + mz * basis[1, 2]
+                fy = (v - v0) / texel - 0.5
+                iy = int(math.floor(fy))
+                if iy + 1 < r0 or iy >= r1:
+                    continue
                 u, v, d = _light_coords(mx, my, mz, basis)
                 su, sv, sd = _light_coords(
                     points[i + 1, 0] - points[i, 0],
@@ -194,26 +231,38 @@ def _shadow_deposit(points, offsets, widths, basis, u0, v0, texel, delta, first,
                 area = 0.5 * (widths[i] + widths[i + 1]) * math.sqrt(su * su + sv * sv)
                 area *= inv_area
                 fx = (u - u0) / texel - 0.5
-                fy = (v - v0) / texel - 0.5
                 ix = int(math.floor(fx))
-                iy = int(math.floor(fy))
                 ax = fx - ix
                 ay = fy - iy
                 for j in range(2):
                     ty = iy + j
-                    if ty < 0 or ty >= res:
+                    if ty < r0 or ty >= r1:
                         continue
                     wy = ay if j == 1 else 1.0 - ay
-                    for k in range(2):
-                        tx = ix + k
+                    for c in range(2):
+                        tx = ix + c
                         if tx < 0 or tx >= res:
                             continue
-                        wx = ax if k == 1 else 1.0 - ax
-                        rel = d - first[ty, tx]
+                        wx = ax if c == 1 else 1.0 - ax
+                        rel = d - out[ty, tx, _FIRST]
                         layer = int(math.sqrt(max(rel, 0.0) / delta))
                         if layer >= layers:
                             layer = layers - 1
-                        out[c, ty, tx, layer] += wx * wy * area
+                        out[ty, tx, _CUM + 1 + layer] += wx * wy * area
+
+
+@njit(parallel=True, cache=True)
+def _shadow_accumulate(out):
+    """Layer coverages -> coverage accumulated before each layer (prefix sums)."""
+    res = out.shape[0]
+    n = out.shape[2]
+    for y in prange(res):
+        for x in range(res):
+            run = 0.0
+            out[y, x, _CUM] = 0.0
+            for k in range(_CUM + 1, n):
+                run += out[y, x, k]
+                out[y, x, k] = run
 
 
 @njit(cache=True)
@@ -255,94 +304,76 @@ def _head_shadow_depth(verts, faces, basis, u0, v0, texel, out):
                 if w0 < 0.0 or w1 < 0.0 or w2 < 0.0:
                     continue
                 d = w0 * td[a] + w1 * td[b] + w2 * td[c]
-                if d < out[y, x]:
-                    out[y, x] = d
+                if d < out[y, x, _HEAD]:
+                    out[y, x, _HEAD] = d
 
 
 @njit(cache=True)
-def _transmittance(x, y, z, light, sh_basis, sh_frame, sh_first, sh_cum, sh_head):
+def _transmittance(x, y, z, light, sh_basis, sh_frame, sh_maps):
     """The fraction of `light` reaching (x, y, z): the head's shadow (percentage-closer,
-    bilinear) times exp(-density x the hair coverage above the point), read from the deep
-    opacity map with bilinear weights and linear interpolation inside a layer."""
-  
+    bilinear) times exp(-density x the hair coverage in front of the point), read from the
+    deep opacity map with bilinear weights and linear interpolation inside a layer.
+    Branch-free on the data (the maps keep an empty margin, so indices are clamped)."""
     basis = sh_basis[light]
     u0 = sh_frame[light, 0]
     v0 = sh_frame[light, 1]
     texel = sh_frame[light, 2]
     delta = sh_frame[light, 3]
-    res = sh_first.shape[1]
-    layers = sh_cum.shape[3] - 1
+    res = sh_maps.shape[1]
+    layers = sh_maps.shape[3] - 3
     u, v, d = _light_coords(x, y, z, basis)
-    fx = (u - u0) / texel - 0.5
-    fy = (v - v0) / texel - 0.5
-    ix = int(math.floor(fx))
-    iy = int(math.floor(fy))
+    fx = min(max((u - u0) / texel - 0.5, 0.0), res - 1.001)
+    fy = min(max((v - v0) / texel - 0.5, 0.0), res - 1.001)
+    ix = int(fx)
+    iy = int(fy)
     ax = fx - ix
     ay = fy - iy
+    deepest = delta * layers * layers
     lit = 0.0
     opacity = 0.0
     for j in range(2):
-        ty = iy + j
         wy = ay if j == 1 else 1.0 - ay
         for k in range(2):
-            tx = ix + k
             wx = ax if k == 1 else 1.0 - ax
             w = wx * wy
-            if ty < 0 or ty >= res or tx < 0 or tx >= res:
-                lit += w
-                continue
-            if d <= sh_head[light, ty, tx] + texel:
-                lit += w
-            rel = d - sh_first[light, ty, tx]
-            if rel > 0.0:
-                kf = math.sqrt(rel / delta)
-                if kf >= layers:
-                    o = sh_cum[light, ty, tx, layers]
-                else:
-                    layer = int(kf)
-                    lo = delta * layer * layer
-                    hi = delta * (layer + 1) * (layer + 1)
-                    frac = (rel - lo) / (hi - lo)
-                    c0 = sh_cum[light, ty, tx, layer]
-                    o = c0 + frac * (sh_cum[light, ty, tx, layer + 1] - c0)
-                opacity += w * o
+            rec = sh_maps[light, iy + j, ix + k]
+            lit += w * (1.0 if d <= rec[_HEAD] + texel else 0.0)
+            rel = min(max(d - rec[_FIRST], 0.0), deepest)
+            layer = min(int(math.sqrt(rel / delta)), layers - 1)
+            lo = delta * layer * layer
+            frac = (rel - lo) / (delta * (2 * layer + 1))
+            c0 = rec[_CUM + layer]
+            opacity += w * (c0 + frac * (rec[_CUM + 1 + layer] - c0))
     return lit * math.exp(-SHADOW_DENSITY * opacity)
 
 
-class ShadowMaps:
-    """Per light: an orthonormal light frame, a head depth map and a deep opacity map."""
+@njit(parallel=True, cache=True)
+def _transmittance_many(pts, light, sh_basis, sh_frame, sh_maps):
+    out = np.empty(pts.shape[0])
+    for i in prange(pts.shape[0]):
+        out[i] = _transmittance(pts[i, 0], pts[i, 1], pts[i, 2], light, sh_basis, sh_frame, sh_maps)
+    return out
 
-    def __init__(self, basis, frame, first, cum, head):
+
+class ShadowMaps:
+    """Per light: an orthonormal light frame and a deep opacity + head depth map."""
+
+    def __init__(self, basis: np.ndarray, frame: np.ndarray, maps: np.ndarray):
         self.basis = basis  # float64 (L, 3, 3): rows u, v, w (w: the direction light travels)
-        self.frame = frame  # float64 (L, 4): u0, v0, texel size, layer depth unit
-        self.first = first  # float32 (L, R, R): depth of the first hair per texel (inf: none)
-        self.cum = cum  # float32 (L, R, R, K + 1): coverage accumulated before each layer
-        self.head = head  # float32 (L, R, R): the head's depth per texel (inf: none)
+        self.frame = frame  # float64 (L, 4): u0, v0, texel size, layer depth unit delta
+        self.maps = maps  # float32 (L, R, R, K + 3): first hair depth, head depth, coverage
 
     @staticmethod
     def empty() -> ShadowMaps:
-        return ShadowMaps(
-            np.zeros((1, 3, 3)),
-            np.ones((1, 4)),
-            np.full((1, 1, 1), np.inf, dtype=np.float32),
-            np.zeros((1, 1, 1, 2), dtype=np.float32),
-            np.full((1, 1, 1), np.inf, dtype=np.float32),
-        )
+        maps = np.zeros((1, 2, 2, OPACITY_LAYERS + 3), dtype=np.float32)
+        maps[..., _FIRST] = np.inf
+        maps[..., _HEAD] = np.inf
+        return ShadowMaps(np.eye(3)[None], np.ones((1, 4)), maps)
 
     def transmittance(self, points: np.ndarray, light: int = 0) -> np.ndarray:
-        """float64 (N,): the light reaching each point (for tests and visualisations)."""
-        pts = np.asarray(points, dtype=np.float64)
-        return _transmittance_many(pts, light, self.basis, self.frame, self.first, self.cum, self.head)
-
-
-@njit(cache=True)
-def _transmittance_many(pts, light, sh_basis, sh_frame, sh_first, sh_cum, sh_head):
-    out = np.empty(pts.shape[0])
-    for i in range(pts.shape[0]):
-        out[i] = _transmittance(
-            pts[i, 0], pts[i, 1], pts[i, 2], light, sh_basis, sh_frame, sh_first, sh_cum, sh_head
-        )
-    return out
+        """float64 (N,): the fraction of `light` reaching each point."""
+        pts = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
+        return _transmittance_many(pts, light, self.basis, self.frame, self.maps)
 
 
 def _light_basis(direction: np.ndarray) -> np.ndarray:
@@ -361,39 +392,45 @@ def build_shadow_maps(
     head: TriangleMesh | None,
     light_dirs: np.ndarray,
     resolution: int,
+    order: np.ndarray | None = None,
 ) -> ShadowMaps:
-    """Deep opacity maps and head depth maps for each light direction (towards the light)."""
-    if light_dirs.shape[0] == 0:
-        return ShadowMaps.empty()
-    res = int(resolution)
+    """Deep opacity maps of the hair and depth maps of the head, one per light direction
+    (unit vectors towards the lights), `resolution` texels square over the scene's extent."""
+    res = max(int(resolution), MIN_SHADOW_RESOLUTION)
     corners = []
     if points.shape[0]:
         corners += [points.min(axis=0), points.max(axis=0)]
     if head is not None and head.vertices.shape[0]:
         corners += [head.vertices.min(axis=0), head.vertices.max(axis=0)]
-    if not corners:
+    if light_dirs.shape[0] == 0 or not corners:
         return ShadowMaps.empty()
     lo = np.min(np.array(corners, dtype=np.float64), axis=0)
     hi = np.max(np.array(corners, dtype=np.float64), axis=0)
-    box = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+    box = np.array(
+        [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+    )
+    pts = np.ascontiguousarray(points, dtype=np.float32)
+    offs = np.ascontiguousarray(offsets, dtype=np.int64)
+    if order is None:
+        order = spatial_order(pts, offs)
     n_lights = light_dirs.shape[0]
     basis = np.zeros((n_lights, 3, 3))
     frame = np.zeros((n_lights, 4))
-    first = np.full((n_lights, res, res), np.inf, dtype=np.float32)
-    cum = np.zeros((n_lights, res, res, OPACITY_LAYERS + 1), dtype=np.float32)
-    head_depth = np.full((n_lights, res, res), np.inf, dtype=np.float32)
-    pts = np.ascontiguousarray(points, dtype=np.float32)
-    offs = np.ascontiguousarray(offsets, dtype=np.int64)
+    maps = np.zeros((n_lights, res, res, OPACITY_LAYERS + 3), dtype=np.float32)
+    maps[..., _FIRST] = np.inf
+    maps[..., _HEAD] = np.inf
+    nbands = max(1, numba.get_num_threads())
     for light in range(n_lights):
         b = _light_basis(np.asarray(light_dirs[light], dtype=np.float64))
         proj = box @ b.T
         pmin = proj.min(axis=0)
         pmax = proj.max(axis=0)
-        extent = max(pmax[0] - pmin[0], pmax[1] - pmin[1], 1e-6) * 1.04
+        # 2% margin plus two empty texels on every side: lookups clamp to the border.
+        extent = max(pmax[0] - pmin[0], pmax[1] - pmin[1], 1e-6) * 1.02 * res / (res - 4)
         texel = extent / res
         u0 = 0.5 * (pmin[0] + pmax[0]) - 0.5 * extent
         v0 = 0.5 * (pmin[1] + pmax[1]) - 0.5 * extent
-        delta = max(extent, pmax[2] - pmin[2]) / 2000.0  # layer k starts delta * k^2 deep
+        delta = max(extent, pmax[2] - pmin[2]) / 2000.0
         basis[light] = b
         frame[light] = (u0, v0, texel, delta)
         if head is not None and head.faces.shape[0]:
@@ -404,19 +441,13 @@ def build_shadow_maps(
                 u0,
                 v0,
                 texel,
-                head_depth[light],
+                maps[light],
             )
         if pts.shape[0]:
-            chunk_first = np.full((SHADOW_CHUNKS, res, res), np.inf, dtype=np.float32)
-            _shadow_first_depth(pts, offs, b, u0, v0, texel, chunk_first)
-            first[light] = chunk_first.min(axis=0)
-            chunk_layers = np.zeros((SHADOW_CHUNKS, res, res, OPACITY_LAYERS), dtype=np.float32)
-            _shadow_deposit(pts, offs, widths, b, u0, v0, texel, delta, first[light], chunk_layers)
-            layers = chunk_layers[0]
-            for c in range(1, SHADOW_CHUNKS):
-                layers += chunk_layers[c]
-            np.cumsum(layers, axis=2, out=cum[light, :, :, 1:])
-    return ShadowMaps(basis, frame, first, cum, head_depth)
+            _shadow_first_depth(pts, offs, order, b, u0, v0, texel, nbands, maps[light])
+            _shadow_deposit(pts, offs, order, widths, b, u0, v0, texel, delta, nbands, maps[light])
+            _shadow_accumulate(maps[light])
+    return ShadowMaps(basis, frame, maps)
 
 
 # ---------------------------------------------------------------- per segment shading
@@ -424,6 +455,7 @@ def build_shadow_maps(
 def _prepare_segments(
     points,
     offsets,
+    order,
     widths,
     colours,
     colour_per_vertex,
@@ -434,9 +466,7 @@ def _prepare_segments(
     use_shadows,
     sh_basis,
     sh_frame,
-    sh_first,
-    sh_cum,
-    sh_head,
+    sh_maps,
     proj,
     seg_rgb,
     seg_key,
@@ -456,8 +486,8 @@ def _prepare_segments(
     specular = shading[1]
     shininess = shading[2]
     n_lights = lights.shape[0]
-    n = offsets.shape[0] - 1
-    for s in prange(n):
+    for k in prange(order.shape[0]):
+        s = order[k]
         a = offsets[s]
         b = offsets[s + 1]
         for i in range(a, b):
@@ -524,7 +554,7 @@ def _prepare_segments(
                 spec = max(0.0, sl * sv - tl * tv) ** shininess  # Kajiya-Kay [10]
                 t = 1.0
                 if use_shadows:
-                    t = _transmittance(mx, my, mz, li, sh_basis, sh_frame, sh_first, sh_cum, sh_head)
+                    t = _transmittance(mx, my, mz, li, sh_basis, sh_frame, sh_maps)
                 r += t * lights[li, 3] * (br * sl + specular * spec)
                 g += t * lights[li, 4] * (bg * sl + specular * spec)
                 bl += t * lights[li, 5] * (bb * sl + specular * spec)
@@ -588,8 +618,10 @@ def bin_segments(
     np.cumsum(per_slot, out=start[1:])
     cursor = start[None, :-1] + np.cumsum(counts, axis=0) - counts  # chunks in order
     entries = np.empty(int(start[-1]), dtype=np.int32)
-    _bin_fill(proj, seg_key, height, band_rows, DEPTH_BUCKETS, np.ascontiguousarray(cursor), entries)
-    band_start = start[:: DEPTH_BUCKETS].copy()
+    _bin_fill(
+        proj, seg_key, height, band_rows, DEPTH_BUCKETS, np.ascontiguousarray(cursor), entries
+    )
+    band_start = start[::DEPTH_BUCKETS].copy()
     return entries, band_start
 
 
@@ -751,9 +783,7 @@ def _composite(
     use_shadows,
     sh_basis,
     sh_frame,
-    sh_first,
-    sh_cum,
-    sh_head,
+    sh_maps,
     background,
 ):
     """Put the head (Lambert + ambient, shadowed by hair and head) or the background under the
@@ -811,9 +841,7 @@ def _composite(
                         li,
                         sh_basis,
                         sh_frame,
-                        sh_first,
-                        sh_cum,
-                        sh_head,
+                        sh_maps,
                     )
                 r += t * ndl * lights[li, 3]
                 g += t * ndl * lights[li, 4]
@@ -903,10 +931,11 @@ def _check_budget(settings: ir.Render) -> tuple[int, int, int]:
             f"{MAX_SUPERSAMPLED_PIXELS} pixels",
             hint="lower width, height or supersample",
         )
-    if settings.shadows and not 1 <= settings.shadow_resolution <= MAX_SHADOW_RESOLUTION:
+    lo, hi = MIN_SHADOW_RESOLUTION, MAX_SHADOW_RESOLUTION
+    if settings.shadows and not lo <= settings.shadow_resolution <= hi:
         raise BudgetError(
-            f"shadow_resolution {settings.shadow_resolution} is outside 1..{MAX_SHADOW_RESOLUTION}",
-            hint=f"use a shadow resolution of at most {MAX_SHADOW_RESOLUTION}",
+            f"shadow_resolution {settings.shadow_resolution} is outside {lo}..{hi}",
+            hint=f"use a shadow resolution between {lo} and {hi}",
         )
     return ss, w, h
 
@@ -999,9 +1028,7 @@ class _Frame:
             use_shadows,
             shadows.basis,
             shadows.frame,
-            shadows.first,
-            shadows.cum,
-            shadows.head,
+            shadows.maps,
             background,
         )
         return downsample(self.acc, self.ss, filter_kind)
@@ -1039,18 +1066,35 @@ def render(
         else:
             colours = strand_colours(strands, settings, np.random.default_rng(seed))
             per_vertex = False
+        order = spatial_order(points, offsets)
         clock.lap("attributes")
         if use_shadows:
             shadows = build_shadow_maps(
-                points, offsets, widths, head, lights[:, :3], settings.shadow_resolution
+                points, offsets, widths, head, lights[:, :3], settings.shadow_resolution, order
             )
         clock.lap("shadow maps")
-        _draw_strands(frame, points, offsets, widths, colours, per_vertex, lights, settings,
-                      use_shadows, shadows, clock)
+        _draw_strands(
+            frame,
+            points,
+            offsets,
+            order,
+            widths,
+            colours,
+            per_vertex,
+            lights,
+            settings,
+            use_shadows,
+            shadows,
+            clock,
+        )
     elif use_shadows and head is not None:
         shadows = build_shadow_maps(
-            np.zeros((0, 3), np.float32), np.zeros(1, np.int64), np.zeros(0, np.float32),
-            head, lights[:, :3], settings.shadow_resolution,
+            np.zeros((0, 3), np.float32),
+            np.zeros(1, np.int64),
+            np.zeros(0, np.float32),
+            head,
+            lights[:, :3],
+            settings.shadow_resolution,
         )
         clock.lap("shadow maps")
     image = frame.finish(settings, lights, shadows, use_shadows, filter)
@@ -1058,31 +1102,69 @@ def render(
     return image
 
 
-def _draw_strands(frame, points, offsets, widths, colours, per_vertex, lights, settings,
-                  use_shadows, shadows, clock) -> None:
+def _draw_strands(
+    frame,
+    points,
+    offsets,
+    order,
+    widths,
+    colours,
+    per_vertex,
+    lights,
+    settings,
+    use_shadows,
+    shadows,
+    clock,
+) -> None:
     nv = points.shape[0]
     lo = points.min(axis=0).astype(np.float64)
     hi = points.max(axis=0).astype(np.float64)
-    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
-                        for z in (lo[2], hi[2])])
+    corners = np.array(
+        [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+    )
     depths = (corners - frame.eye) @ frame.view[3]
     zmin = max(float(depths.min()), NEAR)
     zmax = max(float(depths.max()), zmin + 1e-6)
-    image = np.array([frame.focal, 0.5 * frame.w, 0.5 * frame.h, frame.w, frame.h, zmin,
-                      DEPTH_BUCKETS / (zmax - zmin), DEPTH_BUCKETS])
+    image = np.array(
+        [
+            frame.focal,
+            0.5 * frame.w,
+            0.5 * frame.h,
+            frame.w,
+            frame.h,
+            zmin,
+            DEPTH_BUCKETS / (zmax - zmin),
+            DEPTH_BUCKETS,
+        ]
+    )
     light_rows = np.ascontiguousarray(lights) if lights.shape[0] else np.zeros((0, 6))
     shading = np.array([settings.ambient, settings.specular, settings.shininess], dtype=np.float64)
     proj = np.empty((nv, 4), dtype=np.float32)
     seg_rgb = np.empty((nv, 3), dtype=np.float32)
     seg_key = np.empty(nv, dtype=np.int32)
-    _prepare_segments(points, offsets, widths, colours, per_vertex, frame.view, image,
-                      light_rows, shading, use_shadows, shadows.basis, shadows.frame,
-                      shadows.first, shadows.cum, shadows.head, proj, seg_rgb, seg_key)
+    _prepare_segments(
+        points,
+        offsets,
+        order,
+        widths,
+        colours,
+        per_vertex,
+        frame.view,
+        image,
+        light_rows,
+        shading,
+        use_shadows,
+        shadows.basis,
+        shadows.frame,
+        shadows.maps,
+        proj,
+        seg_rgb,
+        seg_key,
+    )
     clock.lap("segments")
     entries, band_start = bin_segments(proj, seg_key, frame.h)
     clock.lap("binning")
-    _raster_hair(proj, seg_rgb, entries, band_start, frame.order, BAND_ROWS, frame.depth,
-                 frame.acc)
+    _raster_hair(proj, seg_rgb, entries, band_start, frame.order, BAND_ROWS, frame.depth, frame.acc)
     clock.lap("raster")
 
 
@@ -1104,9 +1186,16 @@ def render_points(
     if pts.shape[0]:
         sx, sy, z = frame.project(pts)
         order = np.argsort(-z, kind="stable")  # far first: nearer dots paint over
-        _splat_dots(sx[order], sy[order], z[order],
-                    np.ascontiguousarray(np.asarray(colours, dtype=np.float64)[order]),
-                    radius * frame.ss, depth_tolerance, frame.depth, frame.acc)
+        _splat_dots(
+            sx[order],
+            sy[order],
+            z[order],
+            np.ascontiguousarray(np.asarray(colours, dtype=np.float64)[order]),
+            radius * frame.ss,
+            depth_tolerance,
+            frame.depth,
+            frame.acc,
+        )
     return frame.finish(settings, lights, ShadowMaps.empty(), False, "box")
 
 

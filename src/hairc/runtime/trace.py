@@ -13,7 +13,9 @@ direction turns by at most `tolerance` radians across it (and grows again after 
 within [min_size, max_size]; the direction at the accepted end point is reused for the next step.
 Both integrate with Euler steps, as in §3.4. The last step is shortened so that the nominal arc
 length equals the target. After each step a vertex inside the head is pushed out along its ray in
-the spherical depth map (§3.2); then the segment's length may differ slightly from the nominal step.
+the spherical depth map (§3.2), then slid along the chord from the previous vertex so that the
+segment keeps its step length (a strand pressed onto the scalp lies along it instead of piling up
+on one spot); on a concave part of the head the second push may still shorten the segment.
 
 Locality (§6): per strand, only primitives whose domain holds its region and whose support sphere
 meets the ball of radius length + step about its root are candidates (CSR). While tracing, the
@@ -39,6 +41,7 @@ from hairc.runtime.sweeps import PackedSweep
 
 CULL_STEPS = 8.0  # radius of the moving culling ball, in (maximum) steps
 _TRIALS = 12  # adaptive: most step-size reductions per step
+_SLIDES = 6  # collision: most slide-and-push passes that restore a pushed step's length
 
 
 class DepthMapLike(Protocol):
@@ -109,6 +112,58 @@ def _push_out(
         return px, py, pz
     k = target / rad
     return centre[0] + dx * k, centre[1] + dy * k, centre[2] + dz * k
+
+
+@njit(cache=True)
+def _slide(
+    px: float,
+    py: float,
+    pz: float,
+    ox: float,
+    oy: float,
+    oz: float,
+    dx: float,
+    dy: float,
+    dz: float,
+    h: float,
+    centre: np.ndarray,
+    depth: np.ndarray,
+    margin: float,
+) -> tuple[float, float, float]:
+    """A step from p was pushed out to o: slide o along the surface, in the plane of the centre,
+    p and o, to the point at distance h from p (circle-circle intersection with the local
+    surface radius, refined by pushing again where the depth varies)."""
+    ax, ay, az = px - centre[0], py - centre[1], pz - centre[2]
+    ra = math.sqrt(ax * ax + ay * ay + az * az)
+    if ra <= 0.0:
+        return ox, oy, oz
+    ax, ay, az = ax / ra, ay / ra, az / ra
+    for _ in range(_SLIDES):
+        bx, by, bz = ox - centre[0], oy - centre[1], oz - centre[2]
+        rs = math.sqrt(bx * bx + by * by + bz * bz)
+        dot = bx * ax + by * ay + bz * az
+        wx, wy, wz = bx - dot * ax, by - dot * ay, bz - dot * az
+        wn = math.sqrt(wx * wx + wy * wy + wz * wz)
+        if wn <= 1e-9 * rs:  # pushed straight back: slide where the growth direction leans
+            dot = dx * ax + dy * ay + dz * az
+            wx, wy, wz = dx - dot * ax, dy - dot * ay, dz - dot * az
+            wn = math.sqrt(wx * wx + wy * wy + wz * wz)
+            if wn <= 1e-12:
+                return ox, oy, oz
+        c = (ra * ra + rs * rs - h * h) / (2.0 * ra * rs)
+        if c > 1.0:
+            c = 1.0
+        elif c < -1.0:
+            c = -1.0
+        sn = math.sqrt(1.0 - c * c)
+        qx = centre[0] + rs * (c * ax + sn * wx / wn)
+        qy = centre[1] + rs * (c * ay + sn * wy / wn)
+        qz = centre[2] + rs * (c * az + sn * wz / wn)
+        nx, ny, nz = _push_out(qx, qy, qz, centre, depth, margin)
+        if nx == qx and ny == qy and nz == qz:
+            return qx, qy, qz
+        ox, oy, oz = nx, ny, nz
+    return ox, oy, oz
 
 
 @njit(cache=True, inline="always")
@@ -328,7 +383,7 @@ def _trace_one(
         if collide:
             ox, oy, oz = _push_out(qx, qy, qz, centre, depth, margin)
             if ox != qx or oy != qy or oz != qz:
-                qx, qy, qz = ox, oy, oz
+                qx, qy, qz = _slide(px, py, pz, ox, oy, oz, dx, dy, dz, h, centre, depth, margin)
                 # the pushed vertex needs its own direction
                 fx, fy, fz = _strand_field(
                     qx, qy, qz, rx, ry, rz, reach[i], cand, region_list, cull, active, st,

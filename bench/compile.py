@@ -1,0 +1,58 @@
+"""Compile-time figures (issue: the language): `hairc check` of every stdlib style, measured
+after import, and the CLI's start-up (`hairc --version`) in a fresh process.
+
+    .venv/bin/python bench/compile.py
+
+Prints a table; the targets are < 50 ms per style and < 300 ms start-up."""
+
+from __future__ import annotations
+
+import statistics
+import subprocess
+import sys
+import time
+
+
+def main() -> int:
+    t0 = time.perf_counter()
+    from hairc.compiler import parse
+    from hairc.compiler.pipeline import compile_target
+    from hairc.compiler.resolve import stdlib_names
+
+    t_import = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    parse._parser()  # the LALR tables (lark caches them on disk)
+    t_parser = time.perf_counter() - t0
+
+    print(f"import hairc.compiler: {t_import * 1000:.1f} ms; parser tables: {t_parser * 1000:.1f} ms")
+    print(f"{'style':<12} {'first ms':>9} {'median ms':>10} {'max ms':>8}")
+    worst = 0.0
+    for name in stdlib_names():
+        t0 = time.perf_counter()
+        result = compile_target(f"stdlib:{name}", all_styles=True)
+        first = time.perf_counter() - t0
+        assert result.ok, result.diagnostics
+        runs = []
+        for _ in range(15):
+            t0 = time.perf_counter()
+            compile_target(f"stdlib:{name}", all_styles=True)
+            runs.append(time.perf_counter() - t0)
+        worst = max(worst, first, max(runs))
+        print(f"{name:<12} {first * 1000:9.1f} {statistics.median(runs) * 1000:10.1f} "
+              f"{max(runs) * 1000:8.1f}")  # fmt: skip
+
+    starts = []
+    for _ in range(5):
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "hairc.cli", "--version"], check=True,
+                       capture_output=True)  # fmt: skip
+        starts.append(time.perf_counter() - t0)
+    print(f"hairc --version: median {statistics.median(starts) * 1000:.0f} ms "
+          f"(max {max(starts) * 1000:.0f} ms)")  # fmt: skip
+    print(f"worst compile: {worst * 1000:.1f} ms (target < 50 ms); "
+          f"start-up target < 300 ms")  # fmt: skip
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

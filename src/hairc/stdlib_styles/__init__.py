@@ -1,0 +1,1 @@
+"""The standard library of .hair styles (`stdlib:NAME`)."""

@@ -1,0 +1,207 @@
+"""Compiler properties beyond the goldens: determinism, draw streams, limits, the CLI."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from hairc.cli import main
+from hairc.compiler import ir
+from hairc.compiler.ir import to_json
+from hairc.compiler.pipeline import compile_target
+from hairc.compiler.resolve import MAX_IMPORTS, MAX_SOURCE_BYTES, stdlib_names
+
+
+def _style(text: str, **kw) -> ir.Style:
+    result = compile_target("t.hair", text=text, **kw)
+    assert result.ok, result.diagnostics
+    assert result.style is not None
+    return result.style
+
+
+def _codes(text: str, **kw) -> list[str]:
+    return [d.code for d in compile_target("t.hair", text=text, **kw).diagnostics]
+
+
+def test_ir_is_deterministic_and_seeded() -> None:
+    """GIVEN a script with random draws WHEN compiled twice THEN the IR text is identical;
+    WHEN the seed changes THEN the draws change."""
+    text = "style s { seed = 5 \n repeat 4 { field r = point_charge(strength: uniform(-1, 1)) } }"
+    a = to_json(_style(text))
+    assert a == to_json(_style(text))
+    b = to_json(_style(text, settings=["seed=6"]))
+    assert a != b
+
+
+def test_draws_do_not_reshuffle_when_a_statement_is_added() -> None:
+    """GIVEN a style with a random primitive WHEN another random primitive is added before it
+    THEN the first primitive's drawn strength is unchanged (independent streams)."""
+    one = _style("style s { field a = point_charge(strength: uniform(0, 1)) }")
+    two = _style(
+        "style s { field z = comb(length: uniform(1cm, 2cm))\n"
+        " field a = point_charge(strength: uniform(0, 1)) }"
+    )
+    s1 = next(p for p in one.primitives if p.name == "a").strength
+    s2 = next(p for p in two.primitives if p.name == "a").strength
+    assert s1 == s2
+    assert 0 <= s1 < 1
+
+
+def test_draws_follow_their_distribution() -> None:
+    """GIVEN 2000 draws of normal(10cm, 1cm) and uniform(0, 1) WHEN compiled THEN their means
+    and spreads match the distributions (a real check that draws are random, not constant)."""
+    s = _style(
+        "style s { repeat 2000 { field n = comb(length: normal(10cm, 1cm) + 10cm)\n"
+        " field u = point_charge(strength: uniform(0, 1)) } }"
+    )
+    lengths = [p.param("length") for p in s.primitives if p.name.startswith("n.")]
+    strengths = [p.strength for p in s.primitives if p.name.startswith("u.")]
+    mean = sum(lengths) / len(lengths)
+    std = math.sqrt(sum((x - mean) ** 2 for x in lengths) / len(lengths))
+    assert abs(mean - 0.2) < 0.0015 and abs(std - 0.01) < 0.0015
+    assert abs(sum(strengths) / 2000 - 0.5) < 0.03 and min(strengths) >= 0 and max(strengths) < 1
+
+
+def test_units_are_si_in_the_ir() -> None:
+    """GIVEN lengths and angles in mixed units WHEN lowered THEN the IR holds metres and
+    radians, and unit algebra composes (1/2cm is 50 per metre)."""
+    s = _style(
+        "style s { step = 2mm \n length = 1m - 25cm \n curl = helix(magnitude: 5mm, period: 2cm)\n"
+        " field c = linear_current(length: 10cm, twist: 90deg) }"
+    )
+    assert s.step == ir.FixedStep(0.002)
+    assert s.length == ir.FixedLength(0.75)
+    assert math.isclose(s.curl.x.P0, 50.0) and math.isclose(s.curl.x.A, 0.005)
+    assert math.isclose(s.curl.y.phi0, math.pi / 2)
+    assert math.isclose(s.primitives[0].param("twist"), math.pi / 2)
+
+
+def test_transforms_are_rigid_matrices() -> None:
+    """GIVEN rotate, euler and look_at WHEN lowered THEN each matrix is rigid (orthonormal
+    rotation part) and look_at's local +z points from the position to the target."""
+    s = _style(
+        "style s { field a = comb(length: 1cm, transform: rotate(axis: (1, 1, 0), angle: 33deg))\n"
+        " field b = comb(length: 1cm, transform: euler(x: 10deg, y: 20deg, z: 30deg))\n"
+        " field c = comb(length: 1cm, transform: look_at(position: (0, 1m, 0), target: (1m, 1m, 0))) }"
+    )
+    for p in s.primitives:
+        m = p.transform
+        rot = [[m[4 * r + c] for c in range(3)] for r in range(3)]
+        for i in range(3):
+            for j in range(3):
+                dot = sum(rot[k][i] * rot[k][j] for k in range(3))
+                assert math.isclose(dot, 1.0 if i == j else 0.0, abs_tol=1e-12)
+    c = s.primitives[2].transform
+    assert (c[2], c[6], c[10]) == pytest.approx((1.0, 0.0, 0.0))
+    assert (c[3], c[7], c[11]) == pytest.approx((0.0, 1.0, 0.0))
+
+
+def test_every_default_is_explicit() -> None:
+    """GIVEN the empty style WHEN lowered THEN every IR field has a value (the default scalp
+    region, lights, a camera), and primitives' domains list every region."""
+    s = _style("style s { field g = point_charge() }")
+    assert [r.name for r in s.regions] == ["scalp"]
+    assert s.render.lights and s.render.camera.preset == "three_quarter"
+    assert s.primitives[0].domain == ("scalp",)
+    data = json.loads(to_json(s))
+    assert data["version"] == ir.IR_VERSION
+
+
+def test_canonical_json_is_sorted_and_fixed() -> None:
+    """GIVEN an IR WHEN printed THEN keys are sorted at every level and floats use the fixed
+    12-significant-digit format."""
+    text = to_json(_style("style s { length = 1cm / 3 }"))
+
+    def check(node):
+        if isinstance(node, dict):
+            assert list(node) == sorted(node)
+            for v in node.values():
+                check(v)
+        elif isinstance(node, list):
+            for v in node:
+                check(v)
+
+    check(json.loads(text))
+    assert '"length": 0.00333333333333' in text
+
+
+def test_import_limit(tmp_path: Path) -> None:
+    """GIVEN a chain of more modules than the import limit WHEN compiled THEN E0207 names the
+    limit (no hang, no recursion error)."""
+    n = MAX_IMPORTS + 5
+    for i in range(n):
+        (tmp_path / f"m{i}.hair").write_text(f'import "m{i + 1}.hair"\n' if i + 1 < n else "")
+    (tmp_path / "main.hair").write_text('import "m0.hair"\nstyle s {}\n')
+    codes = [d.code for d in compile_target(str(tmp_path / "main.hair")).diagnostics]
+    assert "E0207" in codes
+
+
+def test_source_size_limit_and_unreadable_files(tmp_path: Path) -> None:
+    """GIVEN a script over the size limit, a missing file and a non-UTF-8 file WHEN checked
+    THEN E0209 and E0202 are reported."""
+    big = tmp_path / "big.hair"
+    big.write_text("// x\n" * (MAX_SOURCE_BYTES // 5 + 10))
+    assert [d.code for d in compile_target(str(big)).diagnostics] == ["E0209"]
+    assert [d.code for d in compile_target(str(tmp_path / "none.hair")).diagnostics] == ["E0202"]
+    binary = tmp_path / "bin.hair"
+    binary.write_bytes(b"\xff\xfe\x00style")
+    assert [d.code for d in compile_target(str(binary)).diagnostics] == ["E0202"]
+
+
+def test_all_errors_are_reported_in_one_run() -> None:
+    """GIVEN a script with errors in five different statements WHEN checked THEN all five are
+    reported, in source order."""
+    codes = _codes(
+        "style s {\n hairs = 0\n step = 1deg\n field f = comb()\n pliability = 2\n"
+        " render { camra = front }\n}"
+    )
+    assert codes == ["E0503", "E0304", "E0403", "E0503", "E0501"]
+
+
+def test_step_budget_names_the_limit() -> None:
+    """GIVEN a length that needs more steps than max_steps WHEN checked THEN E0506 names it."""
+    result = compile_target("t.hair", text="style s { length = 5m \n step = 1mm }")
+    assert [d.code for d in result.diagnostics] == ["E0506"]
+    assert "max_steps" in result.diagnostics[0].message
+
+
+def test_stdlib_styles_compile() -> None:
+    """GIVEN the standard library WHEN each style is checked THEN it compiles with no error."""
+    names = stdlib_names()
+    assert len(names) >= 2
+    for name in names:
+        result = compile_target(f"stdlib:{name}")
+        assert result.ok, (name, result.diagnostics)
+
+
+def test_cli_exit_codes(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    """GIVEN good and bad scripts and a bad command line WHEN hairc runs THEN it exits 0, 1
+    and 2 as documented, and `ir -o` writes the file."""
+    good = tmp_path / "good.hair"
+    good.write_text("style g {}\n")
+    bad = tmp_path / "bad.hair"
+    bad.write_text("style b { hairs = -1 }\n")
+    assert main(["check", str(good)]) == 0
+    assert main(["check", str(good), str(bad)]) == 1
+    assert main(["frobnicate"]) == 2
+    assert main(["ir", str(good), "--hairs", "many"]) == 2
+    out = tmp_path / "g.json"
+    assert main(["ir", str(good), "-o", str(out)]) == 0
+    assert json.loads(out.read_text())["name"] == "g"
+    assert main(["ir", str(good), "-o", str(tmp_path / "no" / "such" / "dir.json")]) == 3
+    assert main(["styles"]) == 0
+    assert "stdlib:default" in capsys.readouterr().out
+
+
+def test_version_starts_fast() -> None:
+    """GIVEN the installed CLI WHEN `hairc --version` runs in a fresh interpreter THEN it
+    prints the version (start-up time is measured in bench/compile.py)."""
+    out = subprocess.run(
+        [sys.executable, "-m", "hairc.cli", "--version"], capture_output=True, text=True, check=True
+    )
+    assert out.stdout.startswith("hairc ")
