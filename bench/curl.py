@@ -2,9 +2,11 @@
 
 Usage: .venv/bin/python bench/curl.py [--strands 50000] [--vertices 300] [--repeat 3]
 
-Strands hang from roots on the upper half of a 10 cm sphere, bending from the normal towards
--Y. Times are the best of `--repeat` warm runs (numba compiled first); the baseline is a plain
-copy of the points array in the same process (memory bandwidth), and Strands.arc_length (numpy).
+Strands hang from roots on the upper half of a 10 cm sphere, turning from the normal to -Y
+within about 2 cm (and, for one row, slowly over their whole length: the worst case for
+the frames). Times are the best of `--repeat` warm runs (numba compiled first), wall clock
+and CPU (all threads); the baselines run in the same process: a plain copy of the points
+array (memory bandwidth) and Strands.arc_length (numpy).
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import math
 import time
 from collections.abc import Callable
 
+import numba
 import numpy as np
 
 from hairc.compiler import ir
@@ -23,14 +26,19 @@ from hairc.runtime.offset import apply_offsets, helix
 from hairc.runtime.strands import Strands
 
 
-def synthetic_groom(n: int, k: int, seed: int = 0) -> Strands:
+def synthetic_groom(n: int, k: int, seed: int = 0, bend: float = 15.0) -> Strands:
+    """n strands of k vertices 1 mm apart from roots uniform on the upper half of a 10 cm
+    sphere: they leave along the normal and turn down (-Y) with weight 1 - exp(-j / bend)
+    at vertex j (bend <= 0: linearly over the whole strand, so a quarter of the vertices
+    have tangents within 15 degrees of UP, the frames' slow path)."""
     rng = np.random.default_rng(seed)
     azimuth = rng.uniform(-math.pi, math.pi, n)
     polar = np.arccos(rng.uniform(0.0, 1.0, n))  # uniform on the upper hemisphere
     normal = np.stack(
         [np.sin(polar) * np.sin(azimuth), np.cos(polar), np.sin(polar) * np.cos(azimuth)], 1
     ).astype(np.float32)
-    w = np.linspace(0.0, 1.0, k, dtype=np.float32)[None, :, None]
+    j = np.arange(k, dtype=np.float32)
+    w = (j / (k - 1) if bend <= 0 else 1.0 - np.exp(-j / np.float32(bend)))[None, :, None]
     down = np.array([0.0, -1.0, 0.0], dtype=np.float32)
     step = normal[:, None, :] * (1.0 - w) + down * w
     step /= np.linalg.norm(step, axis=2, keepdims=True)
@@ -42,13 +50,15 @@ def synthetic_groom(n: int, k: int, seed: int = 0) -> Strands:
     return Strands.from_dense(dense, np.full(n, k), np.zeros(n), normal, root_map)
 
 
-def best_of(repeat: int, fn: Callable[[], object]) -> float:
-    times = []
+def best_of(repeat: int, fn: Callable[[], object]) -> tuple[float, float]:
+    """The best wall-clock and the best CPU (all threads) seconds of `repeat` runs."""
+    wall, cpu = [], []
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+        wall.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
+    return min(wall), min(cpu)
 
 
 def main() -> None:
@@ -59,18 +69,31 @@ def main() -> None:
     args = parser.parse_args()
 
     strands = synthetic_groom(args.strands, args.vertices)
+    slow_bend = synthetic_groom(args.strands, args.vertices, bend=0.0)
     centroid = np.zeros(3)
     x, y = helix(0.005, 0.03)
     curl = ir.Curl(
         x=x,
         y=y,
         noise=(
-            ir.NoiseScale(4, 8, (ir.Variation("x", "phi0", 0.0, 1.0),
-                                 ir.Variation("y", "phi0", 0.0, 1.0),
-                                 ir.Variation("x", "A", 0.0, 0.001))),  # fmt: skip
-            ir.NoiseScale(32, 64, (ir.Variation("x", "phi0", 0.0, 0.5),
-                                   ir.Variation("y", "phi0", 0.0, 0.5),
-                                   ir.Variation("x", "R", 0.0, 20.0))),  # fmt: skip
+            ir.NoiseScale(
+                4,
+                8,
+                (
+                    ir.Variation("x", "phi0", 0.0, 1.0),
+                    ir.Variation("y", "phi0", 0.0, 1.0),
+                    ir.Variation("x", "A", 0.0, 0.001),
+                ),
+            ),  # fmt: skip
+            ir.NoiseScale(
+                32,
+                64,
+                (
+                    ir.Variation("x", "phi0", 0.0, 0.5),
+                    ir.Variation("y", "phi0", 0.0, 0.5),
+                    ir.Variation("x", "R", 0.0, 20.0),
+                ),
+            ),  # fmt: skip
         ),
         preset="helix",
     )
@@ -91,6 +114,10 @@ def main() -> None:
         xp, yp = state["params"]  # type: ignore[misc]
         state["curled"] = apply_offsets(strands, xp, yp, centroid)
 
+    def run_offsets_slow_bend() -> None:
+        xp, yp = state["params"]  # type: ignore[misc]
+        apply_offsets(slow_bend, xp, yp, centroid)
+
     def run_cluster() -> None:
         state["clustered"] = cluster_strands(state["curled"], clump, seed)  # type: ignore[arg-type]
 
@@ -103,15 +130,19 @@ def main() -> None:
         ("baseline: Strands.arc_length (numpy)", best_of(args.repeat, strands.arc_length)),
         ("noise: curl_parameters (6 variations)", best_of(args.repeat, run_noise)),
         ("offsets: apply_offsets (helix)", best_of(args.repeat, run_offsets)),
+        ("offsets: same, slow-bend groom", best_of(args.repeat, run_offsets_slow_bend)),
         ("cluster: cluster_strands (grow)", best_of(args.repeat, run_cluster)),
         ("total: noise + offsets + cluster", best_of(args.repeat, run_all)),
     ]
     verts = strands.points.shape[0]
-    base = rows[0][1]
-    print(f"{args.strands} strands x {args.vertices} vertices = {verts / 1e6:.1f} M vertices")
-    print(f"{'stage':40s} {'seconds':>9s} {'Mvert/s':>9s} {'x copy':>8s}")
-    for name, sec in rows:
-        print(f"{name:40s} {sec:9.4f} {verts / sec / 1e6:9.1f} {sec / base:8.2f}")
+    base = rows[0][1][0]
+    print(
+        f"{args.strands} strands x {args.vertices} vertices = {verts / 1e6:.1f} M vertices, "
+        f"{numba.get_num_threads()} numba threads"
+    )
+    print(f"{'stage':40s} {'wall s':>8s} {'cpu s':>8s} {'ns/vert cpu':>12s} {'x copy':>8s}")
+    for name, (wall, cpu) in rows:
+        print(f"{name:40s} {wall:8.4f} {cpu:8.4f} {cpu / verts * 1e9:12.1f} {wall / base:8.2f}")
 
 
 if __name__ == "__main__":

@@ -81,6 +81,11 @@ def synthetic_groom(
     pts = np.empty((n_strands, n_vertices, 3))
     pts[:, 0] = root
     down = np.array([0.0, -1.0, 0.0])
+    # fringe and crown hair is combed back so that the face stays clear
+    fall = down[None, :] + np.array([0.0, 0.0, -1.2])[None, :] * np.clip(
+        normal[:, 2:3] + 0.3, 0.0, None
+    )
+    fall /= np.linalg.norm(fall, axis=1, keepdims=True)
     side = np.cross(down, normal)
     side /= np.maximum(np.linalg.norm(side, axis=1, keepdims=True), 1e-9)
     phase = rng.uniform(0, 2 * math.pi, n_strands)
@@ -91,7 +96,7 @@ def synthetic_groom(
     for k in range(1, n_vertices):
         s = k * step
         blend = 1.0 - math.exp(-s / 0.02)
-        d = normal * (1.0 - blend) + down * blend
+        d = normal * (1.0 - blend) + fall * blend
         d /= np.linalg.norm(d, axis=1, keepdims=True)
         pos = pos + step * d
         r = np.linalg.norm(pos, axis=1, keepdims=True)

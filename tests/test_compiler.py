@@ -77,7 +77,7 @@ def test_units_are_si_in_the_ir() -> None:
     assert s.step == ir.FixedStep(0.002)
     assert s.length == ir.FixedLength(0.75)
     assert math.isclose(s.curl.x.P0, 50.0) and math.isclose(s.curl.x.A, 0.005)
-    assert math.isclose(s.curl.y.phi0, math.pi / 2)
+    assert math.isclose(s.curl.y.phi0, -math.pi / 2)
     assert math.isclose(s.primitives[0].param("twist"), math.pi / 2)
 
 

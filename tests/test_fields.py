@@ -9,22 +9,18 @@ import pytest
 
 from hairc.compiler import ir
 from hairc.runtime import falloff as fo
-from hairc.runtime.fields import (
-    field_at,
-    field_at_packed,
-    pack_field,
-    primitive_field,
-    strand_candidates,
-)
+from hairc.runtime.fields import field_at, pack_field, primitive_field
+from hairc.runtime.trace import falloff_factor, field_at_packed
 
 RNG_SEED = 20010101
+UNIT = ir.ConstantFalloff()
 
 
 def prim(
     kind: str,
     params: dict | None = None,
     strength: float = 1.0,
-    falloff: ir.Falloff = ir.ConstantFalloff(),
+    falloff: ir.Falloff = UNIT,
     transform: ir.Mat4 = ir.IDENTITY,
     domain: tuple[str, ...] = ("all",),
     name: str = "p",
@@ -106,9 +102,7 @@ def test_exponential_product_and_support_radius():
     ip = ir.InversePowerFalloff(s0=1.0, r0=0.0, e=1.0)
     prod = ir.ProductFalloff(factors=(ip, sd, ir.ProductFalloff(factors=(e,))))
     rr = np.linspace(0.01, 0.2, 40)
-    expect = (
-        fo.evaluate_falloff(ip, rr) * fo.evaluate_falloff(sd, rr) * fo.evaluate_falloff(e, rr)
-    )
+    expect = fo.evaluate_falloff(ip, rr) * fo.evaluate_falloff(sd, rr) * fo.evaluate_falloff(e, rr)
     np.testing.assert_allclose(fo.evaluate_falloff(prod, rr), expect, rtol=1e-12)
     assert np.all(fo.evaluate_falloff(prod, np.array([0.08, 0.1, 5.0])) == 0.0)
     assert fo.support_radius(sd) == 0.08
@@ -122,7 +116,8 @@ def test_exponential_product_and_support_radius():
 
 def test_numba_falloff_equals_numpy_falloff():
     """GIVEN a product of every falloff kind
-    WHEN the kernels' scalar `falloff_product` and numpy's `evaluate_falloff` are compared
+    WHEN the kernels' scalar `falloff_factor` (multiplied out) and numpy's `evaluate_falloff`
+    are compared
     THEN they agree to rounding at sampled radii, including inside Eq. (1)'s singularity."""
     f = ir.ProductFalloff(
         factors=(
@@ -133,10 +128,8 @@ def test_numba_falloff_equals_numpy_falloff():
         )
     )
     recs = fo.flatten_falloff(f)
-    codes = np.array([c for c, _ in recs], dtype=np.int64)
-    params = np.array([p for _, p in recs], dtype=np.float64)
     r = np.linspace(0.0, 0.5, 101)
-    scalar = np.array([fo.falloff_product(0, len(codes), codes, params, x) for x in r])
+    scalar = np.array([math.prod(falloff_factor(c, *p, x) for c, p in recs) for x in r])
     np.testing.assert_allclose(scalar, fo.evaluate_falloff(f, r), rtol=1e-12)
 
 
@@ -268,13 +261,15 @@ def test_wave_is_radial_from_the_centroid_with_an_angular_sinusoid_inside_its_py
     local = d * np.array([-1.0, 1.0, -1.0])  # the inverse of the rotation by pi about y
     ty = np.arctan2(local[:, 1], local[:, 2])
     inside = (
-        (local[:, 2] > 0) & (np.abs(np.arctan2(local[:, 0], local[:, 2])) <= 0.5) & (np.abs(ty) <= 0.4)
+        (local[:, 2] > 0)
+        & (np.abs(np.arctan2(local[:, 0], local[:, 2])) <= 0.5)
+        & (np.abs(ty) <= 0.4)
     )
     assert 50 < inside.sum() < 1900
     assert np.all(v[~inside] == 0.0)
-    expect = d / np.linalg.norm(d, axis=1, keepdims=True) * np.sin(
-        2 * np.pi * ty / 0.25 + 0.3
-    )[:, None]
+    expect = (
+        d / np.linalg.norm(d, axis=1, keepdims=True) * np.sin(2 * np.pi * ty / 0.25 + 0.3)[:, None]
+    )
     np.testing.assert_allclose(v[inside], expect[inside], atol=1e-12)
 
 
@@ -286,11 +281,17 @@ def test_superposition_is_the_sum_of_the_primitive_vectors():
     rng = np.random.default_rng(RNG_SEED)
     prims = [
         ir.Primitive(
-            name=f"p{i}", kind=p.kind, strength=float(rng.uniform(0.5, 2.0)),
+            name=f"p{i}",
+            kind=p.kind,
+            strength=float(rng.uniform(0.5, 2.0)),
             falloff=ir.ExponentialFalloff(s0=1.0, scale=0.2),
-            transform=rigid(float(rng.uniform(0, 3)), tuple(rng.normal(size=3)),
-                            tuple(rng.normal(size=3) * 0.05)),
-            domain=("all",), params=p.params,
+            transform=rigid(
+                float(rng.uniform(0, 3)),
+                tuple(rng.normal(size=3)),
+                tuple(rng.normal(size=3) * 0.05),
+            ),
+            domain=("all",),
+            params=p.params,
         )  # fmt: skip
         for i, p in enumerate(ALL_KINDS)
     ]
@@ -334,7 +335,9 @@ def test_domain_excludes_strands_of_other_regions():
     THEN "side" points feel nothing and "top" points feel the full charge."""
     p = prim("point_charge", domain=("top",))
     pts = np.array([[0.1, 0.0, 0.0], [0.0, 0.1, 0.0]])
-    v = field_at([p], pts, np.zeros(3), strand_regions=np.array([0, 1]), region_names=("top", "side"))
+    v = field_at(
+        [p], pts, np.zeros(3), strand_regions=np.array([0, 1]), region_names=("top", "side")
+    )
     np.testing.assert_allclose(v[0], [1.0, 0.0, 0.0])
     assert np.all(v[1] == 0.0)
     packed = pack_field([p], np.zeros(3), ("top", "side"))
@@ -342,11 +345,12 @@ def test_domain_excludes_strands_of_other_regions():
     np.testing.assert_array_equal(vp, v)
 
 
-def test_mutually_exclusive_rollers_give_one_candidate_per_strand():
-    """GIVEN 273 linear currents, each with its own region as domain (Fig. 6(d)), and 5,000
-    roots spread over those regions
-    WHEN per-strand candidates are built
-    THEN every strand has exactly one candidate, its own region's roller: O(N) work in tracing."""
+def test_mutually_exclusive_rollers_by_domain_cost_one_primitive_per_strand():
+    """GIVEN 273 linear currents with unbounded falloffs, each with its own region as domain
+    (Fig. 6(d))
+    WHEN packed
+    THEN each region's list of unbounded primitives holds exactly its own roller and the support
+    grid is empty: a step of any strand evaluates one primitive (O(N) tracing)."""
     m = 273
     names = [f"r{i}" for i in range(m)]
     prims = [
@@ -354,34 +358,47 @@ def test_mutually_exclusive_rollers_give_one_candidate_per_strand():
         for i in range(m)
     ]
     packed = pack_field(prims, np.zeros(3), names)
+    np.testing.assert_array_equal(np.diff(packed.global_offsets), 1)
+    np.testing.assert_array_equal(packed.global_index, np.arange(m))
+    assert len(packed.grid.index) == 0
+
+
+def test_support_grid_lists_every_primitive_that_can_act_at_a_point():
+    """GIVEN 273 point charges with compact Eq. (2) supports (r1 = 8 mm) spread over a
+    hemisphere, and one with an unbounded falloff
+    WHEN packed and probed at 20,000 random points
+    THEN every bounded charge whose support contains a point is listed in the point's grid
+    cell, cells list few charges (mutually exclusive supports stay cheap), the unbounded charge
+    is in the global list, and the charges left out contribute exactly 0 at the point."""
     rng = np.random.default_rng(RNG_SEED)
-    regions = rng.integers(0, m, size=5000)
-    roots = rng.normal(size=(5000, 3)) * 0.1
-    offsets, index = strand_candidates(packed, roots, np.full(5000, 0.3), regions)
-    np.testing.assert_array_equal(np.diff(offsets), 1)
-    np.testing.assert_array_equal(index, regions)
-
-
-def test_support_spheres_cull_distant_primitives_exactly():
-    """GIVEN 50 point charges with a compact Eq. (2) support (r1 = 2 cm) on a 1 m line
-    WHEN candidates are built for roots with a reach of 5 cm
-    THEN a strand's candidates are exactly the charges within 7 cm of its root, and a charge
-    that is not a candidate contributes exactly 0 anywhere within the reach."""
-    sd = ir.SmoothFalloff(s0=1.0, s1=0.0, r0=0.005, r1=0.02)
-    xs = np.linspace(0.0, 1.0, 50)
+    v = rng.normal(size=(273, 3))
+    v[:, 1] = np.abs(v[:, 1])
+    v = 0.115 * v / np.linalg.norm(v, axis=1, keepdims=True)
+    sd = ir.SmoothFalloff(s0=1.0, s1=0.0, r0=0.002, r1=0.008)
     prims = [
-        prim("point_charge", falloff=sd, transform=rigid(0.0, (0, 0, 1), (x, 0, 0)), name=f"q{i}")
-        for i, x in enumerate(xs)
+        prim("point_charge", falloff=sd, transform=rigid(0.0, (0, 0, 1), tuple(c)), name=f"q{i}")
+        for i, c in enumerate(v)
     ]
+    prims.append(prim("point_charge", strength=0.1, name="far"))
     packed = pack_field(prims, np.zeros(3), ["all"])
-    rng = np.random.default_rng(RNG_SEED)
-    roots = np.stack([rng.uniform(0, 1, 300), rng.normal(size=300) * 0.03, np.zeros(300)], 1)
-    offsets, index = strand_candidates(packed, roots, np.full(300, 0.05), np.zeros(300, int))
-    dist = np.linalg.norm(roots[:, None, :] - np.stack([xs, 0 * xs, 0 * xs], 1)[None], axis=2)
-    for i in range(300):
-        got = set(index[offsets[i] : offsets[i + 1]].tolist())
-        assert got == set(np.nonzero(dist[i] < 0.07)[0].tolist())
-        others = [p for j, p in enumerate(prims) if j not in got]
-        probe = roots[i] + rng.normal(size=(20, 3)) * 0.02
-        probe = probe[np.linalg.norm(probe - roots[i], axis=1) <= 0.05]
-        assert np.all(field_at(others, probe, np.zeros(3)) == 0.0)
+    assert packed.global_index.tolist() == [273]
+    pts = rng.normal(size=(20000, 3))
+    pts = 0.115 * pts / np.linalg.norm(pts, axis=1, keepdims=True)
+    pts += rng.normal(size=pts.shape) * 0.01
+    cells = packed.grid.cell_of(pts)
+    dist = np.linalg.norm(pts[:, None, :] - v[None, :, :], axis=2)
+    inside = dist < 0.008
+    g = packed.grid
+    for i in np.nonzero(inside.any(axis=1))[0][:2000]:
+        listed = set(g.index[g.start[cells[i]] : g.start[cells[i] + 1]].tolist())
+        assert set(np.nonzero(inside[i])[0].tolist()) <= listed
+    sizes = np.diff(g.start)
+    assert sizes[sizes > 0].mean() < 4
+    sample = rng.choice(len(pts), 300, replace=False)
+    listed = np.zeros((300, 273), dtype=bool)
+    for k, i in enumerate(sample):
+        if cells[i] >= 0:
+            listed[k, g.index[g.start[cells[i]] : g.start[cells[i] + 1]]] = True
+    for j in range(273):
+        vec = primitive_field(prims[j], pts[sample], np.zeros(3))
+        assert np.all(vec[~listed[:, j]] == 0.0)

@@ -180,7 +180,9 @@ def test_tressfx3_ponytail_samples_match_their_documented_counts_and_lengths(nam
     assert hair.points.shape == (strands * verts, 3) and hair.points.dtype == np.float32
     np.testing.assert_array_equal(hair.offsets, np.arange(strands + 1) * verts)
     lengths = strand_lengths(hair.points, hair.offsets)
-    np.testing.assert_allclose([lengths.min(), lengths.mean(), lengths.max()], [lo, mean, hi], atol=0.006)
+    np.testing.assert_allclose(
+        [lengths.min(), lengths.mean(), lengths.max()], [lo, mean, hi], atol=0.006
+    )
 
 
 def test_tressfx3_testhair_and_tressfx4_ratboy_samples():

@@ -148,13 +148,9 @@ def test_imported_sweep_applies_scale_flips_and_transform(tmp_path):
     curves = load_sweep_curves(sweep)
     expect = pts.astype(np.float64) * 0.01 * [1.0, 1.0, -1.0] + [0.0, 1.0, 0.0]
     np.testing.assert_allclose(curves.points, expect, atol=1e-7)
-    np.testing.assert_allclose(
-        curves.lengths[1], 0.1 + math.hypot(0.1, 0.05), rtol=1e-6
-    )
+    np.testing.assert_allclose(curves.lengths[1], 0.1 + math.hypot(0.1, 0.05), rtol=1e-6)
     np.testing.assert_allclose(curves.tangents[20], [0.0, 1.0, 0.0], atol=1e-7)
-    np.testing.assert_allclose(
-        transform_curves(pts, 0.01, ("z",), tr), expect, atol=1e-7
-    )
+    np.testing.assert_allclose(transform_curves(pts, 0.01, ("z",), tr), expect, atol=1e-7)
     roots = np.array([[0.29, 1.0, 0.0], [0.05, 1.0, 0.0], [0.3, 1.01, 0.0]])
     packed = build_sweep(sweep, roots)
     assert packed is not None

@@ -19,14 +19,20 @@ TESTDATA = Path(__file__).resolve().parents[2] / "shared" / "testdata"
 RNG_SEED = 314
 
 
+STEP_2MM = ir.FixedStep(0.002)
+NO_COLLISION = ir.Collision(enabled=False)
+STRAIGHT = ir.StraightSweep()
+UNIT = ir.ConstantFalloff()
+
+
 def make_style(
-    primitives: list[ir.Primitive] = (),  # type: ignore[assignment]
-    step: ir.Step = ir.FixedStep(0.002),
+    primitives: list[ir.Primitive] | tuple[()] = (),
+    step: ir.Step = STEP_2MM,
     pliability: float = 1.0,
     regions: tuple[str, ...] = ("all",),
     max_steps: int = 100_000,
-    collision: ir.Collision = ir.Collision(enabled=False),
-    sweep: ir.Sweep = ir.StraightSweep(),
+    collision: ir.Collision = NO_COLLISION,
+    sweep: ir.Sweep = STRAIGHT,
 ) -> ir.Style:
     """A complete ir.Style for tracing tests (the render settings are placeholders)."""
     camera = ir.Camera(eye=(0, 0, 1), target=(0, 0, 0), up=(0, 1, 0), fov=0.6, preset="front")
@@ -49,7 +55,7 @@ def prim(
     kind: str,
     params: dict | None = None,
     strength: float = 1.0,
-    falloff: ir.Falloff = ir.ConstantFalloff(),
+    falloff: ir.Falloff = UNIT,
     at: tuple[float, float, float] = (0.0, 0.0, 0.0),
     domain: tuple[str, ...] = ("all",),
 ) -> ir.Primitive:
@@ -95,10 +101,8 @@ def test_point_charge_field_lines_are_radial():
     roots, _, rng = random_roots(200)
     normals = rng.normal(size=(200, 3))
     lengths = rng.uniform(0.02, 0.2, 200)
-    res = trace_strands(
-        roots, normals, lengths, np.zeros(200, int), make_style([prim("point_charge", at=tuple(c))]),
-        np.zeros(3),
-    )  # fmt: skip
+    style = make_style([prim("point_charge", at=tuple(c))])
+    res = trace_strands(roots, normals, lengths, np.zeros(200, int), style, np.zeros(3))
     s = res.strands
     ray = (roots - c) / np.linalg.norm(roots - c, axis=1, keepdims=True)
     rel = s.points.astype(np.float64) - c
@@ -184,7 +188,7 @@ def test_traced_strands_match_a_numpy_euler_reference_with_culling_and_domains()
         d /= np.linalg.norm(d, axis=1, keepdims=True)
         hk = np.where(k == steps[live] - 1, lengths[live] - (steps[live] - 1) * h, h)
         p[live] += hk[:, None] * d
-        for j, i in enumerate(live):
+        for i in live:
             ref[i].append(p[i].copy())
     expect = np.concatenate([np.array(r) for r in ref])
     np.testing.assert_array_equal(s.counts, steps + 1)

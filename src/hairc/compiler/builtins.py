@@ -318,14 +318,18 @@ def _preset(name: str):
 
 def preset_waves(name: str, magnitude: float, period: float, phase: float):
     """The three natural waves of §4.1 as (x, y) parameter dicts of Eq. (4)/(5).
-    uniplanar: a sine on x, nothing on y; helix: a sine on x and a cosine on y;
-    dished: a sine on x and on y a positive wave of half the period (so y in [0, magnitude])."""
+    uniplanar: a sine on x, nothing on y.
+    helix: a sine on x and a (negated) cosine on y of the same magnitude: the runtime keeps
+      roots fixed (it moves each vertex by Wave(t) - Wave(0)), so y phi0 = phase - pi/2 puts
+      the helix axis `magnitude` outwards of the sweep and the strand never dips into the head.
+    dished: a sine on x and on y m/2 sin(2 theta - pi/2) + m/2 = m sin^2(theta), never
+      negative, half the period (y = x^2 / m)."""
     f = 1.0 / period
     x = {"A": magnitude, "P0": f, "phi0": phase}
     if name == "uniplanar":
         y: dict[str, float] = {}
     elif name == "helix":
-        y = {"A": magnitude, "P0": f, "phi0": phase + math.pi / 2}
+        y = {"A": magnitude, "P0": f, "phi0": phase - math.pi / 2}
     else:
         y = {"A": magnitude / 2, "P0": 2 * f, "phi0": 2 * phase - math.pi / 2, "bias": magnitude / 2}
     return x, y

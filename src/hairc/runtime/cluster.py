@@ -48,7 +48,60 @@ def representatives(
     return rep
 
 
-@njit(cache=True, parallel=True)
+_CHUNKS = 512  # strands are handed to threads in this many chunks
+
+
+@njit(cache=True, error_model="numpy")
+def _arc_fraction(points: np.ndarray, a: int, b: int, tt: np.ndarray) -> None:
+    """tt[j] = arc length of vertex a + j from the root / the strand's length (0 if none)."""
+    m = b - a
+    tt[0] = 0.0
+    for j in range(1, m):  # segment lengths (vectorisable), then their prefix sum
+        k = a + j
+        ex = np.float64(points[k, 0]) - np.float64(points[k - 1, 0])
+        ey = np.float64(points[k, 1]) - np.float64(points[k - 1, 1])
+        ez = np.float64(points[k, 2]) - np.float64(points[k - 1, 2])
+        tt[j] = math.sqrt(ex * ex + ey * ey + ez * ez)
+    for j in range(1, m):
+        tt[j] += tt[j - 1]
+    total = tt[m - 1]
+    scale = 1.0 / total if total > 0.0 else 0.0
+    for j in range(m):
+        tt[j] *= scale
+
+
+@njit(cache=True, error_model="numpy")
+def _pull(
+    points: np.ndarray,
+    a: int,
+    b: int,
+    ra: int,
+    rlast: int,
+    amount: float,
+    weight: np.ndarray,
+    by_distance: bool,
+    out: np.ndarray,
+) -> None:
+    """Vertices a+1 .. b-1 move towards the representative's vertex of the same index (its
+    tip beyond its end) by amount * weight[j] x the gap, or that many metres at most."""
+    for k in range(a + 1, b):
+        px = np.float64(points[k, 0])
+        py = np.float64(points[k, 1])
+        pz = np.float64(points[k, 2])
+        q = min(ra + (k - a), rlast)
+        gx = np.float64(points[q, 0]) - px
+        gy = np.float64(points[q, 1]) - py
+        gz = np.float64(points[q, 2]) - pz
+        f = amount * weight[k - a]
+        if by_distance:
+            gap = math.sqrt(gx * gx + gy * gy + gz * gz)
+            f = min(f, gap) / gap if gap > 0.0 else 0.0
+        out[k, 0] = px + f * gx
+        out[k, 1] = py + f * gy
+        out[k, 2] = pz + f * gz
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
 def _cluster_kernel(
     points: np.ndarray,
     offsets: np.ndarray,
@@ -59,50 +112,28 @@ def _cluster_kernel(
     out: np.ndarray,
 ) -> None:
     n = offsets.shape[0] - 1
-    for i in prange(n):
-        a = offsets[i]
-        b = offsets[i + 1]
-        r = rep[i]
-        ra = offsets[r]
-        rlast = offsets[r + 1] - 1
-        for c in range(3):
-            out[a, c] = points[a, c]  # the root never moves
-        if r == i:
-            for k in range(a + 1, b):
-                for c in range(3):
-                    out[k, c] = points[k, c]
-            continue
-        total = 0.0
-        if grow:
-            for k in range(a + 1, b):
-                ex = np.float64(points[k, 0]) - np.float64(points[k - 1, 0])
-                ey = np.float64(points[k, 1]) - np.float64(points[k - 1, 1])
-                ez = np.float64(points[k, 2]) - np.float64(points[k - 1, 2])
-                total += math.sqrt(ex * ex + ey * ey + ez * ez)
-        t = 0.0
-        for k in range(a + 1, b):
-            px = np.float64(points[k, 0])
-            py = np.float64(points[k, 1])
-            pz = np.float64(points[k, 2])
-            pull = amount
+    longest = 1
+    for i in range(n):
+        longest = max(longest, offsets[i + 1] - offsets[i])
+    chunks = min(n, _CHUNKS)
+    for ch in prange(chunks):
+        weight = np.ones(longest)
+        for i in range(ch * n // chunks, (ch + 1) * n // chunks):
+            a = offsets[i]
+            b = offsets[i + 1]
+            out[a, 0] = points[a, 0]  # the root never moves
+            out[a, 1] = points[a, 1]
+            out[a, 2] = points[a, 2]
+            r = rep[i]
+            if r == i:
+                for k in range(a + 1, b):
+                    out[k, 0] = points[k, 0]
+                    out[k, 1] = points[k, 1]
+                    out[k, 2] = points[k, 2]
+                continue
             if grow:
-                ex = px - np.float64(points[k - 1, 0])
-                ey = py - np.float64(points[k - 1, 1])
-                ez = pz - np.float64(points[k - 1, 2])
-                t += math.sqrt(ex * ex + ey * ey + ez * ez)
-                pull = amount * (t / total if total > 0.0 else 0.0)
-            q = min(ra + (k - a), rlast)
-            gx = np.float64(points[q, 0]) - px
-            gy = np.float64(points[q, 1]) - py
-            gz = np.float64(points[q, 2]) - pz
-            if by_distance:
-                gap = math.sqrt(gx * gx + gy * gy + gz * gz)
-                f = min(pull, gap) / gap if gap > 0.0 else 0.0
-            else:
-                f = pull
-            out[k, 0] = px + f * gx
-            out[k, 1] = py + f * gy
-            out[k, 2] = pz + f * gz
+                _arc_fraction(points, a, b, weight)
+            _pull(points, a, b, offsets[r], offsets[r + 1] - 1, amount, weight, by_distance, out)
 
 
 def cluster_strands(

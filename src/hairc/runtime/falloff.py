@@ -2,7 +2,7 @@
 
 Every falloff is a function of r in metres (or, for the ellipsoidal charge, the Eq. (3) parameter).
 `evaluate_falloff` is the numpy form; `flatten_falloff` turns a falloff into factor records
-(code, 4 parameters) that the numba kernels evaluate with `falloff_product`.
+(code, 4 parameters) that the tracer's numba kernel evaluates (`trace.falloff_factor`).
 
 Eq. (1) is singular at r = r0. We never return NaN or infinity: the distance r - r0 is clamped
 below at `IP_MIN_DISTANCE` (1 micrometre) and the power at `IP_MAX_VALUE` (1e30), so points at or
@@ -15,7 +15,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from hairc.compiler import ir
 
@@ -99,39 +98,3 @@ def support_radius(falloff: ir.Falloff) -> float:
             if p1 == 0.0:
                 radius = min(radius, max(p3, _p2))
     return radius
-
-
-@njit(cache=True, inline="always")
-def falloff_factor(code: int, p0: float, p1: float, p2: float, p3: float, r: float) -> float:
-    """One factor record at r (the scalar twin of `evaluate_falloff`)."""
-    if code == CONSTANT:
-        return p0
-    if code == INVERSE_POWER:
-        d = r - p1
-        if d < IP_MIN_DISTANCE:
-            d = IP_MIN_DISTANCE
-        power = d ** (-p2)
-        if power > IP_MAX_VALUE:
-            power = IP_MAX_VALUE
-        return p0 * power
-    if code == SMOOTH:
-        if r <= p2:
-            return p0
-        if r >= p3:
-            return p1
-        return 0.5 * (p0 + p1) + 0.5 * (p0 - p1) * math.cos((r - p2) / (p3 - p2) * math.pi)
-    scale = p1 if p1 > 1e-300 else 1e-300
-    return p0 * math.exp(-r / scale)
-
-
-@njit(cache=True, inline="always")
-def falloff_product(
-    start: int, count: int, codes: np.ndarray, params: np.ndarray, r: float
-) -> float:
-    """The product of factor records codes[start:start+count] at r."""
-    value = 1.0
-    for k in range(start, start + count):
-        value *= falloff_factor(codes[k], params[k, 0], params[k, 1], params[k, 2], params[k, 3], r)
-        if value == 0.0:
-            return 0.0
-    return value

@@ -5,7 +5,7 @@ transform) and rotated back to world. Local conventions (segments on the local z
 
 - uniform:          orientation = `direction`; r = |p|.
 - point_charge:     orientation = p / |p| (away from the charge for strength > 0); r = |p|.
-- line_charge:      orientation = (p - q) / |p - q|, q the nearest point of the segment; r = |p - q|.
+- line_charge:      orientation = (p - q) / |p - q|, q the segment's nearest point; r = |p - q|.
 - ellipsoid_charge: orientation = the normal (x/a^2, y/b^2, z/c^2) of the Eq. (3) ellipsoid
                     through p; r = sqrt(x^2/a^2 + y^2/b^2 + z^2/c^2) (Eq. 3).
 - linear_current:   circles about the local z axis (right-handed about +z for strength > 0),
@@ -26,8 +26,11 @@ Zero-length orientations (a point charge at its own centre, a point on a current
 zero vector. The field a strand rooted in region k feels is the sum over the primitives whose
 domain contains k (§3.1).
 
-`field_at` is the numpy reference; `pack_field` builds flat arrays for the numba tracer, and
-`strand_candidates` the per-strand candidate lists that make locality cheap (§6).
+`field_at` is the numpy reference; `pack_field` builds flat arrays for the numba tracer (whose
+scalar twin of these formulas is trace._local_vector, with trace.field_at_packed to evaluate
+it), including what makes locality cheap (§6): per region the list of unbounded primitives in
+its domain, and a `SupportGrid` of the bounded ones, so each step evaluates only the few
+primitives that can be non-zero there.
 """
 
 from __future__ import annotations
@@ -37,15 +40,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit, prange
 
 from hairc.compiler import ir
-from hairc.runtime.falloff import (
-    evaluate_falloff,
-    falloff_product,
-    flatten_falloff,
-    support_radius,
-)
+from hairc.runtime.falloff import evaluate_falloff, flatten_falloff, support_radius
 
 KIND_CODES: dict[str, int] = {
     "uniform": 0,
@@ -57,8 +54,8 @@ KIND_CODES: dict[str, int] = {
     "comb": 6,
     "wave": 7,
 }
-UNIFORM, POINT, LINE, ELLIPSOID, LINEAR_CURRENT, ARC_CURRENT, COMB, WAVE = range(8)
 
+N_PARAMS = 6  # packed parameters per primitive
 _TWO_PI = 2.0 * math.pi
 
 
@@ -75,8 +72,8 @@ def _local_frame(prim: ir.Primitive, centroid: np.ndarray) -> tuple[np.ndarray, 
 
 
 def _kind_params(prim: ir.Primitive) -> np.ndarray:
-    """Four float64 parameters per kind, as the kernels read them."""
-    p = np.zeros(4, dtype=np.float64)
+    """N_PARAMS float64 parameters per kind, as the kernels read them."""
+    p = np.zeros(N_PARAMS, dtype=np.float64)
     kind = prim.kind
     if kind == "uniform":
         d = np.asarray(prim.param("direction"), dtype=np.float64)
@@ -93,9 +90,17 @@ def _kind_params(prim: ir.Primitive) -> np.ndarray:
         p[:3] = 0.5 * float(prim.param("length")), math.cos(twist), math.sin(twist)
     elif kind == "arc_current":
         twist = float(prim.param("twist"))
-        p[:] = float(prim.param("radius")), float(prim.param("sweep")), twist, 0.0
-    elif kind == "wave":
+        sweep = float(prim.param("sweep"))
         p[:] = (
+            float(prim.param("radius")),
+            sweep,
+            math.cos(twist),
+            math.sin(twist),
+            math.cos(sweep),
+            math.sin(sweep),
+        )
+    elif kind == "wave":
+        p[:4] = (
             float(prim.param("width_x")),
             float(prim.param("width_y")),
             float(prim.param("period")),
@@ -162,7 +167,7 @@ def _local_field(kind: str, par: np.ndarray, pl: np.ndarray) -> tuple[np.ndarray
         o[rho == 0.0] = 0.0
         return o, np.linalg.norm(d, axis=1)
     if kind == "arc_current":
-        radius, sweep, twist = par[0], par[1], par[2]
+        radius, sweep, cos_twist, sin_twist = par[:4]
         phi = np.mod(np.arctan2(pl[:, 1], pl[:, 0]), _TWO_PI)
         on_arc = phi <= sweep
         e0 = np.array([radius, 0.0, 0.0])
@@ -174,11 +179,11 @@ def _local_field(kind: str, par: np.ndarray, pl: np.ndarray) -> tuple[np.ndarray
         tangent = np.stack([-np.sin(phi_q), np.cos(phi_q), np.zeros(len(pl))], axis=1)
         d = pl - q
         circ, n = _unit(np.cross(tangent, d))
-        o = math.cos(twist) * circ + math.sin(twist) * tangent
+        o = cos_twist * circ + sin_twist * tangent
         o[n == 0.0] = 0.0
         return o, np.linalg.norm(d, axis=1)
     if kind == "wave":
-        wx, wy, period, phase = par
+        wx, wy, period, phase = par[:4]
         x, y, z = pl[:, 0], pl[:, 1], pl[:, 2]
         theta_y = np.arctan2(y, z)
         inside = (z > 0.0) & (np.abs(np.arctan2(x, z)) <= wx) & (np.abs(theta_y) <= wy)
@@ -226,12 +231,14 @@ def field_at(
 class PackedField:
     """The primitives of a style as flat arrays for the numba kernels.
 
-    kind int64 (M,), strength float64 (M,), params float64 (M, 4) (see `_kind_params`),
+    kind int64 (M,), strength float64 (M,), params float64 (M, 6) (see `_kind_params`),
     frame float64 (M, 21): world -> local linear part (9, row-major), local origin (3),
     local -> world linear part (9); falloff factors as CSR: fo_start, fo_count int64 (M,),
     fo_code int64 (K,), fo_param float64 (K, 4); support spheres sphere_centre (M, 3) and
-    sphere_radius (M,) (inf: unbounded); domain bool (M, R) over the style's regions, and per
-    region the CSR list of live primitives (region_offsets (R+1,), region_index)."""
+    sphere_radius (M,) (inf: unbounded); domain bool (M, R) over the style's regions; per
+    region the CSR lists of its live primitives (region_offsets (R+1,), region_index) and of
+    its live unbounded ones (global_offsets, global_index); and `grid`, the bounded ones by
+    space."""
 
     kind: np.ndarray
     strength: np.ndarray
@@ -246,6 +253,9 @@ class PackedField:
     domain: np.ndarray
     region_offsets: np.ndarray
     region_index: np.ndarray
+    global_offsets: np.ndarray
+    global_index: np.ndarray
+    grid: SupportGrid
 
     @property
     def count(self) -> int:
@@ -265,7 +275,7 @@ def pack_field(
         names = [""]
     kind = np.zeros(m, dtype=np.int64)
     strength = np.zeros(m, dtype=np.float64)
-    params = np.zeros((m, 4), dtype=np.float64)
+    params = np.zeros((m, N_PARAMS), dtype=np.float64)
     frame = np.zeros((m, 21), dtype=np.float64)
     fo_start = np.zeros(m, dtype=np.int64)
     fo_count = np.zeros(m, dtype=np.int64)
@@ -297,6 +307,11 @@ def pack_field(
     region_offsets = np.zeros(len(names) + 1, dtype=np.int64)
     region_offsets[1:] = np.cumsum(domain.sum(axis=0))
     region_index = np.nonzero(domain.T)[1].astype(np.int64)  # region-major, primitive order
+    unbounded = domain & np.isinf(sphere_radius)[:, None]
+    global_offsets = np.zeros(len(names) + 1, dtype=np.int64)
+    global_offsets[1:] = np.cumsum(unbounded.sum(axis=0))
+    global_index = np.nonzero(unbounded.T)[1].astype(np.int64)
+    bounded = domain.any(axis=1) & np.isfinite(sphere_radius)
     return PackedField(
         kind=kind,
         strength=strength,
@@ -311,224 +326,83 @@ def pack_field(
         domain=domain,
         region_offsets=region_offsets,
         region_index=region_index,
+        global_offsets=global_offsets,
+        global_index=global_index,
+        grid=support_grid(sphere_centre, sphere_radius, bounded),
     )
 
 
-# ---------------------------------------------------------------- numba kernels
-@njit(cache=True, inline="always")
-def _circulation(
-    ux: float, uy: float, uz: float, tx: float, ty: float, tz: float, ct: float, st: float
-) -> tuple[float, float, float]:
-    """cos(twist) * unit(t x u) + sin(twist) * t; zero where t x u vanishes."""
-    cx = ty * uz - tz * uy
-    cy = tz * ux - tx * uz
-    cz = tx * uy - ty * ux
-    n = math.sqrt(cx * cx + cy * cy + cz * cz)
-    if n == 0.0:
-        return 0.0, 0.0, 0.0
-    return ct * cx / n + st * tx, ct * cy / n + st * ty, ct * cz / n + st * tz
+# ---------------------------------------------------------------- locality (§6)
+@dataclass(frozen=True, eq=False)
+class SupportGrid:
+    """A uniform grid over the support spheres of the bounded primitives (§6's "space
+    partitioning scheme"): cell (i, j, k) covers lo + cell * [i, i+1) x [j, j+1) x [k, k+1),
+    its id is i + dims[0] * (j + dims[1] * k), and start/index (CSR) list the primitives whose
+    support sphere meets it. A point outside the grid or in an empty cell feels no bounded
+    primitive, so the tracer pays only for the few near each vertex."""
+
+    lo: np.ndarray
+    cell: float
+    dims: np.ndarray
+    start: np.ndarray
+    index: np.ndarray
+
+    def cell_of(self, points: np.ndarray) -> np.ndarray:
+        """int64 (N,): the cell id of each point, -1 outside the grid."""
+        ijk = np.floor((np.asarray(points, dtype=np.float64) - self.lo) / self.cell)
+        inside = np.all((ijk >= 0) & (ijk < self.dims), axis=1)
+        ijk = np.where(inside[:, None], ijk, 0).astype(np.int64)
+        ids = ijk[:, 0] + self.dims[0] * (ijk[:, 1] + self.dims[1] * ijk[:, 2])
+        return np.where(inside, ids, -1)
 
 
-@njit(cache=True)
-def primitive_vector(
-    m: int,
-    px: float,
-    py: float,
-    pz: float,
-    kind: np.ndarray,
-    strength: np.ndarray,
-    params: np.ndarray,
-    frame: np.ndarray,
-    fo_start: np.ndarray,
-    fo_count: np.ndarray,
-    fo_code: np.ndarray,
-    fo_param: np.ndarray,
-) -> tuple[float, float, float]:
-    """Primitive m's world vector at world point p (the scalar twin of `primitive_field`)."""
-    f = frame[m]
-    dx = px - f[9]
-    dy = py - f[10]
-    dz = pz - f[11]
-    x = f[0] * dx + f[1] * dy + f[2] * dz
-    y = f[3] * dx + f[4] * dy + f[5] * dz
-    z = f[6] * dx + f[7] * dy + f[8] * dz
-    k = kind[m]
-    par = params[m]
-    ox = 0.0
-    oy = 0.0
-    oz = 0.0
-    gain = 1.0
-    if k == UNIFORM:
-        ox, oy, oz = par[0], par[1], par[2]
-        r = math.sqrt(x * x + y * y + z * z)
-    elif k == POINT or k == WAVE:
-        r = math.sqrt(x * x + y * y + z * z)
-        if k == WAVE:
-            theta_y = math.atan2(y, z)
-            if z <= 0.0 or abs(math.atan2(x, z)) > par[0] or abs(theta_y) > par[1]:
-                return 0.0, 0.0, 0.0
-            gain = math.sin(2.0 * math.pi * theta_y / par[2] + par[3])
-        if r == 0.0:
-            return 0.0, 0.0, 0.0
-        ox, oy, oz = x / r, y / r, z / r
-    elif k == LINE or k == COMB or k == LINEAR_CURRENT:
-        h = par[0]
-        qz = z
-        if qz > h:
-            qz = h
-        elif qz < -h:
-            qz = -h
-        ex = x
-        ey = y
-        ez = z - qz
-        r = math.sqrt(ex * ex + ey * ey + ez * ez)
-        if k == COMB:
-            oz = 1.0
-        elif k == LINE:
-            if r == 0.0:
-                return 0.0, 0.0, 0.0
-            ox, oy, oz = ex / r, ey / r, ez / r
-        else:
-            ox, oy, oz = _circulation(x, y, 0.0, 0.0, 0.0, 1.0, par[1], par[2])
-            if ox == 0.0 and oy == 0.0 and oz == 0.0:
-                return 0.0, 0.0, 0.0
-    elif k == ELLIPSOID:
-        gx = x * par[0]
-        gy = y * par[1]
-        gz = z * par[2]
-        s = x * gx + y * gy + z * gz
-        r = math.sqrt(s) if s > 0.0 else 0.0
-        n = math.sqrt(gx * gx + gy * gy + gz * gz)
-        if n == 0.0:
-            return 0.0, 0.0, 0.0
-        ox, oy, oz = gx / n, gy / n, gz / n
-    else:  # ARC_CURRENT
-        radius = par[0]
-        sweep = par[1]
-        phi = math.atan2(y, x)
-        if phi < 0.0:
-            phi += 2.0 * math.pi
-        if phi > sweep:
-            c = math.cos(sweep)
-            s = math.sin(sweep)
-            d0 = (x - radius) ** 2 + y * y + z * z
-            d1 = (x - radius * c) ** 2 + (y - radius * s) ** 2 + z * z
-            phi = sweep if d1 < d0 else 0.0
-        c = math.cos(phi)
-        s = math.sin(phi)
-        ex = x - radius * c
-        ey = y - radius * s
-        ez = z
-        r = math.sqrt(ex * ex + ey * ey + ez * ez)
-        ox, oy, oz = _circulation(ex, ey, ez, -s, c, 0.0, math.cos(par[2]), math.sin(par[2]))
-        if ox == 0.0 and oy == 0.0 and oz == 0.0:
-            return 0.0, 0.0, 0.0
-    mag = strength[m] * gain * falloff_product(fo_start[m], fo_count[m], fo_code, fo_param, r)
-    if mag == 0.0:
-        return 0.0, 0.0, 0.0
-    ox *= mag
-    oy *= mag
-    oz *= mag
-    return (
-        f[12] * ox + f[13] * oy + f[14] * oz,
-        f[15] * ox + f[16] * oy + f[17] * oz,
-        f[18] * ox + f[19] * oy + f[20] * oz,
-    )
+MAX_CELLS_PER_AXIS = 64
+CELL_PER_RADIUS = 0.5  # cell size over the median support radius
+MAX_GRID_ENTRIES = 4_000_000
 
 
-@njit(cache=True, parallel=True)
-def _field_at_packed(
-    points: np.ndarray,
-    regions: np.ndarray,
-    region_offsets: np.ndarray,
-    region_index: np.ndarray,
-    kind: np.ndarray,
-    strength: np.ndarray,
-    params: np.ndarray,
-    frame: np.ndarray,
-    fo_start: np.ndarray,
-    fo_count: np.ndarray,
-    fo_code: np.ndarray,
-    fo_param: np.ndarray,
-) -> np.ndarray:
-    n = points.shape[0]
-    out = np.zeros((n, 3), dtype=np.float64)
-    for i in prange(n):
-        k = regions[i]
-        for j in range(region_offsets[k], region_offsets[k + 1]):
-            fx, fy, fz = primitive_vector(
-                region_index[j], points[i, 0], points[i, 1], points[i, 2],
-                kind, strength, params, frame, fo_start, fo_count, fo_code, fo_param,
-            )  # fmt: skip
-            out[i, 0] += fx
-            out[i, 1] += fy
-            out[i, 2] += fz
-    return out
-
-
-def field_at_packed(
-    packed: PackedField, points: np.ndarray, regions: np.ndarray | None = None
-) -> np.ndarray:
-    """float64 (N, 3): the packed field evaluated by the tracer's numba code (all live
-    primitives of each point's region; region 0 when `regions` is None)."""
-    pts = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 3))
-    if regions is None:
-        regions = np.zeros(len(pts), dtype=np.int64)
-    p = packed
-    return _field_at_packed(
-        pts, np.ascontiguousarray(regions, dtype=np.int64), p.region_offsets, p.region_index,
-        p.kind, p.strength, p.params, p.frame, p.fo_start, p.fo_count, p.fo_code, p.fo_param,
-    )  # fmt: skip
-
-
-@njit(cache=True, parallel=True)
-def _candidates(
-    roots: np.ndarray,
-    reach: np.ndarray,
-    regions: np.ndarray,
-    region_offsets: np.ndarray,
-    region_index: np.ndarray,
-    sphere_centre: np.ndarray,
-    sphere_radius: np.ndarray,
-    offsets: np.ndarray,
-    index: np.ndarray,
-    fill: bool,
-) -> None:
-    for i in prange(roots.shape[0]):
-        k = regions[i]
-        out = offsets[i] if fill else 0
-        for j in range(region_offsets[k], region_offsets[k + 1]):
-            m = region_index[j]
-            rad = sphere_radius[m]
-            if not math.isinf(rad):
-                dx = roots[i, 0] - sphere_centre[m, 0]
-                dy = roots[i, 1] - sphere_centre[m, 1]
-                dz = roots[i, 2] - sphere_centre[m, 2]
-                lim = rad + reach[i]
-                if dx * dx + dy * dy + dz * dz >= lim * lim:
-                    continue
-            if fill:
-                index[out] = m
-            out += 1
-        if not fill:
-            offsets[i + 1] = out
-
-
-def strand_candidates(
-    packed: PackedField, roots: np.ndarray, reach: np.ndarray, regions: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """CSR (offsets int64 (N+1,), index int64) of the primitives that can act on each strand:
-    its region is in their domain and the ball of radius `reach` about its root meets their
-    support sphere. Costs O(primitives per region) cheap tests per strand."""
-    roots = np.ascontiguousarray(roots, dtype=np.float64)
-    reach = np.ascontiguousarray(reach, dtype=np.float64) + 1e-9
-    regions = np.ascontiguousarray(regions, dtype=np.int64)
-    n = roots.shape[0]
-    counts = np.zeros(n + 1, dtype=np.int64)
-    p = packed
-    args = (p.region_offsets, p.region_index, p.sphere_centre, p.sphere_radius)
-    _candidates(roots, reach, regions, *args, counts, np.zeros(0, dtype=np.int64), False)
-    offsets = np.cumsum(counts)
-    index = np.empty(int(offsets[-1]), dtype=np.int64)
-    _candidates(roots, reach, regions, *args, offsets, index, True)
-    return offsets, index
+def support_grid(centre: np.ndarray, radius: np.ndarray, use: np.ndarray) -> SupportGrid:
+    """The SupportGrid of the spheres (centre[m], radius[m]) with use[m] (finite radii only).
+    The cell is half the median radius, at most MAX_CELLS_PER_AXIS cells per axis, and
+    coarser if the lists would exceed MAX_GRID_ENTRIES entries."""
+    chosen = np.nonzero(np.asarray(use, dtype=bool) & np.isfinite(radius) & (radius > 0))[0]
+    if len(chosen) == 0:
+        return SupportGrid(
+            lo=np.zeros(3), cell=1.0, dims=np.ones(3, dtype=np.int64),
+            start=np.zeros(2, dtype=np.int64), index=np.zeros(0, dtype=np.int64),
+        )  # fmt: skip
+    c = np.asarray(centre, dtype=np.float64)[chosen]
+    r = np.asarray(radius, dtype=np.float64)[chosen]
+    lo = (c - r[:, None]).min(axis=0)
+    hi = (c + r[:, None]).max(axis=0)
+    ext = float((hi - lo).max())
+    cell = max(CELL_PER_RADIUS * float(np.median(r)), ext / MAX_CELLS_PER_AXIS, 1e-9)
+    while True:
+        dims = (np.floor((hi - lo) / cell) + 1).astype(np.int64)
+        ids_list = []
+        prim_list = []
+        total = 0
+        for m, cm, rm in zip(chosen, c, r, strict=True):
+            i0 = np.floor((cm - rm - lo) / cell).astype(np.int64).clip(0, dims - 1)
+            i1 = np.floor((cm + rm - lo) / cell).astype(np.int64).clip(0, dims - 1)
+            gx, gy, gz = np.meshgrid(
+                *(np.arange(i0[a], i1[a] + 1) for a in range(3)), indexing="ij"
+            )
+            ijk = np.stack([gx.ravel(), gy.ravel(), gz.ravel()], axis=1)
+            box_lo = lo + ijk * cell
+            nearest = np.clip(cm, box_lo, box_lo + cell)  # closest point of each cell box
+            keep = np.sum((nearest - cm) ** 2, axis=1) <= rm * rm
+            ijk = ijk[keep]
+            ids_list.append(ijk[:, 0] + dims[0] * (ijk[:, 1] + dims[1] * ijk[:, 2]))
+            prim_list.append(np.full(len(ijk), m, dtype=np.int64))
+            total += len(ijk)
+        if total <= MAX_GRID_ENTRIES:
+            break
+        cell *= 2.0
+    ids = np.concatenate(ids_list)
+    prims = np.concatenate(prim_list)
+    order = np.lexsort((prims, ids))
+    ncell = int(dims.prod())
+    start = np.zeros(ncell + 1, dtype=np.int64)
+    np.cumsum(np.bincount(ids, minlength=ncell), out=start[1:])
+    return SupportGrid(lo=lo, cell=cell, dims=dims, start=start, index=prims[order])

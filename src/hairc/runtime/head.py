@@ -10,9 +10,13 @@ watertight by construction.
 
 from __future__ import annotations
 
+import base64
+import binascii
 import functools
 import math
+from array import array
 from pathlib import Path
+from urllib.parse import unquote
 
 import numpy as np
 from numba import njit, prange
@@ -144,10 +148,7 @@ def _neck(px, py, pz):
     rim = 0.015
     radial = math.hypot(px / 0.049, (pz + 0.028) / 0.053) * 0.051 - 0.051
     below = -0.215 - py + rim
-    if below > 0.0:
-        neck = math.hypot(max(radial + rim, 0.0), below) - rim
-    else:
-        neck = radial
+    neck = math.hypot(max(radial + rim, 0.0), below) - rim if below > 0.0 else radial
     return max(neck, py)
 
 
@@ -304,9 +305,9 @@ def _cube_sphere(n: int, zoom: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
     rank[order] = np.arange(order.size)
     directions = points[first[order]]
     grid = np.arange((n + 1) * (n + 1)).reshape(n + 1, n + 1)
-    quads = np.stack(
-        [grid[:-1, :-1], grid[1:, :-1], grid[1:, 1:], grid[:-1, 1:]], axis=-1
-    ).reshape(-1, 4)
+    quads = np.stack([grid[:-1, :-1], grid[1:, :-1], grid[1:, 1:], grid[:-1, 1:]], axis=-1).reshape(
+        -1, 4
+    )
     faces = []
     for block in range(6):
         q = quads + block * (n + 1) * (n + 1)
@@ -380,8 +381,8 @@ def builtin_head() -> TriangleMesh:
     start, nbr = _neighbours(faces, vertices.shape[0])
     vertices = _relax(vertices, start, nbr, _RELAX_ITERATIONS, _MAX_SNAP)
     scalp = _scalp_mask(vertices, faces)
-    for array in (vertices, faces, scalp):
-        array.flags.writeable = False
+    for part in (vertices, faces, scalp):
+        part.flags.writeable = False
     return TriangleMesh(vertices=vertices, faces=faces, scalp=scalp)
 
 
@@ -419,44 +420,47 @@ def _read_obj(path: Path) -> tuple[np.ndarray, np.ndarray]:
         text = path.read_text(encoding="utf-8", errors="replace")
     except OSError as exc:
         raise InputError(f"cannot read the head mesh: {exc.strerror}", path=str(path)) from exc
-    coords: list[str] = []
-    tri_a: list[int] = []
-    tri_b: list[int] = []
-    tri_c: list[int] = []
+    coords = array("d")
+    tris = array("q")
     count = 0
-    for number, raw in enumerate(text.splitlines(), start=1):
-        line = raw.strip()
-        if not line or line[0] == "#":
+    for number, line in enumerate(text.splitlines(), start=1):
+        tokens = line.split()
+        if not tokens:
             continue
-        tag, _, rest = line.partition(" ")
+        tag = tokens[0]
         if tag == "v":
-            parts = rest.split()
-            if len(parts) < 3:
+            if len(tokens) < 4:
                 raise InputError(
-                    f"line {number}: a vertex needs 3 coordinates, found {len(parts)}",
+                    f"line {number}: a vertex needs 3 coordinates, found {len(tokens) - 1}",
                     hint="write 'v x y z'",
                     path=str(path),
                 )
-            coords.extend(parts[:3])
+            try:
+                coords.extend((float(tokens[1]), float(tokens[2]), float(tokens[3])))
+            except ValueError:
+                raise InputError(
+                    f"line {number}: a vertex coordinate is not a number",
+                    hint="write 'v x y z'",
+                    path=str(path),
+                ) from None
             count += 1
         elif tag == "f":
-            parts = rest.split()
-            if len(parts) < 3:
+            if len(tokens) < 4:
                 raise InputError(
-                    f"line {number}: a face needs at least 3 vertices, found {len(parts)}",
+                    f"line {number}: a face needs at least 3 vertices, found {len(tokens) - 1}",
                     hint="write 'f i j k ...' with 1-based vertex indices",
                     path=str(path),
                 )
-            try:
-                index = [int(token.partition("/")[0]) for token in parts]
-            except ValueError:
-                raise InputError(
-                    f"line {number}: a face index is not an integer",
-                    hint="face tokens are v, v/vt, v//vn or v/vt/vn with integer indices",
-                    path=str(path),
-                ) from None
             resolved = []
-            for k in index:
+            for token in tokens[1:]:
+                try:
+                    k = int(token.partition("/")[0])
+                except ValueError:
+                    raise InputError(
+                        f"line {number}: face index {token!r} is not an integer",
+                        hint="face tokens are v, v/vt, v//vn or v/vt/vn with integer indices",
+                        path=str(path),
+                    ) from None
                 r = k - 1 if k > 0 else count + k  # negative: relative to the vertices so far
                 if k == 0 or r < 0 or r >= count:
                     raise InputError(
@@ -466,36 +470,19 @@ def _read_obj(path: Path) -> tuple[np.ndarray, np.ndarray]:
                         path=str(path),
                     )
                 resolved.append(r)
+            first = resolved[0]
             for j in range(1, len(resolved) - 1):  # fan triangulation
-                tri_a.append(resolved[0])
-                tri_b.append(resolved[j])
-                tri_c.append(resolved[j + 1])
-            if len(tri_a) > MAX_TRIANGLES:
+                tris.extend((first, resolved[j], resolved[j + 1]))
+            if len(tris) > 3 * MAX_TRIANGLES:
                 raise BudgetError(
                     f"the head mesh has more than {MAX_TRIANGLES:,} triangles",
                     hint="decimate the mesh",
                     path=str(path),
                 )
-        # o, g, s, usemtl, mtllib, vt, vn, l, p ...: not needed for the head's shape
-    try:
-        vertices = np.array(coords, dtype=np.float64).reshape(-1, 3)
-    except ValueError:
-        bad = next(_bad_number(coords))
-        raise InputError(
-            f"a vertex coordinate is not a number: {bad!r}", hint="write 'v x y z'", path=str(path)
-        ) from None
-    faces = np.stack(
-        [np.array(tri_a, np.int64), np.array(tri_b, np.int64), np.array(tri_c, np.int64)], axis=1
-    ).reshape(-1, 3)
+        # comments, o, g, s, usemtl, mtllib, vt, vn, l, p: not needed for the head's shape
+    vertices = np.frombuffer(coords, dtype=np.float64).reshape(-1, 3).copy()
+    faces = np.frombuffer(tris, dtype=np.int64).reshape(-1, 3).copy()
     return vertices, faces
-
-
-def _bad_number(tokens: list[str]):
-    for token in tokens:
-        try:
-            float(token)
-        except ValueError:
-            yield token
 
 
 # ---------------------------------------------------------------- glTF / GLB
@@ -513,10 +500,18 @@ def _gltf_buffers(gltf, path: Path) -> list[bytes]:
                 raise InputError(f"glTF buffer {i} has no data", path=str(path))
             out.append(bytes(blob))
         elif uri.startswith("data:"):
-            out.append(bytes(gltf.decode_data_uri(uri)))
+            head, _, payload = uri.partition(",")
+            try:
+                if not head.endswith(";base64"):
+                    raise ValueError("not base64")
+                out.append(base64.b64decode(payload, validate=True))
+            except (ValueError, binascii.Error):
+                raise InputError(
+                    f"glTF buffer {i} has a malformed data URI",
+                    hint="embed buffers as base64 data URIs",
+                    path=str(path),
+                ) from None
         else:
-            from urllib.parse import unquote
-
             target = path.parent / unquote(uri)
             try:
                 out.append(target.read_bytes())
@@ -535,10 +530,14 @@ def _accessor(gltf, buffers: list[bytes], index: int, path: Path) -> np.ndarray:
         dtype = np.dtype(_COMPONENT[acc.componentType]).newbyteorder("<")
         width = _WIDTH[acc.type]
     except (IndexError, KeyError, TypeError):
-        raise InputError(f"glTF accessor {index} is missing or of an unknown type", path=str(path))
+        raise InputError(
+            f"glTF accessor {index} is missing or of an unknown type", path=str(path)
+        ) from None
     if acc.sparse is not None:
         raise InputError(
-            f"glTF accessor {index} is sparse", hint="export without sparse accessors", path=str(path)
+            f"glTF accessor {index} is sparse",
+            hint="export without sparse accessors",
+            path=str(path),
         )
     count = int(acc.count)
     if acc.bufferView is None:
@@ -547,7 +546,9 @@ def _accessor(gltf, buffers: list[bytes], index: int, path: Path) -> np.ndarray:
         view = gltf.bufferViews[acc.bufferView]
         data = buffers[view.buffer]
     except (IndexError, TypeError):
-        raise InputError(f"glTF accessor {index} names a missing buffer view", path=str(path))
+        raise InputError(
+            f"glTF accessor {index} names a missing buffer view", path=str(path)
+        ) from None
     start = int(view.byteOffset or 0) + int(acc.byteOffset or 0)
     item = dtype.itemsize * width
     stride = int(view.byteStride or item)
@@ -589,6 +590,17 @@ def _node_matrix(node) -> np.ndarray:
 
 def _read_gltf(path: Path) -> tuple[np.ndarray, np.ndarray]:
     """All TRIANGLES primitives of the default scene, node transforms applied."""
+    try:
+        return _read_gltf_unchecked(path)
+    except (TypeError, ValueError, AttributeError, IndexError, KeyError) as exc:
+        raise InputError(
+            f"malformed glTF content: {exc}",
+            hint="check that it is valid glTF 2.0 (.gltf JSON or .glb binary)",
+            path=str(path),
+        ) from None
+
+
+def _read_gltf_unchecked(path: Path) -> tuple[np.ndarray, np.ndarray]:
     import pygltflib
 
     try:

@@ -218,9 +218,7 @@ def curl_parameters(
     fine = finest_scale(curl)
     if fine is None or n == 0:
         return params[0], params[1]
-    cells, inverse = np.unique(
-        cell_index(root_map, fine.rings, fine.sectors), return_inverse=True
-    )
+    cells, inverse = np.unique(cell_index(root_map, fine.rings, fine.sectors), return_inverse=True)
     root = seed_sequence(seed)  # once: a Generator is drawn from only here
     seen: dict[tuple[int, int, int, int], int] = {}
     for scale in curl.noise:

@@ -9,16 +9,19 @@ Local frame at every vertex (§4.2), right-handed (x, y, z):
 - UP: the vector from the scalp centroid to the vertex;
 - x = normalize(UP x z): across the strand, along the scalp;
 - y = z x x: UP's component perpendicular to z, i.e. pointing away from the head.
-Where UP and z are nearly parallel (sin of their angle below 0.25, as at the root of a strand
-that grows along the scalp normal) the UP frame is ill-defined, so the frame is carried along
-the strand from the vertex where UP and z are furthest from parallel by a rotation-minimising
-frame (double reflection), and blended back towards the UP frame with a smoothstep of the sine;
-the blend turns the frame by at most pi/8 per vertex, so it never flips between neighbours.
+Where UP and z are nearly parallel (the sine of their angle below SINE_HIGH = 0.25, as at
+the root of a strand that grows along the scalp normal) UP x z is ill-defined and flips sign
+as z passes UP. So each strand starts from its anchor, the first vertex whose UP frame is well
+defined: towards the root the anchor's frame is parallel-transported (rotation-minimising);
+towards the tip the frame is the UP frame wherever that is well defined and within MAX_TURN
+(pi/8) of the previous vertex's, and is otherwise transported and blended back towards the UP
+frame with weight smoothstep(sine) (zero below SINE_LOW = 0.05), turning at most MAX_TURN
+per vertex: frames never flip between neighbours.
 
 Roots stay fixed: every vertex moves by (Wave_x(t) - Wave_x(0)) x + (Wave_y(t) - Wave_y(0)) y,
 i.e. the strand's own root offset is subtracted in each local frame. The wave keeps its shape;
-its axis sits at -Wave(0) from the sweep (e.g. a helix with phase 0 winds about a line one
-magnitude away from the sweep, through the root).
+its axis sits at -Wave(0) from the sweep (e.g. the helix preset winds about a line one
+magnitude outwards of the sweep, and touches the sweep at the root).
 """
 
 from __future__ import annotations
@@ -29,19 +32,20 @@ import numpy as np
 from numba import njit, prange
 
 from hairc.compiler import ir
+from hairc.compiler.builtins import preset_waves
 from hairc.runtime.errors import BudgetError
 from hairc.runtime.noise import curl_parameters
 from hairc.runtime.strands import Strands
 
 # Indices into a parameter row (ir.OFFSET_PARAMS order).
 _A, _B, _C, _D, _ALPHA, _BETA, _GAMMA, _T0, _R, _P0, _PHI0, _BIAS = range(12)
-PARAM_INDEX = {name: k for k, name in enumerate(ir.OFFSET_PARAMS)}
 
 # Frame fallback (§4.2): below SINE_LOW the UP frame is ignored, above SINE_HIGH it is used as is.
 SINE_LOW = 0.05
 SINE_HIGH = 0.25
 MAX_TURN = math.pi / 8  # the most the blend towards the UP frame turns a frame per vertex
 COS_MAX_TURN = math.cos(MAX_TURN)
+SIN_MAX_TURN = math.sin(MAX_TURN)
 MAX_OFFSET = 10.0  # metres; an offset beyond this is an overflowing parameter set
 
 
@@ -76,141 +80,163 @@ def wave(t: np.ndarray, p: ir.Wave | np.ndarray) -> np.ndarray:
 
 
 # ---------------------------------------------------------------- presets (§4.1)
-def _frequency(period: float) -> float:
-    if not period > 0.0:
-        raise ValueError(f"a wave period must be positive, got {period}")
-    return 1.0 / period
+def _preset(name: str):
+    def make(magnitude: float, period: float, phase: float = 0.0) -> tuple[ir.Wave, ir.Wave]:
+        if not period > 0.0:
+            raise ValueError(f"a wave period must be positive, got {period}")
+        x, y = preset_waves(name, magnitude, period, phase)
+        return ir.Wave(**x), ir.Wave(**y)
+
+    make.__name__ = name
+    make.__doc__ = f"§4.1 {name} preset as (x, y) waves; see compiler.builtins.preset_waves."
+    return make
 
 
-def uniplanar(magnitude: float, period: float, phase: float = 0.0) -> tuple[ir.Wave, ir.Wave]:
-    """§4.1 uniplanar wave: a sinusoid along x (amplitude `magnitude` m, wavelength `period`
-    m along the strand, initial phase `phase` rad), no offset along y."""
-    x = ir.Wave(A=magnitude, P0=_frequency(period), phi0=phase)
-    return x, ir.Wave()
-
-
-def helix(magnitude: float, period: float, phase: float = 0.0) -> tuple[ir.Wave, ir.Wave]:
-    """§4.1 helix: sine along x, cosine along y (phi0 + pi/2), same magnitude and period, so
-    the strand winds at a constant distance `magnitude` about its axis."""
-    f = _frequency(period)
-    x = ir.Wave(A=magnitude, P0=f, phi0=phase)
-    y = ir.Wave(A=magnitude, P0=f, phi0=phase + math.pi / 2.0)
-    return x, y
-
-
-def dished(magnitude: float, period: float, phase: float = 0.0) -> tuple[ir.Wave, ir.Wave]:
-    """§4.1 dished wave: sine along x; along y a wave of half the period that is never
-    negative, y = m/2 sin(2 theta - pi/2) + m/2 = m sin^2(theta) with theta x's phase, so
-    y = x^2 / m: the sinusoid bent onto a trough that opens away from the head."""
-    f = _frequency(period)
-    x = ir.Wave(A=magnitude, P0=f, phi0=phase)
-    y = ir.Wave(
-        A=magnitude / 2.0,
-        P0=2.0 * f,
-        phi0=2.0 * phase - math.pi / 2.0,
-        bias=magnitude / 2.0,
-    )
-    return x, y
-
+uniplanar = _preset("uniplanar")
+helix = _preset("helix")
+dished = _preset("dished")
 
 PRESETS = {"uniplanar": uniplanar, "helix": helix, "dished": dished}
 
 
 # ---------------------------------------------------------------- kernel (§4.2)
-# error_model="numpy": no ZeroDivisionError checks in the inner loops (divisors are guarded).
+# Per strand, in three phases over a per-chunk scratch buffer, so the per-vertex work
+# (tangents, UP axes, arc length, waves) runs in branch-free loops and only the frame chain
+# is sequential. error_model="numpy": no ZeroDivisionError checks (divisors are guarded).
 _JIT = {"cache": True, "error_model": "numpy"}
 _SINE_LOW2 = SINE_LOW * SINE_LOW
 _SINE_HIGH2 = SINE_HIGH * SINE_HIGH
+_TINY32 = np.float32(1e-30)
+_ONE32 = np.float32(1.0)
+_CHUNKS = 512  # strands are handed to threads in this many chunks
 
-
-# sin by Cody-Waite reduction to [-pi/4, pi/4] and the fdlibm kernels (k_sin.c, k_cos.c):
-# within 2 ulp of math.sin for |x| <= 1e6, about 8x faster than libm here (no big-argument
-# path, no call); beyond 1e6 rad it falls back to math.sin.
+# sin by Cody-Waite reduction to [-pi/4, pi/4] and the fdlibm kernels (k_sin.c, k_cos.c),
+# branch-free so the wave loop vectorises: within 2 ulp of math.sin for |x| <= _SIN_RANGE
+# (about 8x faster than libm's scalar call here); strands whose phase may leave that range
+# use math.sin.
+_SIN_RANGE = 1e6
 _INV_PIO2 = 6.36619772367581382433e-01
 _PIO2_HI = 1.57079632673412561417e00  # the first 33 bits of pi/2: n * _PIO2_HI is exact
 _PIO2_LO = 6.07710050650619224932e-11  # pi/2 - _PIO2_HI
-_S1, _S2, _S3 = -1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04
-_S4, _S5, _S6 = 2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10
-_C1, _C2, _C3 = 4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05
-_C4, _C5, _C6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11
+_S1 = -1.66666666666666324348e-01
+_S2 = 8.33333333332248946124e-03
+_S3 = -1.98412698298579493134e-04
+_S4 = 2.75573137070700676789e-06
+_S5 = -2.50507602534068634195e-08
+_S6 = 1.58969099521155010221e-10
+_C1 = 4.16666666666666019037e-02
+_C2 = -1.38888888888741095749e-03
+_C3 = 2.48015872894767294178e-05
+_C4 = -2.75573143513906633035e-07
+_C5 = 2.08757232129817482790e-09
+_C6 = -1.13596475577881948265e-11
 
 
 @njit(**_JIT)
 def fast_sin(x: float) -> float:
-    """sin(x) for the offset function (see above)."""
-    if not abs(x) <= 1e6:
-        return math.sin(x)
+    """sin(x) for |x| <= _SIN_RANGE (see above; larger |x| gives wrong values)."""
     n = math.floor(x * _INV_PIO2 + 0.5)
     r = (x - n * _PIO2_HI) - n * _PIO2_LO
     z = r * r
     quadrant = n - 4.0 * math.floor(n * 0.25)
-    if quadrant == 0.0 or quadrant == 2.0:
-        v = r + r * z * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))))
-    else:
-        v = 1.0 - 0.5 * z + z * z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6)))))
+    s = r + r * z * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))))
+    c = 1.0 - 0.5 * z + z * z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6)))))
+    v = s if (quadrant == 0.0 or quadrant == 2.0) else c
     return -v if quadrant >= 2.0 else v
-
-
-@njit(**_JIT)
-def _wave_at(p: np.ndarray, i: int, t: float) -> float:
-    """Eq. (4), (5) for row i of p; terms with a zero coefficient are skipped (exp is dear)."""
-    mag = p[i, _A]
-    if p[i, _B] != 0.0:
-        mag += p[i, _B] * t * math.exp(-p[i, _ALPHA] * t)
-    if p[i, _C] != 0.0:
-        mag += p[i, _C] * (1.0 - math.exp(-p[i, _BETA] * t))
-    if p[i, _D] != 0.0:
-        mag += p[i, _D] * math.exp(p[i, _GAMMA] * (t - p[i, _T0]))
-    phase = 2.0 * math.pi * (p[i, _R] * t + p[i, _P0]) * t + p[i, _PHI0]
-    return mag * fast_sin(phase) + p[i, _BIAS]
 
 
 @njit(**_JIT)
 def _active(p: np.ndarray, i: int) -> bool:
     """Whether row i offsets at all (a zero Mag and bias give Wave == 0)."""
-    return (
-        p[i, _A] != 0.0 or p[i, _B] != 0.0 or p[i, _C] != 0.0 or p[i, _D] != 0.0
-    ) or p[i, _BIAS] != 0.0
+    return (p[i, _A] != 0.0 or p[i, _B] != 0.0 or p[i, _C] != 0.0 or p[i, _D] != 0.0) or p[
+        i, _BIAS
+    ] != 0.0
 
 
 @njit(**_JIT)
-def _basis(
-    points: np.ndarray, a: int, b: int, k: int, c: np.ndarray
-) -> tuple[float, float, float, float, float, float, float]:
-    """At vertex k of the strand points[a:b]: the unit tangent z (central difference,
-    one-sided at the ends and where it vanishes), u = normalize(UP x z) and sin^2 of the
-    angle between UP and z. z == 0 where every difference vanishes; u, sin^2 == 0 where
-    UP x z vanishes."""
-    lo = k - 1 if k > a else a
-    hi = k + 1 if k < b - 1 else b - 1
-    dx = dy = dz = dn2 = 0.0
-    for _ in range(3):
-        dx = np.float64(points[hi, 0]) - np.float64(points[lo, 0])
-        dy = np.float64(points[hi, 1]) - np.float64(points[lo, 1])
-        dz = np.float64(points[hi, 2]) - np.float64(points[lo, 2])
+def _wave_fill(p: np.ndarray, i: int, tt: np.ndarray, m: int, w: np.ndarray) -> None:
+    """w[j] = Wave(tt[j]) - Wave(0) for j < m, Eq. (4), (5) with row i of p. The sine and
+    each magnitude term are separate loops (vectorisable; zero terms skipped: exp is dear)."""
+    a, b, c, d = p[i, _A], p[i, _B], p[i, _C], p[i, _D]
+    alpha, beta, gamma, t0 = p[i, _ALPHA], p[i, _BETA], p[i, _GAMMA], p[i, _T0]
+    r, p0, phi0, bias = p[i, _R], p[i, _P0], p[i, _PHI0], p[i, _BIAS]
+    two_pi = 2.0 * math.pi
+    length = tt[m - 1]
+    w0 = (a + d * math.exp(-gamma * t0)) * math.sin(phi0) + bias
+    if two_pi * (abs(r) * length + abs(p0)) * length + abs(phi0) <= _SIN_RANGE:
+        for j in range(m):
+            w[j] = fast_sin(two_pi * (r * tt[j] + p0) * tt[j] + phi0)
+    else:
+        for j in range(m):
+            w[j] = math.sin(two_pi * (r * tt[j] + p0) * tt[j] + phi0)
+    if b == 0.0 and c == 0.0 and d == 0.0:
+        for j in range(m):
+            w[j] = (a * w[j] + bias) - w0
+    else:
+        for j in range(m):
+            t = tt[j]
+            mag = a
+            if b != 0.0:
+                mag += b * t * math.exp(-alpha * t)
+            if c != 0.0:
+                mag += c * (1.0 - math.exp(-beta * t))
+            if d != 0.0:
+                mag += d * math.exp(gamma * (t - t0))
+            w[j] = (mag * w[j] + bias) - w0
+    w[0] = 0.0  # the root: exactly no offset
+
+
+@njit(**_JIT)
+def _strand_basis(
+    points: np.ndarray,
+    a: int,
+    b: int,
+    c: np.ndarray,
+    soa: np.ndarray,
+    buf: np.ndarray,
+    tt: np.ndarray,
+) -> None:
+    """Per vertex j of points[a:b] (float32), buf[:, j] = the unit tangent z (central
+    difference, one-sided at the ends; 0 where it vanishes), u = normalize(UP x z),
+    |UP x z|^2, |UP|^2; tt[j] = arc length from the root (float64). The points are copied
+    to `soa` (3, m) first so the loops run over contiguous rows (vectorisable)."""
+    m = b - a
+    for j in range(m):
+        soa[0, j] = points[a + j, 0]
+        soa[1, j] = points[a + j, 1]
+        soa[2, j] = points[a + j, 2]
+    cx0, cy0, cz0 = c[0], c[1], c[2]
+    for j in range(m):  # the central difference, one-sided at the ends
+        lo = j - 1 if j > 0 else 0
+        hi = j + 1 if j < m - 1 else m - 1
+        buf[0, j] = soa[0, hi] - soa[0, lo]
+        buf[1, j] = soa[1, hi] - soa[1, lo]
+        buf[2, j] = soa[2, hi] - soa[2, lo]
+    for j in range(m):  # contiguous rows only: vectorisable
+        dx, dy, dz = buf[0, j], buf[1, j], buf[2, j]
         dn2 = dx * dx + dy * dy + dz * dz
-        if dn2 > 1e-24:
-            break
-        if hi > k:
-            hi = k
-        else:
-            lo = k
-    if dn2 <= 1e-24:
-        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    iz = 1.0 / math.sqrt(dn2)
-    zx, zy, zz = dx * iz, dy * iz, dz * iz
-    ux = np.float64(points[k, 0]) - c[0]
-    uy = np.float64(points[k, 1]) - c[1]
-    uz = np.float64(points[k, 2]) - c[2]
-    cx = uy * zz - uz * zy
-    cy = uz * zx - ux * zz
-    cz = ux * zy - uy * zx
-    cn2 = cx * cx + cy * cy + cz * cz
-    un2 = ux * ux + uy * uy + uz * uz
-    if cn2 <= 1e-30 * un2 or un2 <= 1e-200:
-        return zx, zy, zz, 0.0, 0.0, 0.0, 0.0
-    ic = 1.0 / math.sqrt(cn2)
-    return zx, zy, zz, cx * ic, cy * ic, cz * ic, cn2 / un2
+        iz = _ONE32 / math.sqrt(max(dn2, _TINY32))  # z == 0 exactly where D == 0
+        zx, zy, zz = dx * iz, dy * iz, dz * iz
+        ux = soa[0, j] - cx0
+        uy = soa[1, j] - cy0
+        uz = soa[2, j] - cz0
+        cx = uy * zz - uz * zy
+        cy = uz * zx - ux * zz
+        cz = ux * zy - uy * zx
+        cn2 = cx * cx + cy * cy + cz * cz
+        ic = _ONE32 / math.sqrt(max(cn2, _TINY32))
+        buf[0, j], buf[1, j], buf[2, j] = zx, zy, zz
+        buf[3, j], buf[4, j], buf[5, j] = cx * ic, cy * ic, cz * ic
+        buf[6, j] = cn2
+        buf[7, j] = ux * ux + uy * uy + uz * uz
+    tt[0] = 0.0
+    for j in range(1, m):
+        ex = np.float64(soa[0, j]) - np.float64(soa[0, j - 1])
+        ey = np.float64(soa[1, j]) - np.float64(soa[1, j - 1])
+        ez = np.float64(soa[2, j]) - np.float64(soa[2, j - 1])
+        tt[j] = math.sqrt(ex * ex + ey * ey + ez * ez)
+    for j in range(1, m):  # prefix sum
+        tt[j] += tt[j - 1]
 
 
 @njit(**_JIT)
@@ -230,101 +256,129 @@ def _any_perpendicular(zx: float, zy: float, zz: float) -> tuple[float, float, f
 
 
 @njit(**_JIT)
-def _next_axis(
-    points: np.ndarray,
-    k0: int,
-    k1: int,
-    x: tuple[float, float, float],
-    t0: tuple[float, float, float],
-    t1: tuple[float, float, float],
-    u: tuple[float, float, float],
-    s2: float,
-) -> tuple[float, float, float]:
-    """The frame axis x at vertex k1 from x at its neighbour k0 (tangents t0, t1; u the UP
-    axis at k1, s2 its sine squared): where the UP frame is well defined and within MAX_TURN
-    of x it is the frame; otherwise x is carried by double reflection (rotation-minimising,
-    Wang et al. 2008) and turned towards u by smoothstep(sine) x the angle between them,
-    at most MAX_TURN (§4.2)."""
-    xx, xy, xz = x
-    ux, uy, uz = u
-    if s2 >= _SINE_HIGH2 and ux * xx + uy * xy + uz * xz >= COS_MAX_TURN:
-        return ux, uy, uz
-    t0x, t0y, t0z = t0
-    t1x, t1y, t1z = t1
-    vx = np.float64(points[k1, 0]) - np.float64(points[k0, 0])
-    vy = np.float64(points[k1, 1]) - np.float64(points[k0, 1])
-    vz = np.float64(points[k1, 2]) - np.float64(points[k0, 2])
-    c1 = vx * vx + vy * vy + vz * vz
+def _next_axis(buf: np.ndarray, j0: int, j1: int, blend: bool) -> None:
+    """Set buf[3:6, j1] (the UP axis there) to the frame axis x at vertex j1, from the frame
+    axis at its neighbour j0. Where the UP frame is well defined and within MAX_TURN of the
+    neighbour's, it is the frame. Otherwise the neighbour's axis is parallel-transported
+    (rotation-minimising: the least rotation between the tangents) and blended towards the
+    UP axis with weight smoothstep(sine) (normalised lerp), turning at most MAX_TURN (§4.2)."""
+    xx, xy, xz = np.float64(buf[3, j0]), np.float64(buf[4, j0]), np.float64(buf[5, j0])
+    ux, uy, uz = np.float64(buf[3, j1]), np.float64(buf[4, j1]), np.float64(buf[5, j1])
+    cn2, un2 = np.float64(buf[6, j1]), np.float64(buf[7, j1])
+    if not blend:
+        cn2 = 0.0  # carry only
+    elif cn2 >= _SINE_HIGH2 * un2 and ux * xx + uy * xy + uz * xz >= COS_MAX_TURN:
+        return  # the UP axis is the frame
+    t0x, t0y, t0z = np.float64(buf[0, j0]), np.float64(buf[1, j0]), np.float64(buf[2, j0])
+    t1x, t1y, t1z = np.float64(buf[0, j1]), np.float64(buf[1, j1]), np.float64(buf[2, j1])
+    # parallel transport: the least rotation taking t0 to t1, applied to x (Rodrigues:
+    # x' = c x + v x x + v (v . x) / (1 + c), v = t0 x t1, c = t0 . t1); near a reversal of
+    # the tangent (c -> -1) only the projection below
+    c = t0x * t1x + t0y * t1y + t0z * t1z
     lx, ly, lz = xx, xy, xz
-    sx, sy, sz = t0x, t0y, t0z
-    if c1 > 1e-30:
-        f = 2.0 / c1 * (vx * xx + vy * xy + vz * xz)
-        lx, ly, lz = xx - f * vx, xy - f * vy, xz - f * vz
-        f = 2.0 / c1 * (vx * t0x + vy * t0y + vz * t0z)
-        sx, sy, sz = t0x - f * vx, t0y - f * vy, t0z - f * vz
-    wx, wy, wz = t1x - sx, t1y - sy, t1z - sz
-    c2 = wx * wx + wy * wy + wz * wz
-    if c2 > 1e-30:
-        f = 2.0 / c2 * (wx * lx + wy * ly + wz * lz)
-        lx, ly, lz = lx - f * wx, ly - f * wy, lz - f * wz
-    # re-orthonormalise against t1 (rounding drift, degenerate reflections)
+    if c > -0.99:
+        vx = t0y * t1z - t0z * t1y
+        vy = t0z * t1x - t0x * t1z
+        vz = t0x * t1y - t0y * t1x
+        f = (vx * xx + vy * xy + vz * xz) * (1.0 / (1.0 + c))  # the division is off the chain
+        lx = c * xx + (vy * xz - vz * xy) + f * vx
+        ly = c * xy + (vz * xx - vx * xz) + f * vy
+        lz = c * xz + (vx * xy - vy * xx) + f * vz
+    # project onto the plane normal to t1 (the tangents are float32) and renormalise (one
+    # Newton step for 1 / sqrt when the length is near 1, as it is but for rounding)
     d = lx * t1x + ly * t1y + lz * t1z
     lx, ly, lz = lx - d * t1x, ly - d * t1y, lz - d * t1z
-    n = math.sqrt(lx * lx + ly * ly + lz * lz)
-    if n < 1e-9:
-        lx, ly, lz = _any_perpendicular(t1x, t1y, t1z)
+    n2 = lx * lx + ly * ly + lz * lz
+    if abs(n2 - 1.0) < 1e-6:
+        g = 1.5 - 0.5 * n2
+        lx, ly, lz = lx * g, ly * g, lz * g
+    elif n2 > 1e-18:
+        g = 1.0 / math.sqrt(n2)
+        lx, ly, lz = lx * g, ly * g, lz * g
     else:
-        lx, ly, lz = lx / n, ly / n, lz / n
-    if s2 <= _SINE_LOW2:
-        return lx, ly, lz
-    e = min((math.sqrt(s2) - SINE_LOW) / (SINE_HIGH - SINE_LOW), 1.0)
-    w = e * e * (3.0 - 2.0 * e)  # smoothstep
-    # the signed angle from l to u about t1
-    bx = t1y * lz - t1z * ly
-    by = t1z * lx - t1x * lz
-    bz = t1x * ly - t1y * lx  # t1 x l
-    theta = math.atan2(bx * ux + by * uy + bz * uz, lx * ux + ly * uy + lz * uz)
-    phi = min(max(w * theta, -MAX_TURN), MAX_TURN)
-    if phi == theta:
-        return ux, uy, uz
-    cp = math.cos(phi)
-    sp = math.sin(phi)
-    return cp * lx + sp * bx, cp * ly + sp * by, cp * lz + sp * bz
+        lx, ly, lz = _any_perpendicular(t1x, t1y, t1z)
+    rx, ry, rz = lx, ly, lz
+    if cn2 > _SINE_LOW2 * un2:
+        e = min((math.sqrt(cn2 / un2) - SINE_LOW) / (SINE_HIGH - SINE_LOW), 1.0)
+        w = e * e * (3.0 - 2.0 * e)  # smoothstep
+        mx, my, mz = lx + w * (ux - lx), ly + w * (uy - ly), lz + w * (uz - lz)
+        mn = math.sqrt(mx * mx + my * my + mz * mz)
+        if mn > 1e-12 and mx * lx + my * ly + mz * lz >= COS_MAX_TURN * mn:
+            rx, ry, rz = mx / mn, my / mn, mz / mn
+        else:  # turn by MAX_TURN about t1 towards u
+            bx = t1y * lz - t1z * ly
+            by = t1z * lx - t1x * lz
+            bz = t1x * ly - t1y * lx  # t1 x l
+            sn = SIN_MAX_TURN if bx * ux + by * uy + bz * uz >= 0.0 else -SIN_MAX_TURN
+            rx = COS_MAX_TURN * lx + sn * bx
+            ry = COS_MAX_TURN * ly + sn * by
+            rz = COS_MAX_TURN * lz + sn * bz
+    buf[3, j1], buf[4, j1], buf[5, j1] = rx, ry, rz
 
 
 @njit(**_JIT)
-def _emit(
-    points: np.ndarray,
-    out: np.ndarray,
-    frames: np.ndarray,
-    want_frames: bool,
-    k: int,
-    x: tuple[float, float, float],
-    z: tuple[float, float, float],
-    dx: float,
-    dy: float,
-) -> None:
-    """Write vertex k moved by dx along x and dy along y = z x x (and its frame if wanted)."""
-    xx, xy, xz = x
-    zx, zy, zz = z
-    yx = zy * xz - zz * xy
-    yy = zz * xx - zx * xz
-    yz = zx * xy - zy * xx
-    if want_frames:
-        frames[k, 0], frames[k, 1], frames[k, 2] = xx, xy, xz
-        frames[k, 3], frames[k, 4], frames[k, 5] = yx, yy, yz
-        frames[k, 6], frames[k, 7], frames[k, 8] = zx, zy, zz
-    out[k, 0] = np.float64(points[k, 0]) + dx * xx + dy * yx
-    out[k, 1] = np.float64(points[k, 1]) + dx * xy + dy * yy
-    out[k, 2] = np.float64(points[k, 2]) + dx * xz + dy * yz
+def _strand_frames(buf: np.ndarray, m: int) -> None:
+    """Turn buf[3:6] (UP axes) into frame axes x: fill vanishing tangents from their
+    neighbours, pick the anchor (the first vertex whose UP frame is well defined, else the
+    one where UP and the tangent are furthest from parallel), carry the frame forwards
+    (blending towards the UP frame) and backwards (transport only) from it (§4.2)."""
+    first = -1
+    for j in range(m):
+        if buf[0, j] != 0.0 or buf[1, j] != 0.0 or buf[2, j] != 0.0:
+            if first < 0:
+                first = j
+        elif j > 0 and first >= 0:
+            buf[0, j], buf[1, j], buf[2, j] = buf[0, j - 1], buf[1, j - 1], buf[2, j - 1]
+    if first < 0:  # a strand of coincident points: any frame
+        first = 0
+        buf[0, 0], buf[1, 0], buf[2, 0] = 0.0, 0.0, 1.0
+    for j in range(first):
+        buf[0, j], buf[1, j], buf[2, j] = buf[0, first], buf[1, first], buf[2, first]
+    anchor = 0
+    best = -1.0
+    for j in range(m):
+        s2 = buf[6, j] / buf[7, j] if buf[7, j] > 0.0 else 0.0
+        if s2 > best:
+            best = s2
+            anchor = j
+        if s2 >= _SINE_HIGH2:
+            break
+    if not best > 1e-8:
+        zx, zy, zz = (
+            np.float64(buf[0, anchor]),
+            np.float64(buf[1, anchor]),
+            np.float64(buf[2, anchor]),
+        )
+        buf[3, anchor], buf[4, anchor], buf[5, anchor] = _any_perpendicular(zx, zy, zz)
+    for j in range(anchor + 1, m):
+        _next_axis(buf, j - 1, j, True)
+    for j in range(anchor - 1, -1, -1):  # before the anchor no UP frame is well defined
+        _next_axis(buf, j + 1, j, False)
 
 
 @njit(**_JIT)
-def _segment(points: np.ndarray, k0: int, k1: int) -> float:
-    ex = np.float64(points[k1, 0]) - np.float64(points[k0, 0])
-    ey = np.float64(points[k1, 1]) - np.float64(points[k0, 1])
-    ez = np.float64(points[k1, 2]) - np.float64(points[k0, 2])
-    return math.sqrt(ex * ex + ey * ey + ez * ez)
+def _strand_emit(
+    points: np.ndarray, a: int, m: int, buf: np.ndarray, w: np.ndarray, out: np.ndarray
+) -> float:
+    """out = points + dx x + dy y, y = z x x; returns the largest |dx| + |dy| (inf where an
+    offset is NaN or infinite)."""
+    big = 0.0
+    poison = 0.0  # stays 0 unless some offset is NaN or inf (inf * 0 is NaN)
+    for j in range(m):
+        k = a + j
+        xx, xy, xz = np.float64(buf[3, j]), np.float64(buf[4, j]), np.float64(buf[5, j])
+        zx, zy, zz = np.float64(buf[0, j]), np.float64(buf[1, j]), np.float64(buf[2, j])
+        yx = zy * xz - zz * xy
+        yy = zz * xx - zx * xz
+        yz = zx * xy - zy * xx
+        dx = w[0, j]
+        dy = w[1, j]
+        out[k, 0] = np.float64(points[k, 0]) + dx * xx + dy * yx
+        out[k, 1] = np.float64(points[k, 1]) + dx * xy + dy * yy
+        out[k, 2] = np.float64(points[k, 2]) + dx * xz + dy * yz
+        big = max(big, abs(dx) + abs(dy))
+        poison += dx * 0.0 + dy * 0.0
+    return big if poison == 0.0 else math.inf
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
@@ -338,77 +392,58 @@ def _offset_kernel(
     frames: np.ndarray,
     want_frames: bool,
 ) -> float:
-    """Per strand: find the anchor vertex (the first where the UP frame is well defined, else
-    where UP and the tangent are furthest from parallel), carry the frame forwards and
-    backwards from it, and move every vertex by its offsets (§4.2). Returns the largest
-    |offset| (inf for NaN)."""
+    """Every strand: basis, frames, waves, offsets (§4.2). Returns the largest |offset|."""
     n = offsets.shape[0] - 1
-    worst = np.zeros(n)
-    for i in prange(n):
-        a = offsets[i]
-        b = offsets[i + 1]
-        ax = _active(xp, i)
-        ay = _active(yp, i)
-        if not (ax or ay or want_frames):
-            for k in range(a, b):
-                out[k, 0] = points[k, 0]
-                out[k, 1] = points[k, 1]
-                out[k, 2] = points[k, 2]
-            continue
-        wx0 = _wave_at(xp, i, 0.0) if ax else 0.0
-        wy0 = _wave_at(yp, i, 0.0) if ay else 0.0
-        # pass 1: the anchor and its arc length
-        anchor = a
-        best = -1.0
-        t_anchor = 0.0
-        t = 0.0
-        for k in range(a, b):
-            if k > a:
-                t += _segment(points, k - 1, k)
-            s2 = _basis(points, a, b, k, centroid)[6]
-            if s2 > best:
-                best = s2
-                anchor = k
-                t_anchor = t
-            if s2 >= _SINE_HIGH2:
-                break
-        zx, zy, zz, ux, uy, uz, s2 = _basis(points, a, b, anchor, centroid)
-        if zx == 0.0 and zy == 0.0 and zz == 0.0:
-            zx, zy, zz = 0.0, 0.0, 1.0  # a strand of coincident points: any frame
-        x0 = (ux, uy, uz) if s2 > 1e-8 else _any_perpendicular(zx, zy, zz)
-        z0 = (zx, zy, zz)
+    longest = 1
+    for i in range(n):
+        longest = max(longest, offsets[i + 1] - offsets[i])
+    chunks = min(n, _CHUNKS)
+    worst = np.zeros(max(chunks, 1))
+    for ch in prange(chunks):
+        soa = np.empty((3, longest), dtype=np.float32)
+        buf = np.empty((8, longest), dtype=np.float32)
+        tt = np.empty(longest)
+        w = np.zeros((2, longest))
         big = 0.0
-        # pass 2 forwards from the anchor, pass 3 backwards from it
-        for step in (1, -1):
-            x = x0
-            z = z0
-            t = t_anchor
-            k = anchor if step == 1 else anchor - 1
-            stop = b if step == 1 else a - 1
-            while k != stop:
-                if k != anchor:
-                    zx, zy, zz, ux, uy, uz, s2 = _basis(points, a, b, k, centroid)
-                    if zx == 0.0 and zy == 0.0 and zz == 0.0:
-                        zx, zy, zz = z
-                    z1 = (zx, zy, zz)
-                    x = _next_axis(points, k - step, k, x, z, z1, (ux, uy, uz), s2)
-                    z = z1
-                    if step == 1:
-                        t += _segment(points, k - 1, k)
-                    else:
-                        t = 0.0 if k == a else max(t - _segment(points, k, k + 1), 0.0)
-                dx = _wave_at(xp, i, t) - wx0 if ax else 0.0
-                dy = _wave_at(yp, i, t) - wy0 if ay else 0.0
-                _emit(points, out, frames, want_frames, k, x, z, dx, dy)
-                size = abs(dx) + abs(dy)
-                big = max(big, size if size == size else math.inf)  # NaN: an overflow
-                k += step
-        # the root never moves (t == 0 gives a zero offset; keep the exact input bits)
-        out[a, 0] = points[a, 0]
-        out[a, 1] = points[a, 1]
-        out[a, 2] = points[a, 2]
-        worst[i] = big
-    return worst.max() if n > 0 else 0.0
+        for i in range(ch * n // chunks, (ch + 1) * n // chunks):
+            a = offsets[i]
+            b = offsets[i + 1]
+            m = b - a
+            ax = _active(xp, i)
+            ay = _active(yp, i)
+            if not (ax or ay or want_frames):
+                for k in range(a, b):
+                    out[k, 0] = points[k, 0]
+                    out[k, 1] = points[k, 1]
+                    out[k, 2] = points[k, 2]
+                continue
+            _strand_basis(points, a, b, centroid, soa, buf, tt)
+            _strand_frames(buf, m)
+            if ax:
+                _wave_fill(xp, i, tt, m, w[0])
+            else:
+                w[0, :m] = 0.0
+            if ay:
+                _wave_fill(yp, i, tt, m, w[1])
+            else:
+                w[1, :m] = 0.0
+            big = max(big, _strand_emit(points, a, m, buf, w, out))
+            if want_frames:
+                for j in range(m):
+                    k = a + j
+                    xx, xy, xz = buf[3, j], buf[4, j], buf[5, j]
+                    zx, zy, zz = buf[0, j], buf[1, j], buf[2, j]
+                    frames[k, 0], frames[k, 1], frames[k, 2] = xx, xy, xz
+                    frames[k, 3] = zy * xz - zz * xy
+                    frames[k, 4] = zz * xx - zx * xz
+                    frames[k, 5] = zx * xy - zy * xx
+                    frames[k, 6], frames[k, 7], frames[k, 8] = zx, zy, zz
+            # the root never moves: keep its exact input bits
+            out[a, 0] = points[a, 0]
+            out[a, 1] = points[a, 1]
+            out[a, 2] = points[a, 2]
+        worst[ch] = big
+    return worst.max()
 
 
 # ---------------------------------------------------------------- public API
@@ -424,7 +459,7 @@ def _run(
     yp = param_rows(y_params, n)
     points = np.ascontiguousarray(strands.points, dtype=np.float32)
     offsets = np.ascontiguousarray(strands.offsets, dtype=np.int64)
-    c = np.ascontiguousarray(np.asarray(centroid, dtype=np.float64).reshape(3))
+    c = np.ascontiguousarray(np.asarray(centroid, dtype=np.float32).reshape(3))
     out = np.empty_like(points)
     frames = np.zeros((points.shape[0] if want_frames else 0, 9), dtype=np.float64)
     worst = _offset_kernel(points, offsets, c, xp, yp, out, frames, want_frames)
@@ -432,7 +467,8 @@ def _run(
 
 
 def local_frames(strands: Strands, centroid: np.ndarray) -> tuple[np.ndarray, ...]:
-    """§4.2 local frames: float64 (V, 3) unit axes (x, y, z) at every vertex (see module doc)."""
+    """§4.2 local frames: (x, y, z), each float64 (V, 3), the unit axes at every vertex (see
+    the module doc; computed in float32 like the points, so unit to about 1e-7)."""
     _, frames, _ = _run(strands, ir.Wave(), ir.Wave(), centroid, True)
     return frames[:, 0:3], frames[:, 3:6], frames[:, 6:9]
 

@@ -142,6 +142,25 @@ _HEAD = 1
 _CUM = 2
 
 
+@njit(cache=True)
+def _bounds(points):
+    lo = np.full(3, np.inf)
+    hi = np.full(3, -np.inf)
+    for i in range(points.shape[0]):
+        for k in range(3):
+            v = points[i, k]
+            if v < lo[k]:
+                lo[k] = v
+            if v > hi[k]:
+                hi[k] = v
+    return lo, hi
+
+
+def bounds(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """float64 (3,) (lo, hi): the bounding box of (N, 3) points (N > 0)."""
+    return _bounds(np.ascontiguousarray(points))
+
+
 def spatial_order(points: np.ndarray, offsets: np.ndarray) -> np.ndarray:
     """int64 (N,): the strands sorted by the Morton code of their roots, so that kernels
     walking strands in this order touch neighbouring texels and pixels (cache locality)."""
@@ -168,9 +187,9 @@ def _light_coords(x, y, z, basis):
 
 
 @njit(parallel=True, cache=True)
-def _shadow_first_depth(points, offsets, order, basis, u0, v0, texel, nbands, out):
-    """The nearest segment midpoint depth splatted into its 2x2 texels; parallel over bands
-    of texel rows (each band scans every segment and keeps its own rows: no races)."""
+def _shadow_first_depth(points, offsets, order, basis, u0, v0, inv_texel, nbands, out):
+    """The nearest segment midpoint depth per texel; parallel over bands of texel rows (each
+    band scans every segment and keeps its own rows: no races, any thread count)."""
     res = out.shape[0]
     for band in prange(nbands):
         r0 = band * res // nbands
@@ -182,31 +201,41 @@ def _shadow_first_depth(points, offsets, order, basis, u0, v0, texel, nbands, ou
                 my = 0.5 * (points[i, 1] + points[i + 1, 1])
                 mz = 0.5 * (points[i, 2] + points[i + 1, 2])
                 v = mx * basis[1, 0] + my * basis[1, 1] + mz * basis[1, 2]
-                iy = int(math.floor((v - v0) / texel - 0.5))
-                if iy + 1 < r0 or iy >= r1:
+                ty = int((v - v0) * inv_texel)
+                if ty < r0 or ty >= r1:
                     continue
                 u, v, d = _light_coords(mx, my, mz, basis)
-                ix = int(math.floor((u - u0) / texel - 0.5))
-                for j in range(2):
-                    ty = iy + j
-                    if ty < r0 or ty >= r1:
-                        continue
-                    for c in range(2):
-                        tx = ix + c
-                        if tx < 0 or tx >= res:
-                            continue
-                        if d < out[ty, tx, _FIRST]:
-                            out[ty, tx, _FIRST] = d
+                tx = int((u - u0) * inv_texel)
+                if tx < 0 or tx >= res:
+                    continue
+                if d < out[ty, tx, _FIRST]:
+                    out[ty, tx, _FIRST] = d
 
 
 @njit(parallel=True, cache=True)
-def _shadow_deposit(points, offsets, order, widths, basis, u0, v0, texel, delta, nbands, out):
-    """Each segment's coverage (width x its length across the light / texel area) added
-    bilinearly into the layer of its midpoint (out[..., _CUM + 1 + k] holds layer k);
-    parallel over bands of texel rows, each texel summed in strand order (deterministic)."""
+def _shadow_dilate_first(src, out):
+    """out[..., _FIRST] = the 3x3 minimum of src: the layers of a texel next to hair start
+    at that hair, so the blurred coverage (`_shadow_blur`) lands in a layer that exists."""
+    res = src.shape[0]
+    for y in prange(res):
+        for x in range(res):
+            m = np.inf
+            for j in range(max(0, y - 1), min(res, y + 2)):
+                for i in range(max(0, x - 1), min(res, x + 2)):
+                    m = min(m, src[j, i])
+            out[y, x, _FIRST] = m
+
+
+@njit(parallel=True, cache=True)
+def _shadow_deposit(
+    points, offsets, order, widths, basis, u0, v0, inv_texel, inv_delta, nbands, out
+):
+    """Each segment's coverage (width x its length across the light / texel area) added to
+    the layer of its midpoint in its texel (out[..., _CUM + 1 + k] holds layer k); parallel
+    over bands of texel rows, each texel summed in strand order (deterministic)."""
     res = out.shape[0]
     layers = out.shape[2] - 3
-    inv_area = 1.0 / (texel * texel)
+    inv_area = inv_texel * inv_texel
     for band in prange(nbands):
         r0 = band * res // nbands
         r1 = (band + 1) * res // nbands
@@ -217,11 +246,13 @@ def _shadow_deposit(points, offsets, order, widths, basis, u0, v0, texel, delta,
                 my = 0.5 * (points[i, 1] + points[i + 1, 1])
                 mz = 0.5 * (points[i, 2] + points[i + 1, 2])
                 v = mx * basis[1, 0] + my * basis[1, 1] + mz * basis[1, 2]
-                fy = (v - v0) / texel - 0.5
-                iy = int(math.floor(fy))
-                if iy + 1 < r0 or iy >= r1:
+                ty = int((v - v0) * inv_texel)
+                if ty < r0 or ty >= r1:
                     continue
                 u, v, d = _light_coords(mx, my, mz, basis)
+                tx = int((u - u0) * inv_texel)
+                if tx < 0 or tx >= res:
+                    continue
                 su, sv, sd = _light_coords(
                     points[i + 1, 0] - points[i, 0],
                     points[i + 1, 1] - points[i, 1],
@@ -229,39 +260,37 @@ def _shadow_deposit(points, offsets, order, widths, basis, u0, v0, texel, delta,
                     basis,
                 )
                 area = 0.5 * (widths[i] + widths[i + 1]) * math.sqrt(su * su + sv * sv)
-                area *= inv_area
-                fx = (u - u0) / texel - 0.5
-                ix = int(math.floor(fx))
-                ax = fx - ix
-                ay = fy - iy
-                for j in range(2):
-                    ty = iy + j
-                    if ty < r0 or ty >= r1:
-                        continue
-                    wy = ay if j == 1 else 1.0 - ay
-                    for c in range(2):
-                        tx = ix + c
-                        if tx < 0 or tx >= res:
-                            continue
-                        wx = ax if c == 1 else 1.0 - ax
-                        rel = d - out[ty, tx, _FIRST]
-                        layer = int(math.sqrt(max(rel, 0.0) / delta))
-                        if layer >= layers:
-                            layer = layers - 1
-                        out[ty, tx, _CUM + 1 + layer] += wx * wy * area
+                rel = d - out[ty, tx, _FIRST]
+                layer = min(int(math.sqrt(max(rel, 0.0) * inv_delta)), layers - 1)
+                out[ty, tx, _CUM + 1 + layer] += area * inv_area
 
 
 @njit(parallel=True, cache=True)
-def _shadow_accumulate(out):
-    """Layer coverages -> coverage accumulated before each layer (prefix sums)."""
-    res = out.shape[0]
-    n = out.shape[2]
+def _shadow_blur_rows(src, out):
+    """A [1 2 1] / 4 tent along x of every layer (the deposit's filter, half of it)."""
+    res = src.shape[0]
+    n = src.shape[2]
     for y in prange(res):
+        for x in range(res):
+            xl = max(x - 1, 0)
+            xr = min(x + 1, res - 1)
+            for k in range(_CUM + 1, n):
+                out[y, x, k] = 0.25 * src[y, xl, k] + 0.5 * src[y, x, k] + 0.25 * src[y, xr, k]
+
+
+@njit(parallel=True, cache=True)
+def _shadow_blur_cols_accumulate(src, out):
+    """The tent along y, then prefix sums over the layers: coverage in front of each layer."""
+    res = src.shape[0]
+    n = src.shape[2]
+    for y in prange(res):
+        yu = max(y - 1, 0)
+        yd = min(y + 1, res - 1)
         for x in range(res):
             run = 0.0
             out[y, x, _CUM] = 0.0
             for k in range(_CUM + 1, n):
-                run += out[y, x, k]
+                run += 0.25 * src[yu, x, k] + 0.5 * src[y, x, k] + 0.25 * src[yd, x, k]
                 out[y, x, k] = run
 
 
@@ -310,40 +339,34 @@ def _head_shadow_depth(verts, faces, basis, u0, v0, texel, out):
 
 @njit(cache=True)
 def _transmittance(x, y, z, light, sh_basis, sh_frame, sh_maps):
-    """The fraction of `light` reaching (x, y, z): the head's shadow (percentage-closer,
-    bilinear) times exp(-density x the hair coverage in front of the point), read from the
-    deep opacity map with bilinear weights and linear interpolation inside a layer.
-    Branch-free on the data (the maps keep an empty margin, so indices are clamped)."""
+    """The fraction of `light` reaching (x, y, z): the head's shadow times exp(-density x
+    the hair coverage in front of the point), read from the (pre-filtered) deep opacity map
+    at the point's texel with linear interpolation inside its layer. The maps keep an empty
+    margin, so indices are clamped."""
     basis = sh_basis[light]
     u0 = sh_frame[light, 0]
     v0 = sh_frame[light, 1]
     texel = sh_frame[light, 2]
-    delta = sh_frame[light, 3]
+    inv_texel = sh_frame[light, 4]
+    inv_delta = sh_frame[light, 5]
     res = sh_maps.shape[1]
     layers = sh_maps.shape[3] - 3
     u, v, d = _light_coords(x, y, z, basis)
-    fx = min(max((u - u0) / texel - 0.5, 0.0), res - 1.001)
-    fy = min(max((v - v0) / texel - 0.5, 0.0), res - 1.001)
-    ix = int(fx)
-    iy = int(fy)
-    ax = fx - ix
-    ay = fy - iy
-    deepest = delta * layers * layers
-    lit = 0.0
-    opacity = 0.0
-    for j in range(2):
-        wy = ay if j == 1 else 1.0 - ay
-        for k in range(2):
-            wx = ax if k == 1 else 1.0 - ax
-            w = wx * wy
-            rec = sh_maps[light, iy + j, ix + k]
-            lit += w * (1.0 if d <= rec[_HEAD] + texel else 0.0)
-            rel = min(max(d - rec[_FIRST], 0.0), deepest)
-            layer = min(int(math.sqrt(rel / delta)), layers - 1)
-            lo = delta * layer * layer
-            frac = (rel - lo) / (delta * (2 * layer + 1))
-            c0 = rec[_CUM + layer]
-            opacity += w * (c0 + frac * (rec[_CUM + 1 + layer] - c0))
+    tx = min(max(int((u - u0) * inv_texel), 0), res - 1)
+    ty = min(max(int((v - v0) * inv_texel), 0), res - 1)
+    rec = sh_maps[light, ty, tx]
+    lit = 1.0 if d <= rec[_HEAD] + texel else 0.0
+    # layer k spans [k, k + 1) of sqrt(depth behind the first hair / delta); the last layer
+    # takes everything deeper, interpolated linearly to the far side of the scene
+    rel = max(d - rec[_FIRST], 0.0)
+    kf = math.sqrt(min(rel * inv_delta, float(layers * layers)))
+    layer = min(int(kf), layers - 1)
+    frac = kf - layer
+    if layer == layers - 1:
+        start = sh_frame[light, 3] * layer * layer
+        frac = min((rel - start) / max(sh_frame[light, 6] - start, 1e-12), 1.0)
+    c0 = rec[_CUM + layer]
+    opacity = c0 + frac * (rec[_CUM + 1 + layer] - c0)
     return lit * math.exp(-SHADOW_DENSITY * opacity)
 
 
@@ -360,7 +383,8 @@ class ShadowMaps:
 
     def __init__(self, basis: np.ndarray, frame: np.ndarray, maps: np.ndarray):
         self.basis = basis  # float64 (L, 3, 3): rows u, v, w (w: the direction light travels)
-        self.frame = frame  # float64 (L, 4): u0, v0, texel size, layer depth unit delta
+        # float64 (L, 7): u0, v0, texel, delta (layer unit), 1/texel, 1/delta, scene depth
+        self.frame = frame
         self.maps = maps  # float32 (L, R, R, K + 3): first hair depth, head depth, coverage
 
     @staticmethod
@@ -368,7 +392,7 @@ class ShadowMaps:
         maps = np.zeros((1, 2, 2, OPACITY_LAYERS + 3), dtype=np.float32)
         maps[..., _FIRST] = np.inf
         maps[..., _HEAD] = np.inf
-        return ShadowMaps(np.eye(3)[None], np.ones((1, 4)), maps)
+        return ShadowMaps(np.eye(3)[None], np.ones((1, 7)), maps)
 
     def transmittance(self, points: np.ndarray, light: int = 0) -> np.ndarray:
         """float64 (N,): the fraction of `light` reaching each point."""
@@ -399,9 +423,9 @@ def build_shadow_maps(
     res = max(int(resolution), MIN_SHADOW_RESOLUTION)
     corners = []
     if points.shape[0]:
-        corners += [points.min(axis=0), points.max(axis=0)]
+        corners += list(bounds(points))
     if head is not None and head.vertices.shape[0]:
-        corners += [head.vertices.min(axis=0), head.vertices.max(axis=0)]
+        corners += list(bounds(head.vertices))
     if light_dirs.shape[0] == 0 or not corners:
         return ShadowMaps.empty()
     lo = np.min(np.array(corners, dtype=np.float64), axis=0)
@@ -415,11 +439,13 @@ def build_shadow_maps(
         order = spatial_order(pts, offs)
     n_lights = light_dirs.shape[0]
     basis = np.zeros((n_lights, 3, 3))
-    frame = np.zeros((n_lights, 4))
+    frame = np.zeros((n_lights, 7))
     maps = np.zeros((n_lights, res, res, OPACITY_LAYERS + 3), dtype=np.float32)
     maps[..., _FIRST] = np.inf
     maps[..., _HEAD] = np.inf
     nbands = max(1, numba.get_num_threads())
+    tmp = np.empty((res, res, OPACITY_LAYERS + 3), dtype=np.float32)
+    raw = np.empty_like(tmp)
     for light in range(n_lights):
         b = _light_basis(np.asarray(light_dirs[light], dtype=np.float64))
         proj = box @ b.T
@@ -430,9 +456,10 @@ def build_shadow_maps(
         texel = extent / res
         u0 = 0.5 * (pmin[0] + pmax[0]) - 0.5 * extent
         v0 = 0.5 * (pmin[1] + pmax[1]) - 0.5 * extent
-        delta = max(extent, pmax[2] - pmin[2]) / 2000.0
+        delta = max(extent, pmax[2] - pmin[2]) / 2000.0  # 0.25 mm for a head: 64 mm in 16
         basis[light] = b
-        frame[light] = (u0, v0, texel, delta)
+        depth = pmax[2] - pmin[2]
+        frame[light] = (u0, v0, texel, delta, 1.0 / texel, 1.0 / delta, depth)
         if head is not None and head.faces.shape[0]:
             _head_shadow_depth(
                 np.ascontiguousarray(head.vertices, dtype=np.float64),
@@ -444,13 +471,38 @@ def build_shadow_maps(
                 maps[light],
             )
         if pts.shape[0]:
-            _shadow_first_depth(pts, offs, order, b, u0, v0, texel, nbands, maps[light])
-            _shadow_deposit(pts, offs, order, widths, b, u0, v0, texel, delta, nbands, maps[light])
-            _shadow_accumulate(maps[light])
+            first = np.full((res, res, 1), np.inf, dtype=np.float32)
+            _shadow_first_depth(pts, offs, order, b, u0, v0, 1.0 / texel, nbands, first)
+            _shadow_dilate_first(first[:, :, 0], maps[light])
+            raw[...] = 0.0
+            raw[..., _FIRST] = maps[light, ..., _FIRST]
+            _shadow_deposit(
+                pts, offs, order, widths, b, u0, v0, 1.0 / texel, 1.0 / delta, nbands, raw
+            )
+            _shadow_blur_rows(raw, tmp)
+            _shadow_blur_cols_accumulate(tmp, maps[light])
     return ShadowMaps(basis, frame, maps)
 
 
 # ---------------------------------------------------------------- per segment shading
+@njit(parallel=True, cache=True)
+def _segment_shadows(points, offsets, order, light, sh_basis, sh_frame, sh_maps, out):
+    """out[light, i]: the transmittance at the midpoint of segment i (one light per call, so
+    the lookups of neighbouring strands share the cache)."""
+    for k in prange(order.shape[0]):
+        s = order[k]
+        for i in range(offsets[s], offsets[s + 1] - 1):
+            out[light, i] = _transmittance(
+                0.5 * (points[i, 0] + points[i + 1, 0]),
+                0.5 * (points[i, 1] + points[i + 1, 1]),
+                0.5 * (points[i, 2] + points[i + 1, 2]),
+                light,
+                sh_basis,
+                sh_frame,
+                sh_maps,
+            )
+
+
 @njit(parallel=True, cache=True)
 def _prepare_segments(
     points,
@@ -464,15 +516,14 @@ def _prepare_segments(
     lights,
     shading,
     use_shadows,
-    sh_basis,
-    sh_frame,
-    sh_maps,
+    shadow,
     proj,
     seg_rgb,
     seg_key,
 ):
     """Project every vertex to (x, y, depth, width in pixels); shade every segment (Kajiya-Kay
-    per light, shadowed) and give it a depth bucket, or -1 when it is not drawn."""
+    per light, times shadow[light, segment] with shadows) and give it a depth bucket, or -1
+    when it is not drawn."""
     ex, ey, ez = view[0, 0], view[0, 1], view[0, 2]
     focal = image[0]
     cx = image[1]
@@ -486,6 +537,8 @@ def _prepare_segments(
     specular = shading[1]
     shininess = shading[2]
     n_lights = lights.shape[0]
+    # below this the highlight is under 1e-5 of its peak: skip the pow
+    spec_cutoff = math.exp(math.log(1e-5) / shininess) if shininess > 0.0 else -1.0
     for k in prange(order.shape[0]):
         s = order[k]
         a = offsets[s]
@@ -551,10 +604,11 @@ def _prepare_segments(
             for li in range(n_lights):
                 tl = tx * lights[li, 0] + ty * lights[li, 1] + tz * lights[li, 2]
                 sl = math.sqrt(max(0.0, 1.0 - tl * tl))
-                spec = max(0.0, sl * sv - tl * tv) ** shininess  # Kajiya-Kay [10]
+                cone = sl * sv - tl * tv  # Kajiya-Kay [10]: cos of the angle to the cone
+                spec = cone**shininess if cone > spec_cutoff else 0.0
                 t = 1.0
                 if use_shadows:
-                    t = _transmittance(mx, my, mz, li, sh_basis, sh_frame, sh_maps)
+                    t = shadow[li, i]
                 r += t * lights[li, 3] * (br * sl + specular * spec)
                 g += t * lights[li, 4] * (bg * sl + specular * spec)
                 bl += t * lights[li, 5] * (bb * sl + specular * spec)
@@ -606,7 +660,7 @@ def _bin_fill(proj, seg_key, height, band_rows, nbuckets, cursor, entries):
 
 
 def bin_segments(
-    proj: np.ndarray, seg_key: np.ndarray, height: int, band_rows: int = BAND_ROWS
+    proj: np.ndarray, seg_key: np.ndarray, height: int, band_rows: int
 ) -> tuple[np.ndarray, np.ndarray]:
     """A stable counting sort of the drawn segments by (band, depth bucket), a segment listed
     in every band its rows touch: (entries int32, band_start int64 (bands + 1,))."""
@@ -692,6 +746,38 @@ def _draw_segment(acc, head_depth, r0, r1, x0, y0, z0, w0, x1, y1, z1, w1, cr, c
                 continue
             alpha = min(1.0, (w0 + t * (w1 - w0)) * step)
             _fragment(acc, head_depth, r, c, z0 + t * (z1 - z0), alpha, cr, cg, cb)
+
+
+@njit(cache=True)
+def _draw_polyline(acc, head_depth, px, width_px, rgb):
+    for i in range(px.shape[0] - 1):
+        _draw_segment(
+            acc,
+            head_depth,
+            0,
+            acc.shape[0],
+            px[i, 0],
+            px[i, 1],
+            1.0,
+            width_px,
+            px[i + 1, 0],
+            px[i + 1, 1],
+            1.0,
+            width_px,
+            rgb[0],
+            rgb[1],
+            rgb[2],
+        )
+
+
+def line_coverage(points_px: np.ndarray, shape: tuple[int, int], width_px: float = 1.0) -> np.ndarray:
+    """float32 (H, W): the opacity the hair rasteriser gives a polyline of pixel coordinates
+    (K, 2) (x right, y down) of constant width `width_px` pixels, with no depth test."""
+    acc = np.zeros((shape[0], shape[1], 4), dtype=np.float32)
+    depth = np.full(shape, np.inf, dtype=np.float32)
+    pts = np.ascontiguousarray(points_px, dtype=np.float64).reshape(-1, 2)
+    _draw_polyline(acc, depth, pts, float(width_px), np.ones(3))
+    return acc[..., 3].copy()
 
 
 @njit(parallel=True, cache=True)
@@ -961,7 +1047,8 @@ class _Frame:
         self.eye = eye
         self.view = np.stack([eye, right, up, forward])
         self.focal = focal_pixels(settings.camera, self.h)
-        self.order = _band_order((self.h + BAND_ROWS - 1) // BAND_ROWS)
+        self.band_rows = BAND_ROWS
+        self.order = _band_order((self.h + self.band_rows - 1) // self.band_rows)
         self.head = head
         self.depth = np.full((self.h, self.w), np.inf, dtype=np.float32)
         self.tri = np.full((self.h, self.w), -1, dtype=np.int32)
@@ -979,7 +1066,7 @@ class _Frame:
                 np.ascontiguousarray(z),
                 np.ascontiguousarray(head.faces, dtype=np.int64),
                 self.order,
-                BAND_ROWS,
+                self.band_rows,
                 self.depth,
                 self.tri,
                 self.bary,
@@ -1117,8 +1204,7 @@ def _draw_strands(
     clock,
 ) -> None:
     nv = points.shape[0]
-    lo = points.min(axis=0).astype(np.float64)
-    hi = points.max(axis=0).astype(np.float64)
+    lo, hi = bounds(points)
     corners = np.array(
         [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
     )
@@ -1139,6 +1225,15 @@ def _draw_strands(
     )
     light_rows = np.ascontiguousarray(lights) if lights.shape[0] else np.zeros((0, 6))
     shading = np.array([settings.ambient, settings.specular, settings.shininess], dtype=np.float64)
+    if use_shadows:
+        shadow = np.empty((light_rows.shape[0], nv), dtype=np.float32)
+        for light in range(light_rows.shape[0]):
+            _segment_shadows(
+                points, offsets, order, light, shadows.basis, shadows.frame, shadows.maps, shadow
+            )
+        clock.lap("shadow lookups")
+    else:
+        shadow = np.ones((1, 1), dtype=np.float32)
     proj = np.empty((nv, 4), dtype=np.float32)
     seg_rgb = np.empty((nv, 3), dtype=np.float32)
     seg_key = np.empty(nv, dtype=np.int32)
@@ -1154,17 +1249,15 @@ def _draw_strands(
         light_rows,
         shading,
         use_shadows,
-        shadows.basis,
-        shadows.frame,
-        shadows.maps,
+        shadow,
         proj,
         seg_rgb,
         seg_key,
     )
     clock.lap("segments")
-    entries, band_start = bin_segments(proj, seg_key, frame.h)
+    entries, band_start = bin_segments(proj, seg_key, frame.h, frame.band_rows)
     clock.lap("binning")
-    _raster_hair(proj, seg_rgb, entries, band_start, frame.order, BAND_ROWS, frame.depth, frame.acc)
+    _raster_hair(proj, seg_rgb, entries, band_start, frame.order, frame.band_rows, frame.depth, frame.acc)
     clock.lap("raster")
 
 
@@ -1243,6 +1336,7 @@ __all__ = [
     "build_shadow_maps",
     "downsample",
     "kajiya_kay",
+    "line_coverage",
     "linear_to_srgb",
     "render",
     "render_points",

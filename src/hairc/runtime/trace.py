@@ -17,12 +17,11 @@ the spherical depth map (§3.2), then slid along the chord from the previous ver
 segment keeps its step length (a strand pressed onto the scalp lies along it instead of piling up
 on one spot); on a concave part of the head the second push may still shorten the segment.
 
-Locality (§6): per strand, only primitives whose domain holds its region and whose support sphere
-meets the ball of radius length + step about its root are candidates (CSR). While tracing, the
-candidates are culled again to those whose support meets a ball of radius `CULL_STEPS` steps about
-the current vertex, refreshed whenever the vertex leaves that ball, so a strand pays only for the
-primitives near it. Both tests are exact (a culled primitive is 0 there); a vertex that leaves its
-root ball (possible only after a collision push) falls back to the region's full list.
+Locality (§6): a step evaluates the unbounded primitives in the domain of the strand's region,
+and of the bounded ones (finite support, see falloff.support_radius) only those listed in the
+`SupportGrid` cell of the current vertex whose domain holds the region and whose support sphere
+contains the vertex. The test is exact (a skipped primitive is exactly 0 there), and a strand
+pays for the primitives near it only: 273 mutually exclusive rollers cost about what one does.
 """
 
 from __future__ import annotations
@@ -34,14 +33,31 @@ import numpy as np
 from numba import njit, prange
 
 from hairc.compiler import ir
+from hairc.runtime import falloff as _falloff
+from hairc.runtime import fields as _fields
 from hairc.runtime.errors import BudgetError
-from hairc.runtime.fields import pack_field, primitive_vector, strand_candidates
+from hairc.runtime.fields import PackedField, pack_field
 from hairc.runtime.strands import Strands
 from hairc.runtime.sweeps import PackedSweep
 
-CULL_STEPS = 8.0  # radius of the moving culling ball, in (maximum) steps
 _TRIALS = 12  # adaptive: most step-size reductions per step
 _SLIDES = 6  # collision: most slide-and-push passes that restore a pushed step's length
+
+
+# The numba kernels of the tracer all live in this module: numba's on-disk cache is keyed on the
+# defining file only, so a kernel inlined from another module would go stale when that module
+# changes. The codes they read are repeated here and checked against fields.py and falloff.py.
+_UNIFORM, _POINT, _LINE, _ELLIPSOID, _LINEAR_CURRENT, _ARC_CURRENT, _COMB, _WAVE = range(8)
+_FO_CONSTANT, _FO_INVERSE_POWER, _FO_SMOOTH, _FO_EXPONENTIAL = range(4)
+_IP_MIN_DISTANCE = 1e-6
+_IP_MAX_VALUE = 1e30
+assert [_fields.KIND_CODES[k] for k in sorted(_fields.KIND_CODES, key=_fields.KIND_CODES.get)] == [
+    _UNIFORM, _POINT, _LINE, _ELLIPSOID, _LINEAR_CURRENT, _ARC_CURRENT, _COMB, _WAVE
+]  # fmt: skip
+assert (_falloff.CONSTANT, _falloff.INVERSE_POWER, _falloff.SMOOTH, _falloff.EXPONENTIAL) == (
+    _FO_CONSTANT, _FO_INVERSE_POWER, _FO_SMOOTH, _FO_EXPONENTIAL
+)  # fmt: skip
+assert (_falloff.IP_MIN_DISTANCE, _falloff.IP_MAX_VALUE) == (_IP_MIN_DISTANCE, _IP_MAX_VALUE)
 
 
 class DepthMapLike(Protocol):
@@ -61,6 +77,185 @@ class TraceResult(NamedTuple):
     kept: np.ndarray
 
 
+# ---------------------------------------------------------------- falloffs and primitives (scalar)
+@njit(cache=True, inline="always")
+def falloff_factor(code: int, p0: float, p1: float, p2: float, p3: float, r: float) -> float:
+    """One factor record at r (the scalar twin of `evaluate_falloff`)."""
+    if code == _FO_CONSTANT:
+        return p0
+    if code == _FO_INVERSE_POWER:
+        d = r - p1
+        if d < _IP_MIN_DISTANCE:
+            d = _IP_MIN_DISTANCE
+        power = d ** (-p2)
+        if power > _IP_MAX_VALUE:
+            power = _IP_MAX_VALUE
+        return p0 * power
+    if code == _FO_SMOOTH:
+        if r <= p2:
+            return p0
+        if r >= p3:
+            return p1
+        return 0.5 * (p0 + p1) + 0.5 * (p0 - p1) * math.cos((r - p2) / (p3 - p2) * math.pi)
+    scale = p1 if p1 > 1e-300 else 1e-300
+    return p0 * math.exp(-r / scale)
+
+
+@njit(cache=True, inline="always")
+def _circulation(
+    ux: float, uy: float, uz: float, tx: float, ty: float, tz: float, ct: float, st: float
+) -> tuple[float, float, float]:
+    """cos(twist) * unit(t x u) + sin(twist) * t; zero where t x u vanishes."""
+    cx = ty * uz - tz * uy
+    cy = tz * ux - tx * uz
+    cz = tx * uy - ty * ux
+    n = math.sqrt(cx * cx + cy * cy + cz * cz)
+    if n == 0.0:
+        return 0.0, 0.0, 0.0
+    return ct * cx / n + st * tx, ct * cy / n + st * ty, ct * cz / n + st * tz
+
+
+@njit(cache=True, inline="always")
+def _local_vector(
+    k: int,
+    x: float,
+    y: float,
+    z: float,
+    p0: float,
+    p1: float,
+    p2: float,
+    p3: float,
+    p4: float,
+    p5: float,
+) -> tuple[float, float, float, float]:
+    """(orientation times any angular gain, r) of kind k at local point (x, y, z) with its six
+    packed parameters: the scalar twin of fields._local_field. Scalars only: array arguments
+    to inlined helpers cost reference counting on every call."""
+    if k == _UNIFORM:
+        return p0, p1, p2, math.sqrt(x * x + y * y + z * z)
+    if k in (_POINT, _WAVE):
+        r = math.sqrt(x * x + y * y + z * z)
+        if r == 0.0:
+            return 0.0, 0.0, 0.0, r
+        gain = 1.0 / r
+        if k == _WAVE:
+            theta_y = math.atan2(y, z)
+            if z <= 0.0 or abs(math.atan2(x, z)) > p0 or abs(theta_y) > p1:
+                return 0.0, 0.0, 0.0, r
+            gain *= math.sin(2.0 * math.pi * theta_y / p2 + p3)
+        return x * gain, y * gain, z * gain, r
+    if k in (_LINE, _COMB, _LINEAR_CURRENT):
+        ez = z - min(max(z, -p0), p0)  # offset from the nearest point of the segment
+        r = math.sqrt(x * x + y * y + ez * ez)
+        if k == _COMB:
+            return 0.0, 0.0, 1.0, r
+        if k == _LINE:
+            if r == 0.0:
+                return 0.0, 0.0, 0.0, r
+            return x / r, y / r, ez / r, r
+        ox, oy, oz = _circulation(x, y, 0.0, 0.0, 0.0, 1.0, p1, p2)
+        return ox, oy, oz, r
+    if k == _ELLIPSOID:
+        gx = x * p0
+        gy = y * p1
+        gz = z * p2
+        s = x * gx + y * gy + z * gz
+        r = math.sqrt(s) if s > 0.0 else 0.0
+        n = math.sqrt(gx * gx + gy * gy + gz * gz)
+        if n == 0.0:
+            return 0.0, 0.0, 0.0, r
+        return gx / n, gy / n, gz / n, r
+    # _ARC_CURRENT: radius p0, sweep p1, cos/sin of the twist p2, p3, cos/sin of the sweep p4, p5
+    phi = math.atan2(y, x)
+    if phi < 0.0:
+        phi += 2.0 * math.pi
+    if phi > p1:  # beyond the arc: its nearer end
+        d0 = (x - p0) ** 2 + y * y
+        d1 = (x - p0 * p4) ** 2 + (y - p0 * p5) ** 2
+        if d1 < d0:
+            c, s = p4, p5
+        else:
+            c, s = 1.0, 0.0
+    else:
+        rho = math.sqrt(x * x + y * y)
+        if rho > 0.0:
+            c, s = x / rho, y / rho
+        else:
+            c, s = 1.0, 0.0
+    ex = x - p0 * c
+    ey = y - p0 * s
+    r = math.sqrt(ex * ex + ey * ey + z * z)
+    ox, oy, oz = _circulation(ex, ey, z, -s, c, 0.0, p2, p3)
+    return ox, oy, oz, r
+
+
+@njit(cache=True, parallel=True)
+def _field_at_packed(
+    points: np.ndarray,
+    regions: np.ndarray,
+    region_offsets: np.ndarray,
+    region_index: np.ndarray,
+    kind: np.ndarray,
+    strength: np.ndarray,
+    params: np.ndarray,
+    frame: np.ndarray,
+    fo_start: np.ndarray,
+    fo_count: np.ndarray,
+    fo_code: np.ndarray,
+    fo_param: np.ndarray,
+) -> np.ndarray:
+    n = points.shape[0]
+    out = np.zeros((n, 3), dtype=np.float64)
+    for i in prange(n):
+        g = regions[i]
+        qx, qy, qz = points[i, 0], points[i, 1], points[i, 2]
+        for j in range(region_offsets[g], region_offsets[g + 1]):
+            m = region_index[j]
+            # the same evaluation as in _trace_one
+            dx = qx - frame[m, 9]
+            dy = qy - frame[m, 10]
+            dz = qz - frame[m, 11]
+            x = frame[m, 0] * dx + frame[m, 1] * dy + frame[m, 2] * dz
+            y = frame[m, 3] * dx + frame[m, 4] * dy + frame[m, 5] * dz
+            z = frame[m, 6] * dx + frame[m, 7] * dy + frame[m, 8] * dz
+            ox, oy, oz, r = _local_vector(
+                kind[m],
+                x,
+                y,
+                z,
+                params[m, 0],
+                params[m, 1],
+                params[m, 2],
+                params[m, 3],
+                params[m, 4],
+                params[m, 5],
+            )
+            mag = strength[m]
+            for f in range(fo_start[m], fo_start[m] + fo_count[m]):
+                mag *= falloff_factor(
+                    fo_code[f], fo_param[f, 0], fo_param[f, 1], fo_param[f, 2], fo_param[f, 3], r
+                )
+            out[i, 0] += mag * (frame[m, 12] * ox + frame[m, 13] * oy + frame[m, 14] * oz)
+            out[i, 1] += mag * (frame[m, 15] * ox + frame[m, 16] * oy + frame[m, 17] * oz)
+            out[i, 2] += mag * (frame[m, 18] * ox + frame[m, 19] * oy + frame[m, 20] * oz)
+    return out
+
+
+def field_at_packed(
+    packed: PackedField, points: np.ndarray, regions: np.ndarray | None = None
+) -> np.ndarray:
+    """float64 (N, 3): the packed field evaluated by the tracer's numba code (all live
+    primitives of each point's region; region 0 when `regions` is None)."""
+    pts = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 3))
+    if regions is None:
+        regions = np.zeros(len(pts), dtype=np.int64)
+    p = packed
+    return _field_at_packed(
+        pts, np.ascontiguousarray(regions, dtype=np.int64), p.region_offsets, p.region_index,
+        p.kind, p.strength, p.params, p.frame, p.fo_start, p.fo_count, p.fo_code, p.fo_param,
+    )  # fmt: skip
+
+
 # ---------------------------------------------------------------- kernel helpers
 @njit(cache=True, inline="always")
 def _push_out(
@@ -70,14 +265,18 @@ def _push_out(
     centre: np.ndarray,
     depth: np.ndarray,
     margin: float,
+    outside: float,
 ) -> tuple[float, float, float]:
-    """Push p out along its ray from the centre to the bilinear depth + margin (§3.2)."""
-    res = depth.shape[0]
-    cols = depth.shape[1]
+    """Push p out along its ray from the centre to the bilinear depth + margin (§3.2);
+    `outside` is max(depth) + margin, beyond which no point needs a lookup."""
     dx = px - centre[0]
     dy = py - centre[1]
     dz = pz - centre[2]
     rad = math.sqrt(dx * dx + dy * dy + dz * dz)
+    if rad >= outside:  # beyond the deepest point of the map: no lookup needed
+        return px, py, pz
+    res = depth.shape[0]
+    cols = depth.shape[1]
     if rad < 1e-12:
         dx, dy, dz, rad = 0.0, 1.0, 0.0, 1.0
         px, py, pz = centre[0], centre[1], centre[2]
@@ -129,6 +328,7 @@ def _slide(
     centre: np.ndarray,
     depth: np.ndarray,
     margin: float,
+    outside: float,
 ) -> tuple[float, float, float]:
     """A step from p was pushed out to o: slide o along the surface, in the plane of the centre,
     p and o, to the point at distance h from p (circle-circle intersection with the local
@@ -159,7 +359,7 @@ def _slide(
         qx = centre[0] + rs * (c * ax + sn * wx / wn)
         qy = centre[1] + rs * (c * ay + sn * wy / wn)
         qz = centre[2] + rs * (c * az + sn * wz / wn)
-        nx, ny, nz = _push_out(qx, qy, qz, centre, depth, margin)
+        nx, ny, nz = _push_out(qx, qy, qz, centre, depth, margin, outside)
         if nx == qx and ny == qy and nz == qz:
             return qx, qy, qz
         ox, oy, oz = nx, ny, nz
@@ -167,85 +367,15 @@ def _slide(
 
 
 @njit(cache=True, inline="always")
-def _recull(
-    qx: float,
-    qy: float,
-    qz: float,
-    lst: np.ndarray,
-    sphere_centre: np.ndarray,
-    sphere_radius: np.ndarray,
-    cull: float,
-    active: np.ndarray,
-    st: np.ndarray,
-) -> None:
-    n = 0
-    for j in range(lst.shape[0]):
-        m = lst[j]
-        rad = sphere_radius[m]
-        if not math.isinf(rad):
-            dx = qx - sphere_centre[m, 0]
-            dy = qy - sphere_centre[m, 1]
-            dz = qz - sphere_centre[m, 2]
-            lim = rad + cull
-            if dx * dx + dy * dy + dz * dz >= lim * lim:
-                continue
-        active[n] = m
-        n += 1
-    st[0] = qx
-    st[1] = qy
-    st[2] = qz
-    st[3] = n
-
-
-@njit(cache=True)
-def _strand_field(
-    qx, qy, qz, rx, ry, rz, reach, cand, region_list, cull, active, st,
-    kind, strength, params, frame, fo_start, fo_count, fo_code, fo_param,
-    sphere_centre, sphere_radius,
-):  # fmt: skip
-    """The strand's field at q. st = [cull centre x, y, z, active count (-1: stale),
-    fallback flag]."""
-    if st[4] == 0.0:
-        ex = qx - rx
-        ey = qy - ry
-        ez = qz - rz
-        if ex * ex + ey * ey + ez * ez > reach * reach:
-            st[4] = 1.0  # left the root ball (a collision push): use the region's list
-            st[3] = -1.0
-    lst = region_list if st[4] != 0.0 else cand
-    if st[3] < 0.0:
-        _recull(qx, qy, qz, lst, sphere_centre, sphere_radius, cull, active, st)
-    else:
-        ex = qx - st[0]
-        ey = qy - st[1]
-        ez = qz - st[2]
-        if ex * ex + ey * ey + ez * ez > cull * cull:
-            _recull(qx, qy, qz, lst, sphere_centre, sphere_radius, cull, active, st)
-    fx = 0.0
-    fy = 0.0
-    fz = 0.0
-    for j in range(int(st[3])):
-        vx, vy, vz = primitive_vector(
-            active[j], qx, qy, qz,
-            kind, strength, params, frame, fo_start, fo_count, fo_code, fo_param,
-        )  # fmt: skip
-        fx += vx
-        fy += vy
-        fz += vz
-    return fx, fy, fz
-
-
-@njit(cache=True, inline="always")
 def _sweep_tangent(
-    s: float, a: int, b: int, arc: np.ndarray, tan: np.ndarray, pts: np.ndarray, st: np.ndarray
-) -> tuple[float, float, float]:
-    """§3.4: the control tangents linearly interpolated at arc length s (cursor in st[5])."""
-    k = int(st[5])
+    s: float, a: int, b: int, k: int, arc: np.ndarray, tan: np.ndarray, pts: np.ndarray
+) -> tuple[float, float, float, int]:
+    """§3.4: the control tangents of curve points[a:b] linearly interpolated at arc length s;
+    k is the segment cursor (returned updated)."""
     while k < b - 2 and arc[k + 1] <= s:
         k += 1
     while k > a and arc[k] > s:
         k -= 1
-    st[5] = k
     w = (s - arc[k]) / (arc[k + 1] - arc[k])
     if w < 0.0:
         w = 0.0
@@ -256,12 +386,12 @@ def _sweep_tangent(
     tz = (1.0 - w) * tan[k, 2] + w * tan[k + 1, 2]
     n = math.sqrt(tx * tx + ty * ty + tz * tz)
     if n > 1e-12:
-        return tx / n, ty / n, tz / n
+        return tx / n, ty / n, tz / n, k
     tx = pts[k + 1, 0] - pts[k, 0]
     ty = pts[k + 1, 1] - pts[k, 1]
     tz = pts[k + 1, 2] - pts[k, 2]
     n = math.sqrt(tx * tx + ty * ty + tz * tz)
-    return tx / n, ty / n, tz / n
+    return tx / n, ty / n, tz / n, k
 
 
 @njit(cache=True)
@@ -269,143 +399,157 @@ def _trace_one(
     i, write, base, points, roots, normals, lengths, regions,
     adaptive, h_fixed, tol, h_min, h_max, max_steps, pliability,
     kind, strength, params, frame, fo_start, fo_count, fo_code, fo_param,
-    sphere_centre, sphere_radius, cand_off, cand_idx, reg_off, reg_idx, reach, cull, active,
-    collide, centre, depth, margin,
+    sphere_centre, sphere_radius, domain, glo_off, glo_idx, g_lo, g_cell, g_dims, g_start, g_idx,
+    collide, centre, depth, margin, outside,
     sweep_on, strand_curve, c_off, c_arc, c_tan, c_pts,
 ):  # fmt: skip
     """Trace strand i; write its vertices from points[base] when `write`; return the number
-    of steps taken."""
+    of steps taken. The growth direction is evaluated at one place in the loop; `phase` says
+    what for: 0 the root, 1 a trial end point, 2 a vertex pushed out of the head."""
     rx, ry, rz = roots[i, 0], roots[i, 1], roots[i, 2]
     nx, ny, nz = normals[i, 0], normals[i, 1], normals[i, 2]
     length = lengths[i]
-    cand = cand_idx[cand_off[i] : cand_off[i + 1]]
     g = regions[i]
-    region_list = reg_idx[reg_off[g] : reg_off[g + 1]]
-    st = np.zeros(6)
-    st[3] = -1.0
+    n_global = glo_off[g + 1] - glo_off[g]
     ca = 0
     cb = 0
     if sweep_on:
         c = strand_curve[i]
         ca = c_off[c]
         cb = c_off[c + 1]
-        st[5] = ca
+    ck = ca
     if write:
         points[base, 0] = rx
         points[base, 1] = ry
         points[base, 2] = rz
-    px, py, pz = rx, ry, rz
-    # the previous direction starts as the sweep's first tangent
-    if sweep_on:
-        prx, pry, prz = _sweep_tangent(0.0, ca, cb, c_arc, c_tan, c_pts, st)
-    else:
-        prx, pry, prz = nx, ny, nz
-    s = 0.0
-    steps = 0
-    # direction at p (arc length s) -------------------------------------------
-    fx, fy, fz = _strand_field(
-        px, py, pz, rx, ry, rz, reach[i], cand, region_list, cull, active, st,
-        kind, strength, params, frame, fo_start, fo_count, fo_code, fo_param,
-        sphere_centre, sphere_radius,
-    )  # fmt: skip
-    tx, ty, tz = prx, pry, prz
-    dx = pliability * fx + (1.0 - pliability) * tx
-    dy = pliability * fy + (1.0 - pliability) * ty
-    dz = pliability * fz + (1.0 - pliability) * tz
-    dn = math.sqrt(dx * dx + dy * dy + dz * dz)
-    if dn > 1e-300:
-        dx, dy, dz = dx / dn, dy / dn, dz / dn
-    else:
-        dx, dy, dz = prx, pry, prz
     n_fixed = 0
     if not adaptive:
-        n_fixed = int(math.ceil(length / h_fixed - 1e-9))
-        if n_fixed < 1:
-            n_fixed = 1
+        n_fixed = max(int(math.ceil(length / h_fixed - 1e-9)), 1)
+    px, py, pz = rx, ry, rz
+    dx, dy, dz = nx, ny, nz
+    qx, qy, qz = rx, ry, rz
+    s = 0.0
+    s_q = 0.0
+    h = 0.0
     h_next = h_max
-    while steps < max_steps:
+    steps = 0
+    trial = 0
+    phase = 0
+    while True:
+        # ---- the growth direction at q (arc length s_q), §3.4 ----------------------
+        # the unbounded primitives of the region, then the bounded ones listed in q's cell
+        n_cell = 0
+        cell = 0
+        ix = math.floor((qx - g_lo[0]) / g_cell)
+        iy = math.floor((qy - g_lo[1]) / g_cell)
+        iz = math.floor((qz - g_lo[2]) / g_cell)
+        if 0 <= ix < g_dims[0] and 0 <= iy < g_dims[1] and 0 <= iz < g_dims[2]:
+            cell = int(ix) + g_dims[0] * (int(iy) + g_dims[1] * int(iz))
+            n_cell = g_start[cell + 1] - g_start[cell]
+        fx = 0.0
+        fy = 0.0
+        fz = 0.0
+        for j in range(n_global + n_cell):
+            if j < n_global:
+                m = glo_idx[glo_off[g] + j]
+            else:
+                m = g_idx[g_start[cell] + j - n_global]
+                if not domain[m, g]:
+                    continue
+                ex = qx - sphere_centre[m, 0]
+                ey = qy - sphere_centre[m, 1]
+                ez = qz - sphere_centre[m, 2]
+                if ex * ex + ey * ey + ez * ez >= sphere_radius[m] * sphere_radius[m]:
+                    continue  # outside its support sphere the primitive is exactly 0
+            # the same evaluation as in _field_at_packed
+            ex = qx - frame[m, 9]
+            ey = qy - frame[m, 10]
+            ez = qz - frame[m, 11]
+            x = frame[m, 0] * ex + frame[m, 1] * ey + frame[m, 2] * ez
+            y = frame[m, 3] * ex + frame[m, 4] * ey + frame[m, 5] * ez
+            z = frame[m, 6] * ex + frame[m, 7] * ey + frame[m, 8] * ez
+            ox, oy, oz, r = _local_vector(
+                kind[m],
+                x,
+                y,
+                z,
+                params[m, 0],
+                params[m, 1],
+                params[m, 2],
+                params[m, 3],
+                params[m, 4],
+                params[m, 5],
+            )
+            if ox == 0.0 and oy == 0.0 and oz == 0.0:
+                continue
+            mag = strength[m]
+            for f in range(fo_start[m], fo_start[m] + fo_count[m]):
+                mag *= falloff_factor(
+                    fo_code[f], fo_param[f, 0], fo_param[f, 1], fo_param[f, 2], fo_param[f, 3], r
+                )
+            fx += mag * (frame[m, 12] * ox + frame[m, 13] * oy + frame[m, 14] * oz)
+            fy += mag * (frame[m, 15] * ox + frame[m, 16] * oy + frame[m, 17] * oz)
+            fz += mag * (frame[m, 18] * ox + frame[m, 19] * oy + frame[m, 20] * oz)
+        if sweep_on:
+            tx, ty, tz, ck = _sweep_tangent(s_q, ca, cb, ck, c_arc, c_tan, c_pts)
+        else:
+            tx, ty, tz = nx, ny, nz
+        ex = pliability * fx + (1.0 - pliability) * tx
+        ey = pliability * fy + (1.0 - pliability) * ty
+        ez = pliability * fz + (1.0 - pliability) * tz
+        en = math.sqrt(ex * ex + ey * ey + ez * ez)
+        if en > 1e-300:
+            ex, ey, ez = ex / en, ey / en, ez / en
+        elif phase == 0:
+            ex, ey, ez = tx, ty, tz
+        else:
+            ex, ey, ez = dx, dy, dz  # no direction here: keep the previous one
+        # ---- what it was evaluated for ---------------------------------------------
+        if phase == 1 and adaptive:
+            cosang = dx * ex + dy * ey + dz * ez
+            cosang = min(max(cosang, -1.0), 1.0)
+            ang = math.acos(cosang)
+            if ang > tol and h > h_min and trial < _TRIALS - 1:
+                h = max(h * max(0.9 * tol / ang, 0.2), h_min)
+                trial += 1
+                qx, qy, qz = px + h * dx, py + h * dy, pz + h * dz
+                s_q = s + h
+                continue
+            grow = 2.0 if ang <= 0.5 * tol else min(0.9 * tol / ang, 2.0)
+            h_next = min(max(h * grow if grow > 1.0 else h, h_min), h_max)
+        if phase == 1 and collide:
+            ox, oy, oz = _push_out(qx, qy, qz, centre, depth, margin, outside)
+            if ox != qx or oy != qy or oz != qz:
+                qx, qy, qz = _slide(
+                    px, py, pz, ox, oy, oz, dx, dy, dz, h, centre, depth, margin, outside
+                )
+                phase = 2
+                continue  # the pushed vertex needs its own direction
+        if phase > 0:  # accept the step
+            px, py, pz = qx, qy, qz
+            s += h
+            steps += 1
+            if write:
+                points[base + steps, 0] = px
+                points[base + steps, 1] = py
+                points[base + steps, 2] = pz
+        dx, dy, dz = ex, ey, ez
+        # ---- the next step -----------------------------------------------------------
+        if steps >= max_steps:
+            break
         if adaptive:
             remaining = length - s
             if remaining <= 1e-12 * length:
                 break
-            h = h_next if h_next < remaining else remaining
+            h = min(h_next, remaining)
         else:
             if steps >= n_fixed:
                 break
             h = h_fixed if steps < n_fixed - 1 else length - (n_fixed - 1) * h_fixed
-        # trial end point and its direction; adaptive shrinks h until the turn is small
-        for trial in range(_TRIALS):
-            qx = px + h * dx
-            qy = py + h * dy
-            qz = pz + h * dz
-            fx, fy, fz = _strand_field(
-                qx, qy, qz, rx, ry, rz, reach[i], cand, region_list, cull, active, st,
-                kind, strength, params, frame, fo_start, fo_count, fo_code, fo_param,
-                sphere_centre, sphere_radius,
-            )  # fmt: skip
-            if sweep_on:
-                tx, ty, tz = _sweep_tangent(s + h, ca, cb, c_arc, c_tan, c_pts, st)
-            else:
-                tx, ty, tz = nx, ny, nz
-            ex = pliability * fx + (1.0 - pliability) * tx
-            ey = pliability * fy + (1.0 - pliability) * ty
-            ez = pliability * fz + (1.0 - pliability) * tz
-            en = math.sqrt(ex * ex + ey * ey + ez * ez)
-            if en > 1e-300:
-                ex, ey, ez = ex / en, ey / en, ez / en
-            else:
-                ex, ey, ez = dx, dy, dz
-            if not adaptive:
-                break
-            cosang = dx * ex + dy * ey + dz * ez
-            if cosang > 1.0:
-                cosang = 1.0
-            elif cosang < -1.0:
-                cosang = -1.0
-            ang = math.acos(cosang)
-            if ang <= tol or h <= h_min or trial == _TRIALS - 1:
-                # grow the next step after an easy one
-                grow = 2.0 if ang <= 0.5 * tol else 0.9 * tol / ang
-                if grow > 2.0:
-                    grow = 2.0
-                h_next = h * grow if grow > 1.0 else h
-                if h_next > h_max:
-                    h_next = h_max
-                if h_next < h_min:
-                    h_next = h_min
-                break
-            shrink = 0.9 * tol / ang
-            if shrink < 0.2:
-                shrink = 0.2
-            h = h * shrink
-            if h < h_min:
-                h = h_min
-        if collide:
-            ox, oy, oz = _push_out(qx, qy, qz, centre, depth, margin)
-            if ox != qx or oy != qy or oz != qz:
-                qx, qy, qz = _slide(px, py, pz, ox, oy, oz, dx, dy, dz, h, centre, depth, margin)
-                # the pushed vertex needs its own direction
-                fx, fy, fz = _strand_field(
-                    qx, qy, qz, rx, ry, rz, reach[i], cand, region_list, cull, active, st,
-                    kind, strength, params, frame, fo_start, fo_count, fo_code, fo_param,
-                    sphere_centre, sphere_radius,
-                )  # fmt: skip
-                ex = pliability * fx + (1.0 - pliability) * tx
-                ey = pliability * fy + (1.0 - pliability) * ty
-                ez = pliability * fz + (1.0 - pliability) * tz
-                en = math.sqrt(ex * ex + ey * ey + ez * ez)
-                if en > 1e-300:
-                    ex, ey, ez = ex / en, ey / en, ez / en
-                else:
-                    ex, ey, ez = dx, dy, dz
-        px, py, pz = qx, qy, qz
-        dx, dy, dz = ex, ey, ez
-        s += h
-        steps += 1
-        if write:
-            points[base + steps, 0] = px
-            points[base + steps, 1] = py
-            points[base + steps, 2] = pz
+        qx, qy, qz = px + h * dx, py + h * dy, pz + h * dz
+        s_q = s + h
+        trial = 0
+        phase = 1
     return steps
 
 
@@ -414,18 +558,17 @@ def _trace_all(
     write, out_offsets, points, steps_out, roots, normals, lengths, regions,
     adaptive, h_fixed, tol, h_min, h_max, max_steps, pliability,
     kind, strength, params, frame, fo_start, fo_count, fo_code, fo_param,
-    sphere_centre, sphere_radius, cand_off, cand_idx, reg_off, reg_idx, reach, cull, max_active,
-    collide, centre, depth, margin,
+    sphere_centre, sphere_radius, domain, glo_off, glo_idx, g_lo, g_cell, g_dims, g_start, g_idx,
+    collide, centre, depth, margin, outside,
     sweep_on, strand_curve, c_off, c_arc, c_tan, c_pts,
 ):  # fmt: skip
     for i in prange(roots.shape[0]):
-        active = np.empty(max_active, dtype=np.int64)
         steps_out[i] = _trace_one(
             i, write, out_offsets[i], points, roots, normals, lengths, regions,
             adaptive, h_fixed, tol, h_min, h_max, max_steps, pliability,
             kind, strength, params, frame, fo_start, fo_count, fo_code, fo_param,
-            sphere_centre, sphere_radius, cand_off, cand_idx, reg_off, reg_idx, reach, cull,
-            active, collide, centre, depth, margin,
+            sphere_centre, sphere_radius, domain, glo_off, glo_idx, g_lo, g_cell, g_dims,
+            g_start, g_idx, collide, centre, depth, margin, outside,
             sweep_on, strand_curve, c_off, c_arc, c_tan, c_pts,
         )  # fmt: skip
 
@@ -487,11 +630,6 @@ def trace_strands(
 
     names = [r.name for r in style.regions]
     packed = pack_field(style.primitives, centroid, names)
-    reach = lens + h_max
-    cand_off, cand_idx = strand_candidates(packed, roots, reach, regs)
-    region_sizes = np.diff(packed.region_offsets)
-    max_active = int(region_sizes.max(initial=0))
-    cull = CULL_STEPS * h_max
 
     collide = bool(style.collision.enabled and depth_map is not None)
     if collide:
@@ -504,6 +642,7 @@ def trace_strands(
         depth = np.zeros((1, 2))
         centre = np.zeros(3)
     margin = float(style.collision.margin)
+    outside = float(depth.max()) + margin if collide else 0.0
 
     if sweep is not None:
         c = sweep.curves
@@ -523,8 +662,9 @@ def trace_strands(
         roots, unit_normals, lens, regs,
         adaptive, h_fixed, tol, h_min, h_max, int(style.max_steps), float(style.pliability),
         p.kind, p.strength, p.params, p.frame, p.fo_start, p.fo_count, p.fo_code, p.fo_param,
-        p.sphere_centre, p.sphere_radius, cand_off, cand_idx, p.region_offsets, p.region_index,
-        reach, cull, max_active, collide, centre, depth, margin, *sweep_arrays,
+        p.sphere_centre, p.sphere_radius, p.domain, p.global_offsets, p.global_index,
+        p.grid.lo, float(p.grid.cell), p.grid.dims, p.grid.start, p.grid.index,
+        collide, centre, depth, margin, outside, *sweep_arrays,
     )  # fmt: skip
     steps = np.zeros(n, dtype=np.int64)
     if adaptive:  # count pass: the adaptive step count is known only after tracing
@@ -534,7 +674,7 @@ def trace_strands(
         steps = np.minimum(needed, int(style.max_steps))
     offsets = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(steps + 1, out=offsets[1:])
-    points = np.zeros((int(offsets[-1]), 3), dtype=np.float32)
+    points = np.empty((int(offsets[-1]), 3), dtype=np.float32)  # the kernel writes every row
     written = np.zeros(n, dtype=np.int64)
     _trace_all(True, offsets, points, written, *common)
     assert np.array_equal(written, steps)

@@ -71,7 +71,8 @@ def read_cyhair(path: str | os.PathLike[str]) -> CyHair:
             path=where,
         )
     arrays: dict[int, np.ndarray | None] = {}
-    for bit, width in ((HAS_POINTS, 3), (HAS_THICKNESS, 1), (HAS_TRANSPARENCY, 1), (HAS_COLOURS, 3)):
+    layout = ((HAS_POINTS, 3), (HAS_THICKNESS, 1), (HAS_TRANSPARENCY, 1), (HAS_COLOURS, 3))
+    for bit, width in layout:
         if flags & bit:
             a = np.frombuffer(data, dtype="<f4", count=points * width, offset=pos)
             pos += 4 * points * width

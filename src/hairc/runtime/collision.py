@@ -1,0 +1,465 @@
+"""Hair-head collision (§3.2): "we generate a spherical depth map centered at the centroid of the
+scalp from the set of polygons representing the scalp and face. At each step of vector-tracing,
+the depth value of the currently considered hair vertex is compared with the corresponding one in
+the spherical depth map. In case it is smaller, we increase the depth of the vertex until it moves
+outside the scalp."
+
+The map is conservative: a cell holds at least the largest distance of the mesh from the centre
+anywhere near the cell, so that a bilinear lookup never under-estimates the true outermost surface
+and a pushed-out point is truly outside the mesh (see `build_depth_map`).
+
+The module also casts exact rays from a centre to the outermost triangle (`RayGrid`), which the
+scalp stage uses to keep only roots on the outermost surface.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+from numba import njit, prange
+
+from hairc.runtime.mesh import TriangleMesh
+
+_SAMPLE_SPACING = 0.3  # cells: the angular spacing of surface samples when rasterizing
+_MAX_SUBDIVISION = 1024  # samples per triangle edge, at most (triangles very near the centre)
+
+
+@dataclass(frozen=True, eq=False)
+class SphericalDepthMap:
+    """Distance from `centre` to the outermost surface, per direction (§3.2).
+
+    depth: float32 (res, 2 res); row i is the polar angle (i + 0.5) pi / res from +Y, column j
+    the azimuth -pi + (j + 0.5) pi / res, azimuth = atan2(x, z). 0 where no surface."""
+
+    centre: np.ndarray
+    depth: np.ndarray
+
+    @property
+    def resolution(self) -> int:
+        return int(self.depth.shape[0])
+
+
+# ---------------------------------------------------------------- building the map
+@njit(cache=True, inline="always")
+def _cell(px, py, pz, res):
+    """(row, col, r) of the direction of p (relative to the centre)."""
+    r = math.sqrt(px * px + py * py + pz * pz)
+    delta = math.pi / res
+    cos_t = min(max(py / r, -1.0), 1.0) if r > 0.0 else 1.0
+    row = min(int(math.acos(cos_t) / delta), res - 1)
+    col = min(max(int((math.atan2(px, pz) + math.pi) / delta), 0), 2 * res - 1)
+    return row, col, r
+
+
+@njit(cache=True, inline="always")
+def _lower_bound_distance(ax, ay, az, bx, by, bz, cx, cy, cz):
+    """A lower bound on the distance from the origin to triangle abc, and its longest edge."""
+    ux, uy, uz = bx - ax, by - ay, bz - az
+    vx, vy, vz = cx - ax, cy - ay, cz - az
+    wx, wy, wz = cx - bx, cy - by, cz - bz
+    longest = math.sqrt(max(ux * ux + uy * uy + uz * uz, vx * vx + vy * vy + vz * vz))
+    longest = max(longest, math.sqrt(wx * wx + wy * wy + wz * wz))
+    nx, ny, nz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
+    nn = math.sqrt(nx * nx + ny * ny + nz * nz)
+    plane = abs(nx * ax + ny * ay + nz * az) / nn if nn > 0.0 else 0.0
+    ra = math.sqrt(ax * ax + ay * ay + az * az)
+    rb = math.sqrt(bx * bx + by * by + bz * bz)
+    rc = math.sqrt(cx * cx + cy * cy + cz * cz)
+    return max(plane, min(ra, rb, rc) - longest), longest, max(ra, rb, rc)
+
+
+@njit(cache=True, parallel=True)
+def _rasterize(vertices, faces, centre, res, chunks):
+    """Per cell, the largest distance of any surface sample in it. Samples lie on a barycentric
+    grid fine enough that any surface point is within _SAMPLE_SPACING cells (in angle) and
+    within _SAMPLE_SPACING * delta * r of a sample."""
+    delta = math.pi / res
+    maps = np.zeros((chunks, res, 2 * res))
+    n_faces = faces.shape[0]
+    for chunk in prange(chunks):
+        out = maps[chunk]
+        for t in range(chunk * n_faces // chunks, (chunk + 1) * n_faces // chunks):
+            i0, i1, i2 = faces[t, 0], faces[t, 1], faces[t, 2]
+            ax = vertices[i0, 0] - centre[0]
+            ay = vertices[i0, 1] - centre[1]
+            az = vertices[i0, 2] - centre[2]
+            bx = vertices[i1, 0] - centre[0]
+            by = vertices[i1, 1] - centre[1]
+            bz = vertices[i1, 2] - centre[2]
+            cx = vertices[i2, 0] - centre[0]
+            cy = vertices[i2, 1] - centre[1]
+            cz = vertices[i2, 2] - centre[2]
+            r_lb, longest, r_max = _lower_bound_distance(ax, ay, az, bx, by, bz, cx, cy, cz)
+            r_lb = max(r_lb, 1e-6 * r_max, 1e-12)
+            n = int(math.ceil(longest / (_SAMPLE_SPACING * delta * r_lb)))
+            n = min(max(n, 1), _MAX_SUBDIVISION)
+            for i in range(n + 1):
+                s = i / n
+                for j in range(n + 1 - i):
+                    u = j / n
+                    px = ax + s * (bx - ax) + u * (cx - ax)
+                    py = ay + s * (by - ay) + u * (cy - ay)
+                    pz = az + s * (bz - az) + u * (cz - az)
+                    row, col, r = _cell(px, py, pz, res)
+                    if r > out[row, col]:
+                        out[row, col] = r
+    raw = maps[0].copy()
+    for chunk in range(1, chunks):
+        raw = np.maximum(raw, maps[chunk])
+    return raw
+
+
+@njit(cache=True, parallel=True)
+def _dilate(raw, spacing):
+    """Node (i, j) takes the max of the raw cells that can hold a sample within `spacing` cells
+    (in angle) of its bilinear neighbourhood: polar in theta_i +- delta, azimuth in
+    phi_j +- delta. That is rows i-1..i+1 and columns j +- floor(1.5 + e / delta), e the
+    largest azimuth change over an angle of `spacing` cells there; whole rows at the poles."""
+    res = raw.shape[0]
+    cols = 2 * res
+    delta = math.pi / res
+    row_max = np.empty(res)
+    for i in range(res):
+        row_max[i] = raw[i].max()
+    out = np.zeros_like(raw)
+    for i in prange(res):
+        theta = (i + 0.5) * delta
+        lo = theta - (1.0 + spacing) * delta
+        hi = theta + (1.0 + spacing) * delta
+        half = cols
+        if lo > 0.0 and hi < math.pi:
+            arg = math.sin(0.5 * spacing * delta) / min(math.sin(lo), math.sin(hi))
+            if arg < 1.0:
+                half = int(math.floor(1.5 + 2.0 * math.asin(arg) / delta))
+        for ii in range(max(0, i - 1), min(res, i + 2)):
+            if 2 * half + 1 >= cols:
+                for j in range(cols):
+                    out[i, j] = max(out[i, j], row_max[ii])
+                continue
+            for j in range(cols):
+                best = out[i, j]
+                for k in range(-half, half + 1):
+                    v = raw[ii, (j + k + cols) % cols]
+                    if v > best:
+                        best = v
+                out[i, j] = best
+    return out
+
+
+def build_depth_map(mesh: TriangleMesh, centre: np.ndarray, resolution: int) -> SphericalDepthMap:
+    """The spherical depth map of `mesh` about `centre` (§3.2), `resolution` rows of polar angle.
+
+    Conservative by construction (delta = pi / res): every surface point x in direction q has
+    a surface sample s within 0.3 delta of q (in angle) with |x - s| <= 0.3 delta |s - c|. A
+    bilinear lookup at q blends four nodes whose +-1 cell neighbourhoods all contain q; each
+    node holds (1 + 0.3 delta) times the largest sample distance of every cell that can hold a
+    sample within 0.3 delta of its neighbourhood. So `depth_at` never under-estimates the
+    outermost distance; it over-estimates by the surface's rise over about one cell (more at
+    silhouettes such as the ears and the nose, and near the poles)."""
+    if resolution < 2:
+        raise ValueError("the depth map needs a resolution of at least 2")
+    c = np.ascontiguousarray(centre, dtype=np.float64).reshape(3)
+    faces = np.ascontiguousarray(mesh.faces, dtype=np.int64)
+    vertices = np.ascontiguousarray(mesh.vertices, dtype=np.float64)
+    if faces.shape[0] == 0:
+        return SphericalDepthMap(centre=c, depth=np.zeros((resolution, 2 * resolution), np.float32))
+    chunks = max(1, min(numba.get_num_threads(), 16))
+    raw = _rasterize(vertices, faces, c, resolution, chunks)
+    dilated = _dilate(raw, _SAMPLE_SPACING) * (1.0 + _SAMPLE_SPACING * math.pi / resolution)
+    depth = dilated.astype(np.float32)
+    low = depth < dilated  # round up, never down
+    depth[low] = np.nextafter(depth[low], np.float32(np.inf))
+    return SphericalDepthMap(centre=c, depth=depth)
+
+
+# ---------------------------------------------------------------- lookups
+@njit(cache=True, inline="always")
+def _lookup(depth, res, dx, dy, dz, r):
+    """Bilinear depth in direction d (|d| = r > 0): wraps in azimuth, clamps at the poles."""
+    delta = math.pi / res
+    cols = 2 * res
+    theta = math.acos(min(max(dy / r, -1.0), 1.0))
+    phi = math.atan2(dx, dz)
+    u = theta / delta - 0.5
+    v = (phi + math.pi) / delta - 0.5
+    i0 = int(math.floor(u))
+    fu = u - i0
+    if i0 < 0:  # above the first row of centres: the first row
+        i0 = 0
+        fu = 0.0
+    elif i0 >= res - 1:  # below the last row of centres: the last row
+        i0 = res - 2
+        fu = 1.0
+    j0f = math.floor(v)
+    fv = v - j0f
+    j0 = int(j0f) % cols
+    j1 = (j0 + 1) % cols
+    i1 = i0 + 1
+    top = depth[i0, j0] * (1.0 - fv) + depth[i0, j1] * fv
+    bottom = depth[i1, j0] * (1.0 - fv) + depth[i1, j1] * fv
+    return top * (1.0 - fu) + bottom * fu
+
+
+@njit(cache=True, parallel=True)
+def _depth_many(depth, res, cx, cy, cz, points, out):
+    for k in prange(points.shape[0]):
+        dx = points[k, 0] - cx
+        dy = points[k, 1] - cy
+        dz = points[k, 2] - cz
+        r = math.sqrt(dx * dx + dy * dy + dz * dz)
+        if r == 0.0:
+            dy = 1.0
+            r = 1.0
+        out[k] = _lookup(depth, res, dx, dy, dz, r)
+
+
+@njit(cache=True)
+def push_out_kernel(px, py, pz, cx, cy, cz, depth, res, margin):
+    """Scalar §3.2 collision for a numba tracer: a point closer to the centre than the depth map
+    (plus `margin`) moves out along its ray from the centre to depth + margin. Returns
+    (px, py, pz). `depth` is SphericalDepthMap.depth, `res` its resolution."""
+    dx = px - cx
+    dy = py - cy
+    dz = pz - cz
+    r = math.sqrt(dx * dx + dy * dy + dz * dz)
+    if r == 0.0:  # the centre itself: leave along +Y (the top of the scalp)
+        dx, dy, dz, r = 0.0, 1.0, 0.0, 1.0
+        limit = _lookup(depth, res, dx, dy, dz, r) + margin
+        return cx, cy + limit, cz
+    limit = _lookup(depth, res, dx, dy, dz, r) + margin
+    if r >= limit:
+        return px, py, pz
+    s = limit / r
+    return cx + dx * s, cy + dy * s, cz + dz * s
+
+
+@njit(cache=True, parallel=True)
+def _push_many(depth, res, cx, cy, cz, points, margin, out):
+    for k in prange(points.shape[0]):
+        x, y, z = push_out_kernel(
+            points[k, 0], points[k, 1], points[k, 2], cx, cy, cz, depth, res, margin
+        )
+        out[k, 0] = x
+        out[k, 1] = y
+        out[k, 2] = z
+
+
+def depth_at(depth_map: SphericalDepthMap, points: np.ndarray) -> np.ndarray:
+    """float32 (N,): the bilinearly interpolated depth in each point's direction from the
+    centre (the point at the centre itself looks up +Y)."""
+    p = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
+    out = np.empty(p.shape[0], dtype=np.float64)
+    c = depth_map.centre
+    _depth_many(depth_map.depth, depth_map.resolution, c[0], c[1], c[2], p, out)
+    return out.astype(np.float32)
+
+
+def push_out(depth_map: SphericalDepthMap, points: np.ndarray, margin: float) -> np.ndarray:
+    """float64 (N, 3): every point p with |p - c| < depth + margin moved out along its ray from
+    the centre to depth + margin (§3.2); the others unchanged."""
+    p = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
+    out = np.empty_like(p)
+    c = depth_map.centre
+    _push_many(depth_map.depth, depth_map.resolution, c[0], c[1], c[2], p, float(margin), out)
+    return out
+
+
+# ---------------------------------------------------------------- exact outermost ray hits
+@dataclass(frozen=True, eq=False)
+class RayGrid:
+    """Triangles binned by the (polar, azimuth) cells their central projection from `centre`
+    can touch (same cell layout as SphericalDepthMap), for exact rays from the centre.
+
+    cell_start: int64 (res * 2 res + 1,), CSR offsets; cell_faces: int32, triangle ids."""
+
+    centre: np.ndarray
+    resolution: int
+    vertices: np.ndarray
+    faces: np.ndarray
+    cell_start: np.ndarray
+    cell_faces: np.ndarray
+
+
+@njit(cache=True, inline="always")
+def _ray_triangle(ox, oy, oz, dx, dy, dz, ax, ay, az, bx, by, bz, cx, cy, cz):
+    """Möller-Trumbore: the ray parameter t of the hit (or -1 when none), both sides."""
+    e1x, e1y, e1z = bx - ax, by - ay, bz - az
+    e2x, e2y, e2z = cx - ax, cy - ay, cz - az
+    hx = dy * e2z - dz * e2y
+    hy = dz * e2x - dx * e2z
+    hz = dx * e2y - dy * e2x
+    det = e1x * hx + e1y * hy + e1z * hz
+    if det == 0.0:
+        return -1.0
+    inv = 1.0 / det
+    sx, sy, sz = ox - ax, oy - ay, oz - az
+    u = (sx * hx + sy * hy + sz * hz) * inv
+    if u < -1e-12 or u > 1.0 + 1e-12:
+        return -1.0
+    qx = sy * e1z - sz * e1y
+    qy = sz * e1x - sx * e1z
+    qz = sx * e1y - sy * e1x
+    v = (dx * qx + dy * qy + dz * qz) * inv
+    if v < -1e-12 or u + v > 1.0 + 1e-12:
+        return -1.0
+    return (e2x * qx + e2y * qy + e2z * qz) * inv
+
+
+@njit(cache=True, parallel=True)
+def _face_boxes(vertices, faces, centre, res):
+    """Per triangle: first row, last row, first column and column count of the cells its
+    projection can touch (edges sampled at half a cell; one cell of margin)."""
+    delta = math.pi / res
+    cols = 2 * res
+    n = faces.shape[0]
+    box = np.empty((n, 4), dtype=np.int64)
+    for t in prange(n):
+        p = np.empty((3, 3))
+        for k in range(3):
+            for a in range(3):
+                p[k, a] = vertices[faces[t, k], a] - centre[a]
+        r_lb, longest, r_max = _lower_bound_distance(
+            p[0, 0], p[0, 1], p[0, 2], p[1, 0], p[1, 1], p[1, 2], p[2, 0], p[2, 1], p[2, 2]
+        )
+        r_lb = max(r_lb, 1e-6 * r_max, 1e-12)
+        full = False
+        theta_lo = math.pi
+        theta_hi = 0.0
+        for sign in (1.0, -1.0):  # does the projection contain a pole?
+            hit = _ray_triangle(
+                0.0, 0.0, 0.0, 0.0, sign, 0.0,
+                p[0, 0], p[0, 1], p[0, 2], p[1, 0], p[1, 1], p[1, 2], p[2, 0], p[2, 1], p[2, 2],
+            )  # fmt: skip
+            if hit >= 0.0:
+                full = True
+                if sign > 0.0:
+                    theta_lo = 0.0
+                else:
+                    theta_hi = math.pi
+        phi_prev = 0.0
+        unwrapped = 0.0
+        phi_lo = 1e300
+        phi_hi = -1e300
+        first = True
+        for e in range(3):
+            a = e
+            b = (e + 1) % 3
+            ex = p[b, 0] - p[a, 0]
+            ey = p[b, 1] - p[a, 1]
+            ez = p[b, 2] - p[a, 2]
+            length = math.sqrt(ex * ex + ey * ey + ez * ez)
+            m = int(math.ceil(length / (0.5 * delta * r_lb)))
+            m = min(max(m, 8), 4096)
+            for k in range(m):
+                s = k / m
+                x = p[a, 0] + s * ex
+                y = p[a, 1] + s * ey
+                z = p[a, 2] + s * ez
+                r = math.sqrt(x * x + y * y + z * z)
+                if r == 0.0:
+                    full = True
+                    theta_lo = 0.0
+                    theta_hi = math.pi
+                    continue
+                theta = math.acos(min(max(y / r, -1.0), 1.0))
+                theta_lo = min(theta_lo, theta)
+                theta_hi = max(theta_hi, theta)
+                phi = math.atan2(x, z)
+                if first:
+                    unwrapped = phi
+                    first = False
+                else:
+                    step = phi - phi_prev
+                    step -= 2.0 * math.pi * math.floor((step + math.pi) / (2.0 * math.pi))
+                    unwrapped += step
+                phi_prev = phi
+                phi_lo = min(phi_lo, unwrapped)
+                phi_hi = max(phi_hi, unwrapped)
+        if theta_lo < 4.0 * delta or theta_hi > math.pi - 4.0 * delta:
+            full = True
+        if phi_hi - phi_lo > math.pi:
+            full = True
+        row0 = max(int(theta_lo / delta) - 1, 0)
+        row1 = min(int(theta_hi / delta) + 1, res - 1)
+        if full:
+            col0 = 0
+            ncol = cols
+        else:
+            col0 = int(math.floor((phi_lo + math.pi) / delta)) - 1
+            ncol = min(int(math.floor((phi_hi + math.pi) / delta)) + 1 - col0 + 1, cols)
+        box[t, 0] = row0
+        box[t, 1] = row1
+        box[t, 2] = col0
+        box[t, 3] = ncol
+    return box
+
+
+@njit(cache=True)
+def _bin(box, res):
+    cols = 2 * res
+    counts = np.zeros(res * cols + 1, dtype=np.int64)
+    for t in range(box.shape[0]):
+        for i in range(box[t, 0], box[t, 1] + 1):
+            for k in range(box[t, 3]):
+                counts[i * cols + (box[t, 2] + k + cols) % cols + 1] += 1
+    start = np.cumsum(counts)
+    fill = start[:-1].copy()
+    items = np.empty(start[-1], dtype=np.int32)
+    for t in range(box.shape[0]):
+        for i in range(box[t, 0], box[t, 1] + 1):
+            for k in range(box[t, 3]):
+                cell = i * cols + (box[t, 2] + k + cols) % cols
+                items[fill[cell]] = t
+                fill[cell] += 1
+    return start, items
+
+
+def build_ray_grid(mesh: TriangleMesh, centre: np.ndarray, resolution: int = 256) -> RayGrid:
+    """Bin the mesh's triangles for exact rays from `centre` (see `outermost_distance`)."""
+    c = np.ascontiguousarray(centre, dtype=np.float64).reshape(3)
+    vertices = np.ascontiguousarray(mesh.vertices, dtype=np.float64)
+    faces = np.ascontiguousarray(mesh.faces, dtype=np.int64)
+    box = _face_boxes(vertices, faces, c, resolution)
+    start, items = _bin(box, resolution)
+    return RayGrid(c, resolution, vertices, faces, start, items)
+
+
+@njit(cache=True, parallel=True)
+def _outermost(vertices, faces, centre, res, start, items, directions, out_t, out_face):
+    cols = 2 * res
+    for k in prange(directions.shape[0]):
+        dx, dy, dz = directions[k, 0], directions[k, 1], directions[k, 2]
+        row, col, _ = _cell(dx, dy, dz, res)
+        cell = row * cols + col
+        best = 0.0
+        best_face = -1
+        for q in range(start[cell], start[cell + 1]):
+            t = items[q]
+            i0, i1, i2 = faces[t, 0], faces[t, 1], faces[t, 2]
+            hit = _ray_triangle(
+                centre[0], centre[1], centre[2], dx, dy, dz,
+                vertices[i0, 0], vertices[i0, 1], vertices[i0, 2],
+                vertices[i1, 0], vertices[i1, 1], vertices[i1, 2],
+                vertices[i2, 0], vertices[i2, 1], vertices[i2, 2],
+            )  # fmt: skip
+            if hit > best:
+                best = hit
+                best_face = t
+        out_t[k] = best
+        out_face[k] = best_face
+
+
+def outermost_hits(grid: RayGrid, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For unit `directions` (N, 3) from the grid's centre: the distance to the outermost
+    triangle hit (float64, 0 where none) and that triangle's id (int64, -1 where none)."""
+    d = np.ascontiguousarray(directions, dtype=np.float64).reshape(-1, 3)
+    out_t = np.empty(d.shape[0])
+    out_face = np.empty(d.shape[0], dtype=np.int64)
+    _outermost(
+        grid.vertices, grid.faces, grid.centre, grid.resolution, grid.cell_start,
+        grid.cell_faces, d, out_t, out_face,
+    )  # fmt: skip
+    return out_t, out_face

@@ -1,0 +1,226 @@
+"""The runtime, in order: a pure function of the IR.
+
+    head      (head.py)       the head mesh, built in or loaded
+    scalp     (scalp.py)      §2  scalp centroid, best-fit sphere, roots inside the regions
+    collision (collision.py)  §3.2 the spherical depth map of scalp and face
+    shearing  (shearing.py)   §2  a length per root (BSP or diamond)
+    sweeps    (sweeps.py)     §3.4 the original sweeps (straight or imported)
+    trace     (trace.py)      §3.2 field lines of the primitives (fields.py), with pliability
+    offset    (offset.py)     §4.1-4.3 curliness, its parameters from multi-scale noise
+    cluster   (cluster.py)    §4.4 pull strands towards their cell's representative
+    render    (render.py)     §5  or export (export/, formats/)
+
+Randomness flows from the style's seed through named streams (`stream(seed, name)`), so a stage
+added later does not reshuffle the roots. Budgets are checked before the work they bound."""
+
+from __future__ import annotations
+
+import hashlib
+import time
+import zlib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .. import __version__
+from ..compiler import ir
+from .errors import BudgetError, InputError
+from .mesh import TriangleMesh
+from .strands import Strands
+
+MEMORY_BUDGET = 6 * 1024**3  # bytes the tracer's buffers may take
+
+
+def stream(seed: int, name: str) -> np.random.SeedSequence:
+    """The named random stream of a stage."""
+    return np.random.SeedSequence([seed, zlib.crc32(name.encode())])
+
+
+@dataclass
+class Groom:
+    style: ir.Style
+    head: TriangleMesh
+    centroid: np.ndarray
+    strands: Strands
+    timings: dict[str, float] = field(default_factory=dict)
+
+
+def ir_hash(style: ir.Style) -> str:
+    return hashlib.sha256(ir.to_json(style).encode()).hexdigest()
+
+
+def grow(style: ir.Style, *, verbose: bool = False) -> Groom:
+    from .collision import build_depth_map
+    from .head import load_head
+    from .scalp import sample_roots, scalp_frame
+    from .shearing import strand_lengths
+    from .sweeps import build_sweep
+    from .trace import trace_strands
+
+    timings: dict[str, float] = {}
+    clock = time.perf_counter()
+
+    def lap(name: str) -> None:
+        nonlocal clock
+        now = time.perf_counter()
+        timings[name] = now - clock
+        clock = now
+
+    head = load_head(style.head)
+    lap("head")
+    frame = scalp_frame(head)
+    roots = sample_roots(
+        head, frame, style.regions, style.hairs, np.random.default_rng(stream(style.seed, "roots"))
+    )
+    lap("scalp")
+    depth = (
+        build_depth_map(head, frame.centroid, style.collision.resolution)
+        if style.collision.enabled
+        else None
+    )
+    lap("collision")
+    lengths = strand_lengths(roots, style.regions, style.length, frame)
+    check_step_budget(style, lengths)
+    lap("shearing")
+    sweep = build_sweep(style.sweep, roots.positions)
+    lap("sweeps")
+    root_map = np.stack([roots.azimuth, roots.polar], axis=1)
+    traced = trace_strands(
+        roots.positions,
+        roots.normals,
+        lengths,
+        roots.region,
+        style,
+        frame.centroid,
+        depth,
+        sweep,
+        root_map,
+    )
+    strands = traced.strands
+    lap("trace")
+    strands = curl_and_cluster(strands, style, frame.centroid)
+    lap("offset+cluster")
+    return Groom(style, head, frame.centroid, strands, timings)
+
+
+def curl_and_cluster(strands: Strands, style: ir.Style, centroid: np.ndarray) -> Strands:
+    from .cluster import cluster_strands
+    from .offset import offset_strands
+
+    if style.curl.preset != "none" and strands.count:
+        strands = offset_strands(strands, style.curl, centroid, stream(style.seed, "curl"))
+    if style.cluster.amount > 0 and strands.count:
+        strands = cluster_strands(strands, style.cluster, stream(style.seed, "cluster"))
+    return strands
+
+
+def _smallest_step(style: ir.Style) -> float:
+    step = style.step
+    return step.size if isinstance(step, ir.FixedStep) else step.min_size
+
+
+def check_step_budget(style: ir.Style, lengths: np.ndarray) -> None:
+    """Named limits, checked before tracing: steps per strand and the tracer's memory."""
+    if lengths.size == 0:
+        return
+    longest = float(np.max(lengths))
+    needed = int(np.ceil(longest / _smallest_step(style) - 1e-9))
+    if needed > style.max_steps:
+        raise BudgetError(
+            f"the longest strand ({longest * 100:.1f}cm) needs {needed} steps, over the step "
+            f"limit max_steps = {style.max_steps}",
+            hint="raise max_steps, take longer steps, or shorten the cut",
+        )
+    estimate = lengths.size * (min(needed, style.max_steps) + 1) * 3 * 4 * 3
+    if estimate > MEMORY_BUDGET:
+        raise BudgetError(
+            f"the groom would take about {estimate / 1024**3:.1f} GiB to trace, over the "
+            f"memory limit of {MEMORY_BUDGET / 1024**3:.0f} GiB",
+            hint="use fewer hairs or longer steps",
+        )
+
+
+# ---------------------------------------------------------------- outputs
+EXPORT_FORMATS = {
+    ".hair": "cyhair",
+    ".glb": "glb",
+    ".gltf": "gltf",
+    ".usda": "usd",
+    ".usdc": "usd",
+    ".usd": "usd",
+    ".obj": "obj",
+}
+
+
+def export_groom(groom: Groom, output: str, fmt: str | None = None) -> None:
+    from .export import write_groom
+
+    write_groom(groom, output, fmt)
+
+
+def build(style: ir.Style, output: str, fmt: str | None = None) -> int:
+    fmt = fmt or EXPORT_FORMATS.get(Path(output).suffix.lower())
+    if fmt is None:
+        raise InputError(
+            f"cannot tell the output format of '{output}'",
+            hint="use .hair .glb .gltf .usda .usdc .obj, or --format",
+        )
+    groom = grow(style)
+    export_groom(groom, output, fmt)
+    return 0
+
+
+def image_metadata(style: ir.Style) -> dict[str, str]:
+    return {
+        "Software": f"hairc {__version__}",
+        "hairc:version": __version__,
+        "hairc:script_hash": ir_hash(style),
+        "hairc:seed": str(style.seed),
+        "hairc:style": style.name,
+    }
+
+
+def render_groom(groom: Groom) -> np.ndarray:
+    from .render import render
+
+    return render(groom.strands, groom.head, groom.style.render, stream(groom.style.seed, "render"))
+
+
+def render_to_file(style: ir.Style, output: str) -> int:
+    from .image_io import write_image
+
+    groom = grow(style)
+    image = render_groom(groom)
+    write_image(output, image, image_metadata(style))
+    return 0
+
+
+def visualize(style: ir.Style, what: str, output: str) -> int:
+    from . import visualize as viz
+    from .image_io import write_image
+
+    image = viz.figure(style, what)
+    write_image(output, image, image_metadata(style))
+    return 0
+
+
+def demo(style: ir.Style, out_dir: str) -> int:
+    from .image_io import write_image
+
+    folder = Path(out_dir)
+    folder.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    groom = grow(style)
+    t1 = time.perf_counter()
+    image = render_groom(groom)
+    t2 = time.perf_counter()
+    write_image(folder / "demo.png", image, image_metadata(style))
+    export_groom(groom, str(folder / "demo.glb"), "glb")
+    t3 = time.perf_counter()
+    print(
+        f"{groom.strands.count} strands, {groom.strands.points.shape[0]} vertices: "
+        f"grow {t1 - t0:.2f} s, render {t2 - t1:.2f} s, write {t3 - t2:.2f} s"
+    )
+    print(f"wrote {folder / 'demo.png'} and {folder / 'demo.glb'}")
+    return 0

@@ -1,0 +1,239 @@
+"""Hair-head collision (§3.2): the spherical depth map, push_out and exact outermost rays."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+from numba import njit
+
+from hairc.compiler import ir
+from hairc.runtime.collision import (
+    build_depth_map,
+    build_ray_grid,
+    depth_at,
+    outermost_hits,
+    push_out,
+    push_out_kernel,
+)
+from hairc.runtime.head import builtin_head, load_head
+from hairc.runtime.mesh import TriangleMesh
+
+TESTDATA = Path(__file__).resolve().parents[2] / "shared" / "testdata"
+CENTRE = np.array([0.0, -0.005, -0.008])
+
+
+@njit(cache=True)
+def winding_numbers(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Generalised winding number of a closed triangle mesh at each point (van Oosterom and
+    Strackee's solid angle): 1 inside, 0 outside for an outward-wound mesh."""
+    out = np.empty(points.shape[0])
+    for k in range(points.shape[0]):
+        px, py, pz = points[k, 0], points[k, 1], points[k, 2]
+        total = 0.0
+        for t in range(faces.shape[0]):
+            i, j, m = faces[t, 0], faces[t, 1], faces[t, 2]
+            ax, ay, az = vertices[i, 0] - px, vertices[i, 1] - py, vertices[i, 2] - pz
+            bx, by, bz = vertices[j, 0] - px, vertices[j, 1] - py, vertices[j, 2] - pz
+            cx, cy, cz = vertices[m, 0] - px, vertices[m, 1] - py, vertices[m, 2] - pz
+            la = np.sqrt(ax * ax + ay * ay + az * az)
+            lb = np.sqrt(bx * bx + by * by + bz * bz)
+            lc = np.sqrt(cx * cx + cy * cy + cz * cz)
+            det = ax * (by * cz - bz * cy) + ay * (bz * cx - bx * cz) + az * (bx * cy - by * cx)
+            ab = ax * bx + ay * by + az * bz
+            bc = bx * cx + by * cy + bz * cz
+            ca = cx * ax + cy * ay + cz * az
+            total += np.arctan2(det, la * lb * lc + ab * lc + bc * la + ca * lb)
+        out[k] = total / (2.0 * np.pi)
+    return out
+
+
+@njit(cache=True)
+def brute_outermost(vertices, faces, origin, directions):
+    """Distance along each ray to its farthest triangle hit (0 if none), testing every triangle
+    (Möller-Trumbore, written out here independently of the binned caster)."""
+    out = np.zeros(directions.shape[0])
+    ox, oy, oz = origin[0], origin[1], origin[2]
+    for k in range(directions.shape[0]):
+        dx, dy, dz = directions[k, 0], directions[k, 1], directions[k, 2]
+        best = 0.0
+        for t in range(faces.shape[0]):
+            i, j, m = faces[t, 0], faces[t, 1], faces[t, 2]
+            ax, ay, az = vertices[i, 0], vertices[i, 1], vertices[i, 2]
+            e1x, e1y, e1z = vertices[j, 0] - ax, vertices[j, 1] - ay, vertices[j, 2] - az
+            e2x, e2y, e2z = vertices[m, 0] - ax, vertices[m, 1] - ay, vertices[m, 2] - az
+            hx, hy, hz = dy * e2z - dz * e2y, dz * e2x - dx * e2z, dx * e2y - dy * e2x
+            det = e1x * hx + e1y * hy + e1z * hz
+            if det == 0.0:
+                continue
+            sx, sy, sz = ox - ax, oy - ay, oz - az
+            u = (sx * hx + sy * hy + sz * hz) / det
+            qx, qy, qz = sy * e1z - sz * e1y, sz * e1x - sx * e1z, sx * e1y - sy * e1x
+            v = (dx * qx + dy * qy + dz * qz) / det
+            if u < 0.0 or u > 1.0 or v < 0.0 or u + v > 1.0:
+                continue
+            best = max(best, (e2x * qx + e2y * qy + e2z * qz) / det)
+        out[k] = best
+    return out
+
+
+def random_directions(n, seed):
+    d = np.random.default_rng(seed).normal(size=(n, 3))
+    return d / np.linalg.norm(d, axis=1, keepdims=True)
+
+
+def uv_sphere(centre, radius, rings=48, sectors=96) -> TriangleMesh:
+    """A closed, outward UV sphere whose seam lies on the map's azimuth seam (-Z)."""
+    theta = np.linspace(0.0, np.pi, rings + 1)[1:-1]
+    phi = -np.pi + np.arange(sectors) * 2.0 * np.pi / sectors
+    t, p = np.meshgrid(theta, phi, indexing="ij")
+    ring = np.stack([np.sin(t) * np.sin(p), np.cos(t), np.sin(t) * np.cos(p)], -1).reshape(-1, 3)
+    v = np.concatenate([[[0.0, 1.0, 0.0]], ring, [[0.0, -1.0, 0.0]]]) * radius + centre
+    idx = 1 + np.arange((rings - 1) * sectors).reshape(rings - 1, sectors)
+    nxt = np.roll(idx, -1, axis=1)
+    faces = [np.stack([np.zeros(sectors, int), nxt[0], idx[0]], 1)]
+    faces.append(np.stack([idx[:-1], nxt[:-1], nxt[1:]], -1).reshape(-1, 3))
+    faces.append(np.stack([idx[:-1], nxt[1:], idx[1:]], -1).reshape(-1, 3))
+    faces.append(np.stack([np.full(sectors, len(v) - 1), idx[-1], nxt[-1]], 1))
+    f = np.concatenate(faces)
+    n = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    flip = np.einsum("ij,ij->i", n, v[f].mean(axis=1) - centre) < 0
+    f[flip] = f[flip][:, ::-1]
+    return TriangleMesh(vertices=v, faces=f.astype(np.int32))
+
+
+def test_outermost_hits_equal_brute_force():
+    """GIVEN the built-in head and random rays from inside WHEN the binned caster answers THEN
+    its distances equal testing every triangle, and its triangle lies at that distance."""
+    mesh = builtin_head()
+    grid = build_ray_grid(mesh, CENTRE, 128)
+    d = random_directions(150, 1)
+    t, face = outermost_hits(grid, d)
+    expected = brute_outermost(mesh.vertices, mesh.faces, CENTRE, d)
+    assert np.allclose(t, expected, rtol=0, atol=1e-12)
+    assert np.all(face >= 0)
+    hit = CENTRE + t[:, None] * d
+    plane = mesh.vertices[mesh.faces[face, 0]]
+    assert np.allclose(np.einsum("ij,ij->i", hit - plane, mesh.face_normals()[face]), 0, atol=1e-9)
+
+
+def test_depth_map_never_underestimates_and_stays_tight():
+    """GIVEN the built-in head WHEN its depth map (res 256) is looked up in random directions
+    THEN the depth is >= the exact outermost hit everywhere, exceeding it by under 2.5 mm at the
+    median (the conservative margin of about one cell)."""
+    mesh = builtin_head()
+    depth_map = build_depth_map(mesh, CENTRE, 256)
+    assert depth_map.depth.shape == (256, 512) and depth_map.depth.dtype == np.float32
+    d = random_directions(4000, 2)
+    t, _ = outermost_hits(build_ray_grid(mesh, CENTRE, 256), d)
+    over = depth_at(depth_map, CENTRE + 0.05 * d).astype(np.float64) - t
+    assert over.min() >= 0.0
+    assert np.median(over) < 0.0025
+
+
+def test_sphere_depth_is_its_radius_at_poles_and_seam():
+    """GIVEN a UV sphere of radius 0.1 about the map centre, its seam on the azimuth seam WHEN
+    the map (res 64) is read in every cell and looked up at the poles and across the seam THEN
+    every cell holds between R and R (1 + 2 cell angles): no cell is left empty."""
+    centre = np.array([0.01, 0.02, -0.03])
+    mesh = uv_sphere(centre, 0.1)
+    depth_map = build_depth_map(mesh, centre, 64)
+    delta = math.pi / 64
+    assert depth_map.depth.min() >= 0.1 * math.cos(math.pi / 96)  # a chord's depth
+    assert depth_map.depth.max() <= 0.1 * (1.0 + 2.0 * delta)
+    probes = np.array(
+        [[0, 1, 0], [0, -1, 0], [0, 0, -1], [1e-4, 0, -1], [-1e-4, 0, -1], [0.01, 0.99, 0.0]]
+    )
+    probes = probes / np.linalg.norm(probes, axis=1, keepdims=True)
+    looked = depth_at(depth_map, centre + 0.03 * probes)
+    assert np.all(looked >= 0.1 * math.cos(math.pi / 96)) and np.all(looked < 0.1 * 1.1)
+
+
+def test_triangle_straddling_the_seam_fills_both_sides_only_there():
+    """GIVEN one quad behind the centre (z = -0.1, |x| <= 0.01, |y| <= 0.01) crossing the
+    azimuth seam WHEN mapped THEN directions through it on either side of the seam see it
+    (depth >= the plane's distance) and the front of the map stays empty."""
+    v = np.array(
+        [[-0.01, -0.01, -0.1], [0.01, -0.01, -0.1], [0.01, 0.01, -0.1], [-0.01, 0.01, -0.1]]
+    )
+    mesh = TriangleMesh(vertices=v, faces=np.array([[0, 1, 2], [0, 2, 3]], dtype=np.int32))
+    depth_map = build_depth_map(mesh, np.zeros(3), 128)
+    through = np.array([[0.005, 0.0, -0.1], [-0.005, 0.0, -0.1], [0.0, 0.005, -0.1]])
+    assert np.all(depth_at(depth_map, through * 0.5) >= np.linalg.norm(through, axis=1))
+    front = np.array([[0.0, 0.0, 0.1], [0.1, 0.0, 0.0], [0.0, 0.1, 0.0]])
+    assert np.all(depth_at(depth_map, front) == 0.0)
+
+
+def test_push_out_moves_inside_points_along_their_ray_to_depth_plus_margin():
+    """GIVEN points inside and outside the head WHEN pushed out with a 0.5 mm margin THEN each
+    moved point keeps its direction from the centre and ends at depth + margin; the others are
+    unchanged."""
+    mesh = builtin_head()
+    depth_map = build_depth_map(mesh, CENTRE, 128)
+    d = random_directions(2000, 3)
+    r = np.random.default_rng(4).uniform(0.0, 0.25, size=2000)
+    points = CENTRE + r[:, None] * d
+    pushed = push_out(depth_map, points, 0.0005)
+    depth = depth_at(depth_map, points).astype(np.float64)
+    moved = r < depth + 0.0005
+    assert moved.any() and (~moved).any()
+    assert np.array_equal(pushed[~moved], points[~moved])
+    new_r = np.linalg.norm(pushed - CENTRE, axis=1)
+    assert np.allclose(new_r[moved], depth[moved] + 0.0005, rtol=1e-9)
+    assert np.allclose((pushed - CENTRE)[moved] / new_r[moved, None], d[moved], atol=1e-12)
+
+
+def test_no_point_stays_inside_the_closed_builtin_head():
+    """GIVEN random points in the built-in head's bounding box WHEN pushed out (res 128, no
+    margin) THEN the winding number of the head at every pushed point is 0: all are outside."""
+    mesh = builtin_head()
+    depth_map = build_depth_map(mesh, CENTRE, 128)
+    lo, hi = mesh.vertices.min(axis=0), mesh.vertices.max(axis=0)
+    points = np.random.default_rng(5).uniform(lo, hi, size=(150, 3))
+    inside_before = winding_numbers(mesh.vertices, mesh.faces, points) > 0.5
+    pushed = push_out(depth_map, points, 0.0)
+    assert inside_before.sum() > 30
+    assert np.all(np.abs(winding_numbers(mesh.vertices, mesh.faces, pushed)) < 0.01)
+
+
+def test_pushed_points_clear_the_open_ruby_head():
+    """GIVEN the open Ruby head (metres) and points in its cranium WHEN pushed out THEN each
+    lies beyond the true outermost surface along its ray from the centre (exact ray-triangle
+    intersection against every triangle)."""
+    mesh = load_head(
+        ir.MeshHead(path=str(TESTDATA / "heads" / "tressfx_ruby_head.obj"), scale=0.01)
+    )
+    centre = np.array([0.0, 0.9, -0.03])
+    depth_map = build_depth_map(mesh, centre, 128)
+    d = random_directions(300, 6)
+    d[:, 1] = np.abs(d[:, 1])  # the upper half: the cranium, forehead and ears
+    points = centre + np.random.default_rng(7).uniform(0.0, 0.35, size=300)[:, None] * d
+    pushed = push_out(depth_map, points, 0.0)
+    true_r = brute_outermost(mesh.vertices, mesh.faces, centre, d)
+    assert (true_r > 0).all()
+    assert np.all(np.linalg.norm(pushed - centre, axis=1) >= true_r)
+
+
+@njit
+def _kernel_many(points, centre, depth, res, margin):
+    out = np.empty_like(points)
+    for k in range(points.shape[0]):
+        x, y, z = push_out_kernel(
+            points[k, 0], points[k, 1], points[k, 2], centre[0], centre[1], centre[2], depth, res,
+            margin,
+        )  # fmt: skip
+        out[k, 0], out[k, 1], out[k, 2] = x, y, z
+    return out
+
+
+def test_push_out_kernel_matches_push_out_inside_numba():
+    """GIVEN the scalar numba kernel called from another njit function WHEN run over points
+    (including the centre itself) THEN it equals push_out; the centre leaves along +Y."""
+    mesh = builtin_head()
+    depth_map = build_depth_map(mesh, CENTRE, 64)
+    points = CENTRE + np.random.default_rng(8).normal(scale=0.06, size=(500, 3))
+    points[0] = CENTRE
+    got = _kernel_many(points, CENTRE, depth_map.depth, depth_map.resolution, 0.001)
+    assert np.array_equal(got, push_out(depth_map, points, 0.001))
+    assert got[0, 0] == CENTRE[0] and got[0, 2] == CENTRE[2] and got[0, 1] > CENTRE[1] + 0.05

@@ -1,0 +1,208 @@
+"""§4.3 multi-scale Perlin noise over the flattened scalp map (runtime/noise.py)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from hairc.compiler import ir
+from hairc.runtime import noise
+
+
+def grid_roots(rings: int, sectors: int, per_cell: int, seed: int = 0) -> np.ndarray:
+    """(azimuth, polar) rows: `per_cell` random points in every cell of the grid."""
+    rng = np.random.default_rng(seed)
+    cells = np.repeat(np.arange(rings * sectors), per_cell)
+    ring, sector = np.divmod(cells, sectors)
+    azimuth = -math.pi + (sector + rng.uniform(0.01, 0.99, cells.size)) * 2 * math.pi / sectors
+    polar = (ring + rng.uniform(0.01, 0.99, cells.size)) * math.pi / rings
+    return np.stack([azimuth, polar], 1)
+
+
+def curl_with(*scales: ir.NoiseScale, x: ir.Wave | None = None) -> ir.Curl:
+    return ir.Curl(x=x or ir.Wave(A=0.004, P0=30.0), y=ir.Wave(), noise=scales, preset="custom")
+
+
+def test_cell_index_convention() -> None:
+    """GIVEN points at known places of the flattened map
+    WHEN cell_index is computed on a 4 x 8 grid
+    THEN ring 0 touches the top, sector 0 starts at azimuth -pi, and azimuth +pi wraps to 0."""
+    pts = np.array(
+        [
+            [-math.pi, 0.0],  # ring 0, sector 0
+            [0.01, 0.01],  # azimuth just past the front: sector 4
+            [math.pi - 1e-9, math.pi / 4 + 0.01],  # last sector, ring 1
+            [math.pi, math.pi],  # wraps to sector 0; polar pi is the last ring
+        ]
+    )
+    assert noise.cell_index(pts, 4, 8).tolist() == [0, 4, 15, 24]
+    az, polar = noise.cell_centres(np.array([0, 15]), 4, 8)
+    assert az == pytest.approx([-math.pi + math.pi / 8, math.pi - math.pi / 8])
+    assert polar == pytest.approx([math.pi / 8, 3 * math.pi / 8])
+    with pytest.raises(ValueError):
+        noise.cell_index(pts, 0, 8)
+
+
+def test_perlin_is_periodic_zero_on_the_lattice_and_pinned_on_top() -> None:
+    """GIVEN gradient noise with period 7 in u
+    WHEN evaluated
+    THEN it repeats with period 7 in u, vanishes at lattice points and along v == 0, and is
+    not trivially zero elsewhere."""
+    rng = np.random.default_rng(1)
+    u = rng.uniform(0, 7, 2000)
+    v = rng.uniform(0, 5, 2000)
+    base = noise.perlin2(u, v, 7, 3)
+    assert np.abs(noise.perlin2(u + 7.0, v, 7, 3) - base).max() < 1e-9
+    assert np.abs(noise.perlin2(u - 14.0, v, 7, 3) - base).max() < 1e-9
+    iu, iv = np.meshgrid(np.arange(8.0), np.arange(1.0, 6.0))
+    assert np.all(noise.perlin2(iu, iv, 7, 3) == 0.0)
+    assert np.all(noise.perlin2(u, np.zeros_like(u), 7, 3) == 0.0)
+    assert np.abs(noise.perlin2(u, np.zeros_like(u), 7, 3, pin_v0=False)).max() > 0.05
+    assert 0.1 < base.std() < 0.4
+    assert np.abs(base).max() < 0.75
+
+
+def test_perlin_is_smooth_and_seeded() -> None:
+    """GIVEN gradient noise
+    WHEN evaluated at nearby points, with another seed, and twice with the same seed
+    THEN it is Lipschitz (bounded slope), another seed gives another field, the same seed
+    the same bits."""
+    rng = np.random.default_rng(2)
+    u = rng.uniform(0, 16, 5000)
+    v = rng.uniform(0.5, 8, 5000)
+    h = 1e-4
+    a = noise.perlin2(u, v, 16, 5)
+    slope = np.maximum(
+        np.abs(noise.perlin2(u + h, v, 16, 5) - a), np.abs(noise.perlin2(u, v + h, 16, 5) - a)
+    )
+    assert slope.max() / h < 4.0
+    assert noise.perlin2(u, v, 16, 5).tobytes() == a.tobytes()
+    assert np.corrcoef(noise.perlin2(u, v, 16, 6), a)[0, 1] < 0.2
+
+
+@pytest.mark.parametrize(
+    ("scale", "fine"), [((4, 8), (64, 128)), ((64, 128), (64, 128)), ((3, 5), (40, 70)),
+                        ((1, 1), (32, 64)), ((2, 2), (16, 16))]
+)  # fmt: skip
+def test_each_scale_has_unit_spread(scale: tuple[int, int], fine: tuple[int, int]) -> None:
+    """GIVEN a scale's lattice read at the centres of a finer grid's cells
+    WHEN the noise is normalised by noise_std (closed form)
+    THEN its empirical area-weighted standard deviation over the sphere, over many seeds,
+    is 1 within a few percent, and its mean is about 0."""
+    rings, sectors = scale
+    fine_rings, fine_sectors = fine
+    cells = np.arange(fine_rings * fine_sectors)
+    s = ir.NoiseScale(rings, sectors, ())
+    values = np.stack(
+        [noise.scale_noise(s, fine_rings, fine_sectors, cells, seed) for seed in range(300)]
+    )
+    _, polar = noise.cell_centres(cells, fine_rings, fine_sectors)
+    area = np.sin(polar) / np.sin(polar).sum()
+    var = float(np.mean(values**2 @ area))
+    assert math.sqrt(var) == pytest.approx(1.0, abs=0.06)
+    assert abs(float(np.mean(values @ area))) < 0.1
+
+
+def test_zero_std_gives_exactly_the_mean() -> None:
+    """GIVEN variations with std 0 at two scales
+    WHEN curl_parameters runs
+    THEN every strand's parameter is exactly base + mean (no noise)."""
+    roots = grid_roots(8, 16, 3)
+    curl = curl_with(
+        ir.NoiseScale(2, 4, (ir.Variation("x", "A", 0.001, 0.0),)),
+        ir.NoiseScale(8, 16, (ir.Variation("x", "phi0", 0.5, 0.0),
+                              ir.Variation("y", "bias", -0.002, 0.0))),
+    )  # fmt: skip
+    xp, yp = noise.curl_parameters(curl, roots, 7)
+    assert np.all(xp[:, 0] == 0.004 + 0.001)
+    assert np.all(xp[:, 10] == 0.5)
+    assert np.all(yp[:, 11] == -0.002)
+    assert np.all(xp[:, 9] == 30.0)
+    assert xp.shape == yp.shape == (len(roots), 12)
+
+
+def test_noise_varies_smoothly_over_the_scalp() -> None:
+    """GIVEN a coarse scale (4 x 8) read on a fine grid (64 x 128)
+    WHEN curl_parameters runs
+    THEN neighbouring fine cells differ far less than random pairs of cells."""
+    fine_r, fine_s = 64, 128
+    roots = grid_roots(fine_r, fine_s, 1)
+    curl = curl_with(
+        ir.NoiseScale(4, 8, (ir.Variation("x", "phi0", 0.0, 1.0),)),
+        ir.NoiseScale(fine_r, fine_s, ()),
+    )
+    xp, _ = noise.curl_parameters(curl, roots, 11)
+    field = xp[:, 10].reshape(fine_r, fine_s)
+    along_ring = np.abs(np.diff(field, axis=1, append=field[:, :1])).mean()  # wraps around
+    across = np.abs(np.diff(field, axis=0)).mean()
+    rng = np.random.default_rng(0)
+    random_pairs = np.abs(field.ravel()[rng.permutation(field.size)] - field.ravel()).mean()
+    assert random_pairs > 0.5
+    assert along_ring < 0.2 * random_pairs
+    assert across < 0.2 * random_pairs
+
+
+def test_strands_of_a_finest_cell_share_their_parameters() -> None:
+    """GIVEN strands, several per cell of the finest grid, and variations at two scales
+    WHEN curl_parameters runs
+    THEN strands of one finest cell have identical parameters and other cells differ."""
+    roots = grid_roots(16, 32, 4)
+    curl = curl_with(
+        ir.NoiseScale(4, 8, (ir.Variation("x", "A", 0.0, 0.001),)),
+        ir.NoiseScale(16, 32, (ir.Variation("x", "phi0", 0.0, 1.0),)),
+    )
+    xp, _ = noise.curl_parameters(curl, roots, 3)
+    per_cell = xp.reshape(16 * 32, 4, 12)
+    assert np.all(per_cell == per_cell[:, :1, :])
+    assert len(np.unique(per_cell[:, 0, 10])) == 16 * 32
+
+
+def test_seeds_and_independent_streams() -> None:
+    """GIVEN one curl
+    WHEN curl_parameters runs with two seeds, with the same seed twice, with an added
+    variation, with its scales reordered and with a Generator
+    THEN seeds differ, repeats are bit-identical, adding or reordering leaves the other
+    variations' values unchanged, and a Generator seed works deterministically."""
+    roots = grid_roots(8, 16, 2)
+    phi = ir.Variation("x", "phi0", 0.0, 1.0)
+    amp = ir.Variation("x", "A", 0.0, 0.001)
+    coarse = ir.NoiseScale(2, 4, (phi,))
+    fine = ir.NoiseScale(8, 16, (phi,))
+    a, _ = noise.curl_parameters(curl_with(coarse, fine), roots, 1)
+    b, _ = noise.curl_parameters(curl_with(coarse, fine), roots, 2)
+    again, _ = noise.curl_parameters(curl_with(coarse, fine), roots, 1)
+    assert not np.allclose(a[:, 10], b[:, 10])
+    assert a.tobytes() == again.tobytes()
+    more, _ = noise.curl_parameters(
+        curl_with(ir.NoiseScale(2, 4, (amp, phi)), ir.NoiseScale(8, 16, (phi, amp))), roots, 1
+    )
+    assert np.array_equal(more[:, 10], a[:, 10])
+    assert not np.array_equal(more[:, 0], a[:, 0])
+    swapped, _ = noise.curl_parameters(curl_with(fine, coarse), roots, 1)
+    assert np.array_equal(swapped, a)
+    once, _ = noise.curl_parameters(curl_with(fine), roots, 1)
+    twice, _ = noise.curl_parameters(curl_with(ir.NoiseScale(8, 16, (phi, phi))), roots, 1)
+    assert np.all(twice[:, 10] != once[:, 10])
+    assert not np.allclose(twice[:, 10], 2 * once[:, 10])  # a repeat draws a new stream
+    g1, _ = noise.curl_parameters(curl_with(coarse), roots, np.random.default_rng(5))
+    g2, _ = noise.curl_parameters(curl_with(coarse), roots, np.random.default_rng(5))
+    assert np.array_equal(g1, g2)
+    ss, _ = noise.curl_parameters(curl_with(coarse), roots, np.random.SeedSequence(1))
+    one, _ = noise.curl_parameters(curl_with(coarse), roots, 1)
+    assert np.array_equal(ss, one)
+
+
+def test_no_noise_and_bad_variations() -> None:
+    """GIVEN a curl without noise, and one naming an unknown parameter
+    WHEN curl_parameters runs
+    THEN the first gives the base rows, the second is a ValueError."""
+    roots = grid_roots(2, 2, 2)
+    xp, yp = noise.curl_parameters(ir.NO_CURL, roots, 0)
+    assert np.all(xp == 0.0) and np.all(yp == 0.0)
+    bad = curl_with(ir.NoiseScale(2, 2, (ir.Variation("z", "A", 0.0, 1.0),)))
+    with pytest.raises(ValueError):
+        noise.curl_parameters(bad, roots, 0)
+    empty, _ = noise.curl_parameters(curl_with(ir.NoiseScale(2, 2, ())), np.zeros((0, 2)), 0)
+    assert empty.shape == (0, 12)
