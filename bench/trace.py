@@ -39,7 +39,12 @@ class SphereDepth:
     depth: np.ndarray
 
 
-def style(primitives: list[ir.Primitive], regions: tuple[str, ...], steps: int) -> ir.Style:
+FIXED_1MM = ir.FixedStep(0.001)
+
+
+def style(
+    primitives: list[ir.Primitive], regions: tuple[str, ...], steps: int, step: ir.Step = FIXED_1MM
+) -> ir.Style:
     camera = ir.Camera(eye=(0, 0, 1), target=(0, 0, 0), up=(0, 1, 0), fov=0.6, preset="front")
     render = ir.Render(
         width=16, height=16, supersample=1, camera=camera, lights=(), ambient=0.2,
@@ -50,7 +55,7 @@ def style(primitives: list[ir.Primitive], regions: tuple[str, ...], steps: int) 
     return ir.Style(
         name="bench", source="bench", seed=0, hairs=1, head=ir.BuiltinHead(),
         regions=tuple(ir.Region(name=n, contour=(), share=None, length=None) for n in regions),
-        length=ir.FixedLength(0.3), step=ir.FixedStep(0.001), max_steps=steps,
+        length=ir.FixedLength(0.3), step=step, max_steps=steps,
         primitives=tuple(primitives), pliability=0.7, sweep=ir.StraightSweep(),
         collision=ir.Collision(enabled=True, resolution=256, margin=0.0005),
         curl=ir.NO_CURL, cluster=ir.NO_CLUSTER, render=render,
@@ -168,11 +173,12 @@ def main() -> None:
     lengths = np.full(n, 0.3)
     prims12 = mixed_primitives(12, rng)
 
-    def run(prims, names, region, count=n, n_steps=steps):
-        st = style(prims, names, n_steps)
+    def run(prims, names, region, count=n, n_steps=steps, step=FIXED_1MM, length=None):
+        st = style(prims, names, n_steps, step)
+        lens = lengths[:count] * (n_steps / steps if length is None else length / 0.3)
         return trace_strands(
-            roots[:count], normals[:count], lengths[:count] * n_steps / steps, region[:count],
-            st, np.zeros(3), depth_map=depth,
+            roots[:count], normals[:count], lens, region[:count], st, np.zeros(3),
+            depth_map=depth,
         )  # fmt: skip
 
     zeros = np.zeros(n, dtype=np.int64)
@@ -198,6 +204,16 @@ def main() -> None:
         t, c, _ = timed(lambda p=prims, nm=names, rg=region: run(p, nm, rg), repeats)
         label = "273 rollers, one domain each" if by_domain else "273 rollers, 8 mm supports"
         print(f"| {label} | {n} | {steps} | 273 | {t:.3f} | {c:.3f} | {c / base_cpu:.2f} |")
+
+    adaptive = ir.AdaptiveStep(tolerance=0.05, min_size=0.0005, max_size=0.005)
+    t, c, res = timed(
+        lambda: run(prims12, ("all",), zeros, n_steps=10_000, step=adaptive, length=0.3), repeats
+    )
+    mean_steps = float(np.mean(res.strands.counts - 1))  # type: ignore[attr-defined]
+    print(
+        f"| adaptive 0.05 rad, 0.5-5 mm (two passes) | {n} | {mean_steps:.0f} (mean) | 12 "
+        f"| {t:.3f} | {c:.3f} | {c / base_cpu:.2f} |"
+    )
 
     sizes = [(12_500, 300, 12), (25_000, 300, 12), (50_000, 100, 12), (50_000, 200, 12)]
     sizes += [(50_000, 300, 3), (50_000, 300, 48)]

@@ -300,12 +300,15 @@ def test_roots_are_deterministic_per_seed(builtin):
 
 
 def test_empty_and_impossible_requests():
-    """GIVEN zero hairs, a region off the scalp with an explicit share WHEN sampling THEN zero
-    hairs give no roots, and hairs allotted to a region with no visible scalp are an
-    InputError naming the region."""
+    """GIVEN zero hairs, a region off the scalp with an explicit share, and only regions off
+    the scalp WHEN sampling THEN zero hairs give no roots, hairs allotted to a region with no
+    visible scalp are an InputError naming the region, and so is having nowhere to grow."""
     mesh = builtin_head()
     frame = scalp_frame(mesh)
     assert sample_roots(mesh, frame, (CROWN,), 0, np.random.default_rng(0)).count == 0
     chin = contour([(-20, 150), (20, 150), (20, 160), (-20, 160)], name="chin", share=0.5)
     with pytest.raises(InputError, match="chin"):
         sample_roots(mesh, frame, (CROWN, chin), 100, np.random.default_rng(0))
+    throat = contour([(-20, 150), (20, 150), (20, 160), (-20, 160)], name="throat")
+    with pytest.raises(InputError, match="no scalp region covers visible scalp"):
+        sample_roots(mesh, frame, (throat,), 100, np.random.default_rng(0))

@@ -70,8 +70,9 @@ class FixedLength:
 
 @dataclass(frozen=True)
 class BspCut:
-    """A BSP leaf: strands rooted here are cut to `plane` (§2: shortest path outside the
-    sphere from the root to the plane)."""
+    """A BSP leaf: strands rooted here are cut to `plane` (§2: the length of the shortest path
+    outside the scalp sphere from the root to the plane). A root on the far side of the plane
+    from the sphere centre is already past it: length 0, no hair."""
 
     plane: Plane
     kind: str = "cut"
@@ -128,8 +129,9 @@ class ContourPoint:
 @dataclass(frozen=True)
 class Region:
     """A scalp region (§2): the closed contour through `contour`, linearly interpolated in
-    (azimuth, polar); `share` is its fraction of the style's hairs (None: by area, of what
-    the regions with explicit shares leave); `length` None means the style's length."""
+    (azimuth, polar) between consecutive points, the azimuth step taken the short way round;
+    `share` is its fraction of the style's hairs (None: by visible area, of what the regions
+    with explicit shares leave); `length` None means the style's length."""
 
     name: str
     contour: tuple[ContourPoint, ...]

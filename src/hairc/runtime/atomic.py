@@ -37,5 +37,3 @@ def write_atomic(path: str | os.PathLike[str], data: bytes | str) -> None:
     raw = data.encode("utf-8") if isinstance(data, str) else data
     with atomic_path(path) as tmp, open(tmp, "wb") as f:
         f.write(raw)
-
-

@@ -91,7 +91,9 @@ def view_matrix(camera: ir.Camera) -> np.ndarray:
     return m
 
 
-def perspective_matrix(fov: float, aspect: float, near: float = NEAR, far: float = FAR) -> np.ndarray:
+def perspective_matrix(
+    fov: float, aspect: float, near: float = NEAR, far: float = FAR
+) -> np.ndarray:
     """The 4x4 OpenGL perspective projection (vertical `fov` in radians, aspect = w / h)."""
     f = 1.0 / math.tan(0.5 * fov)
     m = np.zeros((4, 4))

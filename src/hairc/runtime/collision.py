@@ -43,7 +43,7 @@ class SphericalDepthMap:
 
 
 # ---------------------------------------------------------------- building the map
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _cell(px, py, pz, res):
     """(row, col, r) of the direction of p (relative to the centre)."""
     r = math.sqrt(px * px + py * py + pz * pz)
@@ -54,7 +54,7 @@ def _cell(px, py, pz, res):
     return row, col, r
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _lower_bound_distance(ax, ay, az, bx, by, bz, cx, cy, cz):
     """A lower bound on the distance from the origin to triangle abc, and its longest edge."""
     ux, uy, uz = bx - ax, by - ay, bz - az
@@ -176,7 +176,7 @@ def build_depth_map(mesh: TriangleMesh, centre: np.ndarray, resolution: int) -> 
 
 
 # ---------------------------------------------------------------- lookups
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _lookup(depth, res, dx, dy, dz, r):
     """Bilinear depth in direction d (|d| = r > 0): wraps in azimuth, clamps at the poles."""
     delta = math.pi / res
@@ -283,7 +283,7 @@ class RayGrid:
     cell_faces: np.ndarray
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _ray_triangle(ox, oy, oz, dx, dy, dz, ax, ay, az, bx, by, bz, cx, cy, cz):
     """Möller-Trumbore: the ray parameter t of the hit (or -1 when none), both sides."""
     e1x, e1y, e1z = bx - ax, by - ay, bz - az

@@ -1,11 +1,14 @@
 """The head the hair grows on (§1.1: "the input ... is a polygonal model of a head including the
 scalp and face"): a built-in procedural head, and loaders for OBJ, glTF and GLB meshes.
 
-The built-in head is the radial hull of an implicit solid (smooth unions of ellipsoids, a round-cone
-nose, subtracted eye sockets, a neck) seen from a point inside the skull: each vertex of a finely
-subdivided cube-sphere is pushed out along its ray to the outermost surface crossing. A radial
-deformation of a closed, outward-wound sphere mesh stays closed and outward-wound, so the head is
-watertight by construction.
+The built-in head is made from an implicit solid (a signed distance of smooth unions of
+ellipsoids, a round-cone nose, carved eye sockets with lidded eyes, lips, ears and a neck):
+1. every vertex of a cube-sphere (conformally warped to be denser at the face) moves out along its
+   ray from a point inside the skull to the outermost surface crossing (the radial hull);
+2. a few rounds of tangential Laplacian smoothing, each followed by Newton projection back onto
+   the surface, remove the hull's stair-steps where the surface turns away from the rays.
+Both steps move vertices and keep the sphere's connectivity, so the head is closed and
+consistently outward-wound by construction.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ from pathlib import Path
 from urllib.parse import unquote
 
 import numpy as np
+import pygltflib
 from numba import njit, prange
 
 from hairc.compiler import ir
@@ -26,6 +30,7 @@ from hairc.runtime.errors import BudgetError, InputError
 from hairc.runtime.mesh import TriangleMesh
 
 MAX_TRIANGLES = 5_000_000  # a head mesh larger than this is refused (BudgetError)
+_CORRUPT = "the file looks truncated or corrupt: export the head mesh again"
 
 # ---------------------------------------------------------------- the built-in head
 _GRID = 64  # cube-sphere cells per cube face edge: 6 * 64 * 64 * 2 = 49,152 triangles
@@ -77,7 +82,7 @@ def _round_cone(px, py, pz, ax, ay, az, bx, by, bz, ra, rb):
     return math.sqrt(dx * dx + dy * dy + dz * dz) - (ra + (rb - ra) * t)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _ear_frame(px, py, pz, side):
     """A point in the frame of the ear on `side` (+1 the character's left): its centre at the
     origin, x out of the head, its top leaning back and its back edge flared out."""
@@ -93,7 +98,7 @@ def _ear_frame(px, py, pz, side):
     return x, y, z
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _ear(px, py, pz, side):
     x, y, z = _ear_frame(px, py, pz, side)
     shell = _ell(x, y, z, 0.003, 0.0, 0.0, 0.0095, 0.030, 0.018)
@@ -101,7 +106,7 @@ def _ear(px, py, pz, side):
     return _smax(shell, -concha, 0.003)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _skull(px, py, pz):
     """Cranium, forehead, jaw and chin."""
     # Cranium: an egg, narrower at the temples than over the parietal bones.
@@ -115,7 +120,7 @@ def _skull(px, py, pz):
     return _smin(d, _ell(px, py, pz, 0.0, -0.133, 0.064, 0.025, 0.015, 0.016), 0.02)  # chin
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _face(px, py, pz, d):
     """The features of the face, added to (or carved from) the skull's distance d."""
     for side in (-1.0, 1.0):
@@ -142,7 +147,7 @@ def _face(px, py, pz, d):
     return _smax(d, -_ell(px, py, pz, 0.0, -0.0952, 0.098, 0.020, 0.0016, 0.009), 0.002)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _neck(px, py, pz):
     """An elliptic cylinder with a rounded lower rim; it ends inside the skull."""
     rim = 0.015
@@ -167,7 +172,7 @@ def _head_sdf(px, py, pz):
     return d
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _gradient(px, py, pz, f):
     """Forward-difference gradient of the SDF, given f = sdf(p)."""
     h = 1e-5
@@ -203,7 +208,7 @@ def _radial_hull(directions, cx, cy, cz, bounds, step):
                 break
             hi = t
             t -= min(max(0.5 * f, step), 0.002)
-        for _ in range(30):
+        for _ in range(20):  # to a nanometre
             mid = 0.5 * (lo + hi)
             if _head_sdf(cx + mid * dx, cy + mid * dy, cz + mid * dz) <= 0.0:
                 lo = mid
@@ -226,14 +231,19 @@ _BOUNDS = np.array(
 
 @njit(cache=True, parallel=True)
 def _relax(vertices, nbr_start, nbr, iterations, max_snap):
-    """Tangential Laplacian smoothing, then projection onto the zero set (Newton steps) of
-    every vertex within max_snap of the surface: removes the stair-steps of the radial hull."""
+    """Tangential Laplacian smoothing, then projection onto the zero set (Newton steps, to a
+    micrometre) of every vertex within max_snap of the surface: removes the stair-steps of the
+    radial hull. The tangent plane is that of the vertex's last projection."""
     n = vertices.shape[0]
     v = vertices.copy()
     nxt = np.empty_like(v)
+    grad = np.empty_like(v)
+    for i in prange(n):
+        f = _head_sdf(v[i, 0], v[i, 1], v[i, 2])
+        gx, gy, gz = _gradient(v[i, 0], v[i, 1], v[i, 2], f)
+        grad[i, 0], grad[i, 1], grad[i, 2] = gx, gy, gz
     for _ in range(iterations):
         for i in prange(n):
-            px, py, pz = v[i, 0], v[i, 1], v[i, 2]
             ax = 0.0
             ay = 0.0
             az = 0.0
@@ -242,23 +252,22 @@ def _relax(vertices, nbr_start, nbr, iterations, max_snap):
                 ax += v[nbr[j], 0]
                 ay += v[nbr[j], 1]
                 az += v[nbr[j], 2]
-            lx = ax / k - px
-            ly = ay / k - py
-            lz = az / k - pz
-            f = _head_sdf(px, py, pz)
-            gx, gy, gz = _gradient(px, py, pz, f)
+            lx = ax / k - v[i, 0]
+            ly = ay / k - v[i, 1]
+            lz = az / k - v[i, 2]
+            gx, gy, gz = grad[i, 0], grad[i, 1], grad[i, 2]
             g2 = gx * gx + gy * gy + gz * gz
             if g2 > 1e-12:
                 dot = (lx * gx + ly * gy + lz * gz) / g2
                 lx -= dot * gx
                 ly -= dot * gy
                 lz -= dot * gz
-            px += 0.5 * lx
-            py += 0.5 * ly
-            pz += 0.5 * lz
+            px = v[i, 0] + 0.5 * lx
+            py = v[i, 1] + 0.5 * ly
+            pz = v[i, 2] + 0.5 * lz
             for _newton in range(2):
                 f = _head_sdf(px, py, pz)
-                if abs(f) > max_snap or abs(f) < 1e-7:
+                if abs(f) > max_snap or abs(f) < 1e-6:
                     break
                 gx, gy, gz = _gradient(px, py, pz, f)
                 g2 = gx * gx + gy * gy + gz * gz
@@ -270,6 +279,7 @@ def _relax(vertices, nbr_start, nbr, iterations, max_snap):
             nxt[i, 0] = px
             nxt[i, 1] = py
             nxt[i, 2] = pz
+            grad[i, 0], grad[i, 1], grad[i, 2] = gx, gy, gz
         v[:] = nxt
     return v
 
@@ -369,10 +379,10 @@ def _scalp_mask(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
 def builtin_head() -> TriangleMesh:
     """The built-in procedural head: metres, cranium centred near the origin, Y up, face +Z.
 
-    About 15 cm wide, 19.6 cm deep (forehead to occiput), 23.9 cm chin to crown; cranium,
+    About 14.8 cm wide, 19.5 cm deep (forehead to occiput), 23.7 cm chin to crown; cranium,
     forehead, brow ridge, eye sockets with eyes, nose, lips, cheekbones, jaw and chin, ears
     and a neck; closed and outward-wound, 49,152 triangles. `scalp` marks the faces above the
-    hairline (the forehead, temples, above and behind the ears, down to the nape).
+    hairline: above the forehead and temples, above and behind the ears, down to the nape.
     Pure and deterministic, so cached; the arrays are read-only."""
     directions, faces = _cube_sphere(_GRID, _FACE_ZOOM)
     c = _RAY_CENTRE
@@ -419,7 +429,9 @@ def _read_obj(path: Path) -> tuple[np.ndarray, np.ndarray]:
     try:
         text = path.read_text(encoding="utf-8", errors="replace")
     except OSError as exc:
-        raise InputError(f"cannot read the head mesh: {exc.strerror}", path=str(path)) from exc
+        raise InputError(
+            f"cannot read the head mesh: {exc.strerror}", hint=_CORRUPT, path=str(path)
+        ) from exc
     coords = array("d")
     tris = array("q")
     count = 0
@@ -497,7 +509,7 @@ def _gltf_buffers(gltf, path: Path) -> list[bytes]:
         if uri is None:
             blob = gltf.binary_blob()
             if blob is None:
-                raise InputError(f"glTF buffer {i} has no data", path=str(path))
+                raise InputError(f"glTF buffer {i} has no data", hint=_CORRUPT, path=str(path))
             out.append(bytes(blob))
         elif uri.startswith("data:"):
             head, _, payload = uri.partition(",")
@@ -531,7 +543,7 @@ def _accessor(gltf, buffers: list[bytes], index: int, path: Path) -> np.ndarray:
         width = _WIDTH[acc.type]
     except (IndexError, KeyError, TypeError):
         raise InputError(
-            f"glTF accessor {index} is missing or of an unknown type", path=str(path)
+            f"glTF accessor {index} is missing or of an unknown type", hint=_CORRUPT, path=str(path)
         ) from None
     if acc.sparse is not None:
         raise InputError(
@@ -547,14 +559,16 @@ def _accessor(gltf, buffers: list[bytes], index: int, path: Path) -> np.ndarray:
         data = buffers[view.buffer]
     except (IndexError, TypeError):
         raise InputError(
-            f"glTF accessor {index} names a missing buffer view", path=str(path)
+            f"glTF accessor {index} names a missing buffer view", hint=_CORRUPT, path=str(path)
         ) from None
     start = int(view.byteOffset or 0) + int(acc.byteOffset or 0)
     item = dtype.itemsize * width
     stride = int(view.byteStride or item)
     end = start + stride * (count - 1) + item if count else start
     if end > int(view.byteOffset or 0) + int(view.byteLength) or end > len(data):
-        raise InputError(f"glTF accessor {index} runs past its buffer", path=str(path))
+        raise InputError(
+            f"glTF accessor {index} runs past its buffer", hint=_CORRUPT, path=str(path)
+        )
     raw = np.frombuffer(data, dtype=np.uint8, count=end - start, offset=start)
     if stride == item:
         return raw.view(dtype).reshape(count, width).astype(np.float64 if width > 1 else np.int64)
@@ -601,8 +615,6 @@ def _read_gltf(path: Path) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _read_gltf_unchecked(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    import pygltflib
-
     try:
         gltf = pygltflib.GLTF2().load(str(path))
     except Exception as exc:  # pygltflib raises many kinds on malformed input
@@ -612,13 +624,15 @@ def _read_gltf_unchecked(path: Path) -> tuple[np.ndarray, np.ndarray]:
             path=str(path),
         ) from None
     if gltf is None:
-        raise InputError("cannot read the glTF file", path=str(path))
+        raise InputError("cannot read the glTF file", hint=_CORRUPT, path=str(path))
     buffers = _gltf_buffers(gltf, path)
     nodes = gltf.nodes or []
     if gltf.scenes:
         scene = gltf.scenes[gltf.scene or 0] if (gltf.scene or 0) < len(gltf.scenes) else None
         if scene is None:
-            raise InputError(f"glTF default scene {gltf.scene} does not exist", path=str(path))
+            raise InputError(
+                f"glTF default scene {gltf.scene} does not exist", hint=_CORRUPT, path=str(path)
+            )
         roots = list(scene.nodes or [])
     else:
         children = {c for n in nodes for c in (n.children or [])}
@@ -631,7 +645,9 @@ def _read_gltf_unchecked(path: Path) -> tuple[np.ndarray, np.ndarray]:
     while stack:
         index, parent, depth = stack.pop()
         if depth > 256 or not 0 <= index < len(nodes):
-            raise InputError(f"glTF node {index} is missing or nested too deep", path=str(path))
+            raise InputError(
+                f"glTF node {index} is missing or nested too deep", hint=_CORRUPT, path=str(path)
+            )
         node = nodes[index]
         world = parent @ _node_matrix(node)
         for child in reversed(node.children or []):
@@ -639,7 +655,9 @@ def _read_gltf_unchecked(path: Path) -> tuple[np.ndarray, np.ndarray]:
         if node.mesh is None:
             continue
         if not 0 <= node.mesh < len(gltf.meshes):
-            raise InputError(f"glTF node {index} names a missing mesh", path=str(path))
+            raise InputError(
+                f"glTF node {index} names a missing mesh", hint=_CORRUPT, path=str(path)
+            )
         for prim in gltf.meshes[node.mesh].primitives:
             if (prim.mode if prim.mode is not None else 4) != 4:
                 continue  # points, lines and strips are not a surface
@@ -647,7 +665,7 @@ def _read_gltf_unchecked(path: Path) -> tuple[np.ndarray, np.ndarray]:
                 continue
             pos = _accessor(gltf, buffers, prim.attributes.POSITION, path)
             if pos.shape[1] != 3:
-                raise InputError("glTF POSITION must be VEC3", path=str(path))
+                raise InputError("glTF POSITION must be VEC3", hint=_CORRUPT, path=str(path))
             if prim.indices is not None:
                 idx = _accessor(gltf, buffers, prim.indices, path).reshape(-1)
             else:
@@ -655,10 +673,11 @@ def _read_gltf_unchecked(path: Path) -> tuple[np.ndarray, np.ndarray]:
             if idx.size % 3:
                 raise InputError(
                     "a glTF TRIANGLES primitive has an index count not divisible by 3",
+                    hint=_CORRUPT,
                     path=str(path),
                 )
             if idx.size and (idx.min() < 0 or idx.max() >= pos.shape[0]):
-                raise InputError("a glTF index is out of range", path=str(path))
+                raise InputError("a glTF index is out of range", hint=_CORRUPT, path=str(path))
             total_f += idx.size // 3
             if total_f > MAX_TRIANGLES:
                 raise BudgetError(
@@ -716,7 +735,9 @@ def load_head(head: ir.Head) -> TriangleMesh:
             path=str(path),
         )
     if not np.all(np.isfinite(vertices)):
-        raise InputError("the head mesh has a non-finite vertex coordinate", path=str(path))
+        raise InputError(
+            "the head mesh has a non-finite vertex coordinate", hint=_CORRUPT, path=str(path)
+        )
     m = _matrix(head.transform)
     vertices, faces = _apply(vertices, faces, m[:3, :3] * head.scale, m[:3, 3])
     return TriangleMesh(vertices=vertices, faces=faces, scalp=None)

@@ -149,7 +149,9 @@ def atomic_path(target: Path):
     except OSError as err:
         with contextlib.suppress(OSError):
             tmp.unlink()
-        raise OutputError(f"cannot write the file: {err.strerror or err}", path=str(target)) from err
+        raise OutputError(
+            f"cannot write the file: {err.strerror or err}", path=str(target)
+        ) from err
     except BaseException:
         with contextlib.suppress(OSError):
             tmp.unlink()

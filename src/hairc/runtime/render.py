@@ -28,7 +28,6 @@ import math
 import time
 from typing import Any
 
-import numba
 import numpy as np
 from numba import njit, prange
 
@@ -42,6 +41,7 @@ BAND_ROWS = 32  # rows of the supersampled image per raster band
 DEPTH_BUCKETS = 2048  # front-to-back ordering resolution within a band
 OPACITY_LAYERS = 16  # deep opacity map layers per texel
 BIN_CHUNKS = 4
+SHADOW_BAND_ROWS = 16  # texel rows per band of the deep opacity maps
 SHADOW_DENSITY = 1.0  # transmittance = exp(-density * accumulated coverage) (Beer-Lambert)
 OPAQUE = 0.9995  # a pixel this opaque takes no more hair
 HAIR_DEPTH_BIAS = 0.001  # metres: hair this close behind the head surface still shows
@@ -186,28 +186,89 @@ def _light_coords(x, y, z, basis):
     return u, v, d
 
 
+@njit(cache=True)
+def _texel_rows(points, i, basis, v0, inv_texel, res):
+    """The texel rows [lo, hi] that segment i (vertices i, i + 1) spans, clipped to the map."""
+    va = points[i, 0] * basis[1, 0] + points[i, 1] * basis[1, 1] + points[i, 2] * basis[1, 2]
+    vb = points[i + 1, 0] * basis[1, 0] + points[i + 1, 1] * basis[1, 1]
+    vb += points[i + 1, 2] * basis[1, 2]
+    ya = (va - v0) * inv_texel
+    yb = (vb - v0) * inv_texel
+    lo = max(int(math.floor(min(ya, yb))), 0)
+    hi = min(int(math.floor(max(ya, yb))), res - 1)
+    return lo, hi
+
+
 @njit(parallel=True, cache=True)
-def _shadow_first_depth(points, offsets, order, basis, u0, v0, inv_texel, nbands, out):
-    """The nearest segment midpoint depth per texel; parallel over bands of texel rows (each
-    band scans every segment and keeps its own rows: no races, any thread count)."""
-    res = out.shape[0]
-    for band in prange(nbands):
-        r0 = band * res // nbands
-        r1 = (band + 1) * res // nbands
-        for k in range(order.shape[0]):
+def _shadow_bin_count(points, offsets, order, basis, v0, inv_texel, res, band_rows, counts):
+    nch = counts.shape[0]
+    n = order.shape[0]
+    for c in prange(nch):
+        for k in range(c * n // nch, (c + 1) * n // nch):
             s = order[k]
             for i in range(offsets[s], offsets[s + 1] - 1):
-                mx = 0.5 * (points[i, 0] + points[i + 1, 0])
-                my = 0.5 * (points[i, 1] + points[i + 1, 1])
-                mz = 0.5 * (points[i, 2] + points[i + 1, 2])
-                v = mx * basis[1, 0] + my * basis[1, 1] + mz * basis[1, 2]
-                ty = int((v - v0) * inv_texel)
-                if ty < r0 or ty >= r1:
+                lo, hi = _texel_rows(points, i, basis, v0, inv_texel, res)
+                for band in range(lo // band_rows, hi // band_rows + 1):
+                    counts[c, band] += 1
+
+
+@njit(parallel=True, cache=True)
+def _shadow_bin_fill(points, offsets, order, basis, v0, inv_texel, res, band_rows, cursor, out):
+    nch = cursor.shape[0]
+    n = order.shape[0]
+    for c in prange(nch):
+        for k in range(c * n // nch, (c + 1) * n // nch):
+            s = order[k]
+            for i in range(offsets[s], offsets[s + 1] - 1):
+                lo, hi = _texel_rows(points, i, basis, v0, inv_texel, res)
+                for band in range(lo // band_rows, hi // band_rows + 1):
+                    out[cursor[c, band]] = i
+                    cursor[c, band] += 1
+
+
+def _bin_light_rows(points, offsets, order, basis, v0, inv_texel, res, band_rows):
+    """The segments listed per band of texel rows they touch, in strand order: (entries
+    int32, band_start int64 (bands + 1,)). Each band's texels then fit the cache, and bands
+    are written in parallel without races."""
+    nbands = (res + band_rows - 1) // band_rows
+    counts = np.zeros((BIN_CHUNKS, nbands), dtype=np.int64)
+    _shadow_bin_count(points, offsets, order, basis, v0, inv_texel, res, band_rows, counts)
+    start = np.zeros(nbands + 1, dtype=np.int64)
+    np.cumsum(counts.sum(axis=0), out=start[1:])
+    cursor = np.ascontiguousarray(start[None, :-1] + np.cumsum(counts, axis=0) - counts)
+    entries = np.empty(int(start[-1]), dtype=np.int32)
+    _shadow_bin_fill(points, offsets, order, basis, v0, inv_texel, res, band_rows, cursor, entries)
+    return entries, start
+
+
+@njit(parallel=True, cache=True)
+def _shadow_first_depth(points, entries, band_start, band_order, band_rows, basis, frame, out):
+    """The nearest hair depth per texel, from points at most a texel apart along every
+    segment; parallel over bands of texel rows."""
+    res = out.shape[0]
+    u0 = frame[0]
+    v0 = frame[1]
+    inv_texel = frame[4]
+    for kb in prange(band_order.shape[0]):
+        band = band_order[kb]
+        r0 = band * band_rows
+        r1 = min(r0 + band_rows, res)
+        for e in range(band_start[band], band_start[band + 1]):
+            i = entries[e]
+            ua, va, da = _light_coords(points[i, 0], points[i, 1], points[i, 2], basis)
+            ub, vb, db = _light_coords(points[i + 1, 0], points[i + 1, 1], points[i + 1, 2], basis)
+            ya = (va - v0) * inv_texel
+            yb = (vb - v0) * inv_texel
+            xa = (ua - u0) * inv_texel
+            xb = (ub - u0) * inv_texel
+            pieces = int(math.sqrt((xb - xa) ** 2 + (yb - ya) ** 2)) + 1
+            for p in range(pieces):
+                t = (p + 0.5) / pieces
+                ty = int(ya + t * (yb - ya))
+                tx = int(xa + t * (xb - xa))
+                if ty < r0 or ty >= r1 or tx < 0 or tx >= res:
                     continue
-                u, v, d = _light_coords(mx, my, mz, basis)
-                tx = int((u - u0) * inv_texel)
-                if tx < 0 or tx >= res:
-                    continue
+                d = da + t * (db - da)
                 if d < out[ty, tx, _FIRST]:
                     out[ty, tx, _FIRST] = d
 
@@ -227,42 +288,67 @@ def _shadow_dilate_first(src, out):
 
 
 @njit(parallel=True, cache=True)
-def _shadow_deposit(
-    points, offsets, order, widths, basis, u0, v0, inv_texel, inv_delta, nbands, out
-):
+def _shadow_deposit(points, widths, entries, band_start, band_order, band_rows, basis, frame, out):
     """Each segment's coverage (width x its length across the light / texel area) added to
-    the layer of its midpoint in its texel (out[..., _CUM + 1 + k] holds layer k); parallel
-    over bands of texel rows, each texel summed in strand order (deterministic)."""
+    the layers of its texels (out[..., _CUM + 1 + k] holds layer k), in pieces at most a
+    texel long; parallel over bands of texel rows, each texel summed in strand order
+    (deterministic for any thread count)."""
     res = out.shape[0]
     layers = out.shape[2] - 3
-    inv_area = inv_texel * inv_texel
-    for band in prange(nbands):
-        r0 = band * res // nbands
-        r1 = (band + 1) * res // nbands
-        for k in range(order.shape[0]):
-            s = order[k]
-            for i in range(offsets[s], offsets[s + 1] - 1):
-                mx = 0.5 * (points[i, 0] + points[i + 1, 0])
-                my = 0.5 * (points[i, 1] + points[i + 1, 1])
-                mz = 0.5 * (points[i, 2] + points[i + 1, 2])
-                v = mx * basis[1, 0] + my * basis[1, 1] + mz * basis[1, 2]
-                ty = int((v - v0) * inv_texel)
-                if ty < r0 or ty >= r1:
+    u0 = frame[0]
+    v0 = frame[1]
+    inv_texel = frame[4]
+    inv_delta = frame[5]
+    for kb in prange(band_order.shape[0]):
+        band = band_order[kb]
+        r0 = band * band_rows
+        r1 = min(r0 + band_rows, res)
+        for e in range(band_start[band], band_start[band + 1]):
+            i = entries[e]
+            ua, va, da = _light_coords(points[i, 0], points[i, 1], points[i, 2], basis)
+            ub, vb, db = _light_coords(points[i + 1, 0], points[i + 1, 1], points[i + 1, 2], basis)
+            ya = (va - v0) * inv_texel
+            yb = (vb - v0) * inv_texel
+            xa = (ua - u0) * inv_texel
+            xb = (ub - u0) * inv_texel
+            length = math.sqrt((xb - xa) ** 2 + (yb - ya) ** 2)  # in texels
+            pieces = int(length) + 1
+            # coverage of a texel: width x length / texel^2, split over the pieces
+            cover = 0.5 * (widths[i] + widths[i + 1]) * inv_texel * length / pieces
+            for p in range(pieces):
+                t = (p + 0.5) / pieces
+                ty = int(ya + t * (yb - ya))
+                tx = int(xa + t * (xb - xa))
+                if ty < r0 or ty >= r1 or tx < 0 or tx >= res:
                     continue
-                u, v, d = _light_coords(mx, my, mz, basis)
-                tx = int((u - u0) * inv_texel)
-                if tx < 0 or tx >= res:
-                    continue
-                su, sv, sd = _light_coords(
-                    points[i + 1, 0] - points[i, 0],
-                    points[i + 1, 1] - points[i, 1],
-                    points[i + 1, 2] - points[i, 2],
-                    basis,
-                )
-                area = 0.5 * (widths[i] + widths[i + 1]) * math.sqrt(su * su + sv * sv)
-                rel = d - out[ty, tx, _FIRST]
+                rel = da + t * (db - da) - out[ty, tx, _FIRST]
                 layer = min(int(math.sqrt(max(rel, 0.0) * inv_delta)), layers - 1)
-                out[ty, tx, _CUM + 1 + layer] += area * inv_area
+                out[ty, tx, _CUM + 1 + layer] += cover
+
+
+@njit(parallel=True, cache=True)
+def _shadow_lookup(points, entries, band_start, band_order, band_rows, light, sh_basis, sh_frame,
+                   sh_maps, out):  # fmt: skip
+    """out[light, i]: the transmittance at the midpoint of segment i, looked up band by band
+    (each segment in the band of its midpoint's texel row) so the texels stay in cache."""
+    res = sh_maps.shape[1]
+    basis = sh_basis[light]
+    v0 = sh_frame[light, 1]
+    inv_texel = sh_frame[light, 4]
+    for kb in prange(band_order.shape[0]):
+        band = band_order[kb]
+        r0 = band * band_rows
+        r1 = min(r0 + band_rows, res)
+        for e in range(band_start[band], band_start[band + 1]):
+            i = entries[e]
+            mx = 0.5 * (points[i, 0] + points[i + 1, 0])
+            my = 0.5 * (points[i, 1] + points[i + 1, 1])
+            mz = 0.5 * (points[i, 2] + points[i + 1, 2])
+            v = mx * basis[1, 0] + my * basis[1, 1] + mz * basis[1, 2]
+            ty = min(max(int((v - v0) * inv_texel), 0), res - 1)
+            if ty < r0 or ty >= r1:
+                continue
+            out[light, i] = _transmittance(mx, my, mz, light, sh_basis, sh_frame, sh_maps)
 
 
 @njit(parallel=True, cache=True)
@@ -417,9 +503,14 @@ def build_shadow_maps(
     light_dirs: np.ndarray,
     resolution: int,
     order: np.ndarray | None = None,
+    segment_shadows: np.ndarray | None = None,
 ) -> ShadowMaps:
     """Deep opacity maps of the hair and depth maps of the head, one per light direction
-    (unit vectors towards the lights), `resolution` texels square over the scene's extent."""
+    (unit vectors towards the lights), `resolution` texels square over the scene's extent.
+
+    With `segment_shadows` (float32 (L, V), preset to 1), entry [l, i] receives the
+    transmittance of light l at the midpoint of segment i (vertices i, i + 1), looked up
+    while the light's segments are still sorted into bands of texel rows."""
     res = max(int(resolution), MIN_SHADOW_RESOLUTION)
     corners = []
     if points.shape[0]:
@@ -443,7 +534,6 @@ def build_shadow_maps(
     maps = np.zeros((n_lights, res, res, OPACITY_LAYERS + 3), dtype=np.float32)
     maps[..., _FIRST] = np.inf
     maps[..., _HEAD] = np.inf
-    nbands = max(1, numba.get_num_threads())
     tmp = np.empty((res, res, OPACITY_LAYERS + 3), dtype=np.float32)
     raw = np.empty_like(tmp)
     for light in range(n_lights):
@@ -471,38 +561,25 @@ def build_shadow_maps(
                 maps[light],
             )
         if pts.shape[0]:
+            entries, band_start = _bin_light_rows(
+                pts, offs, order, b, v0, 1.0 / texel, res, SHADOW_BAND_ROWS
+            )
+            band_order = _band_order(band_start.shape[0] - 1)
+            bands = (entries, band_start, band_order, SHADOW_BAND_ROWS)
             first = np.full((res, res, 1), np.inf, dtype=np.float32)
-            _shadow_first_depth(pts, offs, order, b, u0, v0, 1.0 / texel, nbands, first)
+            _shadow_first_depth(pts, *bands, b, frame[light], first)
             _shadow_dilate_first(first[:, :, 0], maps[light])
             raw[...] = 0.0
             raw[..., _FIRST] = maps[light, ..., _FIRST]
-            _shadow_deposit(
-                pts, offs, order, widths, b, u0, v0, 1.0 / texel, 1.0 / delta, nbands, raw
-            )
+            _shadow_deposit(pts, widths, *bands, b, frame[light], raw)
             _shadow_blur_rows(raw, tmp)
             _shadow_blur_cols_accumulate(tmp, maps[light])
+            if segment_shadows is not None:
+                _shadow_lookup(pts, *bands, light, basis, frame, maps, segment_shadows)
     return ShadowMaps(basis, frame, maps)
 
 
 # ---------------------------------------------------------------- per segment shading
-@njit(parallel=True, cache=True)
-def _segment_shadows(points, offsets, order, light, sh_basis, sh_frame, sh_maps, out):
-    """out[light, i]: the transmittance at the midpoint of segment i (one light per call, so
-    the lookups of neighbouring strands share the cache)."""
-    for k in prange(order.shape[0]):
-        s = order[k]
-        for i in range(offsets[s], offsets[s + 1] - 1):
-            out[light, i] = _transmittance(
-                0.5 * (points[i, 0] + points[i + 1, 0]),
-                0.5 * (points[i, 1] + points[i + 1, 1]),
-                0.5 * (points[i, 2] + points[i + 1, 2]),
-                light,
-                sh_basis,
-                sh_frame,
-                sh_maps,
-            )
-
-
 @njit(parallel=True, cache=True)
 def _prepare_segments(
     points,
@@ -770,7 +847,9 @@ def _draw_polyline(acc, head_depth, px, width_px, rgb):
         )
 
 
-def line_coverage(points_px: np.ndarray, shape: tuple[int, int], width_px: float = 1.0) -> np.ndarray:
+def line_coverage(
+    points_px: np.ndarray, shape: tuple[int, int], width_px: float = 1.0
+) -> np.ndarray:
     """float32 (H, W): the opacity the hair rasteriser gives a polyline of pixel coordinates
     (K, 2) (x right, y down) of constant width `width_px` pixels, with no depth test."""
     acc = np.zeros((shape[0], shape[1], 4), dtype=np.float32)
@@ -1155,11 +1234,20 @@ def render(
             per_vertex = False
         order = spatial_order(points, offsets)
         clock.lap("attributes")
+        segment_shadows = np.ones((1, 1), dtype=np.float32)
         if use_shadows:
+            segment_shadows = np.ones((lights.shape[0], points.shape[0]), dtype=np.float32)
             shadows = build_shadow_maps(
-                points, offsets, widths, head, lights[:, :3], settings.shadow_resolution, order
+                points,
+                offsets,
+                widths,
+                head,
+                lights[:, :3],
+                settings.shadow_resolution,
+                order,
+                segment_shadows,
             )
-        clock.lap("shadow maps")
+        clock.lap("shadows")
         _draw_strands(
             frame,
             points,
@@ -1171,7 +1259,7 @@ def render(
             lights,
             settings,
             use_shadows,
-            shadows,
+            segment_shadows,
             clock,
         )
     elif use_shadows and head is not None:
@@ -1200,7 +1288,7 @@ def _draw_strands(
     lights,
     settings,
     use_shadows,
-    shadows,
+    segment_shadows,
     clock,
 ) -> None:
     nv = points.shape[0]
@@ -1225,15 +1313,7 @@ def _draw_strands(
     )
     light_rows = np.ascontiguousarray(lights) if lights.shape[0] else np.zeros((0, 6))
     shading = np.array([settings.ambient, settings.specular, settings.shininess], dtype=np.float64)
-    if use_shadows:
-        shadow = np.empty((light_rows.shape[0], nv), dtype=np.float32)
-        for light in range(light_rows.shape[0]):
-            _segment_shadows(
-                points, offsets, order, light, shadows.basis, shadows.frame, shadows.maps, shadow
-            )
-        clock.lap("shadow lookups")
-    else:
-        shadow = np.ones((1, 1), dtype=np.float32)
+    shadow = segment_shadows
     proj = np.empty((nv, 4), dtype=np.float32)
     seg_rgb = np.empty((nv, 3), dtype=np.float32)
     seg_key = np.empty(nv, dtype=np.int32)
@@ -1257,7 +1337,9 @@ def _draw_strands(
     clock.lap("segments")
     entries, band_start = bin_segments(proj, seg_key, frame.h, frame.band_rows)
     clock.lap("binning")
-    _raster_hair(proj, seg_rgb, entries, band_start, frame.order, frame.band_rows, frame.depth, frame.acc)
+    _raster_hair(
+        proj, seg_rgb, entries, band_start, frame.order, frame.band_rows, frame.depth, frame.acc
+    )
     clock.lap("raster")
 
 

@@ -566,6 +566,11 @@ def sample_roots(
         samplers.append(sampler)
     visible = np.array([s.visible_area for s in samplers])
     counts = allocate(hairs, regions, visible)
+    if counts.sum() != hairs:
+        raise InputError(
+            f"no scalp region covers visible scalp, but the style has {hairs} hairs",
+            hint="check the regions' contours (azimuth, polar) against the head",
+        )
     fn, vn = _vertex_normals(mesh, centroid)
     parts = []
     for index, (region, sampler, count) in enumerate(zip(regions, samplers, counts, strict=True)):

@@ -277,10 +277,11 @@ def _push_out(
         return px, py, pz
     res = depth.shape[0]
     cols = depth.shape[1]
-    if rad < 1e-12:
-        dx, dy, dz, rad = 0.0, 1.0, 0.0, 1.0
-        px, py, pz = centre[0], centre[1], centre[2]
-    c = dy / rad
+    if rad == 0.0:  # the centre itself leaves along +Y (the top of the scalp)
+        dx, dy, dz = 0.0, 1.0, 0.0
+        c = 1.0
+    else:
+        c = dy / rad
     if c > 1.0:
         c = 1.0
     elif c < -1.0:
@@ -309,6 +310,8 @@ def _push_out(
     target = d + margin
     if rad >= target:
         return px, py, pz
+    if rad == 0.0:
+        return centre[0], centre[1] + target, centre[2]
     k = target / rad
     return centre[0] + dx * k, centre[1] + dy * k, centre[2] + dz * k
 

@@ -1,0 +1,450 @@
+"""§5 rendering: the line rasteriser, depth, Kajiya-Kay, filtering, shadows, cameras."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from hairc.compiler import ir
+from hairc.runtime import camera as cam
+from hairc.runtime.errors import BudgetError
+from hairc.runtime.mesh import TriangleMesh
+from hairc.runtime.render import (
+    build_shadow_maps,
+    downsample,
+    kajiya_kay,
+    line_coverage,
+    render,
+    srgb_to_linear,
+    strand_colours,
+    strand_widths,
+)
+from hairc.runtime.strands import Strands
+
+CENTRE_Y = cam.PRESET_TARGET[1]
+
+
+# ---------------------------------------------------------------- helpers
+def uv_sphere(radius: float = 0.09, rings: int = 24, sectors: int = 48) -> TriangleMesh:
+    theta = np.linspace(0.0, math.pi, rings + 1)[1:-1]
+    phi = np.linspace(0.0, 2.0 * math.pi, sectors, endpoint=False)
+    t, p = np.meshgrid(theta, phi, indexing="ij")
+    ring = np.stack([np.sin(t) * np.sin(p), np.cos(t), np.sin(t) * np.cos(p)], axis=-1)
+    verts = np.concatenate([[[0.0, 1.0, 0.0]], ring.reshape(-1, 3), [[0.0, -1.0, 0.0]]]) * radius
+    idx = lambda r, s: 1 + r * sectors + s % sectors  # noqa: E731
+    faces = []
+    for s in range(sectors):
+        faces.append((0, idx(0, s), idx(0, s + 1)))
+        faces.append((len(verts) - 1, idx(rings - 2, s + 1), idx(rings - 2, s)))
+        for r in range(rings - 2):
+            faces += [(idx(r, s), idx(r + 1, s), idx(r, s + 1))]
+            faces += [(idx(r, s + 1), idx(r + 1, s), idx(r + 1, s + 1))]
+    return TriangleMesh(vertices=verts, faces=np.array(faces, dtype=np.int32))
+
+
+def make_strands(polylines, width=None, colour=None) -> Strands:
+    pts = np.concatenate([np.asarray(p, dtype=np.float32) for p in polylines])
+    counts = np.array([len(p) for p in polylines])
+    offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    n = len(polylines)
+    strands = Strands(
+        points=pts,
+        offsets=offsets,
+        region=np.zeros(n, np.int16),
+        root_normal=np.tile(np.float32([0, 1, 0]), (n, 1)),
+        root_map=np.zeros((n, 2), np.float32),
+    )
+    if width is not None:
+        strands = dataclasses.replace(strands, width=np.full(len(pts), width, np.float32))
+    if colour is not None:
+        per_vertex = np.repeat(np.asarray(colour, np.float32).reshape(-1, 3), counts, axis=0)
+        strands = dataclasses.replace(strands, colour=per_vertex)
+    return strands
+
+
+def make_settings(**changes) -> ir.Render:
+    base = ir.Render(
+        width=64,
+        height=64,
+        supersample=1,
+        camera=cam.preset_camera("front"),
+        lights=(),
+        ambient=1.0,
+        background=(0.0, 0.0, 0.0),
+        transparent=True,
+        hair_colour=(0.5, 0.5, 0.5),
+        hair_colour_variation=0.0,
+        root_width=80e-6,
+        tip_width=30e-6,
+        specular=0.0,
+        shininess=10.0,
+        head_colour=(0.8, 0.8, 0.8),
+        shadows=False,
+        shadow_resolution=256,
+    )
+    return dataclasses.replace(base, **changes)
+
+
+def pixel_size(settings: ir.Render, depth: float) -> float:
+    """Metres per supersampled pixel at `depth` in front of the eye."""
+    return depth / cam.focal_pixels(settings.camera, settings.height * settings.supersample)
+
+
+def bresenham(x0: int, y0: int, x1: int, y1: int) -> list[tuple[int, int]]:
+    """The classic all-octant integer Bresenham line, both ends included."""
+    out = []
+    dx, dy = abs(x1 - x0), -abs(y1 - y0)
+    sx, sy = (1 if x0 < x1 else -1), (1 if y0 < y1 else -1)
+    err = dx + dy
+    while True:
+        out.append((x0, y0))
+        if x0 == x1 and y0 == y1:
+            return out
+        e2 = 2 * err
+        if e2 >= dy:
+            err += dy
+            x0 += sx
+        if e2 <= dx:
+            err += dx
+            y0 += sy
+
+
+# ---------------------------------------------------------------- the rasteriser
+@pytest.mark.parametrize(
+    "start, end",
+    [((2, 3), (13, 6)), ((13, 6), (2, 3)), ((5, 2), (9, 15)), ((9, 15), (5, 2)), ((1, 9), (14, 9))],
+)
+def test_line_covers_exactly_the_bresenham_pixels(start, end):
+    """GIVEN a segment between the centres of two pixels (slopes without rounding ties)
+    WHEN the hair rasteriser draws it
+    THEN it covers exactly Bresenham's pixels from the first pixel up to, not including, the
+    last one (the next segment of a strand owns that pixel)."""
+    pts = np.array([start, end], dtype=np.float64) + 0.5
+    cov = line_coverage(pts, (20, 20), width_px=1.0)
+    got = {(int(x), int(y)) for y, x in zip(*np.nonzero(cov), strict=True)}
+    expected = set(bresenham(*start, *end)[:-1])
+    assert got == expected
+    assert np.all(cov[cov > 0] == 1.0)
+
+
+def test_polyline_covers_each_pixel_once():
+    """GIVEN a translucent polyline (width a quarter pixel) that turns at its vertices
+    WHEN it is drawn
+    THEN no pixel is covered twice (every covered pixel holds exactly the one-hair opacity)
+    and the pixels number the major-axis pixel centres crossed by each segment."""
+    pts = np.array([[1.5, 1.5], [20.5, 7.5], [24.5, 30.5], [3.5, 26.5]])
+    cov = line_coverage(pts, (40, 40), width_px=0.25)
+    values, counts = np.unique(cov[cov > 0], return_counts=True)
+    # opacity = width x hair length per pixel step, sqrt(1 + slope^2), per segment
+    expected = {
+        0.25 * math.sqrt(1 + (6 / 19) ** 2): 19,
+        0.25 * math.sqrt(1 + (4 / 23) ** 2): 23,
+        0.25 * math.sqrt(1 + (4 / 21) ** 2): 21,
+    }
+    assert counts.sum() == 19 + 23 + 21
+    for value, count in expected.items():
+        assert counts[np.argmin(np.abs(values - value))] == count
+    assert values.max() < 0.27  # a pixel covered twice would hold about 0.44
+
+
+def test_strand_opacity_is_width_over_pixel_size():
+    """GIVEN a horizontal strand in the focal plane of the front camera, a quarter of a
+    pixel's footprint wide, no lights and ambient 1
+    WHEN it is rendered
+    THEN exactly one row of pixels is touched, those whose centres the projected strand
+    crosses, each with alpha 0.25 and premultiplied colour 0.25 x the hair colour."""
+    s = make_settings()
+    px = pixel_size(s, cam.PRESET_DISTANCE)
+    y = CENTRE_Y + 0.3 * px  # the centre row, away from a pixel boundary
+    strand = make_strands([[(-0.05, y, 0.0), (0.05, y, 0.0)]], width=0.25 * px)
+    img = render(strand, None, s, 0)
+    rows = np.nonzero(img[..., 3].max(axis=1))[0]
+    assert rows.tolist() == [31]
+    ends, _ = cam.project(np.array([[-0.05, y, 0.0], [0.05, y, 0.0]]), s.camera, 64, 64)
+    cols = np.nonzero(img[31, :, 3])[0]
+    assert cols.tolist() == [c for c in range(64) if ends[0, 0] <= c + 0.5 < ends[1, 0]]
+    np.testing.assert_allclose(img[31, cols, 3], 0.25, rtol=1e-4)
+    np.testing.assert_allclose(img[31, cols, 0], 0.25 * srgb_to_linear(0.5), rtol=1e-4)
+
+
+# ---------------------------------------------------------------- depth
+@pytest.mark.parametrize("near_first", [True, False])
+def test_near_segment_hides_far_one(near_first):
+    """GIVEN an opaque red strand 0.1 m in front of the target and an opaque blue one 0.1 m
+    behind, crossing in the middle of the picture, in either order in the input
+    WHEN rendered (ambient light only)
+    THEN the crossing pixel is pure red, and each strand shows alone elsewhere."""
+    s = make_settings()
+    near = [(-0.05, CENTRE_Y + 1e-4, 0.1), (0.05, CENTRE_Y + 1e-4, 0.1)]
+    far = [(1e-4, CENTRE_Y - 0.05, -0.1), (1e-4, CENTRE_Y + 0.05, -0.1)]
+    red, blue = (1.0, 0.0, 0.0), (0.0, 0.0, 1.0)
+    lines, colours = ([near, far], [red, blue]) if near_first else ([far, near], [blue, red])
+    img = render(make_strands(lines, width=0.02, colour=colours), None, s, 0)
+    np.testing.assert_allclose(img[31, 32], [1.0, 0.0, 0.0, 1.0], atol=1e-6)
+    np.testing.assert_allclose(img[31, 26], [1.0, 0.0, 0.0, 1.0], atol=1e-6)
+    np.testing.assert_allclose(img[27, 32], [0.0, 0.0, 1.0, 1.0], atol=1e-6)
+
+
+def test_head_hides_hair_behind_it():
+    """GIVEN a sphere head at the origin and an opaque strand 0.2 m behind it
+    WHEN rendered from the front
+    THEN the pixels inside the head's silhouette show the head, outside it the hair."""
+    s = make_settings()
+    y = CENTRE_Y + 1e-4
+    strand = make_strands([[(-0.15, y, -0.2), (0.15, y, -0.2)]], width=0.02, colour=[(0, 1, 0)])
+    img = render(strand, uv_sphere(), s, 0)
+    head = srgb_to_linear(0.8)
+    np.testing.assert_allclose(img[31, 32, :3], head, rtol=1e-5)  # ambient 1, no lights
+    np.testing.assert_allclose(img[31, 15], [0.0, 1.0, 0.0, 1.0], atol=1e-6)
+
+
+# ---------------------------------------------------------------- Kajiya-Kay
+def test_kajiya_kay_closed_forms():
+    """GIVEN tangent T = x, a light 60 degrees from it in the xy plane
+    WHEN the eye is on the mirror cone (the light's direction reflected about the normal
+    plane), is the light direction itself, or is perpendicular to T
+    THEN diffuse = sin 60; specular = 1, (sin^2 - cos^2)^p = 0.5^p, and sin 60 ^ p."""
+    t = np.array([1.0, 0.0, 0.0])
+    a = math.radians(60)
+    light = np.array([math.cos(a), math.sin(a), 0.0])
+    mirror = np.array([-math.cos(a), math.sin(a), 0.0])
+    p = 7.0
+    diff, spec = kajiya_kay(t, light, mirror, p)
+    assert diff == pytest.approx(math.sin(a))
+    assert spec == pytest.approx(1.0)
+    assert kajiya_kay(t, light, light, p)[1] == pytest.approx(0.5**p)
+    assert kajiya_kay(t, light, np.array([0.0, 0.0, 1.0]), p)[1] == pytest.approx(math.sin(a) ** p)
+
+
+def test_render_shades_with_kajiya_kay():
+    """GIVEN an opaque horizontal strand (T = x) at the centre of the front view (V = z),
+    one white light L = (0.6, 0.8, 0), ambient 0.1, specular 0.5, shininess 8
+    WHEN rendered
+    THEN its pixel is base x (ambient + sin(T, L)) + specular x (sin sin - T.L T.V)^8."""
+    s = make_settings(
+        lights=(ir.Light((0.6, 0.8, 0.0), (1.0, 1.0, 1.0), 1.0),),
+        ambient=0.1,
+        specular=0.5,
+        shininess=8.0,
+    )
+    base = np.array([0.3, 0.2, 0.1])
+    y = CENTRE_Y + 1e-4
+    strand = make_strands([[(-0.01, y, 0.0), (0.01, y, 0.0)]], width=0.02, colour=[base])
+    img = render(strand, None, s, 0)
+    diff, spec = kajiya_kay(
+        np.array([1.0, 0, 0]), np.array([0.6, 0.8, 0]), np.array([0, 0, 1.0]), 8
+    )
+    np.testing.assert_allclose(img[31, 32, :3], base * (0.1 + diff) + 0.5 * spec, rtol=1e-5)
+    assert diff == pytest.approx(0.8) and spec == pytest.approx(0.8**8)
+
+
+# ---------------------------------------------------------------- filtering, background
+def test_box_filter_preserves_mean_and_tent_preserves_constants():
+    """GIVEN a random supersampled image (30 x 36 x 4) and a constant one
+    WHEN filtered down by 3 with the box and the tent filters
+    THEN the box keeps the mean intensity exactly (to float rounding) and is the block
+    average; the tent maps a constant image to the same constant."""
+    rng = np.random.default_rng(3)
+    img = rng.random((30, 36, 4)).astype(np.float32)
+    box = downsample(img, 3, "box")
+    assert box.shape == (10, 12, 4)
+    np.testing.assert_allclose(box.mean(axis=(0, 1)), img.mean(axis=(0, 1)), rtol=1e-6)
+    np.testing.assert_allclose(box[4, 5], img[12:15, 15:18].mean(axis=(0, 1)), rtol=1e-6)
+    const = np.full((30, 36, 4), 0.37, np.float32)
+    np.testing.assert_allclose(downsample(const, 3, "tent"), 0.37, rtol=1e-6)
+
+
+def test_supersampled_render_is_the_box_average():
+    """GIVEN the same scene at supersample 1 (3x the size) and at supersample 3
+    WHEN both are rendered
+    THEN the supersampled render equals the large render box-filtered by 3."""
+    mesh = uv_sphere()
+    big = render(None, mesh, make_settings(width=96, height=96), 0)
+    small = render(None, mesh, make_settings(width=32, height=32, supersample=3), 0)
+    np.testing.assert_allclose(small, downsample(big, 3, "box"), atol=1e-6)
+
+
+def test_transparent_background_has_zero_alpha_away_from_geometry():
+    """GIVEN a sphere head in the middle of the picture
+    WHEN rendered on a transparent background, then on an opaque grey one
+    THEN the corners are (0, 0, 0, 0) and the centre opaque; on grey the corners hold the
+    background's linear colour with alpha 1."""
+    mesh = uv_sphere()
+    img = render(None, mesh, make_settings(transparent=True), 0)
+    np.testing.assert_array_equal(img[0, 0], 0.0)
+    np.testing.assert_array_equal(img[-1, -1], 0.0)
+    assert img[32, 32, 3] == 1.0
+    grey = render(None, mesh, make_settings(transparent=False, background=(0.5, 0.5, 0.5)), 0)
+    np.testing.assert_allclose(grey[0, 0], [*srgb_to_linear([0.5] * 3), 1.0], rtol=1e-6)
+
+
+# ---------------------------------------------------------------- shadows
+def _sheet(y: float, spacing: float, width: float) -> list:
+    zs = np.arange(-0.03, 0.03 + 1e-9, spacing)
+    return [[(-0.1, y, z), (0.1, y, z)] for z in zs], width
+
+
+def test_strand_in_shadow_is_darker_than_lit():
+    """GIVEN a strand lit from straight above, alone, then under a sheet of parallel hair
+    5 cm higher that covers half of the light's cross-section (width / spacing = 0.5)
+    WHEN both scenes are rendered with shadows
+    THEN the strand's pixels are darker under the sheet, by about Beer-Lambert's exp(-0.5),
+    and the deep opacity map gives exp(-0.5) below the sheet and 1 above it."""
+    s = make_settings(
+        lights=(ir.Light((0.0, 1.0, 0.0), (1.0, 1.0, 1.0), 1.0),),
+        ambient=0.0,
+        shadows=True,
+    )
+    y = CENTRE_Y + 1e-4
+    strand = [(-0.05, y, 0.0), (0.05, y, 0.0)]
+    sheet, width = _sheet(CENTRE_Y + 0.05, 0.25e-3, 0.125e-3)
+    lit = render(make_strands([strand], width=1e-4), None, s, 0)
+    shaded = render(make_strands([strand] + sheet, width=width), None, s, 0)
+    ratio = shaded[31, 25:40, 0].sum() / lit[31, 25:40, 0].sum() * (1e-4 / width)
+    assert lit[31, 32, 0] > 0
+    assert 0.45 < ratio < 0.7
+
+    sheet_strands = make_strands(sheet, width=width)
+    maps = build_shadow_maps(
+        sheet_strands.points,
+        sheet_strands.offsets,
+        sheet_strands.width,
+        None,
+        np.array([[0.0, 1.0, 0.0]]),
+        256,
+    )
+    below = np.array([[x, CENTRE_Y, z] for x in (-0.05, 0.0, 0.05) for z in (-0.01, 0.0, 0.01)])
+    np.testing.assert_allclose(maps.transmittance(below).mean(), math.exp(-0.5), atol=0.04)
+    np.testing.assert_allclose(maps.transmittance(below + [0, 0.1, 0]), 1.0)
+
+
+def test_head_casts_shadow_and_hair_shadows_head():
+    """GIVEN a sphere head lit from +Y
+    WHEN the deep opacity map is built, and the head is rendered with and without a sheet
+    of hair above it
+    THEN a point under the sphere gets no light, a point above it all; the top of the
+    head is darker under the sheet."""
+    mesh = uv_sphere()
+    maps = build_shadow_maps(
+        np.zeros((0, 3), np.float32),
+        np.zeros(1, np.int64),
+        np.zeros(0, np.float32),
+        mesh,
+        np.array([[0.0, 1.0, 0.0]]),
+        128,
+    )
+    t = maps.transmittance(np.array([[0.0, -0.12, 0.0], [0.0, 0.12, 0.0]]))
+    np.testing.assert_allclose(t, [0.0, 1.0])
+    s = make_settings(
+        lights=(ir.Light((0.0, 1.0, 0.0), (1.0, 1.0, 1.0), 1.0),),
+        ambient=0.0,
+        shadows=True,
+        camera=cam.preset_camera("three_quarter"),
+    )
+    sheet, width = _sheet(0.12, 0.25e-3, 0.125e-3)
+    bare = render(make_strands([[(0.2, 0.3, 0.0), (0.21, 0.3, 0.0)]]), mesh, s, 0)
+    covered = render(make_strands(sheet, width=width), mesh, s, 0)
+    top, _ = cam.project(np.array([[0.0, 0.089, 0.005]]), s.camera, 64, 64)
+    r, c = int(top[0, 1]) + 1, int(top[0, 0])  # just below the top, on the head
+    assert covered[r, c, 0] < 0.8 * bare[r, c, 0]
+
+
+# ---------------------------------------------------------------- attributes, determinism
+def test_widths_taper_linearly_by_arc_length():
+    """GIVEN a straight strand with unevenly spaced vertices and no widths
+    WHEN widths are computed from root_width 80 um and tip_width 30 um
+    THEN each vertex's width is linear in its arc length from the root."""
+    zs = np.array([0.0, 0.01, 0.03, 0.06, 0.1])
+    strand = make_strands([[(0.0, 0.0, z) for z in zs]])
+    w = strand_widths(strand, make_settings())
+    np.testing.assert_allclose(w, 80e-6 + (30e-6 - 80e-6) * zs / 0.1, rtol=1e-5)
+
+
+def test_colour_jitter_is_seeded_and_bounded():
+    """GIVEN 200 strands and a colour variation of 0.2
+    WHEN per-strand colours are drawn twice with the same seed and once with another
+    THEN the same seed gives the same colours, another seed others, and every colour lies
+    within +-20% of the linear hair colour."""
+    strands = make_strands([[(0, 0, 0), (0, 0, 0.1)]] * 200)
+    s = make_settings(hair_colour_variation=0.2)
+    a = strand_colours(strands, s, np.random.default_rng(5))
+    b = strand_colours(strands, s, np.random.default_rng(5))
+    c = strand_colours(strands, s, np.random.default_rng(6))
+    base = srgb_to_linear(0.5)
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, c)
+    assert np.all(np.abs(a / base - 1.0) <= 0.2 + 1e-6)
+
+
+def test_render_is_deterministic():
+    """GIVEN a small groom with colour jitter, shadows and a head
+    WHEN rendered twice with the same seed and once with another seed
+    THEN the same seed gives byte-identical pictures, another seed a different one."""
+    rng = np.random.default_rng(0)
+    roots = rng.normal(size=(300, 3))
+    roots = roots / np.linalg.norm(roots, axis=1, keepdims=True) * 0.09
+    t = np.linspace(0, 0.15, 30)[None, :, None]
+    lines = roots[:, None, :] + t * (roots[:, None, :] / 0.09 * 0.3 + [0, -1, 0])
+    groom = make_strands(list(lines))
+    s = make_settings(
+        lights=(ir.Light((0.3, 0.8, 0.5), (1, 1, 1), 1.0),),
+        ambient=0.2,
+        shadows=True,
+        hair_colour_variation=0.3,
+        supersample=2,
+    )
+    a = render(groom, uv_sphere(), s, 11)
+    b = render(groom, uv_sphere(), s, 11)
+    c = render(groom, uv_sphere(), s, 12)
+    assert a.tobytes() == b.tobytes()
+    assert a.tobytes() != c.tobytes()
+    assert a.dtype == np.float32 and a.shape == (64, 64, 4)
+
+
+def test_oversized_frame_is_a_budget_error():
+    """GIVEN a 8192 x 8192 picture supersampled 4 times
+    WHEN rendered
+    THEN a BudgetError names the limit before any buffer is allocated."""
+    with pytest.raises(BudgetError, match="supersampled image"):
+        render(None, None, make_settings(width=8192, height=8192, supersample=4), 0)
+
+
+# ---------------------------------------------------------------- cameras
+def test_presets_frame_the_head_and_look_from_the_named_side():
+    """GIVEN the camera presets
+    WHEN the eye positions and projections are examined
+    THEN every eye is 0.75 m from the target with a 30 degree field of view; "left" sits at
+    +X (the character's left), "front" at +Z; the target projects to the image centre and a
+    25 cm head around it fits in the frame."""
+    for name in cam.PRESETS:
+        c = cam.preset_camera(name)
+        assert math.dist(c.eye, c.target) == pytest.approx(0.75)
+        assert c.fov == pytest.approx(math.radians(30))
+        px, depth = cam.project(np.array([c.target, (0, 0.095, 0), (0, -0.155, 0)]), c, 100, 100)
+        np.testing.assert_allclose(px[0], [50, 50], atol=1e-9)
+        assert np.all((px[1:] > 0) & (px[1:] < 100))
+        assert depth[0] == pytest.approx(0.75)
+    assert cam.preset_camera("left").eye[0] == pytest.approx(0.75)
+    assert cam.preset_camera("right").eye[0] == pytest.approx(-0.75)
+    assert cam.preset_camera("front").eye[2] == pytest.approx(0.75)
+    assert cam.preset_camera("back").eye[2] == pytest.approx(-0.75)
+    with pytest.raises(ValueError, match="unknown camera preset"):
+        cam.preset_camera("top")
+
+
+def test_projection_matches_the_matrices():
+    """GIVEN the three-quarter camera and random points in front of it
+    WHEN projected by `project` and by perspective_matrix @ view_matrix + viewport
+    THEN both give the same pixels, and the depth is minus the camera-space z."""
+    c = cam.preset_camera("three_quarter")
+    pts = np.random.default_rng(1).uniform(-0.2, 0.2, size=(50, 3))
+    px, depth = cam.project(pts, c, 200, 100)
+    view = cam.view_matrix(c)
+    clip = (cam.perspective_matrix(c.fov, 2.0) @ view @ np.c_[pts, np.ones(50)].T).T
+    ndc = clip[:, :3] / clip[:, 3:4]
+    np.testing.assert_allclose(px[:, 0], (ndc[:, 0] * 0.5 + 0.5) * 200, atol=1e-9)
+    np.testing.assert_allclose(px[:, 1], (0.5 - ndc[:, 1] * 0.5) * 100, atol=1e-9)
+    np.testing.assert_allclose(depth, -(view @ np.c_[pts, np.ones(50)].T)[2], atol=1e-12)
