@@ -10,7 +10,9 @@ import pytest
 
 from hairc.compiler import ir
 from hairc.runtime import camera as cam
-from hairc.runtime.errors import BudgetError
+from hairc.runtime import image_io
+from hairc.runtime.errors import BudgetError, OutputError
+from hairc.runtime.image_io import read_image, write_image
 from hairc.runtime.mesh import TriangleMesh
 from hairc.runtime.render import (
     build_shadow_maps,
@@ -448,3 +450,103 @@ def test_projection_matches_the_matrices():
     np.testing.assert_allclose(px[:, 0], (ndc[:, 0] * 0.5 + 0.5) * 200, atol=1e-9)
     np.testing.assert_allclose(px[:, 1], (0.5 - ndc[:, 1] * 0.5) * 100, atol=1e-9)
     np.testing.assert_allclose(depth, -(view @ np.c_[pts, np.ones(50)].T)[2], atol=1e-12)
+
+
+# ---------------------------------------------------------------- pictures (OpenImageIO)
+META = {"hairc:version": "0.1.0", "hairc:script_hash": "ab" * 32, "hairc:seed": "42"}
+
+
+def _test_picture(transparent: bool) -> np.ndarray:
+    """A linear premultiplied RGBA ramp (alpha 0..1 across when transparent)."""
+    y, x = np.mgrid[0:24, 0:32].astype(np.float32)
+    rgb = np.stack([x / 31, y / 23, 0.25 + 0 * x], axis=-1)
+    alpha = (x / 31)[..., None] if transparent else np.ones_like(x)[..., None]
+    return np.concatenate([rgb * alpha, alpha], axis=-1).astype(np.float32)
+
+
+@pytest.mark.parametrize(
+    "name, float_data, atol",
+    [
+        ("p.png", False, 6e-3),
+        ("p.exr", False, 2e-3),
+        ("p.exr", True, 0.0),
+        ("p.tif", False, 1e-4),
+        ("p.tiff", True, 0.0),
+    ],
+)
+@pytest.mark.parametrize("transparent", [False, True])
+def test_pictures_round_trip_with_metadata(tmp_path, name, float_data, atol, transparent):
+    """GIVEN a linear premultiplied RGBA picture and hairc metadata
+    WHEN written as PNG (8-bit sRGB), EXR (half / float), TIFF (16-bit sRGB / float) and read
+    back with read_image
+    THEN the pixels match within the format's precision, alpha included, and every
+    metadata key comes back with its value (plus Software = hairc)."""
+    img = _test_picture(transparent)
+    path = write_image(tmp_path / name, img, META, float_data=float_data)
+    back, meta = read_image(path)
+    assert back.shape == img.shape
+    np.testing.assert_allclose(back, img, atol=atol, rtol=1e-3 if atol else 0)
+    for key, value in META.items():
+        assert meta[key] == value
+    assert meta["Software"].startswith("hairc")
+    assert sorted(p.name for p in tmp_path.iterdir()) == [name]
+
+
+def test_png_has_alpha_only_when_transparent(tmp_path):
+    """GIVEN an opaque picture and one with transparent pixels
+    WHEN both are written as PNG
+    THEN the opaque one is stored as 8-bit RGB, the other as 8-bit RGBA with sRGB-encoded
+    straight colour (a half-covered white pixel stores 255 and alpha 128)."""
+    import OpenImageIO as oiio
+
+    opaque = write_image(tmp_path / "o.png", _test_picture(False), META)
+    img = np.zeros((2, 2, 4), np.float32)
+    img[0, 0] = (0.5, 0.5, 0.5, 0.5)  # white at half coverage, premultiplied
+    clear = write_image(tmp_path / "t.png", img, META)
+    for path, channels in ((opaque, 3), (clear, 4)):
+        inp = oiio.ImageInput.open(str(path))
+        assert inp.spec().nchannels == channels and inp.spec().format == oiio.UINT8
+        inp.close()
+    config = oiio.ImageSpec()
+    config.attribute("oiio:UnassociatedAlpha", 1)
+    inp = oiio.ImageInput.open(str(clear), config)
+    raw = inp.read_image(format=oiio.UINT8)
+    inp.close()
+    assert raw[0, 0].tolist() == [255, 255, 255, 128]
+    assert raw[1, 1].tolist() == [0, 0, 0, 0]
+
+
+def test_unknown_extension_and_failed_write_leave_no_file(tmp_path, monkeypatch):
+    """GIVEN a .jpg target, a target that is an existing folder, and a writer that fails
+    half-way through
+    WHEN write_image is called
+    THEN each raises OutputError and the folder holds no new file (no temporary either)."""
+    img = _test_picture(False)
+    with pytest.raises(OutputError, match="extension"):
+        write_image(tmp_path / "p.jpg", img, META)
+    (tmp_path / "taken.png").mkdir()
+    with pytest.raises(OutputError):
+        write_image(tmp_path / "taken.png", img, META)
+
+    def broken(tmp, spec, data, ext, target):
+        with open(tmp, "wb") as f:
+            f.write(b"\x89PNG half")
+        raise OutputError("disk full", path=str(target))
+
+    monkeypatch.setattr(image_io, "_write_oiio", broken)
+    with pytest.raises(OutputError, match="disk full"):
+        write_image(tmp_path / "p.png", img, META)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["taken.png"]
+    with pytest.raises(OutputError, match="does not exist"):
+        write_image(tmp_path / "missing" / "p.png", img, META)
+
+
+def test_same_picture_gives_identical_files(tmp_path):
+    """GIVEN the same picture and metadata
+    WHEN written twice as PNG, EXR and TIFF
+    THEN the files are byte-identical (no time stamp changes them)."""
+    img = _test_picture(True)
+    for ext in (".png", ".exr", ".tif"):
+        a = write_image(tmp_path / f"a{ext}", img, META).read_bytes()
+        b = write_image(tmp_path / f"b{ext}", img, META).read_bytes()
+        assert a == b

@@ -12,13 +12,13 @@ from __future__ import annotations
 import contextlib
 import json
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 import OpenImageIO as oiio
 
 from hairc import __version__
+from hairc.runtime.atomic import atomic_path
 from hairc.runtime.errors import InputError, OutputError
 from hairc.runtime.render import linear_to_srgb, srgb_to_linear
 
@@ -111,51 +111,27 @@ def write_image(
         spec.attribute("oiio:UnassociatedAlpha", 1)
     if ext in (".exr", ".tif", ".tiff"):
         spec.attribute("compression", "zip")
-    with atomic_path(target) as tmp:
-        out = oiio.ImageOutput.create(str(tmp))
-        if out is None:
-            raise OutputError(f"no writer for {ext}: {oiio.geterror()}", path=str(target))
-        try:
-            if not out.open(str(tmp), spec):
-                raise OutputError(f"cannot open for writing: {out.geterror()}", path=str(target))
-            if not out.write_image(data):
-                raise OutputError(f"cannot write the picture: {out.geterror()}", path=str(target))
-        finally:
-            out.close()
-    return target
-
-
-@contextlib.contextmanager
-def atomic_path(target: Path):
-    """Yield a temporary path beside `target` (same extension); move it onto `target` when
-    the block succeeds, delete it when it fails. OS errors become OutputError."""
-    target = Path(target)
-    folder = target.parent
-    if not folder.is_dir():
-        raise OutputError(
-            f"the folder {str(folder)!r} does not exist",
-            hint="create it first or write elsewhere",
-            path=str(target),
-        )
     try:
-        fd, name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=target.suffix, dir=folder)
-    except OSError as err:
-        raise OutputError(f"cannot create a file here: {err.strerror}", path=str(target)) from err
-    os.close(fd)
-    tmp = Path(name)
-    try:
-        yield tmp
-        os.replace(tmp, target)
-    except OSError as err:
-        with contextlib.suppress(OSError):
-            tmp.unlink()
+        with atomic_path(target) as tmp:
+            _write_oiio(tmp, spec, data, ext, target)
+    except OSError as err:  # the temporary file itself could not be made
         raise OutputError(
             f"cannot write the file: {err.strerror or err}", path=str(target)
         ) from err
-    except BaseException:
-        with contextlib.suppress(OSError):
-            tmp.unlink()
-        raise
+    return target
+
+
+def _write_oiio(tmp: str, spec: oiio.ImageSpec, data: np.ndarray, ext: str, target: Path) -> None:
+    out = oiio.ImageOutput.create(tmp)
+    if out is None:
+        raise OutputError(f"no writer for {ext}: {oiio.geterror()}", path=str(target))
+    try:
+        if not out.open(tmp, spec):
+            raise OutputError(f"cannot open for writing: {out.geterror()}", path=str(target))
+        if not out.write_image(data):
+            raise OutputError(f"cannot write the picture: {out.geterror()}", path=str(target))
+    finally:
+        out.close()
 
 
 def read_image(path: str | os.PathLike[str]) -> tuple[np.ndarray, dict[str, str]]:

@@ -100,6 +100,8 @@ def grow(style: ir.Style, *, verbose: bool = False) -> Groom:
     strands = traced.strands
     lap("trace")
     strands = curl_and_cluster(strands, style, frame.centroid)
+    if depth is not None and (style.curl.preset != "none" or style.cluster.amount > 0):
+        strands = collide_after_offsets(strands, depth, style.collision.margin)
     lap("offset+cluster")
     return Groom(style, head, frame.centroid, strands, timings)
 
@@ -113,6 +115,16 @@ def curl_and_cluster(strands: Strands, style: ir.Style, centroid: np.ndarray) ->
     if style.cluster.amount > 0 and strands.count:
         strands = cluster_strands(strands, style.cluster, stream(style.seed, "cluster"))
     return strands
+
+
+def collide_after_offsets(strands: Strands, depth, margin: float) -> Strands:
+    """Curls and clustering move vertices sideways; push any that went into the head back
+    out (§3.2's depth map), roots excepted, so no output vertex lies inside the head."""
+    from .collision import push_out
+
+    moved = push_out(depth, strands.points, margin).astype(np.float32)
+    moved[strands.offsets[:-1]] = strands.points[strands.offsets[:-1]]
+    return strands.with_points(moved)
 
 
 def _smallest_step(style: ir.Style) -> float:

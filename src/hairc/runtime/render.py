@@ -41,7 +41,7 @@ BAND_ROWS = 32  # rows of the supersampled image per raster band
 DEPTH_BUCKETS = 2048  # front-to-back ordering resolution within a band
 OPACITY_LAYERS = 16  # deep opacity map layers per texel
 BIN_CHUNKS = 4
-SHADOW_BAND_ROWS = 16  # texel rows per band of the deep opacity maps
+SHADOW_CHUNKS = 2  # strand chunks splatting the deep opacity maps in parallel (fixed: determinism)
 SHADOW_DENSITY = 1.0  # transmittance = exp(-density * accumulated coverage) (Beer-Lambert)
 OPAQUE = 0.9995  # a pixel this opaque takes no more hair
 HAIR_DEPTH_BIAS = 0.001  # metres: hair this close behind the head surface still shows
@@ -134,9 +134,11 @@ def strand_colours(strands: Strands, settings: ir.Render, rng: np.random.Generat
 
 # ---------------------------------------------------------------- deep opacity maps
 # Each light's map is one float32 array (R, R, K + 3) per texel: [0] the depth of the first
-# hair seen from the light (inf: none), [1] the head's depth (inf: none), [2 + k] the hair
-# coverage accumulated before layer k (k = 0..K). Layer k starts delta * k^2 behind the first
-# hair: thin layers where shadows change fastest, at the lit surface of the hair.
+# hair seen from the light (inf: none), [1] the head's depth (inf: none), [2 + k] the light
+# left at the start of layer k (k = 0..K): exp(-density x the hair coverage in front of it)
+# (Beer-Lambert, computed once per texel rather than per lookup). Layer k starts
+# delta * k^2 behind the first hair: thin layers where shadows change fastest, at the lit
+# surface of the hair.
 _FIRST = 0
 _HEAD = 1
 _CUM = 2
@@ -186,91 +188,37 @@ def _light_coords(x, y, z, basis):
     return u, v, d
 
 
-@njit(cache=True)
-def _texel_rows(points, i, basis, v0, inv_texel, res):
-    """The texel rows [lo, hi] that segment i (vertices i, i + 1) spans, clipped to the map."""
-    va = points[i, 0] * basis[1, 0] + points[i, 1] * basis[1, 1] + points[i, 2] * basis[1, 2]
-    vb = points[i + 1, 0] * basis[1, 0] + points[i + 1, 1] * basis[1, 1]
-    vb += points[i + 1, 2] * basis[1, 2]
-    ya = (va - v0) * inv_texel
-    yb = (vb - v0) * inv_texel
-    lo = max(int(math.floor(min(ya, yb))), 0)
-    hi = min(int(math.floor(max(ya, yb))), res - 1)
-    return lo, hi
-
-
 @njit(parallel=True, cache=True)
-def _shadow_bin_count(points, offsets, order, basis, v0, inv_texel, res, band_rows, counts):
-    nch = counts.shape[0]
+def _shadow_first_depth(points, offsets, order, basis, frame, out):
+    """out[c]: the nearest hair depth per texel over chunk c of the strands (in `order`),
+    sampled at most a texel apart along every segment; the chunks run in parallel."""
+    nch = out.shape[0]
+    res = out.shape[1]
     n = order.shape[0]
-    for c in prange(nch):
-        for k in range(c * n // nch, (c + 1) * n // nch):
-            s = order[k]
-            for i in range(offsets[s], offsets[s + 1] - 1):
-                lo, hi = _texel_rows(points, i, basis, v0, inv_texel, res)
-                for band in range(lo // band_rows, hi // band_rows + 1):
-                    counts[c, band] += 1
-
-
-@njit(parallel=True, cache=True)
-def _shadow_bin_fill(points, offsets, order, basis, v0, inv_texel, res, band_rows, cursor, out):
-    nch = cursor.shape[0]
-    n = order.shape[0]
-    for c in prange(nch):
-        for k in range(c * n // nch, (c + 1) * n // nch):
-            s = order[k]
-            for i in range(offsets[s], offsets[s + 1] - 1):
-                lo, hi = _texel_rows(points, i, basis, v0, inv_texel, res)
-                for band in range(lo // band_rows, hi // band_rows + 1):
-                    out[cursor[c, band]] = i
-                    cursor[c, band] += 1
-
-
-def _bin_light_rows(points, offsets, order, basis, v0, inv_texel, res, band_rows):
-    """The segments listed per band of texel rows they touch, in strand order: (entries
-    int32, band_start int64 (bands + 1,)). Each band's texels then fit the cache, and bands
-    are written in parallel without races."""
-    nbands = (res + band_rows - 1) // band_rows
-    counts = np.zeros((BIN_CHUNKS, nbands), dtype=np.int64)
-    _shadow_bin_count(points, offsets, order, basis, v0, inv_texel, res, band_rows, counts)
-    start = np.zeros(nbands + 1, dtype=np.int64)
-    np.cumsum(counts.sum(axis=0), out=start[1:])
-    cursor = np.ascontiguousarray(start[None, :-1] + np.cumsum(counts, axis=0) - counts)
-    entries = np.empty(int(start[-1]), dtype=np.int32)
-    _shadow_bin_fill(points, offsets, order, basis, v0, inv_texel, res, band_rows, cursor, entries)
-    return entries, start
-
-
-@njit(parallel=True, cache=True)
-def _shadow_first_depth(points, entries, band_start, band_order, band_rows, basis, frame, out):
-    """The nearest hair depth per texel, from points at most a texel apart along every
-    segment; parallel over bands of texel rows."""
-    res = out.shape[0]
     u0 = frame[0]
     v0 = frame[1]
     inv_texel = frame[4]
-    for kb in prange(band_order.shape[0]):
-        band = band_order[kb]
-        r0 = band * band_rows
-        r1 = min(r0 + band_rows, res)
-        for e in range(band_start[band], band_start[band + 1]):
-            i = entries[e]
-            ua, va, da = _light_coords(points[i, 0], points[i, 1], points[i, 2], basis)
-            ub, vb, db = _light_coords(points[i + 1, 0], points[i + 1, 1], points[i + 1, 2], basis)
-            ya = (va - v0) * inv_texel
-            yb = (vb - v0) * inv_texel
-            xa = (ua - u0) * inv_texel
-            xb = (ub - u0) * inv_texel
-            pieces = int(math.sqrt((xb - xa) ** 2 + (yb - ya) ** 2)) + 1
-            for p in range(pieces):
-                t = (p + 0.5) / pieces
-                ty = int(ya + t * (yb - ya))
-                tx = int(xa + t * (xb - xa))
-                if ty < r0 or ty >= r1 or tx < 0 or tx >= res:
-                    continue
-                d = da + t * (db - da)
-                if d < out[ty, tx, _FIRST]:
-                    out[ty, tx, _FIRST] = d
+    for c in prange(nch):
+        for k in range(c * n // nch, (c + 1) * n // nch):
+            s = order[k]
+            i0 = offsets[s]
+            ua, va, da = _light_coords(points[i0, 0], points[i0, 1], points[i0, 2], basis)
+            for i in range(i0 + 1, offsets[s + 1]):
+                ub, vb, db = _light_coords(points[i, 0], points[i, 1], points[i, 2], basis)
+                xa = (ua - u0) * inv_texel
+                ya = (va - v0) * inv_texel
+                xb = (ub - u0) * inv_texel
+                yb = (vb - v0) * inv_texel
+                pieces = int(math.sqrt((xb - xa) ** 2 + (yb - ya) ** 2)) + 1
+                for p in range(pieces):
+                    t = (p + 0.5) / pieces
+                    tx = int(xa + t * (xb - xa))
+                    ty = int(ya + t * (yb - ya))
+                    if 0 <= tx < res and 0 <= ty < res:
+                        d = da + t * (db - da)
+                        if d < out[c, ty, tx]:
+                            out[c, ty, tx] = d
+                ua, va, da = ub, vb, db
 
 
 @njit(parallel=True, cache=True)
@@ -288,96 +236,101 @@ def _shadow_dilate_first(src, out):
 
 
 @njit(parallel=True, cache=True)
-def _shadow_deposit(points, widths, entries, band_start, band_order, band_rows, basis, frame, out):
-    """Each segment's coverage (width x its length across the light / texel area) added to
-    the layers of its texels (out[..., _CUM + 1 + k] holds layer k), in pieces at most a
-    texel long; parallel over bands of texel rows, each texel summed in strand order
-    (deterministic for any thread count)."""
-    res = out.shape[0]
-    layers = out.shape[2] - 3
+def _shadow_deposit(points, offsets, order, widths, basis, frame, first, out):
+    """out[c, ..., k]: the coverage (width x length across the light / texel area) of the
+    segments of chunk c of the strands in layer k of each texel (layer k starts
+    delta * k^2 behind `first`), in pieces at most a texel long; chunks run in parallel and
+    each texel sums its chunk in strand order (deterministic: the chunks are fixed)."""
+    nch = out.shape[0]
+    res = out.shape[1]
+    layers = out.shape[3]
+    n = order.shape[0]
     u0 = frame[0]
     v0 = frame[1]
     inv_texel = frame[4]
     inv_delta = frame[5]
-    for kb in prange(band_order.shape[0]):
-        band = band_order[kb]
-        r0 = band * band_rows
-        r1 = min(r0 + band_rows, res)
-        for e in range(band_start[band], band_start[band + 1]):
-            i = entries[e]
-            ua, va, da = _light_coords(points[i, 0], points[i, 1], points[i, 2], basis)
-            ub, vb, db = _light_coords(points[i + 1, 0], points[i + 1, 1], points[i + 1, 2], basis)
-            ya = (va - v0) * inv_texel
-            yb = (vb - v0) * inv_texel
-            xa = (ua - u0) * inv_texel
-            xb = (ub - u0) * inv_texel
-            length = math.sqrt((xb - xa) ** 2 + (yb - ya) ** 2)  # in texels
-            pieces = int(length) + 1
-            # coverage of a texel: width x length / texel^2, split over the pieces
-            cover = 0.5 * (widths[i] + widths[i + 1]) * inv_texel * length / pieces
-            for p in range(pieces):
-                t = (p + 0.5) / pieces
-                ty = int(ya + t * (yb - ya))
-                tx = int(xa + t * (xb - xa))
-                if ty < r0 or ty >= r1 or tx < 0 or tx >= res:
-                    continue
-                rel = da + t * (db - da) - out[ty, tx, _FIRST]
-                layer = min(int(math.sqrt(max(rel, 0.0) * inv_delta)), layers - 1)
-                out[ty, tx, _CUM + 1 + layer] += cover
+    for c in prange(nch):
+        for k in range(c * n // nch, (c + 1) * n // nch):
+            s = order[k]
+            i0 = offsets[s]
+            ua, va, da = _light_coords(points[i0, 0], points[i0, 1], points[i0, 2], basis)
+            for i in range(i0 + 1, offsets[s + 1]):
+                ub, vb, db = _light_coords(points[i, 0], points[i, 1], points[i, 2], basis)
+                xa = (ua - u0) * inv_texel
+                ya = (va - v0) * inv_texel
+                xb = (ub - u0) * inv_texel
+                yb = (vb - v0) * inv_texel
+                length = math.sqrt((xb - xa) ** 2 + (yb - ya) ** 2)  # in texels
+                pieces = int(length) + 1
+                # a texel's coverage: width x length / texel^2, split over the pieces
+                cover = 0.5 * (widths[i - 1] + widths[i]) * inv_texel * length / pieces
+                for p in range(pieces):
+                    t = (p + 0.5) / pieces
+                    tx = int(xa + t * (xb - xa))
+                    ty = int(ya + t * (yb - ya))
+                    if 0 <= tx < res and 0 <= ty < res:
+                        rel = da + t * (db - da) - first[ty, tx]
+                        layer = min(int(math.sqrt(max(rel, 0.0) * inv_delta)), layers - 1)
+                        out[c, ty, tx, layer] += cover
+                ua, va, da = ub, vb, db
 
 
 @njit(parallel=True, cache=True)
-def _shadow_lookup(points, entries, band_start, band_order, band_rows, light, sh_basis, sh_frame,
-                   sh_maps, out):  # fmt: skip
-    """out[light, i]: the transmittance at the midpoint of segment i, looked up band by band
-    (each segment in the band of its midpoint's texel row) so the texels stay in cache."""
-    res = sh_maps.shape[1]
-    basis = sh_basis[light]
-    v0 = sh_frame[light, 1]
-    inv_texel = sh_frame[light, 4]
-    for kb in prange(band_order.shape[0]):
-        band = band_order[kb]
-        r0 = band * band_rows
-        r1 = min(r0 + band_rows, res)
-        for e in range(band_start[band], band_start[band + 1]):
-            i = entries[e]
-            mx = 0.5 * (points[i, 0] + points[i + 1, 0])
-            my = 0.5 * (points[i, 1] + points[i + 1, 1])
-            mz = 0.5 * (points[i, 2] + points[i + 1, 2])
-            v = mx * basis[1, 0] + my * basis[1, 1] + mz * basis[1, 2]
-            ty = min(max(int((v - v0) * inv_texel), 0), res - 1)
-            if ty < r0 or ty >= r1:
-                continue
-            out[light, i] = _transmittance(mx, my, mz, light, sh_basis, sh_frame, sh_maps)
+def _segment_shadows(points, offsets, order, light, sh_basis, sh_frame, sh_maps, out):
+    """out[light, i]: the transmittance at the midpoint of segment i (one light per call, the
+    strands in spatial order, so that neighbouring lookups share the cache)."""
+    for k in prange(order.shape[0]):
+        s = order[k]
+        for i in range(offsets[s], offsets[s + 1] - 1):
+            out[light, i] = _transmittance(
+                0.5 * (points[i, 0] + points[i + 1, 0]),
+                0.5 * (points[i, 1] + points[i + 1, 1]),
+                0.5 * (points[i, 2] + points[i + 1, 2]),
+                light,
+                sh_basis,
+                sh_frame,
+                sh_maps,
+            )
 
 
 @njit(parallel=True, cache=True)
-def _shadow_blur_rows(src, out):
-    """A [1 2 1] / 4 tent along x of every layer (the deposit's filter, half of it)."""
-    res = src.shape[0]
-    n = src.shape[2]
+def _shadow_blur_rows(chunks, out):
+    """The chunks summed (in order) and filtered by a [1 2 1] / 4 tent along x per layer."""
+    nch = chunks.shape[0]
+    res = chunks.shape[1]
+    layers = chunks.shape[3]
     for y in prange(res):
         for x in range(res):
             xl = max(x - 1, 0)
             xr = min(x + 1, res - 1)
-            for k in range(_CUM + 1, n):
-                out[y, x, k] = 0.25 * src[y, xl, k] + 0.5 * src[y, x, k] + 0.25 * src[y, xr, k]
+            for k in range(layers):
+                v = 0.0
+                for c in range(nch):
+                    v += 0.25 * chunks[c, y, xl, k] + 0.5 * chunks[c, y, x, k]
+                    v += 0.25 * chunks[c, y, xr, k]
+                out[y, x, _CUM + 1 + k] = v
 
 
 @njit(parallel=True, cache=True)
-def _shadow_blur_cols_accumulate(src, out):
-    """The tent along y, then prefix sums over the layers: coverage in front of each layer."""
-    res = src.shape[0]
-    n = src.shape[2]
-    for y in prange(res):
-        yu = max(y - 1, 0)
-        yd = min(y + 1, res - 1)
-        for x in range(res):
+def _shadow_blur_cols_accumulate(maps):
+    """In place: the tent along y, then prefix sums over the layers (the coverage in front
+    of each layer) turned into the light left there; parallel over columns, each walking
+    down its rows with the previous row's original values carried."""
+    res = maps.shape[0]
+    n = maps.shape[2]
+    for x in prange(res):
+        prev = np.empty(n)
+        for k in range(n):
+            prev[k] = maps[0, x, k]
+        for y in range(res):
+            below = min(y + 1, res - 1)
             run = 0.0
-            out[y, x, _CUM] = 0.0
+            maps[y, x, _CUM] = 1.0
             for k in range(_CUM + 1, n):
-                run += 0.25 * src[yu, x, k] + 0.5 * src[y, x, k] + 0.25 * src[yd, x, k]
-                out[y, x, k] = run
+                cur = maps[y, x, k]
+                run += 0.25 * prev[k] + 0.5 * cur + 0.25 * maps[below, x, k]
+                prev[k] = cur
+                maps[y, x, k] = math.exp(-SHADOW_DENSITY * run)
 
 
 @njit(cache=True)
@@ -427,7 +380,7 @@ def _head_shadow_depth(verts, faces, basis, u0, v0, texel, out):
 def _transmittance(x, y, z, light, sh_basis, sh_frame, sh_maps):
     """The fraction of `light` reaching (x, y, z): the head's shadow times exp(-density x
     the hair coverage in front of the point), read from the (pre-filtered) deep opacity map
-    at the point's texel with linear interpolation inside its layer. The maps keep an empty
+    at the point's texel, interpolated linearly inside its layer. The maps keep an empty
     margin, so indices are clamped."""
     basis = sh_basis[light]
     u0 = sh_frame[light, 0]
@@ -451,9 +404,8 @@ def _transmittance(x, y, z, light, sh_basis, sh_frame, sh_maps):
     if layer == layers - 1:
         start = sh_frame[light, 3] * layer * layer
         frac = min((rel - start) / max(sh_frame[light, 6] - start, 1e-12), 1.0)
-    c0 = rec[_CUM + layer]
-    opacity = c0 + frac * (rec[_CUM + 1 + layer] - c0)
-    return lit * math.exp(-SHADOW_DENSITY * opacity)
+    t0 = rec[_CUM + layer]
+    return lit * (t0 + frac * (rec[_CUM + 1 + layer] - t0))
 
 
 @njit(parallel=True, cache=True)
@@ -475,7 +427,7 @@ class ShadowMaps:
 
     @staticmethod
     def empty() -> ShadowMaps:
-        maps = np.zeros((1, 2, 2, OPACITY_LAYERS + 3), dtype=np.float32)
+        maps = np.ones((1, 2, 2, OPACITY_LAYERS + 3), dtype=np.float32)
         maps[..., _FIRST] = np.inf
         maps[..., _HEAD] = np.inf
         return ShadowMaps(np.eye(3)[None], np.ones((1, 7)), maps)
@@ -531,11 +483,10 @@ def build_shadow_maps(
     n_lights = light_dirs.shape[0]
     basis = np.zeros((n_lights, 3, 3))
     frame = np.zeros((n_lights, 7))
-    maps = np.zeros((n_lights, res, res, OPACITY_LAYERS + 3), dtype=np.float32)
+    maps = np.ones((n_lights, res, res, OPACITY_LAYERS + 3), dtype=np.float32)
     maps[..., _FIRST] = np.inf
     maps[..., _HEAD] = np.inf
-    tmp = np.empty((res, res, OPACITY_LAYERS + 3), dtype=np.float32)
-    raw = np.empty_like(tmp)
+    chunks = np.empty((SHADOW_CHUNKS, res, res, OPACITY_LAYERS), dtype=np.float32)
     for light in range(n_lights):
         b = _light_basis(np.asarray(light_dirs[light], dtype=np.float64))
         proj = box @ b.T
@@ -561,21 +512,16 @@ def build_shadow_maps(
                 maps[light],
             )
         if pts.shape[0]:
-            entries, band_start = _bin_light_rows(
-                pts, offs, order, b, v0, 1.0 / texel, res, SHADOW_BAND_ROWS
-            )
-            band_order = _band_order(band_start.shape[0] - 1)
-            bands = (entries, band_start, band_order, SHADOW_BAND_ROWS)
-            first = np.full((res, res, 1), np.inf, dtype=np.float32)
-            _shadow_first_depth(pts, *bands, b, frame[light], first)
-            _shadow_dilate_first(first[:, :, 0], maps[light])
-            raw[...] = 0.0
-            raw[..., _FIRST] = maps[light, ..., _FIRST]
-            _shadow_deposit(pts, widths, *bands, b, frame[light], raw)
-            _shadow_blur_rows(raw, tmp)
-            _shadow_blur_cols_accumulate(tmp, maps[light])
+            chunk_first = np.full((SHADOW_CHUNKS, res, res), np.inf, dtype=np.float32)
+            _shadow_first_depth(pts, offs, order, b, frame[light], chunk_first)
+            _shadow_dilate_first(chunk_first.min(axis=0), maps[light])
+            chunks[...] = 0.0
+            _shadow_deposit(pts, offs, order, widths, b, frame[light], maps[light, ..., _FIRST],
+                            chunks)  # fmt: skip
+            _shadow_blur_rows(chunks, maps[light])
+            _shadow_blur_cols_accumulate(maps[light])
             if segment_shadows is not None:
-                _shadow_lookup(pts, *bands, light, basis, frame, maps, segment_shadows)
+                _segment_shadows(pts, offs, order, light, basis, frame, maps, segment_shadows)
     return ShadowMaps(basis, frame, maps)
 
 

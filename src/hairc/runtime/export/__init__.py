@@ -1,0 +1,161 @@
+"""Exporters (§5's "good interface to rendering and animation"): glTF 2.0 (.glb / .gltf),
+USD (.usda / .usdc) and Wavefront OBJ (.obj), each written atomically.
+
+Every exporter takes the strands, the head mesh and the render settings (for widths and
+colours the strands do not carry: the same taper and seeded colour jitter as `render`), in
+metres with Y up. `write_groom` dispatches on the format name the CLI gives.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import numpy as np
+from numba import njit, prange
+
+from hairc.compiler import ir
+from hairc.runtime.errors import OutputError
+from hairc.runtime.render import srgb_to_linear, strand_colours, strand_widths
+from hairc.runtime.strands import Strands
+
+FORMATS = ("glb", "gltf", "usd", "obj", "cyhair")
+
+
+def vertex_widths(strands: Strands, settings: ir.Render | None) -> np.ndarray:
+    """float32 (V,): the strands' widths, else the render settings' root-to-tip taper, else
+    a constant 80 micrometres."""
+    if strands.width is not None or settings is not None:
+        return strand_widths(strands, settings)  # type: ignore[arg-type]
+    return np.full(strands.points.shape[0], 80e-6, dtype=np.float32)
+
+
+def strand_base_colours(
+    strands: Strands, settings: ir.Render | None, seed: Any = 0
+) -> tuple[np.ndarray, bool]:
+    """(colours float32, per_vertex): the strands' own linear colours per vertex (V, 3), or
+    the render settings' hair colour with its seeded jitter per strand (N, 3)."""
+    if strands.colour is not None:
+        return np.ascontiguousarray(strands.colour, dtype=np.float32), True
+    if settings is None:
+        grey = np.full((strands.count, 3), 0.1, dtype=np.float32)
+        return grey, False
+    return strand_colours(strands, settings, np.random.default_rng(seed)), False
+
+
+@njit(parallel=True, cache=True)
+def _colours_unorm16(colours, per_vertex, offsets, out):
+    n = offsets.shape[0] - 1
+    for s in prange(n):
+        for i in range(offsets[s], offsets[s + 1]):
+            row = colours[i] if per_vertex else colours[s]
+            for k in range(3):
+                v = min(max(row[k], 0.0), 1.0)
+                out[i, k] = np.uint16(v * 65535.0 + 0.5)
+            out[i, 3] = 65535
+
+
+def vertex_colours_unorm16(
+    colours: np.ndarray, per_vertex: bool, offsets: np.ndarray
+) -> np.ndarray:
+    """uint16 (V, 4): linear RGB in 0..65535 and opaque alpha, per vertex."""
+    out = np.empty((int(offsets[-1]), 4), dtype=np.uint16)
+    _colours_unorm16(colours, per_vertex, np.ascontiguousarray(offsets, dtype=np.int64), out)
+    return out
+
+
+@njit(parallel=True, cache=True)
+def _vertex_colours(colours, offsets, out):
+    n = offsets.shape[0] - 1
+    for s in prange(n):
+        for i in range(offsets[s], offsets[s + 1]):
+            out[i, 0] = colours[s, 0]
+            out[i, 1] = colours[s, 1]
+            out[i, 2] = colours[s, 2]
+
+
+def vertex_colours(colours: np.ndarray, per_vertex: bool, offsets: np.ndarray) -> np.ndarray:
+    """float32 (V, 3): linear colour per vertex."""
+    if per_vertex:
+        return colours
+    out = np.empty((int(offsets[-1]), 3), dtype=np.float32)
+    _vertex_colours(colours, np.ascontiguousarray(offsets, dtype=np.int64), out)
+    return out
+
+
+@njit(parallel=True, cache=True)
+def _line_indices(offsets, out):
+    n = offsets.shape[0] - 1
+    for s in prange(n):
+        base = offsets[s] - s  # segments before strand s
+        for i in range(offsets[s], offsets[s + 1] - 1):
+            k = base + (i - offsets[s])
+            out[k, 0] = i
+            out[k, 1] = i + 1
+
+
+def line_indices(offsets: np.ndarray) -> np.ndarray:
+    """uint32 (S, 2): the vertex pairs of every strand segment (S = V - N)."""
+    offs = np.ascontiguousarray(offsets, dtype=np.int64)
+    segments = int(offs[-1]) - (offs.shape[0] - 1)
+    if offs[-1] >= 2**32:
+        raise OutputError("more than 2^32 vertices cannot be indexed with uint32")
+    out = np.empty((segments, 2), dtype=np.uint32)
+    _line_indices(offs, out)
+    return out
+
+
+def head_colour(settings: ir.Render | None) -> np.ndarray:
+    """The head's linear colour (the IR holds sRGB)."""
+    return srgb_to_linear(settings.head_colour if settings else (0.85, 0.66, 0.55))
+
+
+def write_groom(groom: Any, output: str | os.PathLike[str], fmt: str | None = None) -> None:
+    """Write a grown groom (`.strands`, `.head`, `.style`) in `fmt` ("glb", "gltf", "usd",
+    "obj" or "cyhair"; None: by the extension). Colours use the render's seed stream."""
+    from hairc.runtime.pipeline import stream
+
+    path = str(output)
+    if fmt is None:
+        fmt = {
+            ".glb": "glb",
+            ".gltf": "gltf",
+            ".usda": "usd",
+            ".usdc": "usd",
+            ".usd": "usd",
+            ".obj": "obj",
+            ".hair": "cyhair",
+        }.get(os.path.splitext(path)[1].lower())
+    style = groom.style
+    settings = style.render
+    seed = stream(style.seed, "render")
+    if fmt in ("glb", "gltf"):
+        from hairc.runtime.export.gltf import write_gltf
+
+        write_gltf(path, groom.strands, groom.head, settings, seed=seed, binary=fmt == "glb")
+    elif fmt == "usd":
+        from hairc.runtime.export.usd import write_usd
+
+        write_usd(path, groom.strands, groom.head, settings, seed=seed)
+    elif fmt == "obj":
+        from hairc.runtime.export.obj import write_obj
+
+        write_obj(path, groom.strands, groom.head)
+    elif fmt == "cyhair":
+        from hairc.runtime.formats.cyhair import write_cyhair
+
+        strands = groom.strands
+        colours, per_vertex = strand_base_colours(strands, settings, seed)
+        write_cyhair(
+            path,
+            strands.points,
+            strands.offsets,
+            thickness=vertex_widths(strands, settings),
+            colour=vertex_colours(colours, per_vertex, strands.offsets),
+        )
+    else:
+        raise OutputError(
+            f"unknown export format {fmt!r}",
+            hint=f"use one of {', '.join(FORMATS)}",
+            path=path,
+        )

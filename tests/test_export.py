@@ -1,0 +1,335 @@
+"""Exporters: glTF (validated by the Khronos glTF validator), USD (validated by
+UsdValidation), OBJ; atomic writes; the CLI's dispatcher."""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import subprocess
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pygltflib
+import pytest
+from pxr import Usd, UsdGeom, UsdValidation
+
+from hairc.compiler import ir
+from hairc.runtime.camera import preset_camera
+from hairc.runtime.errors import OutputError
+from hairc.runtime.export import gltf as gltf_module
+from hairc.runtime.export import line_indices, write_groom
+from hairc.runtime.export.gltf import write_gltf
+from hairc.runtime.export.obj import write_obj
+from hairc.runtime.export.usd import write_usd
+from hairc.runtime.formats import read_strands
+from hairc.runtime.mesh import TriangleMesh
+from hairc.runtime.render import srgb_to_linear, strand_colours, strand_widths
+from hairc.runtime.strands import Strands
+
+REPO = Path(__file__).resolve().parents[1]
+VALIDATOR_DIR = REPO / ".cache" / "gltf-validator"
+VALIDATE_JS = """
+const fs = require('fs');
+const validator = require(process.argv[2]);
+const bytes = new Uint8Array(fs.readFileSync(process.argv[3]));
+validator.validateBytes(bytes, {maxIssues: 200})
+  .then(r => console.log(JSON.stringify(r)))
+  .catch(e => { console.error(String(e)); process.exit(2); });
+"""
+
+
+# ---------------------------------------------------------------- fixtures
+@pytest.fixture(scope="session")
+def gltf_validator():
+    """A function path -> the Khronos validator's report; installs the validator with npm
+    under .cache/ (outside the source tree, not in git) the first time."""
+    node, npm = shutil.which("node"), shutil.which("npm")
+    if node is None or npm is None:
+        pytest.fail("the glTF tests need node and npm on PATH (the Khronos glTF validator)")
+    package = VALIDATOR_DIR / "node_modules" / "gltf-validator"
+    if not (package / "package.json").is_file():
+        VALIDATOR_DIR.mkdir(parents=True, exist_ok=True)
+        done = subprocess.run(
+            [npm, "install", "--prefix", str(VALIDATOR_DIR), "--no-audit", "--no-fund",
+             "gltf-validator"],
+            capture_output=True, text=True, timeout=600,
+        )  # fmt: skip
+        if done.returncode != 0:
+            pytest.fail(f"npm could not install gltf-validator:\n{done.stderr}")
+    script = VALIDATOR_DIR / "validate.js"
+    script.write_text(VALIDATE_JS)
+
+    def validate(path: Path) -> dict:
+        out = subprocess.run(
+            [node, str(script), str(package), str(path)],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+        assert out.returncode == 0, out.stderr
+        return json.loads(out.stdout)
+
+    return validate
+
+
+def uv_sphere(radius: float = 0.09, rings: int = 12, sectors: int = 24) -> TriangleMesh:
+    theta = np.linspace(0.0, math.pi, rings + 1)[1:-1]
+    phi = np.linspace(0.0, 2.0 * math.pi, sectors, endpoint=False)
+    t, p = np.meshgrid(theta, phi, indexing="ij")
+    ring = np.stack([np.sin(t) * np.sin(p), np.cos(t), np.sin(t) * np.cos(p)], axis=-1)
+    verts = np.concatenate([[[0.0, 1.0, 0.0]], ring.reshape(-1, 3), [[0.0, -1.0, 0.0]]]) * radius
+    idx = lambda r, s: 1 + r * sectors + s % sectors  # noqa: E731
+    faces = []
+    for s in range(sectors):
+        faces.append((0, idx(0, s), idx(0, s + 1)))
+        faces.append((len(verts) - 1, idx(rings - 2, s + 1), idx(rings - 2, s)))
+        for r in range(rings - 2):
+            faces += [(idx(r, s), idx(r + 1, s), idx(r, s + 1))]
+            faces += [(idx(r, s + 1), idx(r + 1, s), idx(r + 1, s + 1))]
+    return TriangleMesh(vertices=verts, faces=np.array(faces, dtype=np.int32))
+
+
+def cube(half: float = 0.1) -> TriangleMesh:
+    v = np.array([[x, y, z] for x in (-half, half) for y in (-half, half) for z in (-half, half)])
+    quads = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
+    faces = [f for a, b, c, d in quads for f in ((a, b, c), (a, c, d))]
+    return TriangleMesh(vertices=v, faces=np.array(faces, dtype=np.int32))
+
+
+def groom(n: int = 40, seed: int = 0) -> Strands:
+    """n strands of 5..12 vertices hanging from a sphere of radius 0.09."""
+    rng = np.random.default_rng(seed)
+    counts = rng.integers(5, 13, size=n)
+    normals = rng.normal(size=(n, 3))
+    normals[:, 1] = np.abs(normals[:, 1])
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    lines = [
+        normals[i] * 0.09 + np.linspace(0, 0.2, c)[:, None] * (normals[i] * 0.3 + [0, -1, 0])
+        for i, c in enumerate(counts)
+    ]
+    offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    return Strands(
+        points=np.concatenate(lines).astype(np.float32),
+        offsets=offsets,
+        region=np.zeros(n, np.int16),
+        root_normal=normals.astype(np.float32),
+        root_map=np.zeros((n, 2), np.float32),
+    )
+
+
+def settings() -> ir.Render:
+    return ir.Render(
+        width=64,
+        height=64,
+        supersample=1,
+        camera=preset_camera("front"),
+        lights=(),
+        ambient=0.3,
+        background=(0.5, 0.5, 0.5),
+        transparent=False,
+        hair_colour=(0.4, 0.25, 0.1),
+        hair_colour_variation=0.1,
+        root_width=80e-6,
+        tip_width=30e-6,
+        specular=0.3,
+        shininess=40.0,
+        head_colour=(0.85, 0.66, 0.55),
+        shadows=False,
+        shadow_resolution=256,
+    )
+
+
+def _accessor_array(doc: pygltflib.GLTF2, blob: bytes, index: int) -> np.ndarray:
+    acc = doc.accessors[index]
+    view = doc.bufferViews[acc.bufferView]
+    dtype = {5126: np.float32, 5125: np.uint32, 5123: np.uint16}[acc.componentType]
+    width = {"SCALAR": 1, "VEC3": 3, "VEC4": 4}[acc.type]
+    data = np.frombuffer(blob, dtype=dtype, count=acc.count * width, offset=view.byteOffset)
+    return data.reshape(acc.count, width) if width > 1 else data
+
+
+# ---------------------------------------------------------------- glTF
+@pytest.mark.parametrize("name", ["groom.glb", "groom.gltf"])
+@pytest.mark.parametrize("mesh", [uv_sphere, cube])
+def test_gltf_passes_the_validator_with_the_right_counts(tmp_path, gltf_validator, name, mesh):
+    """GIVEN a groom of 40 strands (5..12 vertices) and a head (a UV sphere, a cube)
+    WHEN written as .glb and as .gltf (embedded base64 buffer)
+    THEN the Khronos validator reports no error and no warning, the hair is one LINES
+    primitive with V positions, V colours, V widths and 2 (V - N) uint32 indices, the head
+    holds its vertices, unit normals and 3 F indices, and the positions read back exactly."""
+    strands, head = groom(), mesh()
+    path = tmp_path / name
+    size = write_gltf(path, strands, head, settings(), seed=3)
+    assert size == path.stat().st_size
+    report = gltf_validator(path)
+    assert report["issues"]["numErrors"] == 0, report["issues"]["messages"]
+    assert report["issues"]["numWarnings"] == 0, report["issues"]["messages"]
+
+    doc = pygltflib.GLTF2().load(str(path))
+    blob = (
+        doc.binary_blob()
+        if name.endswith(".glb")
+        else doc.get_data_from_buffer_uri(doc.buffers[0].uri)
+    )
+    assert doc.asset.generator.startswith("hairc ")
+    meshes = {m.name: m for m in doc.meshes}
+    hair = meshes["hair"].primitives[0]
+    assert hair.mode == pygltflib.LINES
+    v, n = strands.points.shape[0], strands.count
+    pos = _accessor_array(doc, blob, hair.attributes.POSITION)
+    np.testing.assert_array_equal(pos, strands.points)
+    assert doc.accessors[hair.attributes.COLOR_0].count == v
+    np.testing.assert_allclose(
+        _accessor_array(doc, blob, hair.attributes._WIDTH),
+        strand_widths(strands, settings()),
+        rtol=1e-6,
+    )
+    indices = _accessor_array(doc, blob, hair.indices)
+    assert indices.dtype == np.uint32 and indices.shape == (2 * (v - n),)
+    np.testing.assert_array_equal(indices.reshape(-1, 2), line_indices(strands.offsets))
+    body = meshes["head"].primitives[0]
+    assert doc.accessors[body.attributes.POSITION].count == head.vertices.shape[0]
+    assert doc.accessors[body.indices].count == 3 * head.faces.shape[0]
+    normals = _accessor_array(doc, blob, body.attributes.NORMAL)
+    np.testing.assert_allclose(np.linalg.norm(normals, axis=1), 1.0, atol=1e-6)
+
+
+def test_gltf_colours_are_the_render_colours(tmp_path):
+    """GIVEN a groom without colours and render settings with a seeded colour jitter
+    WHEN exported to .glb with a seed
+    THEN COLOR_0 (normalised uint16) holds, per vertex, the linear per-strand colour that
+    `render` draws with that seed, and the head material the linear head colour."""
+    strands, head = groom(), uv_sphere()
+    path = tmp_path / "c.glb"
+    write_gltf(path, strands, head, settings(), seed=9)
+    doc = pygltflib.GLTF2().load(str(path))
+    blob = doc.binary_blob()
+    hair = next(m for m in doc.meshes if m.name == "hair").primitives[0]
+    rgba = _accessor_array(doc, blob, hair.attributes.COLOR_0) / 65535.0
+    expected = strand_colours(strands, settings(), np.random.default_rng(9))
+    np.testing.assert_allclose(
+        rgba[:, :3], np.repeat(expected, strands.counts, axis=0), atol=1 / 65535
+    )
+    head_material = next(m for m in doc.materials if m.name == "head")
+    np.testing.assert_allclose(
+        head_material.pbrMetallicRoughness.baseColorFactor[:3], srgb_to_linear((0.85, 0.66, 0.55))
+    )
+
+
+# ---------------------------------------------------------------- USD
+@pytest.mark.parametrize("name", ["groom.usda", "groom.usdc"])
+def test_usd_passes_validation_with_the_right_curves(tmp_path, name):
+    """GIVEN a groom and a sphere head
+    WHEN written as .usda and .usdc
+    THEN every registered UsdValidation validator reports no error; the stage is in metres
+    with Y up and a default prim; the hair is linear BasisCurves whose curveVertexCounts,
+    points and per-vertex widths equal the strands'; the head Mesh has its triangles."""
+    strands, head = groom(), uv_sphere()
+    path = tmp_path / name
+    write_usd(path, strands, head, settings(), seed=1)
+    stage = Usd.Stage.Open(str(path))
+    validators = UsdValidation.ValidationRegistry().GetOrLoadAllValidators()
+    errors = UsdValidation.ValidationContext(validators).Validate(stage)
+    assert [e.GetMessage() for e in errors] == []
+    assert UsdGeom.GetStageMetersPerUnit(stage) == 1.0
+    assert UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.y
+    assert stage.GetDefaultPrim().GetPath() == "/Groom"
+    curves = UsdGeom.BasisCurves(stage.GetPrimAtPath("/Groom/Hair"))
+    assert curves.GetTypeAttr().Get() == UsdGeom.Tokens.linear
+    np.testing.assert_array_equal(np.array(curves.GetCurveVertexCountsAttr().Get()), strands.counts)
+    np.testing.assert_array_equal(np.array(curves.GetPointsAttr().Get()), strands.points)
+    assert curves.GetWidthsInterpolation() == UsdGeom.Tokens.vertex
+    np.testing.assert_allclose(
+        np.array(curves.GetWidthsAttr().Get()), strand_widths(strands, settings()), rtol=1e-6
+    )
+    mesh = UsdGeom.Mesh(stage.GetPrimAtPath("/Groom/Head"))
+    assert len(mesh.GetFaceVertexCountsAttr().Get()) == head.faces.shape[0]
+    np.testing.assert_array_equal(
+        np.array(mesh.GetFaceVertexIndicesAttr().Get()), head.faces.reshape(-1)
+    )
+
+
+# ---------------------------------------------------------------- OBJ
+def test_obj_has_one_polyline_per_strand(tmp_path):
+    """GIVEN a groom of 40 strands and a cube head
+    WHEN written as OBJ
+    THEN there are V_head + V 'v' lines (6 decimals, the values to 1e-6), 12 'f' lines with
+    the cube's 1-based indices and 40 'l' lines whose indices enumerate each strand's
+    vertices after the head's."""
+    strands, head = groom(), cube()
+    path = tmp_path / "g.obj"
+    size = write_obj(path, strands, head)
+    lines = path.read_text().splitlines()
+    assert size == path.stat().st_size
+    v = [ln for ln in lines if ln.startswith("v ")]
+    f = [ln for ln in lines if ln.startswith("f ")]
+    polylines = [ln for ln in lines if ln.startswith("l ")]
+    assert len(v) == 8 + strands.points.shape[0]
+    assert len(f) == 12 and len(polylines) == strands.count
+    coords = np.array([[float(t) for t in ln.split()[1:]] for ln in v])
+    np.testing.assert_allclose(coords[:8], head.vertices, atol=5e-7)
+    np.testing.assert_allclose(coords[8:], strands.points, atol=5e-7)
+    faces = np.array([[int(t) for t in ln.split()[1:]] for ln in f])
+    np.testing.assert_array_equal(faces, head.faces + 1)
+    for i, ln in enumerate(polylines):
+        ids = [int(t) for t in ln.split()[1:]]
+        assert ids == list(range(9 + strands.offsets[i], 9 + strands.offsets[i + 1]))
+
+
+# ---------------------------------------------------------------- atomic writes
+@pytest.mark.parametrize("name", ["x.glb", "x.gltf", "x.usda", "x.usdc", "x.obj"])
+def test_failed_export_leaves_no_file(tmp_path, name):
+    """GIVEN a target path that is an existing folder
+    WHEN any exporter writes there
+    THEN OutputError is raised and the folder holds nothing new (the temporary is gone)."""
+    (tmp_path / name).mkdir()
+    writers = {
+        ".glb": lambda p: write_gltf(p, groom(), cube(), settings()),
+        ".gltf": lambda p: write_gltf(p, groom(), cube(), settings()),
+        ".usda": lambda p: write_usd(p, groom(), cube(), settings()),
+        ".usdc": lambda p: write_usd(p, groom(), cube(), settings()),
+        ".obj": lambda p: write_obj(p, groom(), cube()),
+    }
+    with pytest.raises(OutputError):
+        writers[Path(name).suffix](tmp_path / name)
+    assert [p.name for p in tmp_path.iterdir()] == [name]
+
+
+def test_glb_failing_mid_write_leaves_no_file(tmp_path, monkeypatch):
+    """GIVEN a .glb writer whose disk fills up after the JSON chunk
+    WHEN the groom is exported
+    THEN OutputError is raised and neither the target nor a temporary file remains."""
+
+    def fill_up(f, doc, blob, target):
+        f.write(b"glTF" + b"\0" * 100)
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(gltf_module, "_write_glb", fill_up)
+    with pytest.raises(OutputError, match="No space left"):
+        write_gltf(tmp_path / "full.glb", groom(), cube(), settings())
+    assert list(tmp_path.iterdir()) == []
+
+
+# ---------------------------------------------------------------- dispatch
+def test_write_groom_dispatches_on_format(tmp_path):
+    """GIVEN a grown groom (strands, head, style with render settings and a seed)
+    WHEN write_groom writes .glb, .gltf, .usdc, .obj and .hair (cyHair) by extension, and
+    an unknown format is asked for
+    THEN each file is written in its format (cyHair reads back with the same counts) and the
+    unknown format raises OutputError."""
+    strands = groom()
+    g = SimpleNamespace(strands=strands, head=cube(), style=SimpleNamespace(seed=4,
+                        render=settings()))  # fmt: skip
+    for name in ("a.glb", "a.gltf", "a.usdc", "a.obj", "a.hair"):
+        write_groom(g, tmp_path / name)
+    assert (tmp_path / "a.glb").read_bytes()[:4] == b"glTF"
+    assert json.loads((tmp_path / "a.gltf").read_text())["asset"]["version"] == "2.0"
+    assert (tmp_path / "a.usdc").read_bytes()[:8] == b"PXR-USDC"
+    assert (tmp_path / "a.obj").read_text().count("\nl ") == strands.count
+    points, offsets = read_strands(tmp_path / "a.hair")
+    np.testing.assert_array_equal(offsets, strands.offsets)
+    np.testing.assert_allclose(points, strands.points)
+    with pytest.raises(OutputError, match="unknown export format"):
+        write_groom(g, tmp_path / "a.xyz", "xyz")
