@@ -407,11 +407,21 @@ def test_render_is_deterministic():
 
 
 def test_oversized_frame_is_a_budget_error():
-    """GIVEN a 8192 x 8192 picture supersampled 4 times
+    """GIVEN an 8192 x 8192 picture supersampled 4 times
     WHEN rendered
     THEN a BudgetError names the limit before any buffer is allocated."""
     with pytest.raises(BudgetError, match="supersampled image"):
         render(None, None, make_settings(width=8192, height=8192, supersample=4), 0)
+
+
+def test_huge_groom_is_a_budget_error_before_allocating():
+    """GIVEN a groom claiming a billion vertices (a zero-copy view, nothing allocated)
+    WHEN rendered
+    THEN a BudgetError gives the memory the render would take, over the named limit."""
+    points = np.broadcast_to(np.zeros(3, np.float32), (1_000_000_000, 3))
+    groom = dataclasses.replace(make_strands([[(0, 0, 0), (0, 0, 0.1)]]), points=points)
+    with pytest.raises(BudgetError, match="GiB, over the memory limit"):
+        render(groom, None, make_settings(), 0)
 
 
 # ---------------------------------------------------------------- cameras

@@ -6,9 +6,9 @@ Kajiya-Kay [10] and self-shadowed with a shadow buffer [12], or better, with dee
 This module does exactly that, on whole arrays with numba kernels:
 
 1. widths and colours per vertex (from `ir.Render` when the strands carry none);
-2. deep opacity maps per light (the hair's opacity accumulated in depth layers that start at
-   the first hair seen from the light, Yuksel & Keyser's refinement of [14]) and a depth map of
-   the head, so the head shadows the hair;
+2. per light, a deep opacity map (the hair's coverage accumulated in depth layers that start
+   at the first hair seen from the light: Yuksel & Keyser's deep opacity maps, a cheap form of
+   the deep shadow maps of [14]) and a depth map of the head, which shadows hair and head;
 3. per segment: projection, Kajiya-Kay shading, shadow lookup, a front-to-back depth key;
 4. the head mesh z-buffered in the supersampled image;
 5. segments binned to horizontal bands of the image (sorted front to back in each band, so
@@ -46,6 +46,7 @@ SHADOW_DENSITY = 1.0  # transmittance = exp(-density * accumulated coverage) (Be
 OPAQUE = 0.9995  # a pixel this opaque takes no more hair
 HAIR_DEPTH_BIAS = 0.001  # metres: hair this close behind the head surface still shows
 MAX_SUPERSAMPLED_PIXELS = 8192 * 8192
+MEMORY_BUDGET = 12 * 1024**3  # bytes the renderer's buffers may take
 MAX_SHADOW_RESOLUTION = 4096
 MIN_SHADOW_RESOLUTION = 8
 FILTERS = ("box", "tent")
@@ -277,12 +278,12 @@ def _shadow_deposit(points, offsets, order, widths, basis, frame, first, out):
 
 @njit(parallel=True, cache=True)
 def _segment_shadows(points, offsets, order, light, sh_basis, sh_frame, sh_maps, out):
-    """out[light, i]: the transmittance at the midpoint of segment i (one light per call, the
+    """out[i, light]: the transmittance at the midpoint of segment i (one light per call, the
     strands in spatial order, so that neighbouring lookups share the cache)."""
     for k in prange(order.shape[0]):
         s = order[k]
         for i in range(offsets[s], offsets[s + 1] - 1):
-            out[light, i] = _transmittance(
+            out[i, light] = _transmittance(
                 0.5 * (points[i, 0] + points[i + 1, 0]),
                 0.5 * (points[i, 1] + points[i + 1, 1]),
                 0.5 * (points[i, 2] + points[i + 1, 2]),
@@ -460,9 +461,9 @@ def build_shadow_maps(
     """Deep opacity maps of the hair and depth maps of the head, one per light direction
     (unit vectors towards the lights), `resolution` texels square over the scene's extent.
 
-    With `segment_shadows` (float32 (L, V), preset to 1), entry [l, i] receives the
-    transmittance of light l at the midpoint of segment i (vertices i, i + 1), looked up
-    while the light's segments are still sorted into bands of texel rows."""
+    With `segment_shadows` (float32 (V, >= L)), entry [i, l] receives the transmittance of
+    light l at the midpoint of segment i (vertices i, i + 1); rows of strands' last vertices
+    are left as they are."""
     res = max(int(resolution), MIN_SHADOW_RESOLUTION)
     corners = []
     if points.shape[0]:
@@ -483,9 +484,8 @@ def build_shadow_maps(
     n_lights = light_dirs.shape[0]
     basis = np.zeros((n_lights, 3, 3))
     frame = np.zeros((n_lights, 7))
-    maps = np.ones((n_lights, res, res, OPACITY_LAYERS + 3), dtype=np.float32)
-    maps[..., _FIRST] = np.inf
-    maps[..., _HEAD] = np.inf
+    maps = np.empty((n_lights, res, res, OPACITY_LAYERS + 3), dtype=np.float32)
+    maps[..., _HEAD] = np.inf  # the kernels below write every other entry
     chunks = np.empty((SHADOW_CHUNKS, res, res, OPACITY_LAYERS), dtype=np.float32)
     for light in range(n_lights):
         b = _light_basis(np.asarray(light_dirs[light], dtype=np.float64))
@@ -522,6 +522,9 @@ def build_shadow_maps(
             _shadow_blur_cols_accumulate(maps[light])
             if segment_shadows is not None:
                 _segment_shadows(pts, offs, order, light, basis, frame, maps, segment_shadows)
+        else:
+            maps[light, ..., _FIRST] = np.inf
+            maps[light, ..., _CUM:] = 1.0
     return ShadowMaps(basis, frame, maps)
 
 
@@ -631,7 +634,7 @@ def _prepare_segments(
                 spec = cone**shininess if cone > spec_cutoff else 0.0
                 t = 1.0
                 if use_shadows:
-                    t = shadow[li, i]
+                    t = shadow[i, li]  # read before row i is overwritten: may alias seg_rgb
                 r += t * lights[li, 3] * (br * sl + specular * spec)
                 g += t * lights[li, 4] * (bg * sl + specular * spec)
                 bl += t * lights[li, 5] * (bb * sl + specular * spec)
@@ -711,6 +714,8 @@ def _band_order(nbands: int) -> np.ndarray:
 # ---------------------------------------------------------------- hair rasteriser
 @njit(cache=True)
 def _fragment(acc, head_depth, r, c, z, alpha, cr, cg, cb):
+    """Front-to-back `under` of one hair fragment: skipped where the head is in front (depth
+    test; this rejects the hair behind the head first) or the pixel is already opaque."""
     if z > head_depth[r, c] + HAIR_DEPTH_BIAS:
         return
     a_old = acc[r, c, 3]
@@ -1027,6 +1032,18 @@ def downsample(image: np.ndarray, factor: int, kind: str = "box") -> np.ndarray:
 
 
 # ---------------------------------------------------------------- the pipeline
+def render_memory(settings: ir.Render, vertices: int) -> int:
+    """Bytes the renderer's buffers take for `vertices` hair vertices (an estimate that
+    `render` checks against MEMORY_BUDGET before allocating)."""
+    ss = int(settings.supersample)
+    pixels = int(settings.width) * int(settings.height) * ss * ss
+    lights = len(settings.lights)
+    res = int(settings.shadow_resolution) if settings.shadows else 0
+    shadow = lights * res * res * (OPACITY_LAYERS + 3) * 4 + SHADOW_CHUNKS * res * res * 68
+    per_vertex = 4 + 16 + 12 + 4 + 5 + 4 * lights  # width, proj, colour, key, entries, shadow
+    return pixels * 32 + shadow + vertices * per_vertex
+
+
 def _check_budget(settings: ir.Render) -> tuple[int, int, int]:
     ss = int(settings.supersample)
     w = int(settings.width) * ss
@@ -1163,6 +1180,14 @@ def render(
     if filter not in FILTERS:
         raise ValueError(f"unknown filter {filter!r}; expected one of {', '.join(FILTERS)}")
     clock = _Clock(stats)
+    _check_budget(settings)
+    need = render_memory(settings, 0 if strands is None else int(strands.points.shape[0]))
+    if need > MEMORY_BUDGET:
+        raise BudgetError(
+            f"rendering would take about {need / 1024**3:.1f} GiB, over the memory limit of "
+            f"{MEMORY_BUDGET / 1024**3:.0f} GiB",
+            hint="use fewer hairs, longer steps, a smaller picture or less supersampling",
+        )
     frame = _Frame(settings, head)
     clock.lap("head")
     lights = _light_table(settings)
@@ -1180,9 +1205,10 @@ def render(
             per_vertex = False
         order = spatial_order(points, offsets)
         clock.lap("attributes")
-        segment_shadows = np.ones((1, 1), dtype=np.float32)
+        # per segment: first each light's transmittance, then (in place) the shaded colour
+        columns = max(3, lights.shape[0]) if use_shadows else 3
+        seg_buf = np.empty((points.shape[0], columns), dtype=np.float32)
         if use_shadows:
-            segment_shadows = np.ones((lights.shape[0], points.shape[0]), dtype=np.float32)
             shadows = build_shadow_maps(
                 points,
                 offsets,
@@ -1191,7 +1217,7 @@ def render(
                 lights[:, :3],
                 settings.shadow_resolution,
                 order,
-                segment_shadows,
+                seg_buf,
             )
         clock.lap("shadows")
         _draw_strands(
@@ -1205,7 +1231,7 @@ def render(
             lights,
             settings,
             use_shadows,
-            segment_shadows,
+            seg_buf,
             clock,
         )
     elif use_shadows and head is not None:
@@ -1217,7 +1243,7 @@ def render(
             lights[:, :3],
             settings.shadow_resolution,
         )
-        clock.lap("shadow maps")
+        clock.lap("shadows")
     image = frame.finish(settings, lights, shadows, use_shadows, filter)
     clock.lap("composite + filter")
     return image
@@ -1234,7 +1260,7 @@ def _draw_strands(
     lights,
     settings,
     use_shadows,
-    segment_shadows,
+    seg_buf,
     clock,
 ) -> None:
     nv = points.shape[0]
@@ -1259,9 +1285,9 @@ def _draw_strands(
     )
     light_rows = np.ascontiguousarray(lights) if lights.shape[0] else np.zeros((0, 6))
     shading = np.array([settings.ambient, settings.specular, settings.shininess], dtype=np.float64)
-    shadow = segment_shadows
+    shadow = seg_buf  # (V, >= lights): the transmittances, overwritten by the colours
+    seg_rgb = seg_buf
     proj = np.empty((nv, 4), dtype=np.float32)
-    seg_rgb = np.empty((nv, 3), dtype=np.float32)
     seg_key = np.empty(nv, dtype=np.int32)
     _prepare_segments(
         points,
@@ -1361,13 +1387,16 @@ __all__ = [
     "BAND_ROWS",
     "ShadowMaps",
     "bin_segments",
+    "bounds",
     "build_shadow_maps",
     "downsample",
     "kajiya_kay",
     "line_coverage",
     "linear_to_srgb",
     "render",
+    "render_memory",
     "render_points",
+    "spatial_order",
     "srgb_to_linear",
     "strand_colours",
     "strand_widths",
