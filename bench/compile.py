@@ -24,7 +24,9 @@ def main() -> int:
     parse._parser()  # the LALR tables (lark caches them on disk)
     t_parser = time.perf_counter() - t0
 
-    print(f"import hairc.compiler: {t_import * 1000:.1f} ms; parser tables: {t_parser * 1000:.1f} ms")
+    print(
+        f"import hairc.compiler: {t_import * 1000:.1f} ms; parser tables: {t_parser * 1000:.1f} ms"
+    )
     print(f"{'style':<12} {'first ms':>9} {'median ms':>10} {'max ms':>8}")
     worst = 0.0
     for name in stdlib_names():

@@ -3,14 +3,16 @@
     .venv/bin/python bench/export.py [--strands 50000] [--vertices 300] [--formats glb,usdc]
 
 Prints, per format, the best of --repeat writes and the file size, as a ratio against the
-baseline of writing the same raw arrays (points, widths, colours, indices) with
-ndarray.tofile in the same process: the disk's own speed.
+baseline of computing and writing the glb's raw arrays (points, colours, widths, indices)
+with ndarray.tofile to a new file moved into place, in the same process: the disk's speed.
+--folder /dev/shm measures the exporters without the disk.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 import tempfile
 import time
@@ -34,16 +36,18 @@ def _baseline(folder: Path, groom, settings) -> None:
     widths = strand_widths(groom, settings)
     colours = strand_colours(groom, settings, np.random.default_rng(0))
     rgba = vertex_colours_unorm16(colours, False, groom.offsets)
-    with open(folder / "raw.bin", "wb") as f:
+    # written like the exporters: a new temporary file moved over the target
+    with open(folder / "raw.tmp", "wb") as f:
         for arr in (groom.points, rgba, widths, line_indices(groom.offsets)):
             arr.tofile(f)
+    os.replace(folder / "raw.tmp", folder / "raw.bin")
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--strands", type=int, default=50_000)
     ap.add_argument("--vertices", type=int, default=300)
-    ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--formats", default=",".join(FORMATS))
     ap.add_argument("--folder", default="", help="where to write (default: a temp folder)")
     args = ap.parse_args(argv)

@@ -87,7 +87,8 @@ def test_transforms_are_rigid_matrices() -> None:
     s = _style(
         "style s { field a = comb(length: 1cm, transform: rotate(axis: (1, 1, 0), angle: 33deg))\n"
         " field b = comb(length: 1cm, transform: euler(x: 10deg, y: 20deg, z: 30deg))\n"
-        " field c = comb(length: 1cm, transform: look_at(position: (0, 1m, 0), target: (1m, 1m, 0))) }"
+        " field c = comb(length: 1cm,"
+        " transform: look_at(position: (0, 1m, 0), target: (1m, 1m, 0))) }"
     )
     for p in s.primitives:
         m = p.transform

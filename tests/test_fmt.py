@@ -7,8 +7,8 @@ import re
 from pathlib import Path
 
 import pytest
-from golden_runner import GOLDEN, cases
 
+from golden_runner import GOLDEN, cases
 from hairc.cli import main
 from hairc.compiler.fmt import format_source
 from hairc.compiler.ir import to_json

@@ -7,8 +7,8 @@ import shutil
 from pathlib import Path
 
 import pytest
-from golden_runner import GOLDEN, cases, expectation, run_case, update_case
 
+from golden_runner import GOLDEN, cases, expectation, run_case, update_case
 from hairc.compiler.errorcodes import CODES
 
 CASES = cases()

@@ -7,10 +7,10 @@ import contextlib
 import io
 from pathlib import Path
 
-from golden_runner import cases
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from golden_runner import cases
 from hairc.cli import main
 from hairc.compiler.fmt import format_source
 from hairc.compiler.ir import to_json
@@ -46,7 +46,9 @@ def _never_crashes(text: str, tmp: Path) -> None:
             assert "error:" in err
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
 @given(st.lists(st.sampled_from(TOKENS), max_size=40))
 def test_random_token_sequences_never_crash(tmp_path: Path, tokens: list[str]) -> None:
     """GIVEN any sequence of language tokens WHEN check, ir and fmt run on it THEN each exits 0
@@ -54,7 +56,9 @@ def test_random_token_sequences_never_crash(tmp_path: Path, tokens: list[str]) -
     _never_crashes(" ".join(tokens), tmp_path)
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
 @given(
     st.sampled_from(VALID),
     st.integers(min_value=0, max_value=10_000),
@@ -107,7 +111,10 @@ def scripts(draw) -> str:
     if draw(st.booleans()):
         lines.append("  render { camera = " + draw(st.sampled_from(["front", "back"])) + " }")
     if draw(st.booleans()):
-        lines.append(f"  repeat {draw(st.integers(0, 4))} as i {{ field r = point_charge(strength: i * 0.5) }}")
+        lines.append(
+            f"  repeat {draw(st.integers(0, 4))} as i"
+            " { field r = point_charge(strength: i * 0.5) }"
+        )
     lines.append("}")
     return "\n".join(lines) + "\n"
 

@@ -203,6 +203,27 @@ def test_head_hides_hair_behind_it():
     np.testing.assert_allclose(img[31, 15], [0.0, 1.0, 0.0, 1.0], atol=1e-6)
 
 
+def test_culling_behind_the_head_never_removes_visible_hair():
+    """GIVEN 40 wavy strands of 1 mm segments passing behind a sphere head and out on both
+    sides (most segments hidden, so culled before shading)
+    WHEN rendered with the head and without it
+    THEN wherever the head does not cover the pixel, both pictures are identical."""
+    t = np.linspace(-0.16, 0.16, 321)
+    lines = [
+        np.stack([t, CENTRE_Y + 0.002 * k - 0.04 + 0.01 * np.sin(40 * t), -0.12 + 0 * t], 1)
+        for k in range(40)
+    ]
+    strands = make_strands(lines, width=0.004)
+    s = make_settings(lights=(ir.Light((0.3, 0.8, 0.5), (1, 1, 1), 1.0),), ambient=0.2)
+    with_head = render(strands, uv_sphere(), s, 0)
+    alone = render(strands, None, s, 0)
+    head_only = render(None, uv_sphere(), s, 0)
+    free = head_only[..., 3] == 0
+    assert free.sum() > 1000 and (~free).sum() > 500
+    np.testing.assert_array_equal(with_head[free], alone[free])
+    assert np.count_nonzero(alone[~free, 3]) > 100  # hair that the head does hide
+
+
 # ---------------------------------------------------------------- Kajiya-Kay
 def test_kajiya_kay_closed_forms():
     """GIVEN tangent T = x, a light 60 degrees from it in the xy plane

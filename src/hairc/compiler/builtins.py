@@ -252,7 +252,9 @@ def _euler(ctx: CallContext, args: Args) -> Value:
         v, span = b[key]
         angles.append(0.0 if isinstance(v, float) else _num(ctx, v, span, dim=ANGLE).value)
     m: tuple[float, ...] | None = None
-    for axis, angle in zip(((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)), angles):
+    for axis, angle in zip(
+        ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)), angles, strict=True
+    ):
         if angle != 0.0:
             r = _rotation(axis, angle)
             m = r if m is None else mat_mul(r, m)
@@ -331,7 +333,12 @@ def preset_waves(name: str, magnitude: float, period: float, phase: float):
     elif name == "helix":
         y = {"A": magnitude, "P0": f, "phi0": phase - math.pi / 2}
     else:
-        y = {"A": magnitude / 2, "P0": 2 * f, "phi0": 2 * phase - math.pi / 2, "bias": magnitude / 2}
+        y = {
+            "A": magnitude / 2,
+            "P0": 2 * f,
+            "phi0": 2 * phase - math.pi / 2,
+            "bias": magnitude / 2,
+        }
     return x, y
 
 

@@ -114,9 +114,7 @@ def _check_record(rec: Record | Obj, schema: Schema, ctx: Context, what: str) ->
             except CheckFail:
                 failed = True
         elif p.default is REQUIRED:
-            ctx.diags.error(
-                "E0403", f"{what} needs '{p.name}'", rec.span, f"add `{p.name} = ...`"
-            )
+            ctx.diags.error("E0403", f"{what} needs '{p.name}'", rec.span, f"add `{p.name} = ...`")
             failed = True
         else:
             out.values[p.name] = _default(p.default, p.type, ctx, rec.span)
@@ -246,11 +244,15 @@ def _matches(v: Value, t: Any) -> bool:
     if isinstance(t, (Q, Int)):
         return isinstance(v, Num)
     if isinstance(t, ObjT):
-        return (isinstance(v, Obj) and v.kind in t.kinds) or (
-            isinstance(v, Sym) and v.name in t.kinds
-        ) or isinstance(v, Record)
+        return (
+            (isinstance(v, Obj) and v.kind in t.kinds)
+            or (isinstance(v, Sym) and v.name in t.kinds)
+            or isinstance(v, Record)
+        )
     if isinstance(t, Enum):
-        return isinstance(v, (Sym, Str)) and (v.name if isinstance(v, Sym) else v.value) in t.choices
+        return (
+            isinstance(v, (Sym, Str)) and (v.name if isinstance(v, Sym) else v.value) in t.choices
+        )
     if isinstance(t, ColourT):
         return isinstance(v, Colour)
     return False
@@ -330,7 +332,9 @@ def _convert(v: Value, t: Any, ctx: Context, name: str, span: Span) -> Any:
                 "E0303",
                 f"'{name}' expects {_describe_type(t)}, found {type_name(v)}",
                 v.span,
-                "write vectors as (x, y, z)" if t.n == 3 else f"write ({', '.join('...' * 1 for _ in range(t.n))})",
+                "write vectors as (x, y, z)"
+                if t.n == 3
+                else f"write ({', '.join('...' * 1 for _ in range(t.n))})",
             )
         if len(v.items) != t.n:
             _fail(
@@ -340,7 +344,7 @@ def _convert(v: Value, t: Any, ctx: Context, name: str, span: Span) -> Any:
                 v.span,
             )
         elems = t.elem if isinstance(t.elem, tuple) else (t.elem,) * t.n
-        return tuple(_convert(x, e, ctx, name, x.span) for x, e in zip(v.items, elems))
+        return tuple(_convert(x, e, ctx, name, x.span) for x, e in zip(v.items, elems, strict=True))
     if isinstance(t, ListT):
         items = v.items if isinstance(v, ListV) else (v,)
         if not t.min_len <= len(items) <= t.max_len:
@@ -423,9 +427,7 @@ def _quantity(v: Value, t: Q, ctx: Context, name: str) -> float:
     if isinstance(v, Sym):
         _unknown_name(ctx, v, describe_dim(t.dim))
     if not isinstance(v, Num):
-        _fail(
-            ctx, "E0303", f"'{name}' expects {describe_dim(t.dim)}, found {type_name(v)}", v.span
-        )
+        _fail(ctx, "E0303", f"'{name}' expects {describe_dim(t.dim)}, found {type_name(v)}", v.span)
     if v.dim != t.dim and not (v.value == 0 and v.dim == SCALAR):
         hint = None
         if v.dim == SCALAR:

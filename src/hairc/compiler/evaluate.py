@@ -116,7 +116,9 @@ class Evaluator:
                 pass
         return tree, self.seed
 
-    def _chain(self, info: ModuleInfo, decl: ast.StyleDecl) -> list[tuple[ModuleInfo, ast.StyleDecl]]:
+    def _chain(
+        self, info: ModuleInfo, decl: ast.StyleDecl
+    ) -> list[tuple[ModuleInfo, ast.StyleDecl]]:
         chain = [(info, decl)]
         seen = {(id(info), decl.name)}
         while chain[0][1].extends is not None:
@@ -236,9 +238,7 @@ class Evaluator:
             regions.entry_spans[stmt.name] = stmt.name_span
             target = regions.entries[stmt.name]
             assert isinstance(target, Record)
-            self._apply(
-                stmt.body, target, scope, style, prefix + ("regions", stmt.name), indices
-            )
+            self._apply(stmt.body, target, scope, style, prefix + ("regions", stmt.name), indices)
         elif isinstance(stmt, ast.FieldDecl):
             self._begin(style, prefix + ("fields", stmt.name), indices)
             value = self.expr(stmt.value, scope)
@@ -502,7 +502,9 @@ class Evaluator:
                     f"{len(a.items)} and {len(b.items)} components",
                     e.span,
                 )
-            return Vec(tuple(self._binop(e, x, y) for x, y in zip(a.items, b.items)), e.span)
+            return Vec(
+                tuple(self._binop(e, x, y) for x, y in zip(a.items, b.items, strict=True)), e.span
+            )
         if isinstance(a, Vec) and isinstance(b, Num) and op in "*/":
             return Vec(tuple(self._binop(e, x, b) for x in a.items), e.span)
         if isinstance(a, Num) and isinstance(b, Vec) and op == "*":
@@ -526,9 +528,7 @@ class Evaluator:
             sym = a if isinstance(a, Sym) else b
             assert isinstance(sym, Sym)
             hint = f"'{sym.name}' is not defined here"
-        self._fail(
-            "E0306", f"cannot {verb} {type_name(a)} and {type_name(b)}", e.span, hint
-        )
+        self._fail("E0306", f"cannot {verb} {type_name(a)} and {type_name(b)}", e.span, hint)
         raise AssertionError
 
     def _arith(self, e: ast.BinOp, a: Num, b: Num) -> Num:
@@ -555,7 +555,9 @@ class Evaluator:
             integral = a.integral and b.integral
         else:
             if b.value == 0:
-                self._fail("E0305", "division by zero", e.right.span if hasattr(e, "right") else e.span)
+                self._fail(
+                    "E0305", "division by zero", e.right.span if hasattr(e, "right") else e.span
+                )
             value, dim, integral = a.value / b.value, a.dim / b.dim, False
         if not math.isfinite(value):
             self._fail("E0307", "the result is too large to represent", e.span)

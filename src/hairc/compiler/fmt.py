@@ -191,11 +191,15 @@ class _Formatter:
 
     def _block(self, header: str, body: tuple[ast.Stmt, ...], span, indent: str) -> None:
         header_line = span.line
-        trailing = self._take_trailing(header_line) if not body or body[0].span.line > header_line else ""
+        trailing = (
+            self._take_trailing(header_line) if not body or body[0].span.line > header_line else ""
+        )
         if not body:
             inner = self._take_before(span.end_line, span.end_col)
             if not inner:
-                self.out.append(f"{indent}{header} {{}}" + trailing + self._take_trailing(span.end_line))
+                self.out.append(
+                    f"{indent}{header} {{}}" + trailing + self._take_trailing(span.end_line)
+                )
                 return
             self.out.append(f"{indent}{header} {{" + trailing)
             self._emit_comments(inner, indent + INDENT, 0)

@@ -224,7 +224,7 @@ class Primitive:
         raise KeyError(name)
 
 
-# ---------------------------------------------------------------- tracing (§3.2) and pliability (§3.4)
+# ---------------------------------------------------------------- tracing (§3.2), pliability (§3.4)
 @dataclass(frozen=True)
 class FixedStep:
     size: float
@@ -481,4 +481,3 @@ def to_json(node: Any) -> str:
 def to_data(node: Any) -> Any:
     """The IR as plain JSON-able data (floats rounded as in `to_json`)."""
     return json.loads(to_json(node))
-

@@ -20,7 +20,7 @@ from typing import Any
 from . import ir
 from .check import Checked
 from .diagnostics import Diagnostics, Span, did_you_mean
-from .schema import MAX_PRIMITIVES
+from .schema import CAMERA_PRESETS, MAX_PRIMITIVES
 
 DEFAULT_SCALP = (
     # (azimuth, polar) in degrees: a hairline above the forehead, over the ears, to the nape
@@ -36,15 +36,14 @@ DEFAULT_SCALP = (
     (320.0, 55.0),
 )
 
-CAMERA_DISTANCE = 0.78
-CAMERA_TARGET = (0.0, -0.02, 0.0)
-CAMERA_PRESETS: dict[str, tuple[float, float, float]] = {
-    "front": (0.0, 0.03, CAMERA_DISTANCE),
-    "back": (0.0, 0.03, -CAMERA_DISTANCE),
-    "left": (CAMERA_DISTANCE, 0.03, 0.0),  # the character's left is +X
-    "right": (-CAMERA_DISTANCE, 0.03, 0.0),
-    "three_quarter": (0.55, 0.14, 0.53),
-}
+# A head of about 25 cm with some hair below it: a 30 degree vertical field of view 0.75 m away
+# sees 0.40 m top to bottom.
+PRESET_TARGET: tuple[float, float, float] = (0.0, -0.03, 0.0)
+PRESET_DISTANCE = 0.75
+PRESET_FOV = math.radians(30.0)
+# The three-quarter view: 45 degrees towards the character's left, 10 degrees above.
+_THREE_QUARTER_AZIMUTH = math.radians(45.0)
+_THREE_QUARTER_ELEVATION = math.radians(10.0)
 
 DEFAULT_LIGHTS = (
     ir.Light(direction=(0.45, 0.65, 0.62), colour=(1.0, 0.97, 0.92), intensity=1.0),
@@ -53,9 +52,35 @@ DEFAULT_LIGHTS = (
 
 
 def preset_camera(name: str) -> ir.Camera:
-    eye = CAMERA_PRESETS[name]
-    return ir.Camera(eye=eye, target=CAMERA_TARGET, up=(0.0, 1.0, 0.0), fov=math.radians(30.0),
-                     preset=name)  # fmt: skip
+    """The named camera preset (front, back, left, right, three_quarter) as an IR camera.
+
+    "left" looks at the character's left side (the eye is at +X), "right" at -X."""
+    if name == "three_quarter":
+        ce, se = math.cos(_THREE_QUARTER_ELEVATION), math.sin(_THREE_QUARTER_ELEVATION)
+        direction = (
+            math.sin(_THREE_QUARTER_AZIMUTH) * ce,
+            se,
+            math.cos(_THREE_QUARTER_AZIMUTH) * ce,
+        )
+    else:
+        directions = {
+            "front": (0.0, 0.0, 1.0),
+            "back": (0.0, 0.0, -1.0),
+            "left": (1.0, 0.0, 0.0),
+            "right": (-1.0, 0.0, 0.0),
+        }
+        if name not in directions:
+            known = ", ".join(CAMERA_PRESETS)
+            raise ValueError(f"unknown camera preset {name!r}; expected one of {known}")
+        direction = directions[name]
+    eye = tuple(t + PRESET_DISTANCE * d for t, d in zip(PRESET_TARGET, direction, strict=True))
+    return ir.Camera(
+        eye=(float(eye[0]), float(eye[1]), float(eye[2])),
+        target=PRESET_TARGET,
+        up=(0.0, 1.0, 0.0),
+        fov=PRESET_FOV,
+        preset=name,
+    )
 
 
 class _Fail(Exception):
@@ -198,7 +223,7 @@ class Lowerer:
     def plane(self, c: Checked) -> ir.Plane:
         normal = self.unit(c["normal"], c.spans.get("normal", c.span), "the plane normal")
         if c["point"] is not None:
-            offset = sum(n * p for n, p in zip(normal, c["point"]))
+            offset = sum(n * p for n, p in zip(normal, c["point"], strict=True))
         else:
             offset = c["offset"] or 0.0
         return ir.Plane(normal, offset)
@@ -449,4 +474,3 @@ class Lowerer:
             shadows=c["shadows"],
             shadow_resolution=c["shadow_resolution"],
         )
-

@@ -300,7 +300,9 @@ def _report_syntax_error(exc: UnexpectedInput, text: str, file: str, diags: Diag
         if ch == '"':
             end = text.find("\n", exc.pos_in_stream)
             end = len(text) if end < 0 else end
-            span = Span(file, exc.line, exc.column, exc.line, exc.column + (end - exc.pos_in_stream))
+            span = Span(
+                file, exc.line, exc.column, exc.line, exc.column + (end - exc.pos_in_stream)
+            )
             diags.error(
                 "E0103",
                 "unterminated string: the closing '\"' is missing",
@@ -362,7 +364,9 @@ def _report_syntax_error(exc: UnexpectedInput, text: str, file: str, diags: Diag
             hint = "settings use '=': write `name = value` (':' is for named arguments)"
         else:
             hint = "a setting reads `name = value`; a block reads `name { ... }`"
-        diags.error("E0105", f"expected '=' or '{{' after the setting name, found {found}", span, hint)
+        diags.error(
+            "E0105", f"expected '=' or '{{' after the setting name, found {found}", span, hint
+        )
         return
     if "COMMA" in expected and tok.type in ("NAME", "NUMBER", "STRING", "COLOUR", "LPAR", "LSQB"):
         diags.error(

@@ -1,11 +1,11 @@
 """The compiler, in order: parse -> resolve -> evaluate -> check -> lower.
 
-    parse     (parse.py)     text -> AST, syntax errors E01xx
-    resolve   (resolve.py)   imports, cycles, names, extends targets      E02xx, E0401
-    evaluate  (evaluate.py)  expressions with unit algebra, random draws,
-                             extends and --set overrides -> settings tree  E03xx, E04xx
-    check     (check.py)     the tree against the schemas                 E03xx-E05xx
-    lower     (lower.py)     the checked tree -> ir.Style                  E05xx
+parse     (parse.py)     text -> AST, syntax errors E01xx
+resolve   (resolve.py)   imports, cycles, names, extends targets      E02xx, E0401
+evaluate  (evaluate.py)  expressions with unit algebra, random draws,
+                         extends and --set overrides -> settings tree  E03xx, E04xx
+check     (check.py)     the tree against the schemas                 E03xx-E05xx
+lower     (lower.py)     the checked tree -> ir.Style                  E05xx
 """
 
 from __future__ import annotations

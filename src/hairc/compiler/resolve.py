@@ -95,8 +95,10 @@ class Loader:
                 return None
             text = path.read_text(encoding="utf-8")
         except (OSError, UnicodeDecodeError) as exc:
-            reason = "it is not UTF-8 text" if isinstance(exc, UnicodeDecodeError) else (
-                exc.strerror or str(exc)
+            reason = (
+                "it is not UTF-8 text"
+                if isinstance(exc, UnicodeDecodeError)
+                else (exc.strerror or str(exc))
             )
             self.diags.error(
                 "E0202",
@@ -240,8 +242,8 @@ def _check_references(info: ModuleInfo, diags: Diagnostics) -> None:
                         "E0201",
                         f"'{e.dotted}': '{member}' of module '{head}' is {kind}",
                         e.span,
-                        did_you_mean(member, mod.lets) or f"{head} defines: "
-                        + (", ".join(sorted(mod.lets)) or "no lets"),
+                        did_you_mean(member, mod.lets)
+                        or f"{head} defines: " + (", ".join(sorted(mod.lets)) or "no lets"),
                     )
             else:
                 diags.error(

@@ -226,10 +226,7 @@ SCHEMAS: dict[str, Schema] = {
         ),
         Schema(
             "diamond",
-            tuple(
-                _p(n, LEN)
-                for n in ("top", "bottom", "front", "back", "left", "right")
-            ),
+            tuple(_p(n, LEN) for n in ("top", "bottom", "front", "back", "left", "right")),
             "lengths at six points, interpolated over the octahedron (§2); <= 0: no hair",
             rules=(
                 (
@@ -371,7 +368,11 @@ SCHEMAS: dict[str, Schema] = {
                 _p("eye", VEC3_LEN),
                 _p("target", VEC3_LEN, (0.0, 0.0, 0.0)),
                 _p("up", VEC3, (0.0, 1.0, 0.0)),
-                _p("fov", Q(ANGLE, lo=0.0, hi=math.pi, lo_open=True, hi_open=True), math.radians(30)),
+                _p(
+                    "fov",
+                    Q(ANGLE, lo=0.0, hi=math.pi, lo_open=True, hi_open=True),
+                    math.radians(30),
+                ),
             ),
             "an explicit camera",
         ),

@@ -15,51 +15,8 @@ import numpy as np
 
 from hairc.compiler import ir
 
-PRESETS = ("front", "back", "left", "right", "three_quarter")
-
-# A head of about 25 cm with some hair below it: a 30 degree vertical field of view 0.75 m away
-# sees 0.40 m top to bottom.
-PRESET_TARGET: ir.Vec3 = (0.0, -0.03, 0.0)
-PRESET_DISTANCE = 0.75
-PRESET_FOV = math.radians(30.0)
-# The three-quarter view: 45 degrees towards the character's left, 10 degrees above.
-_THREE_QUARTER_AZIMUTH = math.radians(45.0)
-_THREE_QUARTER_ELEVATION = math.radians(10.0)
-
 NEAR = 0.01  # metres: points closer to the eye than this are not drawn
 FAR = 100.0
-
-
-def preset_camera(name: str) -> ir.Camera:
-    """The named camera preset (front, back, left, right, three_quarter) as an IR camera.
-
-    "left" looks at the character's left side (the eye is at +X), "right" at -X."""
-    if name == "three_quarter":
-        ce, se = math.cos(_THREE_QUARTER_ELEVATION), math.sin(_THREE_QUARTER_ELEVATION)
-        direction = (
-            math.sin(_THREE_QUARTER_AZIMUTH) * ce,
-            se,
-            math.cos(_THREE_QUARTER_AZIMUTH) * ce,
-        )
-    else:
-        directions = {
-            "front": (0.0, 0.0, 1.0),
-            "back": (0.0, 0.0, -1.0),
-            "left": (1.0, 0.0, 0.0),
-            "right": (-1.0, 0.0, 0.0),
-        }
-        if name not in directions:
-            known = ", ".join(PRESETS)
-            raise ValueError(f"unknown camera preset {name!r}; expected one of {known}")
-        direction = directions[name]
-    eye = tuple(t + PRESET_DISTANCE * d for t, d in zip(PRESET_TARGET, direction, strict=True))
-    return ir.Camera(
-        eye=(float(eye[0]), float(eye[1]), float(eye[2])),
-        target=PRESET_TARGET,
-        up=(0.0, 1.0, 0.0),
-        fov=PRESET_FOV,
-        preset=name,
-    )
 
 
 def camera_basis(camera: ir.Camera) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

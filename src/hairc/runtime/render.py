@@ -5,17 +5,21 @@ and filters it down "regarding the diameter of the strands"; each strand is shad
 Kajiya-Kay [10] and self-shadowed with a shadow buffer [12], or better, with deep shadows [14].
 This module does exactly that, on whole arrays with numba kernels:
 
-1. widths and colours per vertex (from `ir.Render` when the strands carry none);
-2. per light, a deep opacity map (the hair's coverage accumulated in depth layers that start
+1. widths and colours (from `ir.Render` when the strands carry none); the strands in the
+   Morton order of their roots, so neighbouring strands share caches;
+2. the head mesh z-buffered in the supersampled image (perspective-correct);
+3. every vertex projected; a segment is dropped when it is off the picture or hidden behind
+   the head in every 8 x 8 tile it touches (exact, conservative culling), else it gets a
+   front-to-back depth bucket;
+4. per light, a deep opacity map (the hair's coverage accumulated in depth layers that start
    at the first hair seen from the light: Yuksel & Keyser's deep opacity maps, a cheap form of
-   the deep shadow maps of [14]) and a depth map of the head, which shadows hair and head;
-3. per segment: projection, Kajiya-Kay shading, shadow lookup, a front-to-back depth key;
-4. the head mesh z-buffered in the supersampled image;
-5. segments binned to horizontal bands of the image (sorted front to back in each band, so
+   the deep shadow maps of [14]) and a depth map of the head, read at every drawn segment;
+5. Kajiya-Kay shading per segment and light, times its shadow;
+6. segments binned to horizontal bands of the image (sorted front to back in each band, so
    bands rasterise in parallel without write races) and drawn with a DDA; each covered pixel
    gains the opacity w / pixel_size of the hair there, composited front to back;
-6. the head (Lambert + ambient, shadowed by the hair) and the background under the hair;
-7. a box (or tent) filter down to the output size.
+7. the head (Lambert + ambient, shadowed by hair and head) or the background under the hair;
+8. a box (or tent) filter down to the output size.
 
 The result is linear RGBA float32 with premultiplied (associated) alpha. Every parallel loop
 writes disjoint memory or reduces over a fixed number of chunks, so the same input gives the
@@ -45,6 +49,7 @@ SHADOW_CHUNKS = 2  # strand chunks splatting the deep opacity maps in parallel (
 SHADOW_DENSITY = 1.0  # transmittance = exp(-density * accumulated coverage) (Beer-Lambert)
 OPAQUE = 0.9995  # a pixel this opaque takes no more hair
 HAIR_DEPTH_BIAS = 0.001  # metres: hair this close behind the head surface still shows
+_TILE = 8  # supersampled pixels per side of the head-occlusion tiles
 MAX_SUPERSAMPLED_PIXELS = 8192 * 8192
 MEMORY_BUDGET = 12 * 1024**3  # bytes the renderer's buffers may take
 MAX_SHADOW_RESOLUTION = 4096
@@ -142,7 +147,7 @@ def strand_colours(strands: Strands, settings: ir.Render, rng: np.random.Generat
 # surface of the hair.
 _FIRST = 0
 _HEAD = 1
-_CUM = 2
+_LAYERS = 2
 
 
 @njit(cache=True)
@@ -277,12 +282,14 @@ def _shadow_deposit(points, offsets, order, widths, basis, frame, first, out):
 
 
 @njit(parallel=True, cache=True)
-def _segment_shadows(points, offsets, order, light, sh_basis, sh_frame, sh_maps, out):
-    """out[i, light]: the transmittance at the midpoint of segment i (one light per call, the
-    strands in spatial order, so that neighbouring lookups share the cache)."""
+def _segment_shadows(points, offsets, order, drawn, light, sh_basis, sh_frame, sh_maps, out):
+    """out[i, light]: the transmittance at the midpoint of segment i where drawn[i] >= 0 (one
+    light per call, the strands in spatial order, so neighbouring lookups share the cache)."""
     for k in prange(order.shape[0]):
         s = order[k]
         for i in range(offsets[s], offsets[s + 1] - 1):
+            if drawn[i] < 0:
+                continue
             out[i, light] = _transmittance(
                 0.5 * (points[i, 0] + points[i + 1, 0]),
                 0.5 * (points[i, 1] + points[i + 1, 1]),
@@ -309,7 +316,7 @@ def _shadow_blur_rows(chunks, out):
                 for c in range(nch):
                     v += 0.25 * chunks[c, y, xl, k] + 0.5 * chunks[c, y, x, k]
                     v += 0.25 * chunks[c, y, xr, k]
-                out[y, x, _CUM + 1 + k] = v
+                out[y, x, _LAYERS + 1 + k] = v
 
 
 @njit(parallel=True, cache=True)
@@ -326,12 +333,27 @@ def _shadow_blur_cols_accumulate(maps):
         for y in range(res):
             below = min(y + 1, res - 1)
             run = 0.0
-            maps[y, x, _CUM] = 1.0
-            for k in range(_CUM + 1, n):
+            maps[y, x, _LAYERS] = 1.0
+            for k in range(_LAYERS + 1, n):
                 cur = maps[y, x, k]
                 run += 0.25 * prev[k] + 0.5 * cur + 0.25 * maps[below, x, k]
                 prev[k] = cur
                 maps[y, x, k] = math.exp(-SHADOW_DENSITY * run)
+
+
+@njit(parallel=True, cache=True)
+def _fill_slot(maps, slot, value):
+    """maps[..., slot] = value for (L, R, R, C) maps, parallel over rows."""
+    for y in prange(maps.shape[1]):
+        for light in range(maps.shape[0]):
+            for x in range(maps.shape[2]):
+                maps[light, y, x, slot] = value
+
+
+@njit(parallel=True, cache=True)
+def _zero(chunks):
+    for y in prange(chunks.shape[1]):
+        chunks[:, y] = 0.0
 
 
 @njit(cache=True)
@@ -405,8 +427,8 @@ def _transmittance(x, y, z, light, sh_basis, sh_frame, sh_maps):
     if layer == layers - 1:
         start = sh_frame[light, 3] * layer * layer
         frac = min((rel - start) / max(sh_frame[light, 6] - start, 1e-12), 1.0)
-    t0 = rec[_CUM + layer]
-    return lit * (t0 + frac * (rec[_CUM + 1 + layer] - t0))
+    t0 = rec[_LAYERS + layer]
+    return lit * (t0 + frac * (rec[_LAYERS + 1 + layer] - t0))
 
 
 @njit(parallel=True, cache=True)
@@ -424,10 +446,12 @@ class ShadowMaps:
         self.basis = basis  # float64 (L, 3, 3): rows u, v, w (w: the direction light travels)
         # float64 (L, 7): u0, v0, texel, delta (layer unit), 1/texel, 1/delta, scene depth
         self.frame = frame
-        self.maps = maps  # float32 (L, R, R, K + 3): first hair depth, head depth, coverage
+        # float32 (L, R, R, K + 3): first hair depth, head depth, light left before each layer
+        self.maps = maps
 
     @staticmethod
     def empty() -> ShadowMaps:
+        """Maps that let all light through (no hair, no head)."""
         maps = np.ones((1, 2, 2, OPACITY_LAYERS + 3), dtype=np.float32)
         maps[..., _FIRST] = np.inf
         maps[..., _HEAD] = np.inf
@@ -457,17 +481,19 @@ def build_shadow_maps(
     resolution: int,
     order: np.ndarray | None = None,
     segment_shadows: np.ndarray | None = None,
+    segment_drawn: np.ndarray | None = None,
+    hair_bounds: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> ShadowMaps:
     """Deep opacity maps of the hair and depth maps of the head, one per light direction
     (unit vectors towards the lights), `resolution` texels square over the scene's extent.
 
     With `segment_shadows` (float32 (V, >= L)), entry [i, l] receives the transmittance of
-    light l at the midpoint of segment i (vertices i, i + 1); rows of strands' last vertices
-    are left as they are."""
+    light l at the midpoint of segment i (vertices i, i + 1) wherever `segment_drawn[i]` >= 0
+    (None: every segment); other rows are left as they are."""
     res = max(int(resolution), MIN_SHADOW_RESOLUTION)
     corners = []
     if points.shape[0]:
-        corners += list(bounds(points))
+        corners += list(hair_bounds if hair_bounds is not None else bounds(points))
     if head is not None and head.vertices.shape[0]:
         corners += list(bounds(head.vertices))
     if light_dirs.shape[0] == 0 or not corners:
@@ -485,7 +511,7 @@ def build_shadow_maps(
     basis = np.zeros((n_lights, 3, 3))
     frame = np.zeros((n_lights, 7))
     maps = np.empty((n_lights, res, res, OPACITY_LAYERS + 3), dtype=np.float32)
-    maps[..., _HEAD] = np.inf  # the kernels below write every other entry
+    _fill_slot(maps, _HEAD, np.inf)  # the kernels below write every other entry
     chunks = np.empty((SHADOW_CHUNKS, res, res, OPACITY_LAYERS), dtype=np.float32)
     for light in range(n_lights):
         b = _light_basis(np.asarray(light_dirs[light], dtype=np.float64))
@@ -515,41 +541,28 @@ def build_shadow_maps(
             chunk_first = np.full((SHADOW_CHUNKS, res, res), np.inf, dtype=np.float32)
             _shadow_first_depth(pts, offs, order, b, frame[light], chunk_first)
             _shadow_dilate_first(chunk_first.min(axis=0), maps[light])
-            chunks[...] = 0.0
+            _zero(chunks)
             _shadow_deposit(pts, offs, order, widths, b, frame[light], maps[light, ..., _FIRST],
                             chunks)  # fmt: skip
             _shadow_blur_rows(chunks, maps[light])
             _shadow_blur_cols_accumulate(maps[light])
             if segment_shadows is not None:
-                _segment_shadows(pts, offs, order, light, basis, frame, maps, segment_shadows)
+                drawn = np.zeros(pts.shape[0], np.int32) if segment_drawn is None else segment_drawn
+                _segment_shadows(pts, offs, order, drawn, light, basis, frame, maps,
+                                 segment_shadows)  # fmt: skip
         else:
             maps[light, ..., _FIRST] = np.inf
-            maps[light, ..., _CUM:] = 1.0
+            maps[light, ..., _LAYERS:] = 1.0
     return ShadowMaps(basis, frame, maps)
 
 
 # ---------------------------------------------------------------- per segment shading
 @njit(parallel=True, cache=True)
-def _prepare_segments(
-    points,
-    offsets,
-    order,
-    widths,
-    colours,
-    colour_per_vertex,
-    view,
-    image,
-    lights,
-    shading,
-    use_shadows,
-    shadow,
-    proj,
-    seg_rgb,
-    seg_key,
-):
-    """Project every vertex to (x, y, depth, width in pixels); shade every segment (Kajiya-Kay
-    per light, times shadow[light, segment] with shadows) and give it a depth bucket, or -1
-    when it is not drawn."""
+def _project_segments(points, offsets, order, widths, view, image, tiles, proj, seg_key):
+    """Project every vertex to (x, y, depth, width in pixels) in the supersampled image and
+    give every segment a front-to-back depth bucket, or -1 when it is not drawn: behind the
+    eye, off the picture, of zero length, or hidden behind the head in every 8 x 8 tile of
+    its bounding box (`tiles` holds the head's farthest depth per tile: exact culling)."""
     ex, ey, ez = view[0, 0], view[0, 1], view[0, 2]
     focal = image[0]
     cx = image[1]
@@ -559,12 +572,8 @@ def _prepare_segments(
     zmin = image[5]
     zscale = image[6]
     nbuckets = int(image[7])
-    ambient = shading[0]
-    specular = shading[1]
-    shininess = shading[2]
-    n_lights = lights.shape[0]
-    # below this the highlight is under 1e-5 of its peak: skip the pow
-    spec_cutoff = math.exp(math.log(1e-5) / shininess) if shininess > 0.0 else -1.0
+    tile_rows = tiles.shape[0]
+    tile_cols = tiles.shape[1]
     for k in prange(order.shape[0]):
         s = order[k]
         a = offsets[s]
@@ -598,21 +607,66 @@ def _prepare_segments(
                 continue
             if max(y0, y1) < 0.0 or min(y0, y1) >= height:
                 continue
+            same_x = points[i, 0] == points[i + 1, 0]
+            if same_x and points[i, 1] == points[i + 1, 1] and points[i, 2] == points[i + 1, 2]:
+                continue  # zero length: no tangent
+            near = min(z0, z1) - HAIR_DEPTH_BIAS
+            c_lo = max(int(min(x0, x1)) // _TILE, 0)
+            c_hi = min(int(max(x0, x1)) // _TILE, tile_cols - 1)
+            r_lo = max(int(min(y0, y1)) // _TILE, 0)
+            r_hi = min(int(max(y0, y1)) // _TILE, tile_rows - 1)
+            hidden = True
+            for tr in range(r_lo, r_hi + 1):
+                for tc in range(c_lo, c_hi + 1):
+                    if tiles[tr, tc] >= near:
+                        hidden = False
+            if hidden:
+                continue
+            bucket = int((0.5 * (z0 + z1) - zmin) * zscale)
+            seg_key[i] = min(max(bucket, 0), nbuckets - 1)
+
+
+@njit(parallel=True, cache=True)
+def _shade_segments(
+    points,
+    offsets,
+    order,
+    colours,
+    colour_per_vertex,
+    view,
+    lights,
+    shading,
+    use_shadows,
+    shadow,
+    seg_key,
+    seg_rgb,
+):
+    """Kajiya-Kay [10] per drawn segment and light: base x (ambient + sum of sin(T, L) x
+    light x shadow) + specular x (sin(T, L) sin(T, V) - T.L T.V)^shininess x light x shadow,
+    T the segment's tangent, V towards the eye from its midpoint; shadow[i, light] with
+    shadows (it may be seg_rgb itself: row i is read before it is written)."""
+    ex, ey, ez = view[0, 0], view[0, 1], view[0, 2]
+    ambient = shading[0]
+    specular = shading[1]
+    shininess = shading[2]
+    n_lights = lights.shape[0]
+    # below this the highlight is under 1e-5 of its peak: skip the pow
+    spec_cutoff = math.exp(math.log(1e-5) / shininess) if shininess > 0.0 else -1.0
+    for k in prange(order.shape[0]):
+        s = order[k]
+        for i in range(offsets[s], offsets[s + 1] - 1):
+            if seg_key[i] < 0:
+                continue
             tx = points[i + 1, 0] - points[i, 0]
             ty = points[i + 1, 1] - points[i, 1]
             tz = points[i + 1, 2] - points[i, 2]
             length = math.sqrt(tx * tx + ty * ty + tz * tz)
-            if length <= 0.0:
-                continue
             tx /= length
             ty /= length
             tz /= length
-            mx = 0.5 * (points[i, 0] + points[i + 1, 0])
-            my = 0.5 * (points[i, 1] + points[i + 1, 1])
-            mz = 0.5 * (points[i, 2] + points[i + 1, 2])
-            vx = ex - mx
-            vy = ey - my
-            vz = ez - mz
+            vx = ex - 0.5 * (points[i, 0] + points[i + 1, 0])
+            vy = ey - 0.5 * (points[i, 1] + points[i + 1, 1])
+            vz = ez - 0.5 * (points[i, 2] + points[i + 1, 2])
             vn = math.sqrt(vx * vx + vy * vy + vz * vz)
             tv = (tx * vx + ty * vy + tz * vz) / vn
             sv = math.sqrt(max(0.0, 1.0 - tv * tv))
@@ -630,19 +684,30 @@ def _prepare_segments(
             for li in range(n_lights):
                 tl = tx * lights[li, 0] + ty * lights[li, 1] + tz * lights[li, 2]
                 sl = math.sqrt(max(0.0, 1.0 - tl * tl))
-                cone = sl * sv - tl * tv  # Kajiya-Kay [10]: cos of the angle to the cone
+                cone = sl * sv - tl * tv  # cos of the angle to the cone of mirror directions
                 spec = cone**shininess if cone > spec_cutoff else 0.0
-                t = 1.0
-                if use_shadows:
-                    t = shadow[i, li]  # read before row i is overwritten: may alias seg_rgb
+                t = shadow[i, li] if use_shadows else 1.0
                 r += t * lights[li, 3] * (br * sl + specular * spec)
                 g += t * lights[li, 4] * (bg * sl + specular * spec)
                 bl += t * lights[li, 5] * (bb * sl + specular * spec)
             seg_rgb[i, 0] = r
             seg_rgb[i, 1] = g
             seg_rgb[i, 2] = bl
-            bucket = int((0.5 * (z0 + z1) - zmin) * zscale)
-            seg_key[i] = min(max(bucket, 0), nbuckets - 1)
+
+
+@njit(parallel=True, cache=True)
+def _head_tiles(depth, tile, out):
+    """out[tr, tc]: the farthest head depth in each tile x tile block (inf where any pixel
+    shows no head): hair behind that depth in a whole tile is hidden."""
+    height = depth.shape[0]
+    width = depth.shape[1]
+    for tr in prange(out.shape[0]):
+        for tc in range(out.shape[1]):
+            m = 0.0
+            for y in range(tr * tile, min((tr + 1) * tile, height)):
+                for x in range(tc * tile, min((tc + 1) * tile, width)):
+                    m = max(m, depth[y, x])
+            out[tr, tc] = m
 
 
 # ---------------------------------------------------------------- binning to bands
@@ -1113,6 +1178,9 @@ class _Frame:
                 self.tri,
                 self.bary,
             )
+        self.tiles = np.empty(((self.h + _TILE - 1) // _TILE, (self.w + _TILE - 1) // _TILE),
+                              dtype=np.float32)  # fmt: skip
+        _head_tiles(self.depth, _TILE, self.tiles)
 
     def project(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         d = np.asarray(points, dtype=np.float64) - self.eye
@@ -1204,7 +1272,10 @@ def render(
             colours = strand_colours(strands, settings, np.random.default_rng(seed))
             per_vertex = False
         order = spatial_order(points, offsets)
+        box = bounds(points)
         clock.lap("attributes")
+        proj, seg_key = _project(frame, points, offsets, order, widths, box)
+        clock.lap("projection")
         # per segment: first each light's transmittance, then (in place) the shaded colour
         columns = max(3, lights.shape[0]) if use_shadows else 3
         seg_buf = np.empty((points.shape[0], columns), dtype=np.float32)
@@ -1218,22 +1289,19 @@ def render(
                 settings.shadow_resolution,
                 order,
                 seg_buf,
+                seg_key,
+                box,
             )
         clock.lap("shadows")
-        _draw_strands(
-            frame,
-            points,
-            offsets,
-            order,
-            widths,
-            colours,
-            per_vertex,
-            lights,
-            settings,
-            use_shadows,
-            seg_buf,
-            clock,
-        )
+        shading = np.array([settings.ambient, settings.specular, settings.shininess])
+        _shade_segments(points, offsets, order, colours, per_vertex, frame.view, lights,
+                        shading, use_shadows, seg_buf, seg_key, seg_buf)  # fmt: skip
+        clock.lap("shading")
+        entries, band_start = bin_segments(proj, seg_key, frame.h, frame.band_rows)
+        clock.lap("binning")
+        _raster_hair(proj, seg_buf, entries, band_start, frame.order, frame.band_rows,
+                     frame.depth, frame.acc)  # fmt: skip
+        clock.lap("raster")
     elif use_shadows and head is not None:
         shadows = build_shadow_maps(
             np.zeros((0, 3), np.float32),
@@ -1249,70 +1317,32 @@ def render(
     return image
 
 
-def _draw_strands(
-    frame,
-    points,
-    offsets,
-    order,
-    widths,
-    colours,
-    per_vertex,
-    lights,
-    settings,
-    use_shadows,
-    seg_buf,
-    clock,
-) -> None:
-    nv = points.shape[0]
-    lo, hi = bounds(points)
+def _project(
+    frame: _Frame,
+    points: np.ndarray,
+    offsets: np.ndarray,
+    order: np.ndarray,
+    widths: np.ndarray,
+    box: tuple[np.ndarray, np.ndarray],
+) -> tuple[np.ndarray, np.ndarray]:
+    """(proj float32 (V, 4), seg_key int32 (V,)): see `_project_segments`; `box` is the
+    points' bounding box."""
+    lo, hi = box
     corners = np.array(
         [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
     )
     depths = (corners - frame.eye) @ frame.view[3]
     zmin = max(float(depths.min()), NEAR)
     zmax = max(float(depths.max()), zmin + 1e-6)
+    scale = DEPTH_BUCKETS / (zmax - zmin)
     image = np.array(
-        [
-            frame.focal,
-            0.5 * frame.w,
-            0.5 * frame.h,
-            frame.w,
-            frame.h,
-            zmin,
-            DEPTH_BUCKETS / (zmax - zmin),
-            DEPTH_BUCKETS,
-        ]
+        [frame.focal, 0.5 * frame.w, 0.5 * frame.h, frame.w, frame.h, zmin, scale, DEPTH_BUCKETS]
     )
-    light_rows = np.ascontiguousarray(lights) if lights.shape[0] else np.zeros((0, 6))
-    shading = np.array([settings.ambient, settings.specular, settings.shininess], dtype=np.float64)
-    shadow = seg_buf  # (V, >= lights): the transmittances, overwritten by the colours
-    seg_rgb = seg_buf
-    proj = np.empty((nv, 4), dtype=np.float32)
-    seg_key = np.empty(nv, dtype=np.int32)
-    _prepare_segments(
-        points,
-        offsets,
-        order,
-        widths,
-        colours,
-        per_vertex,
-        frame.view,
-        image,
-        light_rows,
-        shading,
-        use_shadows,
-        shadow,
-        proj,
-        seg_rgb,
-        seg_key,
-    )
-    clock.lap("segments")
-    entries, band_start = bin_segments(proj, seg_key, frame.h, frame.band_rows)
-    clock.lap("binning")
-    _raster_hair(
-        proj, seg_rgb, entries, band_start, frame.order, frame.band_rows, frame.depth, frame.acc
-    )
-    clock.lap("raster")
+    proj = np.empty((points.shape[0], 4), dtype=np.float32)
+    seg_key = np.empty(points.shape[0], dtype=np.int32)
+    _project_segments(points, offsets, order, widths, frame.view, image, frame.tiles, proj,
+                      seg_key)  # fmt: skip
+    return proj, seg_key
 
 
 def render_points(
