@@ -15,6 +15,15 @@ import numpy as np
 
 from hairc.compiler import ir
 
+# The presets are IR data, so the compiler defines them (without numpy); re-exported here.
+from hairc.compiler.lower import CAMERA_PRESETS as PRESETS  # noqa: F401
+from hairc.compiler.lower import (  # noqa: F401
+    PRESET_DISTANCE,
+    PRESET_FOV,
+    PRESET_TARGET,
+    preset_camera,
+)
+
 NEAR = 0.01  # metres: points closer to the eye than this are not drawn
 FAR = 100.0
 
