@@ -23,6 +23,9 @@ def atomic_path(path: str | os.PathLike[str], suffix: str | None = None) -> Iter
         prefix=f".{target.name}.", suffix=suffix or target.suffix or ".tmp", dir=folder
     )
     os.close(fd)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; outputs get the usual mode
     try:
         yield tmp
         os.replace(tmp, target)

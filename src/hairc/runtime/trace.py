@@ -11,11 +11,12 @@ length (the root normal for the default straight sweep). A zero `dir` keeps the 
 Steps are fixed, or adaptive: a trial step of size h is evaluated and h shrinks until the
 direction turns by at most `tolerance` radians across it (and grows again after easy steps),
 within [min_size, max_size]; the direction at the accepted end point is reused for the next step.
-Both integrate with Euler steps, as in §3.4. The last step is shortened so that the nominal arc
-length equals the target. After each step a vertex inside the head is pushed out along its ray in
-the spherical depth map (§3.2), then slid along the chord from the previous vertex so that the
+Both integrate with Euler steps, as in §3.4. The last step is shortened so that the arc length
+equals the target. After each step a vertex inside the head is pushed out along its ray in the
+spherical depth map (§3.2), then slid along the chord from the previous vertex so that the
 segment keeps its step length (a strand pressed onto the scalp lies along it instead of piling up
-on one spot); on a concave part of the head the second push may still shorten the segment.
+on one spot); on a concave part of the head the second push may still shorten the segment, and
+past a silhouette (an ear) it may lengthen it: a pushed segment counts its true length.
 
 Locality (§6): a step evaluates the unbounded primitives in the domain of the strand's region,
 and of the bounded ones (finite support, see falloff.support_radius) only those listed in the
@@ -529,6 +530,16 @@ def _trace_one(
                 phase = 2
                 continue  # the pushed vertex needs its own direction
         if phase > 0:  # accept the step
+            if phase == 2:
+                # a pushed vertex may have jumped (past an ear's silhouette, say): count the
+                # segment's true length, and end the strand on its target length
+                sx, sy, sz = qx - px, qy - py, qz - pz
+                seg = math.sqrt(sx * sx + sy * sy + sz * sz)
+                if s + seg > length and seg > 0.0:
+                    w = (length - s) / seg
+                    qx, qy, qz = px + w * sx, py + w * sy, pz + w * sz
+                    seg = length - s
+                h = seg
             px, py, pz = qx, qy, qz
             s += h
             steps += 1
@@ -546,9 +557,10 @@ def _trace_one(
                 break
             h = min(h_next, remaining)
         else:
-            if steps >= n_fixed:
+            remaining = length - s
+            if steps >= n_fixed or remaining <= 1e-12 * length:
                 break
-            h = h_fixed if steps < n_fixed - 1 else length - (n_fixed - 1) * h_fixed
+            h = h_fixed if steps < n_fixed - 1 and remaining > h_fixed else remaining
         qx, qy, qz = px + h * dx, py + h * dy, pz + h * dz
         s_q = s + h
         trial = 0
@@ -680,7 +692,16 @@ def trace_strands(
     points = np.empty((int(offsets[-1]), 3), dtype=np.float32)  # the kernel writes every row
     written = np.zeros(n, dtype=np.int64)
     _trace_all(True, offsets, points, written, *common)
-    assert np.array_equal(written, steps)
+    if adaptive:
+        assert np.array_equal(written, steps)
+    elif not np.array_equal(written, steps):
+        # a fixed-step strand whose pushed segment jumped past a silhouette reached its length
+        # in fewer steps: drop the rows it did not write
+        assert np.all(written <= steps)
+        keep_rows = np.arange(points.shape[0]) - np.repeat(offsets[:-1], steps + 1)
+        points = points[keep_rows <= np.repeat(written, steps + 1)]
+        offsets = np.zeros(n + 1, dtype=np.int64)
+        np.cumsum(written + 1, out=offsets[1:])
 
     if root_map is None:
         rmap = np.zeros((n, 2), dtype=np.float32)

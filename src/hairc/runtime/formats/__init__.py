@@ -9,12 +9,12 @@ they share (whole-file reads that raise InputError, atomic writes that raise Out
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
-from hairc.runtime.errors import InputError, OutputError
+from hairc.runtime.atomic import atomic_path
+from hairc.runtime.errors import InputError
 
 EXTENSIONS = {".hair": "cyhair", ".data": "usc", ".tfx": "tfx"}
 
@@ -62,22 +62,10 @@ def read_bytes(path: str | os.PathLike[str], what: str) -> bytes:
 
 
 def write_atomic(path: str | os.PathLike[str], chunks: list[bytes]) -> None:
-    """Write to a temporary file in the same folder, then os.replace it over `path`, so a
-    reader never sees a half-written file."""
-    target = Path(path)
-    tmp_name = None
-    try:
-        fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", dir=target.parent)
-        with os.fdopen(fd, "wb") as fh:
-            for chunk in chunks:
-                fh.write(chunk)
-        os.replace(tmp_name, target)
-        tmp_name = None
-    except OSError as exc:
-        raise OutputError(f"cannot write file: {exc.strerror}", path=str(path)) from None
-    finally:
-        if tmp_name is not None and os.path.exists(tmp_name):
-            os.unlink(tmp_name)
+    """Write the chunks through `atomic.atomic_path`: a reader never sees a half-written file."""
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+        for chunk in chunks:
+            fh.write(chunk)
 
 
 def check_curves(points: np.ndarray, offsets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -1,0 +1,145 @@
+"""The whole runtime through the CLI: build, render, figures, determinism, failures."""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import TESTDATA
+
+from hairc.cli import main
+from hairc.compiler.pipeline import compile_target
+from hairc.runtime.collision import build_ray_grid, outermost_hits
+from hairc.runtime.formats.cyhair import read_cyhair
+from hairc.runtime.image_io import read_image
+from hairc.runtime.pipeline import grow, ir_hash
+
+RUBY = TESTDATA / "heads" / "tressfx_ruby_head.obj"
+SMALL = ["--hairs", "1500", "--set", "render.size=(160, 160)", "--set", "render.supersample=2"]
+
+
+def _digest(p: Path) -> str:
+    return hashlib.sha256(p.read_bytes()).hexdigest()
+
+
+def test_build_is_byte_identical_and_seeded(tmp_path: Path) -> None:
+    """GIVEN the default style WHEN built twice with the same seed THEN the cyHair files are
+    byte-identical; WHEN built with another seed THEN the roots differ."""
+    a, b, c = (tmp_path / f"{n}.hair" for n in "abc")
+    assert main(["build", "stdlib:default", "-o", str(a), *SMALL]) == 0
+    assert main(["build", "stdlib:default", "-o", str(b), *SMALL]) == 0
+    assert main(["build", "stdlib:default", "-o", str(c), *SMALL, "--seed", "8"]) == 0
+    assert _digest(a) == _digest(b)
+    (pa, oa, *_), (pc, oc, *_) = read_cyhair(a), read_cyhair(c)
+    roots_a = pa[oa[:-1]]
+    roots_c = pc[oc[:-1]]
+    assert roots_a.shape[0] > 1000
+    assert not np.array_equal(roots_a[:100], roots_c[:100])
+
+
+def test_built_strands_have_their_cut_lengths(tmp_path: Path) -> None:
+    """GIVEN a style with a fixed 12cm length and no curl WHEN built to cyHair THEN every
+    strand's arc length is 12cm to within one step, and it has thickness and colour arrays."""
+    script = tmp_path / "s.hair"
+    script.write_text(
+        "style s {\n hairs = 800\n length = 12cm\n step = 2mm\n"
+        " field g = uniform_field(direction: (0, -1, 0))\n}\n"
+    )
+    out = tmp_path / "s.hair.out.hair"
+    assert main(["build", str(script), "-o", str(out)]) == 0
+    points, offsets, thickness, _, colour = read_cyhair(out)
+    seg = np.linalg.norm(np.diff(points.astype(np.float64), axis=0), axis=1)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    lengths = cum[offsets[1:] - 1] - cum[offsets[:-1]]
+    assert len(lengths) == 800
+    assert np.all(np.abs(lengths - 0.12) <= 0.002 + 1e-4)
+    assert thickness is not None and colour is not None
+
+
+def test_every_export_format_is_written(tmp_path: Path) -> None:
+    """GIVEN the default style WHEN built to each supported extension THEN each file exists
+    and is non-empty; an unknown extension is an input/output error (exit 3)."""
+    for ext in ("hair", "glb", "gltf", "usda", "usdc", "obj"):
+        out = tmp_path / f"g.{ext}"
+        assert main(["build", "stdlib:bob", "-o", str(out), "--hairs", "300"]) == 0, ext
+        assert out.stat().st_size > 1000
+    assert main(["build", "stdlib:bob", "-o", str(tmp_path / "g.xyz"), "--hairs", "10"]) == 3
+    assert not (tmp_path / "g.xyz").exists()
+
+
+def test_render_writes_a_picture_with_metadata(tmp_path: Path) -> None:
+    """GIVEN the default style WHEN rendered to PNG THEN the picture has the requested size,
+    hair-coloured pixels over the head, and metadata naming the version, IR hash and seed."""
+    out = tmp_path / "d.png"
+    assert main(["render", "stdlib:default", "-o", str(out), *SMALL]) == 0
+    rgba, meta = read_image(out)
+    assert rgba.shape[:2] == (160, 160)
+    style = compile_target("stdlib:default", settings=["hairs=1500", "render.size=(160, 160)",
+                                                       "render.supersample=2"]).style  # fmt: skip
+    assert meta["hairc:script_hash"] == ir_hash(style)
+    assert meta["hairc:seed"] == "7"
+    background = np.array([0.94, 0.94, 0.94])
+    differs = np.abs(rgba[..., :3] - background[None, None]).sum(axis=2) > 0.1
+    assert differs.mean() > 0.15  # head and hair cover a good part of the frame
+
+
+def test_figures(tmp_path: Path) -> None:
+    """GIVEN the default style WHEN each figure is drawn THEN a picture is written."""
+    for what in ("field", "lengths", "regions"):
+        out = tmp_path / f"{what}.png"
+        assert main(["viz", what, "stdlib:default", "-o", str(out), *SMALL]) == 0
+        rgba, _ = read_image(out)
+        assert rgba.shape[:2] == (160, 160)
+        assert rgba[..., :3].std() > 0.01  # not a blank image
+
+
+@pytest.mark.skipif(not RUBY.exists(), reason="needs ../shared/testdata (the Ruby head)")
+def test_groom_on_a_real_head_stays_outside_it(tmp_path: Path) -> None:
+    """GIVEN hair grown with gravity, curl and clustering on the Ruby head (a real, open,
+    quad mesh in centimetres) WHEN every vertex is compared with the exact outermost surface
+    along its ray from the scalp centroid THEN none lies inside the head."""
+    script = tmp_path / "ruby.hair"
+    script.write_text(
+        f'style ruby {{\n head = mesh("{RUBY}", scale: 1cm)\n hairs = 3000\n length = 25cm\n'
+        " field g = uniform_field(direction: (0, -1, 0))\n"
+        " curl = helix(magnitude: 3mm, period: 2cm)\n cluster = cluster(strength: 40%)\n}\n"
+    )
+    result = compile_target(str(script))
+    assert result.ok, result.diagnostics
+    groom = grow(result.style)
+    assert groom.strands.count > 2500
+    pts = groom.strands.points.astype(np.float64)
+    d = pts - groom.centroid
+    r = np.linalg.norm(d, axis=1)
+    grid = build_ray_grid(groom.head, groom.centroid, 256)
+    surface, face = outermost_hits(grid, d / r[:, None])
+    roots = np.zeros(len(pts), bool)
+    roots[groom.strands.offsets[:-1]] = True
+    inside = (face >= 0) & (r < surface - 1e-4) & ~roots
+    assert inside.sum() == 0, f"{inside.sum()} of {len(pts)} vertices inside the head"
+
+
+def test_runtime_failures_exit_3_without_a_traceback(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    """GIVEN a mesh file that is garbage, and a BSP cut longer than max_steps allows WHEN built
+    THEN hairc exits 3 with an error message and no traceback, and writes no output."""
+    bad = tmp_path / "bad.obj"
+    bad.write_text("v 1 2\nf 1 2 3\n")
+    s1 = tmp_path / "s1.hair"
+    s1.write_text('style s { head = mesh("bad.obj") }\n')
+    out = tmp_path / "o.hair"
+    assert main(["build", str(s1), "-o", str(out)]) == 3
+    err = capsys.readouterr().err
+    assert "error" in err and "Traceback" not in err
+    s2 = tmp_path / "s2.hair"
+    s2.write_text(
+        "style s {\n hairs = 50\n step = 1cm\n max_steps = 5\n"
+        " length = bsp(cut(normal: (0, -1, 0), point: (0, -1m, 0)))\n}\n"
+    )
+    assert main(["build", str(s2), "-o", str(out)]) == 3
+    err = capsys.readouterr().err
+    assert "max_steps" in err and "Traceback" not in err
+    assert not out.exists()
