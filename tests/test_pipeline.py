@@ -95,7 +95,6 @@ def test_figures(tmp_path: Path) -> None:
         assert rgba[..., :3].std() > 0.01  # not a blank image
 
 
-@pytest.mark.skipif(not RUBY.exists(), reason="needs ../shared/testdata (the Ruby head)")
 def test_groom_on_a_real_head_stays_outside_it(tmp_path: Path) -> None:
     """GIVEN hair grown with gravity, curl and clustering on the Ruby head (a real, open,
     quad mesh in centimetres) WHEN every vertex is compared with the exact outermost surface
