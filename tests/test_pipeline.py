@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import TESTDATA
 
+from conftest import TESTDATA
 from hairc.cli import main
 from hairc.compiler.pipeline import compile_target
 from hairc.runtime.collision import build_ray_grid, outermost_hits
