@@ -95,6 +95,19 @@ def test_figures(tmp_path: Path) -> None:
         assert rgba[..., :3].std() > 0.01  # not a blank image
 
 
+def _vertices_inside(groom) -> int:
+    """Vertices (roots excepted) closer to the scalp centroid than the exact outermost surface
+    of the head along their ray."""
+    pts = groom.strands.points.astype(np.float64)
+    d = pts - groom.centroid
+    r = np.linalg.norm(d, axis=1)
+    grid = build_ray_grid(groom.head, groom.centroid, 256)
+    surface, face = outermost_hits(grid, d / r[:, None])
+    roots = np.zeros(len(pts), bool)
+    roots[groom.strands.offsets[:-1]] = True
+    return int(((face >= 0) & (r < surface - 1e-4) & ~roots).sum())
+
+
 def test_groom_on_a_real_head_stays_outside_it(tmp_path: Path) -> None:
     """GIVEN hair grown with gravity, curl and clustering on the Ruby head (a real, open,
     quad mesh in centimetres) WHEN every vertex is compared with the exact outermost surface
@@ -109,15 +122,41 @@ def test_groom_on_a_real_head_stays_outside_it(tmp_path: Path) -> None:
     assert result.ok, result.diagnostics
     groom = grow(result.style)
     assert groom.strands.count > 2500
-    pts = groom.strands.points.astype(np.float64)
-    d = pts - groom.centroid
-    r = np.linalg.norm(d, axis=1)
-    grid = build_ray_grid(groom.head, groom.centroid, 256)
-    surface, face = outermost_hits(grid, d / r[:, None])
-    roots = np.zeros(len(pts), bool)
-    roots[groom.strands.offsets[:-1]] = True
-    inside = (face >= 0) & (r < surface - 1e-4) & ~roots
-    assert inside.sum() == 0, f"{inside.sum()} of {len(pts)} vertices inside the head"
+    assert _vertices_inside(groom) == 0
+
+
+def test_tressfx_ponytail_sweep_on_the_ruby_head(tmp_path: Path) -> None:
+    """GIVEN the Ruby head and the TressFX ponytail's side strands (centimetres, z negated onto
+    that head) as imported sweeps, matched to the nearest root, with pliability 0
+    WHEN grown THEN each strand's first centimetre runs along its matched curve's first
+    centimetre (median cosine > 0.9), and no vertex lies inside the head."""
+    side = TESTDATA / "strands" / "tressfx3_ponytail" / "side.tfx"
+    script = tmp_path / "pony.hair"
+    script.write_text(
+        f'style pony {{\n head = mesh("{RUBY}", scale: 1cm)\n hairs = 2000\n length = 20cm\n'
+        f' pliability = 0\n sweep = curves("{side}", scale: 1cm, flip: [z])\n}}\n'
+    )
+    result = compile_target(str(script))
+    assert result.ok, result.diagnostics
+    groom = grow(result.style)
+    from hairc.runtime.sweeps import load_sweep_curves, match_nearest
+
+    curves = load_sweep_curves(result.style.sweep)
+    s = groom.strands
+    roots = s.points[s.offsets[:-1]].astype(np.float64)
+    k = 10  # 1 cm at the default 1 mm step
+    chord = s.points[s.offsets[:-1] + k].astype(np.float64) - roots
+    chord /= np.linalg.norm(chord, axis=1, keepdims=True)
+    matched = match_nearest(roots, curves.roots)
+    expect = np.empty_like(chord)
+    for i, j in enumerate(matched):
+        a, b = curves.offsets[j], curves.offsets[j + 1]
+        pts, arc = curves.points[a:b], curves.arc[a:b]
+        expect[i] = [np.interp(0.01, arc, pts[:, d]) - pts[0, d] for d in range(3)]
+    expect /= np.linalg.norm(expect, axis=1, keepdims=True)
+    cos = np.sum(chord * expect, axis=1)
+    assert np.median(cos) > 0.9
+    assert _vertices_inside(groom) == 0
 
 
 def test_runtime_failures_exit_3_without_a_traceback(
