@@ -19,34 +19,10 @@ from hairc.runtime.collision import (
 )
 from hairc.runtime.head import builtin_head, load_head
 from hairc.runtime.mesh import TriangleMesh
+from meshes import winding_numbers
 
 TESTDATA = Path(__file__).resolve().parents[2] / "shared" / "testdata"
 CENTRE = np.array([0.0, -0.005, -0.008])
-
-
-@njit(cache=True)
-def winding_numbers(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """Generalised winding number of a closed triangle mesh at each point (van Oosterom and
-    Strackee's solid angle): 1 inside, 0 outside for an outward-wound mesh."""
-    out = np.empty(points.shape[0])
-    for k in range(points.shape[0]):
-        px, py, pz = points[k, 0], points[k, 1], points[k, 2]
-        total = 0.0
-        for t in range(faces.shape[0]):
-            i, j, m = faces[t, 0], faces[t, 1], faces[t, 2]
-            ax, ay, az = vertices[i, 0] - px, vertices[i, 1] - py, vertices[i, 2] - pz
-            bx, by, bz = vertices[j, 0] - px, vertices[j, 1] - py, vertices[j, 2] - pz
-            cx, cy, cz = vertices[m, 0] - px, vertices[m, 1] - py, vertices[m, 2] - pz
-            la = np.sqrt(ax * ax + ay * ay + az * az)
-            lb = np.sqrt(bx * bx + by * by + bz * bz)
-            lc = np.sqrt(cx * cx + cy * cy + cz * cz)
-            det = ax * (by * cz - bz * cy) + ay * (bz * cx - bx * cz) + az * (bx * cy - by * cx)
-            ab = ax * bx + ay * by + az * bz
-            bc = bx * cx + by * cy + bz * cz
-            ca = cx * ax + cy * ay + cz * az
-            total += np.arctan2(det, la * lb * lc + ab * lc + bc * la + ca * lb)
-        out[k] = total / (2.0 * np.pi)
-    return out
 
 
 @njit(cache=True)

@@ -4,7 +4,6 @@ UsdValidation), OBJ; atomic writes; the CLI's dispatcher."""
 from __future__ import annotations
 
 import json
-import math
 import shutil
 import subprocess
 from pathlib import Path
@@ -27,6 +26,7 @@ from hairc.runtime.formats import read_strands
 from hairc.runtime.mesh import TriangleMesh
 from hairc.runtime.render import srgb_to_linear, strand_colours, strand_widths
 from hairc.runtime.strands import Strands
+from meshes import uv_sphere
 
 REPO = Path(__file__).resolve().parents[1]
 VALIDATOR_DIR = REPO / ".cache" / "gltf-validator"
@@ -72,23 +72,6 @@ def gltf_validator():
         return json.loads(out.stdout)
 
     return validate
-
-
-def uv_sphere(radius: float = 0.09, rings: int = 12, sectors: int = 24) -> TriangleMesh:
-    theta = np.linspace(0.0, math.pi, rings + 1)[1:-1]
-    phi = np.linspace(0.0, 2.0 * math.pi, sectors, endpoint=False)
-    t, p = np.meshgrid(theta, phi, indexing="ij")
-    ring = np.stack([np.sin(t) * np.sin(p), np.cos(t), np.sin(t) * np.cos(p)], axis=-1)
-    verts = np.concatenate([[[0.0, 1.0, 0.0]], ring.reshape(-1, 3), [[0.0, -1.0, 0.0]]]) * radius
-    idx = lambda r, s: 1 + r * sectors + s % sectors  # noqa: E731
-    faces = []
-    for s in range(sectors):
-        faces.append((0, idx(0, s), idx(0, s + 1)))
-        faces.append((len(verts) - 1, idx(rings - 2, s + 1), idx(rings - 2, s)))
-        for r in range(rings - 2):
-            faces += [(idx(r, s), idx(r + 1, s), idx(r, s + 1))]
-            faces += [(idx(r, s + 1), idx(r + 1, s), idx(r + 1, s + 1))]
-    return TriangleMesh(vertices=verts, faces=np.array(faces, dtype=np.int32))
 
 
 def cube(half: float = 0.1) -> TriangleMesh:

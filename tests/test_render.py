@@ -13,7 +13,6 @@ from hairc.runtime import camera as cam
 from hairc.runtime import image_io
 from hairc.runtime.errors import BudgetError, OutputError
 from hairc.runtime.image_io import read_image, write_image
-from hairc.runtime.mesh import TriangleMesh
 from hairc.runtime.render import (
     build_shadow_maps,
     downsample,
@@ -25,26 +24,12 @@ from hairc.runtime.render import (
     strand_widths,
 )
 from hairc.runtime.strands import Strands
+from meshes import uv_sphere
 
 CENTRE_Y = cam.PRESET_TARGET[1]
 
 
 # ---------------------------------------------------------------- helpers
-def uv_sphere(radius: float = 0.09, rings: int = 24, sectors: int = 48) -> TriangleMesh:
-    theta = np.linspace(0.0, math.pi, rings + 1)[1:-1]
-    phi = np.linspace(0.0, 2.0 * math.pi, sectors, endpoint=False)
-    t, p = np.meshgrid(theta, phi, indexing="ij")
-    ring = np.stack([np.sin(t) * np.sin(p), np.cos(t), np.sin(t) * np.cos(p)], axis=-1)
-    verts = np.concatenate([[[0.0, 1.0, 0.0]], ring.reshape(-1, 3), [[0.0, -1.0, 0.0]]]) * radius
-    idx = lambda r, s: 1 + r * sectors + s % sectors  # noqa: E731
-    faces = []
-    for s in range(sectors):
-        faces.append((0, idx(0, s), idx(0, s + 1)))
-        faces.append((len(verts) - 1, idx(rings - 2, s + 1), idx(rings - 2, s)))
-        for r in range(rings - 2):
-            faces += [(idx(r, s), idx(r + 1, s), idx(r, s + 1))]
-            faces += [(idx(r, s + 1), idx(r + 1, s), idx(r + 1, s + 1))]
-    return TriangleMesh(vertices=verts, faces=np.array(faces, dtype=np.int32))
 
 
 def make_strands(polylines, width=None, colour=None) -> Strands:

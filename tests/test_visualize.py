@@ -10,7 +10,6 @@ import pytest
 
 from hairc.compiler import ir
 from hairc.runtime import camera as cam
-from hairc.runtime.mesh import TriangleMesh
 from hairc.runtime.render import srgb_to_linear
 from hairc.runtime.visualize import (
     NO_HAIR_COLOUR,
@@ -21,23 +20,7 @@ from hairc.runtime.visualize import (
     regions_image,
     viridis,
 )
-
-
-def uv_sphere(radius: float = 0.09, rings: int = 24, sectors: int = 48) -> TriangleMesh:
-    theta = np.linspace(0.0, math.pi, rings + 1)[1:-1]
-    phi = np.linspace(0.0, 2.0 * math.pi, sectors, endpoint=False)
-    t, p = np.meshgrid(theta, phi, indexing="ij")
-    ring = np.stack([np.sin(t) * np.sin(p), np.cos(t), np.sin(t) * np.cos(p)], axis=-1)
-    verts = np.concatenate([[[0.0, 1.0, 0.0]], ring.reshape(-1, 3), [[0.0, -1.0, 0.0]]]) * radius
-    idx = lambda r, s: 1 + r * sectors + s % sectors  # noqa: E731
-    faces = []
-    for s in range(sectors):
-        faces.append((0, idx(0, s), idx(0, s + 1)))
-        faces.append((len(verts) - 1, idx(rings - 2, s + 1), idx(rings - 2, s)))
-        for r in range(rings - 2):
-            faces += [(idx(r, s), idx(r + 1, s), idx(r, s + 1))]
-            faces += [(idx(r, s + 1), idx(r + 1, s), idx(r + 1, s + 1))]
-    return TriangleMesh(vertices=verts, faces=np.array(faces, dtype=np.int32))
+from meshes import uv_sphere
 
 
 def figure_settings() -> ir.Render:

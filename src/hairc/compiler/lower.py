@@ -346,13 +346,13 @@ class Lowerer:
         path = self.path(c["path"], pspan, "the sweep file")
         fmt = c["format"]
         if fmt == "auto":
-            fmt = {".hair": "cyhair", ".data": "usc", ".tfx": "tfx"}.get(Path(path).suffix.lower())
+            fmt = SWEEP_FORMATS.get(Path(path).suffix.lower())
             if fmt is None:
                 self.fail(
                     "E0511",
                     f"cannot tell the strand format of '{c['path']}' from its extension",
                     pspan,
-                    'name it: curves("...", format: tfx) (cyhair, usc or tfx)',
+                    'name it: curves("...", format: tfx) (cyhair, usc, tfx, gltf, usd or obj)',
                 )
         return ir.CurveSweep(
             path=path,

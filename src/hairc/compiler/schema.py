@@ -256,7 +256,7 @@ SCHEMAS: dict[str, Schema] = {
                 _p("flip", ListT(Enum(("x", "y", "z")), 0, 3), ()),
                 _p("transform", TransformT(), None),
                 _p("match", Enum(("nearest", "index")), "nearest"),
-                _p("format", Enum(("auto", "cyhair", "usc", "tfx")), "auto"),
+                _p("format", Enum(("auto", "cyhair", "usc", "tfx", "gltf", "usd", "obj")), "auto"),
             ),
             "original sweeps imported from a strand file (§3.4)",
             positional=1,

@@ -154,17 +154,6 @@ def check_step_budget(style: ir.Style, lengths: np.ndarray) -> None:
 
 
 # ---------------------------------------------------------------- outputs
-EXPORT_FORMATS = {
-    ".hair": "cyhair",
-    ".glb": "glb",
-    ".gltf": "gltf",
-    ".usda": "usd",
-    ".usdc": "usd",
-    ".usd": "usd",
-    ".obj": "obj",
-}
-
-
 def export_groom(groom: Groom, output: str, fmt: str | None = None) -> None:
     from .export import write_groom
 
@@ -172,6 +161,8 @@ def export_groom(groom: Groom, output: str, fmt: str | None = None) -> None:
 
 
 def build(style: ir.Style, output: str, fmt: str | None = None) -> int:
+    from .export import EXPORT_FORMATS
+
     fmt = fmt or EXPORT_FORMATS.get(Path(output).suffix.lower())
     if fmt is None:
         raise InputError(

@@ -110,6 +110,18 @@ def head_colour(settings: ir.Render | None) -> np.ndarray:
     return srgb_to_linear(settings.head_colour if settings else (0.85, 0.66, 0.55))
 
 
+# output extension -> format
+EXPORT_FORMATS = {
+    ".hair": "cyhair",
+    ".glb": "glb",
+    ".gltf": "gltf",
+    ".usda": "usd",
+    ".usdc": "usd",
+    ".usd": "usd",
+    ".obj": "obj",
+}
+
+
 def write_groom(groom: Any, output: str | os.PathLike[str], fmt: str | None = None) -> None:
     """Write a grown groom (`.strands`, `.head`, `.style`) in `fmt` ("glb", "gltf", "usd",
     "obj" or "cyhair"; None: by the extension). Colours use the render's seed stream."""
@@ -117,15 +129,7 @@ def write_groom(groom: Any, output: str | os.PathLike[str], fmt: str | None = No
 
     path = str(output)
     if fmt is None:
-        fmt = {
-            ".glb": "glb",
-            ".gltf": "gltf",
-            ".usda": "usd",
-            ".usdc": "usd",
-            ".usd": "usd",
-            ".obj": "obj",
-            ".hair": "cyhair",
-        }.get(os.path.splitext(path)[1].lower())
+        fmt = EXPORT_FORMATS.get(os.path.splitext(path)[1].lower())
     style = groom.style
     settings = style.render
     seed = stream(style.seed, "render")

@@ -1,8 +1,10 @@
-"""Strand file formats: cyHair `.hair`, USC-HairSalon `.data`, TressFX `.tfx`.
+"""Strand file formats: cyHair `.hair`, USC-HairSalon `.data`, TressFX `.tfx`, and the curves
+of hairc's own exports: glTF lines `.glb`/`.gltf`, USD BasisCurves `.usda`/`.usdc`/`.usd`,
+OBJ `l` polylines `.obj`.
 
 `read_strands(path, format=None)` reads any of them into (points float32 (V, 3),
-offsets int64 (N+1,)), choosing the reader by `format` ("cyhair" | "usc" | "tfx") or else by
-the file's extension. The readers live in the submodules; this module also holds the helpers
+offsets int64 (N+1,)), choosing the reader by `format` ("cyhair" | "usc" | "tfx" | "gltf" |
+"usd" | "obj") or else by the file's extension. The readers live in the submodules; this module also holds the helpers
 they share (whole-file reads that raise InputError, atomic writes that raise OutputError).
 """
 
@@ -16,7 +18,17 @@ import numpy as np
 from hairc.runtime.atomic import atomic_path
 from hairc.runtime.errors import InputError
 
-EXTENSIONS = {".hair": "cyhair", ".data": "usc", ".tfx": "tfx"}
+EXTENSIONS = {
+    ".hair": "cyhair",
+    ".data": "usc",
+    ".tfx": "tfx",
+    ".glb": "gltf",
+    ".gltf": "gltf",
+    ".usda": "usd",
+    ".usdc": "usd",
+    ".usd": "usd",
+    ".obj": "obj",
+}
 
 
 def read_strands(
@@ -45,8 +57,22 @@ def read_strands(
 
         hair = read_tfx(path)
         points, offsets = hair.points, hair.offsets
+    elif format == "gltf":
+        from hairc.runtime.formats.gltf_lines import read_gltf_lines
+
+        points, offsets = read_gltf_lines(path)
+    elif format == "usd":
+        from hairc.runtime.formats.usd_curves import read_usd_curves
+
+        points, offsets = read_usd_curves(path)
+    elif format == "obj":
+        from hairc.runtime.formats.obj_lines import read_obj_lines
+
+        points, offsets = read_obj_lines(path)
     else:
-        raise InputError(f"unknown strand format {format!r}", hint="cyhair, usc or tfx")
+        raise InputError(
+            f"unknown strand format {format!r}", hint="cyhair, usc, tfx, gltf, usd or obj"
+        )
     return points, offsets
 
 
