@@ -141,6 +141,7 @@ def target_settings(
         specular=0.25,
         shininess=40.0,
         head_colour=(0.85, 0.66, 0.55),
+        scalp_colour=(0.85, 0.66, 0.55),
         shadows=shadows,
         shadow_resolution=1024,
     )

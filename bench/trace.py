@@ -50,7 +50,8 @@ def style(
         width=16, height=16, supersample=1, camera=camera, lights=(), ambient=0.2,
         background=(0, 0, 0), transparent=False, hair_colour=(0.3, 0.2, 0.1),
         hair_colour_variation=0.0, root_width=1e-4, tip_width=2e-5, specular=0.2,
-        shininess=20.0, head_colour=(0.8, 0.7, 0.6), shadows=False, shadow_resolution=64,
+        shininess=20.0, head_colour=(0.8, 0.7, 0.6), scalp_colour=(0.8, 0.7, 0.6),
+        shadows=False, shadow_resolution=64,
     )  # fmt: skip
     return ir.Style(
         name="bench", source="bench", seed=0, hairs=1, head=ir.BuiltinHead(),

@@ -119,6 +119,7 @@ def settings() -> ir.Render:
         specular=0.3,
         shininess=40.0,
         head_colour=(0.85, 0.66, 0.55),
+        scalp_colour=(0.85, 0.66, 0.55),
         shadows=False,
         shadow_resolution=256,
     )

@@ -69,6 +69,7 @@ def make_settings(**changes) -> ir.Render:
         specular=0.0,
         shininess=10.0,
         head_colour=(0.8, 0.8, 0.8),
+        scalp_colour=(0.8, 0.8, 0.8),
         shadows=False,
         shadow_resolution=256,
     )

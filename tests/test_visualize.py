@@ -40,6 +40,7 @@ def figure_settings() -> ir.Render:
         specular=0.0,
         shininess=10.0,
         head_colour=(0.8, 0.6, 0.5),
+        scalp_colour=(0.8, 0.6, 0.5),
         shadows=True,
         shadow_resolution=128,
     )

@@ -387,6 +387,7 @@ class Render:
     specular: float
     shininess: float
     head_colour: Colour
+    scalp_colour: Colour  # the skin under the scalp regions, darkened by the roots' hair
     shadows: bool
     shadow_resolution: int
 

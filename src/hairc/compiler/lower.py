@@ -39,6 +39,18 @@ DEFAULT_SCALP = (
 # A head of about 25 cm with some hair below it: a 30 degree vertical field of view 0.75 m away
 # sees 0.40 m top to bottom.
 PRESET_TARGET: tuple[float, float, float] = (0.0, -0.03, 0.0)
+# curves(...) with format "auto": the strand format by file extension (else E0511)
+SWEEP_FORMATS = {
+    ".hair": "cyhair",
+    ".data": "usc",
+    ".tfx": "tfx",
+    ".glb": "gltf",
+    ".gltf": "gltf",
+    ".usda": "usd",
+    ".usdc": "usd",
+    ".usd": "usd",
+    ".obj": "obj",
+}
 PRESET_DISTANCE = 0.75
 PRESET_FOV = math.radians(30.0)
 # The three-quarter view: 45 degrees towards the character's left, 10 degrees above.
@@ -471,6 +483,10 @@ class Lowerer:
             specular=c["specular"],
             shininess=c["shininess"],
             head_colour=c["head_colour"],
+            scalp_colour=c["scalp_colour"]
+            or tuple(
+                0.35 * h + 0.65 * r for h, r in zip(c["head_colour"], c["hair_colour"], strict=True)
+            ),
             shadows=c["shadows"],
             shadow_resolution=c["shadow_resolution"],
         )

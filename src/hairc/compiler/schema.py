@@ -428,6 +428,7 @@ RENDER = Schema(
         _p("specular", Q(SCALAR, lo=0.0), 0.35),
         _p("shininess", Q(SCALAR, lo=1.0, hi=1000.0), 40.0),
         _p("head_colour", ColourT(), (0.85, 0.66, 0.55)),
+        _p("scalp_colour", Optional(ColourT()), None, "default: between hair and head colour"),
         _p("shadows", BoolT(), True),
         _p("shadow_resolution", Int(64, 4096), 1024),
     ),

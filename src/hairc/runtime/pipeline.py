@@ -184,10 +184,40 @@ def image_metadata(style: ir.Style) -> dict[str, str]:
     }
 
 
+def scalp_face_colours(style: ir.Style, head: TriangleMesh, centroid: np.ndarray) -> np.ndarray:
+    """Linear per-triangle head colours: the scalp colour where a triangle's centre lies in
+    one of the style's regions (so skin does not shine through the roots), the head colour
+    elsewhere."""
+    from .render import srgb_to_linear
+    from .scalp import flatten, region_mask
+
+    v = head.vertices
+    centres = (v[head.faces[:, 0]] + v[head.faces[:, 1]] + v[head.faces[:, 2]]) / 3.0
+    azimuth, polar = flatten(centres, centroid)
+    under_hair = np.zeros(len(centres), dtype=bool)
+    for region in style.regions:
+        under_hair |= region_mask(region, azimuth, polar)
+    if head.scalp is not None:
+        under_hair &= head.scalp | ~head.scalp.any()
+    settings = style.render
+    return np.where(
+        under_hair[:, None],
+        srgb_to_linear(settings.scalp_colour)[None, :],
+        srgb_to_linear(settings.head_colour)[None, :],
+    )
+
+
 def render_groom(groom: Groom) -> np.ndarray:
     from .render import render
 
-    return render(groom.strands, groom.head, groom.style.render, stream(groom.style.seed, "render"))
+    style = groom.style
+    return render(
+        groom.strands,
+        groom.head,
+        style.render,
+        stream(style.seed, "render"),
+        face_colours=scalp_face_colours(style, groom.head, groom.centroid),
+    )
 
 
 def render_to_file(style: ir.Style, output: str) -> int:

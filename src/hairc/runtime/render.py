@@ -958,7 +958,7 @@ def _composite(
     faces,
     normals,
     eye,
-    head_rgb,
+    face_rgb,
     lights,
     ambient,
     use_shadows,
@@ -1027,9 +1027,9 @@ def _composite(
                 r += t * ndl * lights[li, 3]
                 g += t * ndl * lights[li, 4]
                 b += t * ndl * lights[li, 5]
-            acc[y, x, 0] += keep * r * head_rgb[0]
-            acc[y, x, 1] += keep * g * head_rgb[1]
-            acc[y, x, 2] += keep * b * head_rgb[2]
+            acc[y, x, 0] += keep * r * face_rgb[f, 0]
+            acc[y, x, 1] += keep * g * face_rgb[f, 1]
+            acc[y, x, 2] += keep * b * face_rgb[f, 2]
             acc[y, x, 3] += keep
 
 
@@ -1197,6 +1197,7 @@ class _Frame:
         shadows: ShadowMaps,
         use_shadows: bool,
         filter_kind: str,
+        face_colours: np.ndarray | None = None,
     ) -> np.ndarray:
         head = self.head
         if head is not None and head.faces.shape[0]:
@@ -1207,6 +1208,10 @@ class _Frame:
             verts = np.zeros((1, 3))
             faces = np.zeros((1, 3), dtype=np.int64)
             normals = np.zeros((1, 3))
+        if face_colours is None:
+            face_rgb = np.tile(srgb_to_linear(settings.head_colour), (faces.shape[0], 1))
+        else:
+            face_rgb = np.asarray(face_colours, dtype=np.float64).reshape(faces.shape[0], 3)
         if settings.transparent:
             background = np.zeros(4)
         else:
@@ -1219,7 +1224,7 @@ class _Frame:
             faces,
             normals,
             self.eye,
-            srgb_to_linear(settings.head_colour),
+            np.ascontiguousarray(face_rgb),
             lights,
             float(settings.ambient),
             use_shadows,
@@ -1239,12 +1244,14 @@ def render(
     *,
     filter: str = "box",
     stats: dict[str, float] | None = None,
+    face_colours: np.ndarray | None = None,
 ) -> np.ndarray:
     """Render the groom and the head (§5): linear RGBA float32 (height, width, 4), alpha
     premultiplied; alpha 0 where nothing is drawn on a transparent background.
 
     `seed` drives the per-strand colour jitter only. When `stats` is a dict it receives the
-    seconds spent in each stage."""
+    seconds spent in each stage. `face_colours` (F, 3), linear, colours the head per triangle
+    (default: settings.head_colour everywhere)."""
     if filter not in FILTERS:
         raise ValueError(f"unknown filter {filter!r}; expected one of {', '.join(FILTERS)}")
     clock = _Clock(stats)
@@ -1312,7 +1319,7 @@ def render(
             settings.shadow_resolution,
         )
         clock.lap("shadows")
-    image = frame.finish(settings, lights, shadows, use_shadows, filter)
+    image = frame.finish(settings, lights, shadows, use_shadows, filter, face_colours)
     clock.lap("composite + filter")
     return image
 

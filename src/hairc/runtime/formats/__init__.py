@@ -4,8 +4,9 @@ OBJ `l` polylines `.obj`.
 
 `read_strands(path, format=None)` reads any of them into (points float32 (V, 3),
 offsets int64 (N+1,)), choosing the reader by `format` ("cyhair" | "usc" | "tfx" | "gltf" |
-"usd" | "obj") or else by the file's extension. The readers live in the submodules; this module also holds the helpers
-they share (whole-file reads that raise InputError, atomic writes that raise OutputError).
+"usd" | "obj") or else by the file's extension. The readers live in the submodules; this
+module also holds the helpers they share (whole-file reads that raise InputError, atomic
+writes that raise OutputError).
 """
 
 from __future__ import annotations
