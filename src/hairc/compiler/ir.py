@@ -254,10 +254,11 @@ class StraightSweep:
 
 @dataclass(frozen=True)
 class CurveSweep:
-    """Original sweeps imported from a strand file (cyHair .hair, USC .data, TressFX .tfx)."""
+    """Original sweeps imported from a strand file (cyHair .hair, USC .data, TressFX .tfx) or
+    from the curves of a glTF (LINES), USD (BasisCurves) or OBJ (`l` records) file."""
 
     path: str  # absolute
-    format: str  # "cyhair" | "usc" | "tfx"
+    format: str  # "cyhair" | "usc" | "tfx" | "gltf" | "usd" | "obj"
     scale: float  # metres per file unit
     flip: tuple[str, ...]  # axes to negate, from "x", "y", "z"
     transform: Mat4

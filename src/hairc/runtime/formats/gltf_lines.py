@@ -212,7 +212,14 @@ def _buffer(
                 path=where,
             ) from None
     else:
-        data = read_bytes(path.parent / unquote(uri), f"glTF buffer {uri!r}")
+        try:
+            data = read_bytes(path.parent / unquote(uri), "buffer")
+        except InputError as exc:
+            raise InputError(
+                f"glTF buffer {uri!r}: {exc.message}",
+                hint="keep the buffer file beside the .gltf",
+                path=where,
+            ) from None
     buffers[i] = data
     return data
 

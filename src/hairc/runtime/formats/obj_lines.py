@@ -91,21 +91,20 @@ def _parse_chunk(
         buf = np.append(buf, np.uint8(_NL))
     buf[np.isin(buf, _BLANKS)] = _SPACE
     newline = buf == _NL
-    line_of = np.cumsum(newline) - newline  # the line (in the chunk) of every byte
-    n_lines = int(newline.sum())
-    hashes = buf == _HASH
-    if hashes.any():  # blank out comments: bytes after a '#' on their line
-        seen = np.cumsum(hashes)
-        line_start = np.concatenate([[0], np.flatnonzero(newline)[:-1] + 1])
-        before = seen[line_start] - hashes[line_start]
-        buf[((seen - before[line_of]) > 0) & ~newline] = _SPACE
+    line_end = np.flatnonzero(newline)  # the newline closing each line of the chunk
+    n_lines = len(line_end)
+    hashes = np.flatnonzero(buf == _HASH)
+    if len(hashes):  # blank out comments: from a line's first '#' to its newline
+        closing = line_end[np.searchsorted(line_end, hashes)]
+        first_hash = np.concatenate([[True], closing[1:] != closing[:-1]])
+        buf[_ranges(hashes[first_hash], closing[first_hash])] = _SPACE
     word = (buf != _SPACE) & ~newline
     tok_start = np.flatnonzero(word & np.concatenate([[True], ~word[:-1]]))
     tok_end = np.flatnonzero(word & np.concatenate([~word[1:], [True]])) + 1
     empty = np.zeros(0, dtype=np.int64)
     if not len(tok_start):
         return np.zeros((0, 3)), empty, empty, empty, n_lines
-    tok_line = line_of[tok_start]
+    tok_line = np.searchsorted(line_end, tok_start)  # the line (in the chunk) of each
     first = np.concatenate([[True], tok_line[1:] != tok_line[:-1]])
     record_first = np.flatnonzero(first)  # each record's keyword token
     record_of = np.cumsum(first) - 1
@@ -170,6 +169,13 @@ def _parse_chunk(
             path=where,
         )
     return coords, counts, resolved.astype(np.int64), lines, n_lines
+
+
+def _ranges(starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
+    """The positions of the disjoint ranges [starts, ends), in order."""
+    lengths = ends - starts
+    shift = starts - np.concatenate([[0], np.cumsum(lengths)[:-1]])
+    return np.arange(int(lengths.sum())) + np.repeat(shift, lengths)
 
 
 def _numbers(

@@ -14,10 +14,11 @@ Z-up groom with the sweep's `transform`.
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
 
 import numpy as np
-from pxr import Tf, Usd, UsdGeom
+from pxr import Sdf, Tf, Usd, UsdGeom
 
 from hairc.runtime.errors import InputError
 
@@ -31,11 +32,18 @@ def read_usd_curves(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarra
     where = str(path)
     if not Path(path).is_file():
         raise InputError("USD file not found", path=where)
+    if Sdf.FileFormat.FindByExtension(Path(path).suffix) is None:  # USD picks by extension
+        raise InputError(
+            f"USD cannot open a file named {Path(path).suffix or '(no extension)'!r}",
+            hint="name it .usda, .usdc or .usd",
+            path=where,
+        )
     try:
         stage = Usd.Stage.Open(where, Usd.Stage.LoadAll)
     except Tf.ErrorException as exc:
-        message = " ".join(str(exc).split())
-        raise InputError(f"cannot read the USD file: {message}", hint=_HINT, path=where) from None
+        raise InputError(
+            f"cannot read the USD file: {_first_error(exc)}", hint=_HINT, path=where
+        ) from None
     except Exception as exc:  # anything else pxr raises on a bad layer
         raise InputError(f"cannot read the USD file: {exc}", hint=_HINT, path=where) from None
     if stage is None:
@@ -63,6 +71,13 @@ def read_usd_curves(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarra
     offsets = np.zeros(len(counts) + 1, dtype=np.int64)
     np.cumsum(counts, out=offsets[1:])
     return np.ascontiguousarray(points, dtype=np.float32), offsets
+
+
+def _first_error(exc: Exception) -> str:
+    """The first message of a Tf error ("Error in 'func' at line n in file f : 'message'")."""
+    text = " ".join(str(exc).split())
+    found = re.search(r" : '(.*?)'(?= Error in |$)", text)
+    return (found.group(1) if found else text).strip()
 
 
 def _prim_curves(
