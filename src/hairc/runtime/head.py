@@ -13,13 +13,10 @@ consistently outward-wound by construction.
 
 from __future__ import annotations
 
-import base64
-import binascii
 import functools
 import math
 from array import array
 from pathlib import Path
-from urllib.parse import unquote
 
 import numpy as np
 import pygltflib
@@ -27,6 +24,7 @@ from numba import njit, prange
 
 from hairc.compiler import ir
 from hairc.runtime.errors import BudgetError, InputError
+from hairc.runtime.formats.gltf_lines import accessor, node_matrix
 from hairc.runtime.mesh import TriangleMesh
 
 MAX_TRIANGLES = 5_000_000  # a head mesh larger than this is refused (BudgetError)
@@ -498,110 +496,6 @@ def _read_obj(path: Path) -> tuple[np.ndarray, np.ndarray]:
 
 
 # ---------------------------------------------------------------- glTF / GLB
-_COMPONENT = {5120: "i1", 5121: "u1", 5122: "i2", 5123: "u2", 5125: "u4", 5126: "f4"}
-_WIDTH = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT4": 16}
-
-
-def _gltf_buffers(gltf, path: Path) -> list[bytes]:
-    out = []
-    for i, buffer in enumerate(gltf.buffers):
-        uri = buffer.uri
-        if uri is None:
-            blob = gltf.binary_blob()
-            if blob is None:
-                raise InputError(f"glTF buffer {i} has no data", hint=_CORRUPT, path=str(path))
-            out.append(bytes(blob))
-        elif uri.startswith("data:"):
-            head, _, payload = uri.partition(",")
-            try:
-                if not head.endswith(";base64"):
-                    raise ValueError("not base64")
-                out.append(base64.b64decode(payload, validate=True))
-            except (ValueError, binascii.Error):
-                raise InputError(
-                    f"glTF buffer {i} has a malformed data URI",
-                    hint="embed buffers as base64 data URIs",
-                    path=str(path),
-                ) from None
-        else:
-            target = path.parent / unquote(uri)
-            try:
-                out.append(target.read_bytes())
-            except OSError as exc:
-                raise InputError(
-                    f"cannot read glTF buffer {uri!r}: {exc.strerror}",
-                    hint="keep the .bin file beside the .gltf",
-                    path=str(path),
-                ) from exc
-    return out
-
-
-def _accessor(gltf, buffers: list[bytes], index: int, path: Path) -> np.ndarray:
-    try:
-        acc = gltf.accessors[index]
-        dtype = np.dtype(_COMPONENT[acc.componentType]).newbyteorder("<")
-        width = _WIDTH[acc.type]
-    except (IndexError, KeyError, TypeError):
-        raise InputError(
-            f"glTF accessor {index} is missing or of an unknown type", hint=_CORRUPT, path=str(path)
-        ) from None
-    if acc.sparse is not None:
-        raise InputError(
-            f"glTF accessor {index} is sparse",
-            hint="export without sparse accessors",
-            path=str(path),
-        )
-    count = int(acc.count)
-    if acc.bufferView is None:
-        return np.zeros((count, width), dtype=dtype)
-    try:
-        view = gltf.bufferViews[acc.bufferView]
-        data = buffers[view.buffer]
-    except (IndexError, TypeError):
-        raise InputError(
-            f"glTF accessor {index} names a missing buffer view", hint=_CORRUPT, path=str(path)
-        ) from None
-    start = int(view.byteOffset or 0) + int(acc.byteOffset or 0)
-    item = dtype.itemsize * width
-    stride = int(view.byteStride or item)
-    end = start + stride * (count - 1) + item if count else start
-    if end > int(view.byteOffset or 0) + int(view.byteLength) or end > len(data):
-        raise InputError(
-            f"glTF accessor {index} runs past its buffer", hint=_CORRUPT, path=str(path)
-        )
-    raw = np.frombuffer(data, dtype=np.uint8, count=end - start, offset=start)
-    if stride == item:
-        return raw.view(dtype).reshape(count, width).astype(np.float64 if width > 1 else np.int64)
-    rows = np.lib.stride_tricks.as_strided(raw, shape=(count, item), strides=(stride, 1))
-    values = np.ascontiguousarray(rows).view(dtype).reshape(count, width)
-    return values.astype(np.float64 if width > 1 else np.int64)
-
-
-def _node_matrix(node) -> np.ndarray:
-    if node.matrix is not None:
-        return np.asarray(node.matrix, dtype=np.float64).reshape(4, 4).T  # column-major
-    m = np.eye(4)
-    if node.scale is not None:
-        m = np.diag([*node.scale, 1.0]) @ m
-    if node.rotation is not None:
-        x, y, z, w = node.rotation
-        r = np.array(
-            [
-                [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-            ]
-        )
-        rot = np.eye(4)
-        rot[:3, :3] = r
-        m = rot @ m
-    if node.translation is not None:
-        t = np.eye(4)
-        t[:3, 3] = node.translation
-        m = t @ m
-    return m
-
-
 def _read_gltf(path: Path) -> tuple[np.ndarray, np.ndarray]:
     """All TRIANGLES primitives of the default scene, node transforms applied."""
     try:
@@ -625,7 +519,7 @@ def _read_gltf_unchecked(path: Path) -> tuple[np.ndarray, np.ndarray]:
         ) from None
     if gltf is None:
         raise InputError("cannot read the glTF file", hint=_CORRUPT, path=str(path))
-    buffers = _gltf_buffers(gltf, path)
+    buffers: dict[int, bytes] = {}
     nodes = gltf.nodes or []
     if gltf.scenes:
         scene = gltf.scenes[gltf.scene or 0] if (gltf.scene or 0) < len(gltf.scenes) else None
@@ -649,7 +543,7 @@ def _read_gltf_unchecked(path: Path) -> tuple[np.ndarray, np.ndarray]:
                 f"glTF node {index} is missing or nested too deep", hint=_CORRUPT, path=str(path)
             )
         node = nodes[index]
-        world = parent @ _node_matrix(node)
+        world = parent @ node_matrix(node)
         for child in reversed(node.children or []):
             stack.append((child, world, depth + 1))
         if node.mesh is None:
@@ -663,11 +557,11 @@ def _read_gltf_unchecked(path: Path) -> tuple[np.ndarray, np.ndarray]:
                 continue  # points, lines and strips are not a surface
             if prim.attributes.POSITION is None:
                 continue
-            pos = _accessor(gltf, buffers, prim.attributes.POSITION, path)
+            pos = accessor(gltf, buffers, prim.attributes.POSITION, path, str(path))
             if pos.shape[1] != 3:
                 raise InputError("glTF POSITION must be VEC3", hint=_CORRUPT, path=str(path))
             if prim.indices is not None:
-                idx = _accessor(gltf, buffers, prim.indices, path).reshape(-1)
+                idx = accessor(gltf, buffers, prim.indices, path, str(path)).reshape(-1)
             else:
                 idx = np.arange(pos.shape[0], dtype=np.int64)
             if idx.size % 3:

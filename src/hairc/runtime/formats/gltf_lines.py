@@ -101,7 +101,7 @@ def _lines(doc: pygltflib.GLTF2, path: Path, where: str) -> tuple[np.ndarray, np
                 f"glTF node {index} is missing or nested too deep", hint=_CORRUPT, path=where
             )
         node = nodes[index]
-        world = parent @ _node_matrix(node)
+        world = parent @ node_matrix(node)
         stack.extend((c, world, depth + 1) for c in reversed(node.children or []))
         if node.mesh is None:
             continue
@@ -142,7 +142,7 @@ def _primitive_strands(
     position = getattr(attributes, "POSITION", None) if attributes is not None else None
     if position is None:
         raise InputError("a glTF line primitive has no POSITION", hint=_CORRUPT, path=where)
-    pos = _accessor(doc, buffers, position, path, where)
+    pos = accessor(doc, buffers, position, path, where)
     if pos.ndim != 2 or pos.shape[1] != 3:
         raise InputError("glTF POSITION must be VEC3", hint=_CORRUPT, path=where)
     if prim.indices is not None:
@@ -153,7 +153,7 @@ def _primitive_strands(
                 hint=_CORRUPT,
                 path=where,
             )
-        idx = _accessor(doc, buffers, prim.indices, path, where).reshape(-1).astype(np.int64)
+        idx = accessor(doc, buffers, prim.indices, path, where).reshape(-1).astype(np.int64)
         if idx.size and (idx.min() < 0 or idx.max() >= pos.shape[0]):
             raise InputError(
                 f"a glTF line index is out of range ({pos.shape[0]} positions)",
@@ -224,7 +224,7 @@ def _buffer(
     return data
 
 
-def _accessor(
+def accessor(
     doc: pygltflib.GLTF2, buffers: dict[int, bytes], index: int, path: Path, where: str
 ) -> np.ndarray:
     """Accessor `index` as an (count, width) array: float64 for floats and normalized
@@ -276,7 +276,7 @@ def _accessor(
     return values.astype(np.int64)
 
 
-def _node_matrix(node: Any) -> np.ndarray:
+def node_matrix(node: Any) -> np.ndarray:
     """A node's local 4x4 (column vectors): its matrix, or T @ R @ S."""
     if node.matrix is not None:
         return np.asarray(node.matrix, dtype=np.float64).reshape(4, 4).T  # column-major
