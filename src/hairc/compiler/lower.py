@@ -39,6 +39,12 @@ DEFAULT_SCALP = (
 # A head of about 25 cm with some hair below it: a 30 degree vertical field of view 0.75 m away
 # sees 0.40 m top to bottom.
 PRESET_TARGET: tuple[float, float, float] = (0.0, -0.03, 0.0)
+PRESET_DISTANCE = 0.75
+PRESET_FOV = math.radians(30.0)
+# The three-quarter view: 45 degrees towards the character's left, 10 degrees above.
+_THREE_QUARTER_AZIMUTH = math.radians(45.0)
+_THREE_QUARTER_ELEVATION = math.radians(10.0)
+
 # curves(...) with format "auto": the strand format by file extension (else E0511)
 SWEEP_FORMATS = {
     ".hair": "cyhair",
@@ -51,11 +57,6 @@ SWEEP_FORMATS = {
     ".usd": "usd",
     ".obj": "obj",
 }
-PRESET_DISTANCE = 0.75
-PRESET_FOV = math.radians(30.0)
-# The three-quarter view: 45 degrees towards the character's left, 10 degrees above.
-_THREE_QUARTER_AZIMUTH = math.radians(45.0)
-_THREE_QUARTER_ELEVATION = math.radians(10.0)
 
 DEFAULT_LIGHTS = (
     ir.Light(direction=(0.45, 0.65, 0.62), colour=(1.0, 0.97, 0.92), intensity=1.0),

@@ -16,20 +16,12 @@ from pathlib import Path
 
 import numpy as np
 
+from hairc.compiler.lower import SWEEP_FORMATS
 from hairc.runtime.atomic import atomic_path
 from hairc.runtime.errors import InputError
 
-EXTENSIONS = {
-    ".hair": "cyhair",
-    ".data": "usc",
-    ".tfx": "tfx",
-    ".glb": "gltf",
-    ".gltf": "gltf",
-    ".usda": "usd",
-    ".usdc": "usd",
-    ".usd": "usd",
-    ".obj": "obj",
-}
+# extension -> format: one table, the compiler's (it infers curves(...) formats too)
+EXTENSIONS = SWEEP_FORMATS
 
 
 def read_strands(
