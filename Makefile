@@ -3,6 +3,8 @@ PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+# The Khronos glTF validator (npm), which the export tests run on every .glb/.gltf they write.
+VALIDATOR := .cache/gltf-validator/node_modules/gltf-validator/package.json
 
 .PHONY: demo test lint fmt bench clean
 
@@ -16,7 +18,11 @@ demo: $(STAMP)
 	mkdir -p out
 	$(BIN)/hairc demo -o out
 
-test: $(STAMP)
+$(VALIDATOR):
+	mkdir -p .cache/gltf-validator
+	npm install --prefix .cache/gltf-validator --no-audit --no-fund gltf-validator
+
+test: $(STAMP) $(VALIDATOR)
 	$(BIN)/python -m pytest
 
 lint: $(STAMP)

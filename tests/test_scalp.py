@@ -206,7 +206,8 @@ def test_uniform_roots_lie_on_the_visible_scalp_inside_their_region(builtin):
 def test_uniform_roots_are_uniform_by_area(builtin):
     """GIVEN the crown region WHEN 40,000 roots are sampled THEN the count in each of 8 azimuth
     sectors matches its share of the scalp area inside the crown (estimated independently from
-    the faces' areas) within 4 standard deviations."""
+    the faces' areas) within 4 standard deviations, and Pearson's chi-square over the sectors
+    passes at p = 0.001."""
     mesh, frame = builtin
     roots = sample_roots(mesh, frame, (CROWN,), 40_000, np.random.default_rng(2))
     centre = mesh.vertices[mesh.faces].mean(axis=1)
@@ -219,6 +220,10 @@ def test_uniform_roots_are_uniform_by_area(builtin):
     got = np.bincount(sector(roots.azimuth), minlength=8) / roots.count
     sigma = np.sqrt(expected * (1 - expected) / roots.count)
     assert np.all(np.abs(got - expected) < 4 * sigma + 0.002)
+    # Pearson's chi-square over the 8 patches (7 degrees of freedom; 24.3 is p = 0.001)
+    observed = got * roots.count
+    predicted = expected * roots.count
+    assert np.sum((observed - predicted) ** 2 / predicted) < 24.3
 
 
 def test_roots_split_by_share_and_area(builtin):
