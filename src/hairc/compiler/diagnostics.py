@@ -35,9 +35,6 @@ class Span:
         return Span(self.file, self.line, self.col, other.end_line, other.end_col)
 
 
-NO_SPAN = Span("<command line>", 1, 1, 1, 2)
-
-
 @dataclass(frozen=True)
 class Diagnostic:
     code: str
@@ -46,14 +43,6 @@ class Diagnostic:
     hint: str | None = None
     severity: str = "error"
     notes: tuple[tuple[Span, str], ...] = ()
-
-
-class HaircCompileError(Exception):
-    """Raised only at the boundary (the pipeline) once diagnostics exist; carries them all."""
-
-    def __init__(self, diagnostics: list[Diagnostic]):
-        super().__init__(f"{len(diagnostics)} error(s)")
-        self.diagnostics = diagnostics
 
 
 @dataclass

@@ -478,8 +478,3 @@ def _dump(value: Any, indent: int, level: int) -> str:
 def to_json(node: Any) -> str:
     """The canonical JSON text of an IR node (sorted keys, 2-space indent, 12-digit floats)."""
     return _dump(_canon(node), 2, 0) + "\n"
-
-
-def to_data(node: Any) -> Any:
-    """The IR as plain JSON-able data (floats rounded as in `to_json`)."""
-    return json.loads(to_json(node))

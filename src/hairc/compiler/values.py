@@ -172,14 +172,6 @@ def type_name(v: Value) -> str:
     }[type(v)]
 
 
-def with_span(v: Value, span: Span) -> Value:
-    if isinstance(v, Obj):
-        return Obj(v.kind, dict(v.args), list(v.positional), span, dict(v.arg_spans), v.preset)
-    if isinstance(v, Record):
-        return Record(dict(v.entries), span, dict(v.entry_spans))
-    return type(v)(**{**{k: getattr(v, k) for k in v.__dataclass_fields__}, "span": span})
-
-
 def deep_copy(v: Value) -> Value:
     """Objects and records are mutable while a body applies: copy before sharing a binding."""
     if isinstance(v, Obj):
