@@ -423,3 +423,30 @@ def test_imported_tressfx_sweep_with_pliability_zero_reproduces_the_curves():
         assert tip < 0.03
     assert worst < 0.025
     assert math.isclose(float(np.max(np.abs(end_arc(s) - lengths))), 0.0, abs_tol=1e-5)
+
+
+def test_midpoint_integration_keeps_tight_curls_on_their_circle():
+    """GIVEN a linear current (a perming roller) and roots 1 to 2 cm from it, with 1 mm steps
+    WHEN traced once around with Euler steps and with the midpoint integrator
+    THEN Euler's radius drifts outwards as r_n^2 = r_0^2 + n h^2 (over 1.5% here), while the
+    midpoint strands stay on their circle to 0.1%, in their plane, and still end on their
+    target arc length."""
+    n = 30
+    rng = np.random.default_rng(RNG_SEED)
+    r0 = rng.uniform(0.01, 0.02, n)
+    phi = rng.uniform(0, 2 * np.pi, n)
+    z0 = rng.uniform(-0.05, 0.05, n)
+    roots = np.stack([r0 * np.cos(phi), r0 * np.sin(phi), z0], axis=1)
+    lengths = 2 * np.pi * r0
+    euler = make_style([prim("linear_current", {"length": 1.0, "twist": 0.0})], ir.FixedStep(1e-3))
+    mid = dataclasses.replace(euler, integrator="midpoint")
+    drift = {}
+    for name, style in (("euler", euler), ("midpoint", mid)):
+        s = trace_strands(roots, roots, lengths, np.zeros(n, int), style, np.zeros(3)).strands
+        owner = np.repeat(np.arange(n), s.counts)
+        p = s.points.astype(np.float64)
+        assert np.abs(p[:, 2] - z0[owner]).max() < 1e-6
+        drift[name] = np.max(np.abs(np.hypot(p[:, 0], p[:, 1]) / r0[owner] - 1.0))
+        np.testing.assert_allclose(end_arc(s), lengths, atol=1e-6)
+    assert drift["euler"] > 0.015
+    assert drift["midpoint"] < 0.001

@@ -412,6 +412,9 @@ class Style:
     curl: Curl
     cluster: Cluster
     render: Render
+    # "euler" (the paper's steps) or "midpoint" (second order: tight curls keep their radius,
+    # at two field evaluations a step)
+    integrator: str = "euler"
     version: int = IR_VERSION
 
 

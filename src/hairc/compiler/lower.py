@@ -153,6 +153,7 @@ class Lowerer:
             length=parts["length"],
             step=parts["step"],
             max_steps=c["max_steps"],
+            integrator=c["integrator"],
             primitives=parts["primitives"],
             pliability=c["pliability"],
             sweep=parts["sweep"],

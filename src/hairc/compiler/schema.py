@@ -448,6 +448,7 @@ STYLE = Schema(
         _p("head", ObjT(("builtin", "mesh")), "builtin"),
         _p("step", OneOf((POS_LEN, ObjT(("adaptive",)))), 1e-3),
         _p("max_steps", Int(1, MAX_STEPS, "step limit"), 4000),
+        _p("integrator", Enum(("euler", "midpoint")), "euler"),
         _p("length", LENGTH_MODEL, 0.2),
         _p("pliability", FRACTION, 1.0),
         _p("sweep", ObjT(("straight", "curves")), "straight"),

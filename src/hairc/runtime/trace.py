@@ -401,7 +401,7 @@ def _sweep_tangent(
 @njit(cache=True)
 def _trace_one(
     i, write, base, points, roots, normals, lengths, regions,
-    adaptive, h_fixed, tol, h_min, h_max, max_steps, pliability,
+    adaptive, h_fixed, tol, h_min, h_max, max_steps, pliability, midpoint,
     kind, strength, params, frame, fo_start, fo_count, fo_code, fo_param,
     sphere_centre, sphere_radius, domain, glo_off, glo_idx, g_lo, g_cell, g_dims, g_start, g_idx,
     collide, centre, depth, margin, outside,
@@ -409,7 +409,8 @@ def _trace_one(
 ):  # fmt: skip
     """Trace strand i; write its vertices from points[base] when `write`; return the number
     of steps taken. The growth direction is evaluated at one place in the loop; `phase` says
-    what for: 0 the root, 1 a trial end point, 2 a vertex pushed out of the head."""
+    what for: 0 the root, 1 a trial end point, 2 a vertex pushed out of the head, 3 the middle
+    of a step (`midpoint`: the step then follows the direction there, second-order)."""
     rx, ry, rz = roots[i, 0], roots[i, 1], roots[i, 2]
     nx, ny, nz = normals[i, 0], normals[i, 1], normals[i, 2]
     length = lengths[i]
@@ -509,6 +510,11 @@ def _trace_one(
         else:
             ex, ey, ez = dx, dy, dz  # no direction here: keep the previous one
         # ---- what it was evaluated for ---------------------------------------------
+        if phase == 3:  # the middle of the step: take the whole step along its direction
+            qx, qy, qz = px + h * ex, py + h * ey, pz + h * ez
+            s_q = s + h
+            phase = 1
+            continue
         if phase == 1 and adaptive:
             cosang = dx * ex + dy * ey + dz * ez
             cosang = min(max(cosang, -1.0), 1.0)
@@ -516,8 +522,13 @@ def _trace_one(
             if ang > tol and h > h_min and trial < _TRIALS - 1:
                 h = max(h * max(0.9 * tol / ang, 0.2), h_min)
                 trial += 1
-                qx, qy, qz = px + h * dx, py + h * dy, pz + h * dz
-                s_q = s + h
+                if midpoint:
+                    qx, qy, qz = px + 0.5 * h * dx, py + 0.5 * h * dy, pz + 0.5 * h * dz
+                    s_q = s + 0.5 * h
+                    phase = 3
+                else:
+                    qx, qy, qz = px + h * dx, py + h * dy, pz + h * dz
+                    s_q = s + h
                 continue
             grow = 2.0 if ang <= 0.5 * tol else min(0.9 * tol / ang, 2.0)
             h_next = min(max(h * grow if grow > 1.0 else h, h_min), h_max)
@@ -561,17 +572,22 @@ def _trace_one(
             if steps >= n_fixed or remaining <= 1e-12 * length:
                 break
             h = h_fixed if steps < n_fixed - 1 and remaining > h_fixed else remaining
-        qx, qy, qz = px + h * dx, py + h * dy, pz + h * dz
-        s_q = s + h
         trial = 0
-        phase = 1
+        if midpoint:
+            qx, qy, qz = px + 0.5 * h * dx, py + 0.5 * h * dy, pz + 0.5 * h * dz
+            s_q = s + 0.5 * h
+            phase = 3
+        else:
+            qx, qy, qz = px + h * dx, py + h * dy, pz + h * dz
+            s_q = s + h
+            phase = 1
     return steps
 
 
 @njit(cache=True, parallel=True)
 def _trace_all(
     write, out_offsets, points, steps_out, roots, normals, lengths, regions,
-    adaptive, h_fixed, tol, h_min, h_max, max_steps, pliability,
+    adaptive, h_fixed, tol, h_min, h_max, max_steps, pliability, midpoint,
     kind, strength, params, frame, fo_start, fo_count, fo_code, fo_param,
     sphere_centre, sphere_radius, domain, glo_off, glo_idx, g_lo, g_cell, g_dims, g_start, g_idx,
     collide, centre, depth, margin, outside,
@@ -580,7 +596,7 @@ def _trace_all(
     for i in prange(roots.shape[0]):
         steps_out[i] = _trace_one(
             i, write, out_offsets[i], points, roots, normals, lengths, regions,
-            adaptive, h_fixed, tol, h_min, h_max, max_steps, pliability,
+            adaptive, h_fixed, tol, h_min, h_max, max_steps, pliability, midpoint,
             kind, strength, params, frame, fo_start, fo_count, fo_code, fo_param,
             sphere_centre, sphere_radius, domain, glo_off, glo_idx, g_lo, g_cell, g_dims,
             g_start, g_idx, collide, centre, depth, margin, outside,
@@ -676,6 +692,7 @@ def trace_strands(
     common = (
         roots, unit_normals, lens, regs,
         adaptive, h_fixed, tol, h_min, h_max, int(style.max_steps), float(style.pliability),
+        style.integrator == "midpoint",
         p.kind, p.strength, p.params, p.frame, p.fo_start, p.fo_count, p.fo_code, p.fo_param,
         p.sphere_centre, p.sphere_radius, p.domain, p.global_offsets, p.global_index,
         p.grid.lo, float(p.grid.cell), p.grid.dims, p.grid.start, p.grid.index,
