@@ -13,6 +13,7 @@ the first call's time (numba compile, or loading its cache) is reported separate
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import resource
 import time
@@ -174,8 +175,9 @@ def main() -> None:
     lengths = np.full(n, 0.3)
     prims12 = mixed_primitives(12, rng)
 
-    def run(prims, names, region, count=n, n_steps=steps, step=FIXED_1MM, length=None):
-        st = style(prims, names, n_steps, step)
+    def run(prims, names, region, count=n, n_steps=steps, step=FIXED_1MM, length=None,
+            integrator="euler"):  # fmt: skip
+        st = dataclasses.replace(style(prims, names, n_steps, step), integrator=integrator)
         lens = lengths[:count] * (n_steps / steps if length is None else length / 0.3)
         return trace_strands(
             roots[:count], normals[:count], lens, region[:count], st, np.zeros(3),
@@ -214,6 +216,12 @@ def main() -> None:
     print(
         f"| adaptive 0.05 rad, 0.5-5 mm (two passes) | {n} | {mean_steps:.0f} (mean) | 12 "
         f"| {t:.3f} | {c:.3f} | {c / base_cpu:.2f} |"
+    )
+
+    t, c, _ = timed(lambda: run(prims12, ("all",), zeros, integrator="midpoint"), repeats)
+    print(
+        f"| midpoint integrator (two evaluations a step) | {n} | {steps} | 12 | {t:.3f} "
+        f"| {c:.3f} | {c / base_cpu:.2f} |"
     )
 
     sizes = [(12_500, 300, 12), (25_000, 300, 12), (50_000, 100, 12), (50_000, 200, 12)]
