@@ -110,7 +110,10 @@ class Evaluator:
             self._stream_key = f"--set/{'.'.join(ov.path)}"
             self._draws = 0
             try:
-                value = self.expr(ov.value, _Scope(info))
+                if ov.path == ("seed",):
+                    value: Value = Num(float(self.seed), SCALAR, ov.span, True)
+                else:
+                    value = self.expr(ov.value, _Scope(info))
                 self._set_path(tree, ov.path, value, ov.span, ov.span, allow_dup=True)
             except EvalError:
                 pass
@@ -213,7 +216,11 @@ class Evaluator:
             scope.names[stmt.name] = self.expr(stmt.value, scope)
         elif isinstance(stmt, ast.Assign):
             self._begin(style, prefix + stmt.path, indices)
-            value = self.expr(stmt.value, scope)
+            if prefix == () and stmt.path == ("seed",) and isinstance(container, Record):
+                # evaluated (and checked) first, by _find_seed: not twice
+                value: Value = Num(float(self.seed or 0), SCALAR, stmt.value.span, True)
+            else:
+                value = self.expr(stmt.value, scope)
             self._set_path(container, stmt.path, value, stmt.path_span, stmt.span)
         elif isinstance(stmt, ast.Block):
             target = self._container_at(container, stmt.path, stmt.path_span)
