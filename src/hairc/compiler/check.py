@@ -106,6 +106,7 @@ def _check_record(rec: Record | Obj, schema: Schema, ctx: Context, what: str) ->
                 or f"known: {', '.join(p.name for p in schema.params)}",
             )
             failed = True
+    missing = []
     for p in schema.params:
         if p.name in entries:
             span = spans.get(p.name, rec.span)
@@ -114,10 +115,19 @@ def _check_record(rec: Record | Obj, schema: Schema, ctx: Context, what: str) ->
             except CheckFail:
                 failed = True
         elif p.default is REQUIRED:
-            ctx.diags.error("E0403", f"{what} needs '{p.name}'", rec.span, f"add `{p.name} = ...`")
-            failed = True
+            missing.append(p.name)
         else:
             out.values[p.name] = _default(p.default, p.type, ctx, rec.span)
+    if missing:
+        sep = " = " if isinstance(rec, Record) else ": "
+        names = ", ".join(f"'{m}'" for m in missing)
+        ctx.diags.error(
+            "E0403",
+            f"{what} needs {names}",
+            rec.span,
+            "add " + ", ".join(f"`{m}{sep}...`" for m in missing),
+        )
+        failed = True
     if failed:
         raise CheckFail(what)
     return out
