@@ -190,6 +190,36 @@ def _local_vector(
     return ox, oy, oz, r
 
 
+@njit(cache=True, inline="always")
+def _primitive_at(
+    m, qx, qy, qz, kind, strength, params, frame, fo_start, fo_count, fo_code, fo_param
+):  # fmt: skip
+    """World vector of primitive m at q: its local orientation (in the frame's inverse)
+    times strength times its falloff factors, rotated back to world (§3.1)."""
+    dx = qx - frame[m, 9]
+    dy = qy - frame[m, 10]
+    dz = qz - frame[m, 11]
+    x = frame[m, 0] * dx + frame[m, 1] * dy + frame[m, 2] * dz
+    y = frame[m, 3] * dx + frame[m, 4] * dy + frame[m, 5] * dz
+    z = frame[m, 6] * dx + frame[m, 7] * dy + frame[m, 8] * dz
+    ox, oy, oz, r = _local_vector(
+        kind[m], x, y, z,
+        params[m, 0], params[m, 1], params[m, 2], params[m, 3], params[m, 4], params[m, 5],
+    )  # fmt: skip
+    if ox == 0.0 and oy == 0.0 and oz == 0.0:
+        return 0.0, 0.0, 0.0
+    mag = strength[m]
+    for f in range(fo_start[m], fo_start[m] + fo_count[m]):
+        mag *= falloff_factor(
+            fo_code[f], fo_param[f, 0], fo_param[f, 1], fo_param[f, 2], fo_param[f, 3], r
+        )
+    return (
+        mag * (frame[m, 12] * ox + frame[m, 13] * oy + frame[m, 14] * oz),
+        mag * (frame[m, 15] * ox + frame[m, 16] * oy + frame[m, 17] * oz),
+        mag * (frame[m, 18] * ox + frame[m, 19] * oy + frame[m, 20] * oz),
+    )
+
+
 @njit(cache=True, parallel=True)
 def _field_at_packed(
     points: np.ndarray,
@@ -212,33 +242,13 @@ def _field_at_packed(
         qx, qy, qz = points[i, 0], points[i, 1], points[i, 2]
         for j in range(region_offsets[g], region_offsets[g + 1]):
             m = region_index[j]
-            # the same evaluation as in _trace_one
-            dx = qx - frame[m, 9]
-            dy = qy - frame[m, 10]
-            dz = qz - frame[m, 11]
-            x = frame[m, 0] * dx + frame[m, 1] * dy + frame[m, 2] * dz
-            y = frame[m, 3] * dx + frame[m, 4] * dy + frame[m, 5] * dz
-            z = frame[m, 6] * dx + frame[m, 7] * dy + frame[m, 8] * dz
-            ox, oy, oz, r = _local_vector(
-                kind[m],
-                x,
-                y,
-                z,
-                params[m, 0],
-                params[m, 1],
-                params[m, 2],
-                params[m, 3],
-                params[m, 4],
-                params[m, 5],
-            )
-            mag = strength[m]
-            for f in range(fo_start[m], fo_start[m] + fo_count[m]):
-                mag *= falloff_factor(
-                    fo_code[f], fo_param[f, 0], fo_param[f, 1], fo_param[f, 2], fo_param[f, 3], r
-                )
-            out[i, 0] += mag * (frame[m, 12] * ox + frame[m, 13] * oy + frame[m, 14] * oz)
-            out[i, 1] += mag * (frame[m, 15] * ox + frame[m, 16] * oy + frame[m, 17] * oz)
-            out[i, 2] += mag * (frame[m, 18] * ox + frame[m, 19] * oy + frame[m, 20] * oz)
+            vx, vy, vz = _primitive_at(
+                m, qx, qy, qz, kind, strength, params, frame, fo_start, fo_count, fo_code,
+                fo_param,
+            )  # fmt: skip
+            out[i, 0] += vx
+            out[i, 1] += vy
+            out[i, 2] += vz
     return out
 
 
@@ -466,35 +476,13 @@ def _trace_one(
                 ez = qz - sphere_centre[m, 2]
                 if ex * ex + ey * ey + ez * ez >= sphere_radius[m] * sphere_radius[m]:
                     continue  # outside its support sphere the primitive is exactly 0
-            # the same evaluation as in _field_at_packed
-            ex = qx - frame[m, 9]
-            ey = qy - frame[m, 10]
-            ez = qz - frame[m, 11]
-            x = frame[m, 0] * ex + frame[m, 1] * ey + frame[m, 2] * ez
-            y = frame[m, 3] * ex + frame[m, 4] * ey + frame[m, 5] * ez
-            z = frame[m, 6] * ex + frame[m, 7] * ey + frame[m, 8] * ez
-            ox, oy, oz, r = _local_vector(
-                kind[m],
-                x,
-                y,
-                z,
-                params[m, 0],
-                params[m, 1],
-                params[m, 2],
-                params[m, 3],
-                params[m, 4],
-                params[m, 5],
-            )
-            if ox == 0.0 and oy == 0.0 and oz == 0.0:
-                continue
-            mag = strength[m]
-            for f in range(fo_start[m], fo_start[m] + fo_count[m]):
-                mag *= falloff_factor(
-                    fo_code[f], fo_param[f, 0], fo_param[f, 1], fo_param[f, 2], fo_param[f, 3], r
-                )
-            fx += mag * (frame[m, 12] * ox + frame[m, 13] * oy + frame[m, 14] * oz)
-            fy += mag * (frame[m, 15] * ox + frame[m, 16] * oy + frame[m, 17] * oz)
-            fz += mag * (frame[m, 18] * ox + frame[m, 19] * oy + frame[m, 20] * oz)
+            vx, vy, vz = _primitive_at(
+                m, qx, qy, qz, kind, strength, params, frame, fo_start, fo_count, fo_code,
+                fo_param,
+            )  # fmt: skip
+            fx += vx
+            fy += vy
+            fz += vz
         if sweep_on:
             tx, ty, tz, ck = _sweep_tangent(s_q, ca, cb, ck, c_arc, c_tan, c_pts)
         else:
