@@ -304,13 +304,8 @@ def pack_field(
         sphere_centre[i], sphere_radius[i] = _support_sphere(prim, a, t)
         if sphere_radius[i] > 0.0:
             domain[i] = True if implicit else [name in prim.domain for name in names]
-    region_offsets = np.zeros(len(names) + 1, dtype=np.int64)
-    region_offsets[1:] = np.cumsum(domain.sum(axis=0))
-    region_index = np.nonzero(domain.T)[1].astype(np.int64)  # region-major, primitive order
-    unbounded = domain & np.isinf(sphere_radius)[:, None]
-    global_offsets = np.zeros(len(names) + 1, dtype=np.int64)
-    global_offsets[1:] = np.cumsum(unbounded.sum(axis=0))
-    global_index = np.nonzero(unbounded.T)[1].astype(np.int64)
+    region_offsets, region_index = _per_region(domain)
+    global_offsets, global_index = _per_region(domain & np.isinf(sphere_radius)[:, None])
     bounded = domain.any(axis=1) & np.isfinite(sphere_radius)
     return PackedField(
         kind=kind,
@@ -330,6 +325,14 @@ def pack_field(
         global_index=global_index,
         grid=support_grid(sphere_centre, sphere_radius, bounded),
     )
+
+
+def _per_region(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """CSR lists of a (primitives, regions) mask: region g's primitives, in primitive order,
+    are index[offsets[g]:offsets[g + 1]]."""
+    offsets = np.zeros(mask.shape[1] + 1, dtype=np.int64)
+    offsets[1:] = np.cumsum(mask.sum(axis=0))
+    return offsets, np.nonzero(mask.T)[1].astype(np.int64)
 
 
 # ---------------------------------------------------------------- locality (§6)

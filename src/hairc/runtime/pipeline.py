@@ -154,14 +154,8 @@ def check_step_budget(style: ir.Style, lengths: np.ndarray) -> None:
 
 
 # ---------------------------------------------------------------- outputs
-def export_groom(groom: Groom, output: str, fmt: str | None = None) -> None:
-    from .export import write_groom
-
-    write_groom(groom, output, fmt)
-
-
 def build(style: ir.Style, output: str, fmt: str | None = None) -> int:
-    from .export import EXPORT_FORMATS
+    from .export import EXPORT_FORMATS, write_groom
 
     fmt = fmt or EXPORT_FORMATS.get(Path(output).suffix.lower())
     if fmt is None:
@@ -169,8 +163,7 @@ def build(style: ir.Style, output: str, fmt: str | None = None) -> int:
             f"cannot tell the output format of '{output}'",
             hint="use .hair .glb .gltf .usda .usdc .obj, or --format",
         )
-    groom = grow(style)
-    export_groom(groom, output, fmt)
+    write_groom(grow(style), output, fmt)
     return 0
 
 
@@ -239,6 +232,7 @@ def visualize(style: ir.Style, what: str, output: str) -> int:
 
 
 def demo(style: ir.Style, out_dir: str) -> int:
+    from .export import write_groom
     from .image_io import write_image
 
     folder = Path(out_dir)
@@ -249,7 +243,7 @@ def demo(style: ir.Style, out_dir: str) -> int:
     image = render_groom(groom)
     t2 = time.perf_counter()
     write_image(folder / "demo.png", image, image_metadata(style))
-    export_groom(groom, str(folder / "demo.glb"), "glb")
+    write_groom(groom, str(folder / "demo.glb"), "glb")
     t3 = time.perf_counter()
     print(
         f"{groom.strands.count} strands, {groom.strands.points.shape[0]} vertices: "
