@@ -117,7 +117,7 @@ def _check_record(rec: Record | Obj, schema: Schema, ctx: Context, what: str) ->
         elif p.default is REQUIRED:
             missing.append(p.name)
         else:
-            out.values[p.name] = _default(p.default, p.type, ctx, rec.span)
+            out.values[p.name] = _default(p, ctx, rec.span)
     if missing:
         sep = " = " if isinstance(rec, Record) else ": "
         names = ", ".join(f"'{m}'" for m in missing)
@@ -133,14 +133,14 @@ def _check_record(rec: Record | Obj, schema: Schema, ctx: Context, what: str) ->
     return out
 
 
-def _default(default: Any, type_: Any, ctx: Context, span: Span) -> Any:
-    if isinstance(default, str) and isinstance(type_, ObjT) and default in SCHEMAS:
-        return _check_obj(Obj(default, {}, [], span), SCHEMAS[default], ctx)
-    if isinstance(default, str) and isinstance(type_, str) and default in SCHEMAS:
-        return _check_obj(Obj(default, {}, [], span), SCHEMAS[default], ctx)
-    if type_ == "record":
-        return None
-    return default
+def _default(p: Any, ctx: Context, span: Span) -> Any:
+    """A parameter's default as a checked value (a default constructor or block is checked
+    like one the user wrote empty, so every default comes from the schema)."""
+    if p.type == "record":
+        return _check_record(Record({}, span), BLOCKS[p.name], ctx, f"'{p.name}'")
+    if isinstance(p.default, str) and isinstance(p.type, ObjT) and p.default in SCHEMAS:
+        return _check_obj(Obj(p.default, {}, [], span), SCHEMAS[p.default], ctx)
+    return p.default
 
 
 def _check_obj(obj: Obj, schema: Schema, ctx: Context) -> Checked:

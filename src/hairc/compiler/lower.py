@@ -377,9 +377,7 @@ class Lowerer:
             match=c["match"],
         )
 
-    def collision(self, c: Checked | None) -> ir.Collision:
-        if c is None:
-            return ir.Collision()
+    def collision(self, c: Checked) -> ir.Collision:
         return ir.Collision(c["enabled"], c["resolution"], c["margin"])
 
     def curl(self, c: Checked) -> ir.Curl:
@@ -438,14 +436,7 @@ class Lowerer:
             return ir.Cluster("fraction", c["strength"], rings, sectors, c["grow"])
         return ir.Cluster("distance", c["distance"], rings, sectors, c["grow"])
 
-    def render(self, c: Checked | None) -> ir.Render:
-        from .check import Context, _check_record
-        from .schema import RENDER
-        from .values import Record
-
-        if c is None:
-            c = _check_record(Record({}, Span("<defaults>", 1, 1, 1, 1)), RENDER,
-                              Context(self.diags, set()), "render")  # fmt: skip
+    def render(self, c: Checked) -> ir.Render:
         cam = c["camera"]
         if isinstance(cam, str):
             camera = preset_camera(cam)
