@@ -19,7 +19,7 @@ from collections.abc import Callable
 import numba
 import numpy as np
 
-from hairc.compiler import ir
+from hairc import ir
 from hairc.runtime.cluster import cluster_strands
 from hairc.runtime.noise import curl_parameters
 from hairc.runtime.offset import apply_offsets, helix

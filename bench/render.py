@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hairc.compiler import ir
+from hairc import ir
 from hairc.runtime.camera import preset_camera
 from hairc.runtime.mesh import TriangleMesh
 from hairc.runtime.render import render

@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 
-from hairc.compiler import ir
+from hairc import ir
 from hairc.runtime.collision import build_depth_map
 from hairc.runtime.head import builtin_head
 from hairc.runtime.scalp import flatten, sample_roots, scalp_frame

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hairc.compiler import ir
+from hairc import ir
 from hairc.runtime.trace import trace_strands
 
 KINDS = [
@@ -60,7 +60,7 @@ def style(
         length=ir.FixedLength(0.3), step=step, max_steps=steps,
         primitives=tuple(primitives), pliability=0.7, sweep=ir.StraightSweep(),
         collision=ir.Collision(enabled=True, resolution=256, margin=0.0005),
-        curl=ir.NO_CURL, cluster=ir.NO_CLUSTER, render=render,
+        curl=None, cluster=None, render=render,
     )  # fmt: skip
 
 
@@ -91,14 +91,13 @@ def mixed_primitives(count: int, rng: np.random.Generator) -> list[ir.Primitive]
         centre = v * rng.uniform(0.11, 0.2)
         sd = ir.SmoothFalloff(s0=1.0, s1=0.0, r0=0.02, r1=float(rng.uniform(0.06, 0.1)))
         out.append(
-            ir.Primitive(
+            ir.PRIMITIVES[kind](
                 name=f"p{i}",
-                kind=kind,
                 strength=float(rng.uniform(0.5, 2.0)),
                 falloff=sd,
                 transform=transform_at(centre, rng),
                 domain=("all",),
-                params=tuple(sorted(params.items())),
+                **params,
             )  # fmt: skip
         )
     return out
@@ -125,14 +124,14 @@ def rollers(by_domain: bool, rng: np.random.Generator, roots: np.ndarray):
             falloff = ir.SmoothFalloff(s0=1.0, s1=0.0, r0=0.002, r1=0.006)
             length = 0.004
         prims.append(
-            ir.Primitive(
+            ir.LinearCurrent(
                 name=f"c{i}",
-                kind="linear_current",
                 strength=2.0,
                 falloff=falloff,
                 transform=transform_at(centres[i], rng),
                 domain=(names[i],) if by_domain else ("all",),
-                params=(("length", length), ("twist", 0.3)),
+                length=length,
+                twist=0.3,
             )  # fmt: skip
         )
     if by_domain:  # each root belongs to the region of its nearest roller

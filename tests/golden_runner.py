@@ -1,7 +1,11 @@
 """Golden tests as data: `tests/golden/<case>.hair` beside `<case>.ir.json` (it compiles, and
-`hairc ir` prints exactly that) or `<case>.stderr` (it fails with exit 1 and exactly these
-diagnostics). A first line `// args: ...` gives extra command-line arguments. The runner works
-in the golden folder, so paths in the output are relative and stable across machines."""
+`hairc ir` prints exactly that) or `<case>.stderr` (it fails with exit 1, or 3 for the runtime,
+and exactly these diagnostics). A first line `// args: ...` gives extra command-line arguments;
+a first line `// run: COMMAND ...` runs that command instead of `hairc ir` (`{case}` is the
+case's file name, `{tmp}` a fresh empty folder, shown as `<tmp>`), for the errors of IR files
+and of the runtime. The runner works in the golden folder, so paths in diagnostics are
+relative; the IR holds absolute paths, and the runner writes the case's folder in them as
+`<golden>`, so expectations are the same on every machine."""
 
 from __future__ import annotations
 
@@ -9,6 +13,7 @@ import contextlib
 import io
 import os
 import shlex
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -43,16 +48,31 @@ def case_args(case: Path) -> list[str]:
     return []
 
 
+def case_command(case: Path, tmp: str) -> list[str]:
+    """The command line a case runs: `// run: ...`, else `ir CASE ARGS`."""
+    first = case.read_text(encoding="utf-8").splitlines()[:1]
+    if first and first[0].startswith("// run:"):
+        text = first[0][len("// run:") :].replace("{case}", case.name).replace("{tmp}", tmp)
+        return shlex.split(text)
+    return ["ir", case.name, *case_args(case)]
+
+
 def run_case(case: Path) -> Outcome:
     out, err = io.StringIO(), io.StringIO()
     cwd = os.getcwd()
-    os.chdir(case.parent)
-    try:
-        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-            code = main(["ir", case.name, *case_args(case)])
-    finally:
-        os.chdir(cwd)
-    return Outcome(code, out.getvalue(), err.getvalue())
+    with tempfile.TemporaryDirectory() as tmp:
+        os.chdir(case.parent)
+        try:
+            with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+                code = main(case_command(case, tmp))
+        finally:
+            os.chdir(cwd)
+    folder = str(case.parent.resolve())
+    shown = [(folder, "<golden>"), (tmp, "<tmp>")]
+    stdout, stderr = out.getvalue(), err.getvalue()
+    for real, placeholder in shown:
+        stdout, stderr = stdout.replace(real, placeholder), stderr.replace(real, placeholder)
+    return Outcome(code, stdout, stderr)
 
 
 def expectation(case: Path) -> tuple[Path, str] | None:

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from hairc.compiler import ir
+from hairc import ir
 from hairc.runtime import cluster
 from hairc.runtime.noise import cell_index
 from hairc.runtime.strands import Strands
@@ -146,11 +146,13 @@ def test_representatives_are_seeded_picks() -> None:
 
 
 def test_zero_amount_and_bad_mode() -> None:
-    """GIVEN amount 0 (the IR's NO_CLUSTER), then an unknown mode
+    """GIVEN no clustering (None), amount 0, then an unknown mode
     WHEN cluster_strands runs
     THEN the input comes back itself; the unknown mode is a ValueError."""
     strands = hanging(10, 7)
-    assert cluster.cluster_strands(strands, ir.NO_CLUSTER, 0) is strands
+    assert cluster.cluster_strands(strands, None, 0) is strands
+    zero = ir.Cluster(mode="fraction", amount=0.0, rings=1, sectors=1, grow=False)
+    assert cluster.cluster_strands(strands, zero, 0) is strands
     with pytest.raises(ValueError):
         bad = ir.Cluster(mode="magnet", amount=0.5, rings=1, sectors=1, grow=False)
         cluster.cluster_strands(strands, bad, 0)

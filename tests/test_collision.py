@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
-from hairc.compiler import ir
+from hairc import ir
 from hairc.runtime.collision import (
     build_depth_map,
     build_ray_grid,

@@ -10,11 +10,11 @@ from pathlib import Path
 
 import pytest
 
+from hairc import ir
 from hairc.cli import main
-from hairc.compiler import ir
-from hairc.compiler.ir import to_json
 from hairc.compiler.pipeline import compile_target
 from hairc.compiler.resolve import MAX_IMPORTS, MAX_SOURCE_BYTES, stdlib_names
+from hairc.ir import to_json
 
 
 def _style(text: str, **kw) -> ir.Style:
@@ -59,7 +59,7 @@ def test_draws_follow_their_distribution() -> None:
         "style s { repeat 2000 { field n = comb(length: normal(10cm, 1cm) + 10cm)\n"
         " field u = point_charge(strength: uniform(0, 1)) } }"
     )
-    lengths = [p.param("length") for p in s.primitives if p.name.startswith("n.")]
+    lengths = [p.length for p in s.primitives if p.name.startswith("n.")]
     strengths = [p.strength for p in s.primitives if p.name.startswith("u.")]
     mean = sum(lengths) / len(lengths)
     std = math.sqrt(sum((x - mean) ** 2 for x in lengths) / len(lengths))
@@ -78,7 +78,7 @@ def test_units_are_si_in_the_ir() -> None:
     assert s.length == ir.FixedLength(0.75)
     assert math.isclose(s.curl.x.P0, 50.0) and math.isclose(s.curl.x.A, 0.005)
     assert math.isclose(s.curl.y.phi0, -math.pi / 2)
-    assert math.isclose(s.primitives[0].param("twist"), math.pi / 2)
+    assert math.isclose(s.primitives[0].twist, math.pi / 2)
 
 
 def test_transforms_are_rigid_matrices() -> None:

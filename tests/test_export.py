@@ -14,9 +14,9 @@ import pygltflib
 import pytest
 from pxr import Usd, UsdGeom, UsdValidation
 
-from hairc.compiler import ir
+from hairc import ir
+from hairc.errors import OutputError
 from hairc.runtime.camera import preset_camera
-from hairc.runtime.errors import OutputError
 from hairc.runtime.export import gltf as gltf_module
 from hairc.runtime.export import line_indices, write_groom
 from hairc.runtime.export.gltf import write_gltf

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 
-from hairc.compiler import ir
-from hairc.runtime import falloff as fo
+from hairc import ir
+from hairc.ir import falloffs as fo
 from hairc.runtime.fields import field_at, pack_field, primitive_field
 from hairc.runtime.trace import falloff_factor, field_at_packed
 
@@ -25,14 +26,13 @@ def prim(
     domain: tuple[str, ...] = ("all",),
     name: str = "p",
 ) -> ir.Primitive:
-    return ir.Primitive(
+    return ir.PRIMITIVES[kind](
         name=name,
-        kind=kind,
         strength=strength,
         falloff=falloff,
         transform=transform,
         domain=domain,
-        params=tuple(sorted((params or {}).items())),
+        **(params or {}),
     )
 
 
@@ -49,14 +49,14 @@ def rigid(angle: float, axis: tuple[float, float, float], t: tuple[float, float,
 
 
 ALL_KINDS = [
-    prim("uniform", {"direction": (0.0, 0.6, 0.8)}),
+    prim("uniform_field", {"direction": (0.0, 0.6, 0.8)}),
     prim("point_charge"),
     prim("line_charge", {"length": 0.1}),
     prim("ellipsoid_charge", {"a": 1.0, "b": 2.0, "c": 0.5}),
     prim("linear_current", {"length": 0.2, "twist": 0.3}),
     prim("arc_current", {"radius": 0.05, "sweep": 4.0, "twist": 0.2}),
     prim("comb", {"length": 0.05}),
-    prim("wave", {"width_x": 0.6, "width_y": 0.5, "period": 0.2, "phase": 0.4}),
+    prim("volume_wave", {"width_x": 0.6, "width_y": 0.5, "period": 0.2, "phase": 0.4}),
 ]
 
 
@@ -111,7 +111,7 @@ def test_exponential_product_and_support_radius():
     assert fo.support_radius(ir.ProductFalloff(factors=(sd, tight))) == 0.03
     assert math.isinf(fo.support_radius(ip))
     assert math.isinf(fo.support_radius(ir.SmoothFalloff(s0=1.0, s1=0.2, r0=0.0, r1=0.1)))
-    assert fo.support_radius(ir.ConstantFalloff(0.0)) == 0.0
+    assert fo.support_radius(ir.ConstantFalloff(value=0.0)) == 0.0
 
 
 def test_numba_falloff_equals_numpy_falloff():
@@ -121,13 +121,13 @@ def test_numba_falloff_equals_numpy_falloff():
     THEN they agree to rounding at sampled radii, including inside Eq. (1)'s singularity."""
     f = ir.ProductFalloff(
         factors=(
-            ir.ConstantFalloff(1.5),
+            ir.ConstantFalloff(value=1.5),
             ir.InversePowerFalloff(s0=0.3, r0=0.02, e=1.5),
             ir.SmoothFalloff(s0=1.0, s1=0.1, r0=0.05, r1=0.2),
             ir.ExponentialFalloff(s0=1.0, scale=0.3),
         )
     )
-    recs = fo.flatten_falloff(f)
+    recs = fo.factor_records(f)
     r = np.linspace(0.0, 0.5, 101)
     scalar = np.array([math.prod(falloff_factor(c, *p, x) for c, p in recs) for x in r])
     np.testing.assert_allclose(scalar, fo.evaluate_falloff(f, r), rtol=1e-12)
@@ -254,7 +254,9 @@ def test_wave_is_radial_from_the_centroid_with_an_angular_sinusoid_inside_its_py
     rng = np.random.default_rng(RNG_SEED)
     centroid = np.array([0.0, 0.05, 0.01])
     tr = rigid(math.pi, (0, 1, 0), (5.0, 5.0, 5.0))  # translation is ignored (apex = centroid)
-    p = prim("wave", {"width_x": 0.5, "width_y": 0.4, "period": 0.25, "phase": 0.3}, transform=tr)
+    p = prim(
+        "volume_wave", {"width_x": 0.5, "width_y": 0.4, "period": 0.25, "phase": 0.3}, transform=tr
+    )
     pts = centroid + rng.normal(size=(2000, 3)) * 0.1
     v = primitive_field(p, pts, centroid)
     d = pts - centroid
@@ -280,9 +282,9 @@ def test_superposition_is_the_sum_of_the_primitive_vectors():
     numba form the tracer uses."""
     rng = np.random.default_rng(RNG_SEED)
     prims = [
-        ir.Primitive(
+        dataclasses.replace(
+            p,
             name=f"p{i}",
-            kind=p.kind,
             strength=float(rng.uniform(0.5, 2.0)),
             falloff=ir.ExponentialFalloff(s0=1.0, scale=0.2),
             transform=rigid(
@@ -291,7 +293,6 @@ def test_superposition_is_the_sum_of_the_primitive_vectors():
                 tuple(rng.normal(size=3) * 0.05),
             ),
             domain=("all",),
-            params=p.params,
         )  # fmt: skip
         for i, p in enumerate(ALL_KINDS)
     ]
@@ -317,10 +318,9 @@ def test_packed_kernel_matches_numpy_reference_per_kind(template):
             ir.SmoothFalloff(s0=1.0, s1=0.0, r0=0.05, r1=0.15),
         )
     )
-    p = ir.Primitive(
-        name="x", kind=template.kind, strength=-1.3, falloff=falloff,
+    p = dataclasses.replace(
+        template, name="x", strength=-1.3, falloff=falloff,
         transform=rigid(0.9, (1, -1, 2), (0.01, 0.02, 0.03)), domain=("all",),
-        params=template.params,
     )  # fmt: skip
     centroid = np.array([0.0, 0.01, 0.0])
     pts = rng.normal(size=(400, 3)) * 0.08

@@ -11,9 +11,9 @@ import pytest
 from golden_runner import GOLDEN, cases
 from hairc.cli import main
 from hairc.compiler.fmt import format_source
-from hairc.compiler.ir import to_json
 from hairc.compiler.pipeline import compile_target
 from hairc.compiler.resolve import stdlib_folder, stdlib_names
+from hairc.ir import to_json
 
 STDLIB = [stdlib_folder() / f"{n}.hair" for n in stdlib_names()]
 SCRIPTS = [c for c in cases() if c.stem.startswith("ok_")] + STDLIB

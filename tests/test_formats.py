@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hairc.runtime.errors import InputError, OutputError
+from hairc.errors import InputError, OutputError
 from hairc.runtime.formats import read_strands
 from hairc.runtime.formats.cyhair import read_cyhair, write_cyhair
 from hairc.runtime.formats.tfx import read_tfx, write_tfx

@@ -14,7 +14,7 @@ import pytest
 from pxr import Gf, Usd, UsdGeom, Vt
 
 from hairc.compiler.pipeline import compile_target
-from hairc.runtime.errors import InputError
+from hairc.errors import InputError
 from hairc.runtime.export.gltf import build_gltf, write_gltf
 from hairc.runtime.export.obj import write_obj
 from hairc.runtime.export.usd import write_usd
@@ -69,7 +69,7 @@ def export(path: Path, strands: Strands | None, head: TriangleMesh | None) -> No
 
 
 EXTENSIONS = (".glb", ".gltf", ".usda", ".usdc", ".usd", ".obj")
-FORMAT_OF = {".glb": "gltf", ".gltf": "gltf", ".usda": "usd", ".usdc": "usd", ".usd": "usd",
+FORMAT_OF = {".glb": "glb", ".gltf": "gltf", ".usda": "usd", ".usdc": "usd", ".usd": "usd",
              ".obj": "obj"}  # fmt: skip
 
 

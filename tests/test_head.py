@@ -10,9 +10,9 @@ import numpy as np
 import pygltflib
 import pytest
 
-from hairc.compiler import ir
+from hairc import ir
+from hairc.errors import BudgetError, InputError
 from hairc.runtime import head as head_module
-from hairc.runtime.errors import BudgetError, InputError
 from hairc.runtime.head import builtin_head, load_head
 from meshes import winding_numbers
 

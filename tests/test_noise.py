@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from hairc.compiler import ir
+from hairc import ir
 from hairc.runtime import noise
 
 
@@ -199,7 +199,7 @@ def test_no_noise_and_bad_variations() -> None:
     WHEN curl_parameters runs
     THEN the first gives the base rows, the second is a ValueError."""
     roots = grid_roots(2, 2, 2)
-    xp, yp = noise.curl_parameters(ir.NO_CURL, roots, 0)
+    xp, yp = noise.curl_parameters(ir.Curl(ir.Wave(), ir.Wave(), ()), roots, 0)
     assert np.all(xp == 0.0) and np.all(yp == 0.0)
     bad = curl_with(ir.NoiseScale(2, 2, (ir.Variation("z", "A", 0.0, 1.0),)))
     with pytest.raises(ValueError):

@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from hairc.compiler import ir
+from hairc import ir
+from hairc.errors import BudgetError
 from hairc.runtime import offset
-from hairc.runtime.errors import BudgetError
 from hairc.runtime.strands import Strands
 
 # On strands along +z with the centroid at (-1, 0, 0), UP x z is -Y everywhere:
@@ -361,7 +361,8 @@ def test_fast_sin_matches_libm() -> None:
 def test_offset_strands_uses_the_curl_and_its_noise() -> None:
     """GIVEN a curl with a preset and one noise scale
     WHEN offset_strands runs
-    THEN it equals apply_offsets with noise.curl_parameters; NO_CURL returns the input."""
+    THEN it equals apply_offsets with noise.curl_parameters; no curl (None) returns the
+    input."""
     from hairc.runtime.noise import curl_parameters
 
     strands = hanging_groom(25, 50)
@@ -372,4 +373,4 @@ def test_offset_strands_uses_the_curl_and_its_noise() -> None:
     xp, yp = curl_parameters(curl, strands.root_map, seed)
     want = offset.apply_offsets(strands, xp, yp, np.zeros(3))
     assert np.array_equal(got.points, want.points)
-    assert offset.offset_strands(strands, ir.NO_CURL, np.zeros(3), seed) is strands
+    assert offset.offset_strands(strands, None, np.zeros(3), seed) is strands

@@ -11,10 +11,11 @@ import pytest
 from conftest import TESTDATA
 from hairc.cli import main
 from hairc.compiler.pipeline import compile_target
+from hairc.ir import ir_hash
 from hairc.runtime.collision import build_ray_grid, outermost_hits
 from hairc.runtime.formats.cyhair import read_cyhair
 from hairc.runtime.image_io import read_image
-from hairc.runtime.pipeline import grow, ir_hash
+from hairc.runtime.pipeline import grow
 
 RUBY = TESTDATA / "heads" / "tressfx_ruby_head.obj"
 SMALL = ["--hairs", "1500", "--set", "render.size=(160, 160)", "--set", "render.supersample=2"]

@@ -13,8 +13,8 @@ from hypothesis import strategies as st
 from golden_runner import cases
 from hairc.cli import main
 from hairc.compiler.fmt import format_source
-from hairc.compiler.ir import to_json
 from hairc.compiler.pipeline import compile_target
+from hairc.ir import to_json
 
 TOKENS = [
     "style", "s", "{", "}", "(", ")", "[", "]", ",", ":", "=", ".", "+", "-", "*", "/",

@@ -8,10 +8,10 @@ import math
 import numpy as np
 import pytest
 
-from hairc.compiler import ir
+from hairc import ir
+from hairc.errors import BudgetError, OutputError
 from hairc.runtime import camera as cam
 from hairc.runtime import image_io
-from hairc.runtime.errors import BudgetError, OutputError
 from hairc.runtime.image_io import read_image, write_image
 from hairc.runtime.render import (
     build_shadow_maps,

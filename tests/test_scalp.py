@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hairc.compiler import ir
+from hairc import ir
+from hairc.errors import InputError
 from hairc.runtime.collision import build_ray_grid, outermost_hits
-from hairc.runtime.errors import InputError
 from hairc.runtime.head import builtin_head, load_head
 from hairc.runtime.mesh import TriangleMesh
 from hairc.runtime.scalp import (

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from hairc.compiler import ir
+from hairc import ir
 from hairc.runtime.scalp import Roots, ScalpFrame
 from hairc.runtime.shearing import (
     bsp_lengths,

@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hairc.compiler import ir
-from hairc.runtime.errors import InputError
+from hairc import ir
+from hairc.errors import InputError
 from hairc.runtime.formats.cyhair import write_cyhair
 from hairc.runtime.sweeps import (
     build_sweep,

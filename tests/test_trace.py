@@ -10,7 +10,7 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from hairc.compiler import ir
+from hairc import ir
 from hairc.runtime.collision import SphericalDepthMap, push_out
 from hairc.runtime.fields import field_at
 from hairc.runtime.sweeps import load_sweep_curves, pack_sweep
@@ -49,7 +49,7 @@ def make_style(
         regions=tuple(ir.Region(name=n, contour=(), share=None, length=None) for n in regions),
         length=ir.FixedLength(0.1), step=step, max_steps=max_steps,
         primitives=tuple(primitives), pliability=pliability, sweep=sweep, collision=collision,
-        curl=ir.NO_CURL, cluster=ir.NO_CLUSTER, render=render,
+        curl=None, cluster=None, render=render,
     )  # fmt: skip
 
 
@@ -63,9 +63,9 @@ def prim(
 ) -> ir.Primitive:
     tr = list(ir.IDENTITY)
     tr[3], tr[7], tr[11] = at
-    return ir.Primitive(
-        name=kind, kind=kind, strength=strength, falloff=falloff, transform=tuple(tr),
-        domain=domain, params=tuple(sorted((params or {}).items())),
+    return ir.PRIMITIVES[kind](
+        name=kind, strength=strength, falloff=falloff, transform=tuple(tr), domain=domain,
+        **(params or {}),
     )  # fmt: skip
 
 
@@ -170,7 +170,7 @@ def test_traced_strands_match_a_numpy_euler_reference_with_locality_and_domains(
             prim(kind, params, strength=float(rng.uniform(-2, 2)), falloff=sd,
                  at=tuple(rng.uniform(-0.15, 0.15, 3)), domain=(("a",), ("b",), ("a", "b"))[i % 3])
         )  # fmt: skip
-    prims.append(prim("uniform", {"direction": (0.0, -1.0, 0.0)}, strength=0.5))
+    prims.append(prim("uniform_field", {"direction": (0.0, -1.0, 0.0)}, strength=0.5))
     prims[-1] = dataclasses.replace(prims[-1], domain=("a", "b"))
     style = make_style(prims, ir.FixedStep(0.003), pliability=0.6, regions=("a", "b"))
     n = 120
@@ -208,7 +208,7 @@ def test_arc_length_equals_target_for_fixed_and_adaptive_steps():
     lengths = np.concatenate([rng.uniform(0.0005, 0.3, 297), [0.002, 0.0021, 0.0019]])
     prims = [
         prim("linear_current", {"length": 0.3, "twist": 0.3}, strength=2.0, at=(0, 0.12, 0)),
-        prim("uniform", {"direction": (0.0, -1.0, 0.0)}, strength=0.5),
+        prim("uniform_field", {"direction": (0.0, -1.0, 0.0)}, strength=0.5),
     ]
     for step in (ir.FixedStep(0.002), ir.AdaptiveStep(0.05, 0.0005, 0.01)):
         s = trace_strands(
@@ -232,7 +232,7 @@ def test_adaptive_steps_are_long_on_straight_parts_and_short_on_curved_ones():
     WHEN 0.2 m strands are traced in both
     THEN straight strands take 20 steps of max_size; curly ones take many more, and no step
     turns the direction by more than the tolerance unless it is at min_size."""
-    uniform = prim("uniform", {"direction": (0, 0, 1)}, domain=("straight",))
+    uniform = prim("uniform_field", {"direction": (0, 0, 1)}, domain=("straight",))
     roller = prim("linear_current", {"length": 1.0, "twist": 0.0}, domain=("curly",))
     style = make_style(
         [uniform, roller], ir.AdaptiveStep(0.05, 0.0005, 0.01), regions=("straight", "curly")
@@ -322,7 +322,7 @@ def test_identical_inputs_give_byte_identical_points_on_any_thread_count():
     lengths = rng.uniform(0.01, 0.3, 500)
     prims = [
         prim("linear_current", {"length": 0.3, "twist": 0.3}, strength=2.0, at=(0, 0.12, 0)),
-        prim("uniform", {"direction": (0.0, -1.0, 0.0)}, strength=0.5),
+        prim("uniform_field", {"direction": (0.0, -1.0, 0.0)}, strength=0.5),
     ]
     style = make_style(prims, ir.AdaptiveStep(0.05, 0.0005, 0.01), pliability=0.7,
                        collision=ir.Collision(True, 32, 0.0005))  # fmt: skip
@@ -350,7 +350,7 @@ def test_collision_keeps_every_vertex_outside_the_head():
     roots, normals, rng = random_roots(300)
     roots = roots * 1.005
     lengths = rng.uniform(0.05, 0.3, 300)
-    prims = [prim("uniform", {"direction": (0.0, -1.0, 0.3)}, strength=1.0)]
+    prims = [prim("uniform_field", {"direction": (0.0, -1.0, 0.3)}, strength=1.0)]
     on = make_style(prims, pliability=0.8, collision=ir.Collision(True, 64, 0.0005))
     s = trace_strands(
         roots, normals, lengths, np.zeros(300, int), on, np.zeros(3), SphereDepth.make(0.1)

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from hairc.compiler import ir
+from hairc import ir
 from hairc.runtime import camera as cam
 from hairc.runtime.render import srgb_to_linear
 from hairc.runtime.visualize import (

@@ -1,8 +1,9 @@
 """The `hairc` command line.
 
-Exit codes: 0 ok; 1 the script has errors; 2 bad command line; 3 input/output or resource failure.
-`get_options(argv)` parses; `main(argv) -> int` runs; nothing here prints a traceback for a
-user's mistake."""
+Exit codes: 0 ok; 1 the script (or IR file) has errors, or cannot be read; 2 bad command line;
+3 input/output or resource failure of the runtime. `get_options(argv)` parses; `main(argv) ->
+int` runs. The compiler and the runtime return data and raise typed errors; this module alone
+prints and maps them to exit codes, so a user's mistake never shows a traceback."""
 
 from __future__ import annotations
 
@@ -10,10 +11,19 @@ import argparse
 import os
 import sys
 from collections.abc import Sequence
+from typing import Any
 
 from . import __version__
 
 EXIT_OK, EXIT_SCRIPT, EXIT_USAGE, EXIT_IO = 0, 1, 2, 3
+
+
+class _Exit(Exception):
+    """Stop the command with this exit code (the reason is already printed)."""
+
+    def __init__(self, code: int):
+        super().__init__(code)
+        self.code = code
 
 
 class _Parser(argparse.ArgumentParser):
@@ -38,16 +48,19 @@ def _add_compile_options(p: argparse.ArgumentParser) -> None:
 
 
 def get_options(argv: Sequence[str]) -> argparse.Namespace:
+    from .ir.formats import OUTPUT_FORMATS
+
     parser = _Parser(prog="hairc", description="Compile .hair hairstyle scripts (Yu 2001).")
     parser.add_argument("--version", action="version", version=f"hairc {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    script = "a .hair script, stdlib:NAME, or a compiled NAME.ir.json (build, render, viz)"
 
     p = sub.add_parser("check", help="check scripts for errors (exit 0 or 1)")
     p.add_argument("files", nargs="+", metavar="FILE")
     _add_compile_options(p)
 
     p = sub.add_parser("ir", help="print the canonical JSON IR of a style")
-    p.add_argument("file", metavar="FILE")
+    p.add_argument("file", metavar="FILE", help=script)
     _add_compile_options(p)
     p.add_argument("-o", "--output", help="write to this file instead of stdout")
 
@@ -58,19 +71,19 @@ def get_options(argv: Sequence[str]) -> argparse.Namespace:
     sub.add_parser("styles", help="list the standard library's styles")
 
     p = sub.add_parser("build", help="grow the strands and write them (.hair .glb .gltf .usda ...)")
-    p.add_argument("file", metavar="FILE")
+    p.add_argument("file", metavar="FILE", help=script)
     p.add_argument("-o", "--output", required=True)
-    p.add_argument("--format", help="output format (default: by extension)")
+    p.add_argument("--format", choices=OUTPUT_FORMATS, help="output format (default: by extension)")
     _add_compile_options(p)
 
     p = sub.add_parser("render", help="render a style to an image (.png .exr .tif)")
-    p.add_argument("file", metavar="FILE")
+    p.add_argument("file", metavar="FILE", help=script)
     p.add_argument("-o", "--output", required=True)
     _add_compile_options(p)
 
     p = sub.add_parser("viz", help="the paper's figures: the vector field or the lengths")
     p.add_argument("what", choices=["field", "lengths", "regions"])
-    p.add_argument("file", metavar="FILE")
+    p.add_argument("file", metavar="FILE", help=script)
     p.add_argument("-o", "--output", required=True)
     _add_compile_options(p)
 
@@ -79,6 +92,7 @@ def get_options(argv: Sequence[str]) -> argparse.Namespace:
     return parser.parse_args(list(argv))
 
 
+# ---------------------------------------------------------------- scripts and IR files
 def _settings(opts: argparse.Namespace) -> list[str]:
     settings = list(opts.settings)
     if getattr(opts, "hairs", None) is not None:
@@ -88,11 +102,11 @@ def _settings(opts: argparse.Namespace) -> list[str]:
     return settings
 
 
-def _report(result) -> None:
-    from .compiler.diagnostics import render_all
+def _report(diagnostics: Sequence[Any], sources: Any) -> None:
+    from .diagnostics import render_all
 
-    if result.diagnostics:
-        sys.stderr.write(render_all(result.diagnostics, result.sources))
+    if diagnostics:
+        sys.stderr.write(render_all(diagnostics, sources))
 
 
 def _compile(opts: argparse.Namespace, target: str, all_styles: bool = False):
@@ -101,13 +115,78 @@ def _compile(opts: argparse.Namespace, target: str, all_styles: bool = False):
     result = compile_target(
         target, style=opts.style, settings=_settings(opts), all_styles=all_styles
     )
-    _report(result)
+    _report(result.diagnostics, result.sources)
     return result
 
 
+def is_ir_file(target: str) -> bool:
+    """A FILE argument that names compiled IR (NAME.ir.json, or any .json) instead of a script."""
+    return target.lower().endswith(".json")
+
+
+def _read_ir(opts: argparse.Namespace, target: str):
+    from .compiler.resolve import read_source
+    from .diagnostics import Diagnostics, SourceCache
+    from .ir import IRError, from_json
+
+    if opts.style or _settings(opts):
+        sys.stderr.write(
+            f"hairc: error: {target} is compiled IR: --style, --set, --hairs and --seed apply "
+            "to scripts (compile the script with them instead)\n"
+        )
+        raise _Exit(EXIT_USAGE)
+    diags = Diagnostics()
+    sources = SourceCache()
+    found = read_source(target, diags)
+    if found is None:
+        _report(diags.sorted(), sources)
+        raise _Exit(EXIT_SCRIPT)
+    shown, text = found
+    try:
+        return from_json(text, shown)
+    except IRError as exc:
+        sources.add(shown, exc.text)
+        _report([exc.diagnostic], sources)
+        raise _Exit(EXIT_SCRIPT) from None
+
+
+def _style(opts: argparse.Namespace):
+    """The style a runtime command works on: FILE compiled, or read as IR."""
+    if is_ir_file(opts.file):
+        return _read_ir(opts, opts.file)
+    result = _compile(opts, opts.file)
+    if result.style is None:
+        raise _Exit(EXIT_SCRIPT)
+    return result.style
+
+
+def _runtime(fn, *args: Any) -> Any:
+    """Run a runtime function; its typed errors become a message and exit 3."""
+    from .errors import HaircRuntimeError
+
+    try:
+        return fn(*args)
+    except HaircRuntimeError as exc:
+        sys.stderr.write(exc.render() + "\n")
+        raise _Exit(EXIT_IO) from None
+    except MemoryError:
+        from .codes import RESOURCE_LIMIT
+
+        sys.stderr.write(f"error: out of memory  [{RESOURCE_LIMIT}]\n")
+        sys.stderr.write("  hint: use fewer hairs or steps\n")
+        raise _Exit(EXIT_IO) from None
+
+
+# ---------------------------------------------------------------- commands
 def cmd_check(opts: argparse.Namespace) -> int:
     status = EXIT_OK
     for f in opts.files:
+        if is_ir_file(f):
+            try:
+                _read_ir(opts, f)
+            except _Exit as stop:
+                status = max(status, stop.code)
+            continue
         result = _compile(opts, f, all_styles=opts.style is None)
         if not result.ok:
             status = EXIT_SCRIPT
@@ -115,33 +194,49 @@ def cmd_check(opts: argparse.Namespace) -> int:
 
 
 def cmd_ir(opts: argparse.Namespace) -> int:
-    from .compiler.ir import to_json
+    from .files import write_atomic
+    from .ir import to_json
 
-    result = _compile(opts, opts.file)
-    if result.style is None:
-        return EXIT_SCRIPT
-    text = to_json(result.style)
+    text = to_json(_style(opts))
     if opts.output:
-        from .runtime.atomic import write_atomic
-        from .runtime.errors import HaircRuntimeError
-
-        try:
-            write_atomic(opts.output, text)
-        except HaircRuntimeError as exc:
-            sys.stderr.write(exc.render() + "\n")
-            return EXIT_IO
+        _runtime(write_atomic, opts.output, text)
         return EXIT_OK
     sys.stdout.write(text)
     return EXIT_OK
 
 
 def cmd_fmt(opts: argparse.Namespace) -> int:
-    from .compiler.fmt import format_file
+    from .compiler.fmt import format_source
+    from .compiler.resolve import read_source
+    from .diagnostics import Diagnostics, SourceCache
+    from .files import write_atomic
 
     status = EXIT_OK
     for f in opts.files:
-        code = format_file(f, check=opts.check)
-        status = max(status, code)
+        diags = Diagnostics()
+        sources = SourceCache()
+        found = read_source(f, diags)
+        if found is None:
+            _report(diags.sorted(), sources)
+            status = max(status, EXIT_SCRIPT)
+            continue
+        shown, text = found
+        out, diags = format_source(text, shown)
+        if out is None:
+            sources.add(shown, text)
+            _report(diags.sorted(), sources)
+            status = max(status, EXIT_SCRIPT)
+        elif out != text:
+            if opts.check:
+                sys.stderr.write(f"{shown}: would reformat\n")
+                status = max(status, EXIT_SCRIPT)
+            elif f.startswith("stdlib:"):
+                sys.stderr.write(
+                    f"hairc: error: {f} is part of hairc and is not rewritten; use --check\n"
+                )
+                status = max(status, EXIT_USAGE)
+            else:
+                _runtime(write_atomic, f, out)
     return status
 
 
@@ -155,54 +250,49 @@ def cmd_styles(opts: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _runtime(opts: argparse.Namespace, fn) -> int:
-    from .runtime.errors import HaircRuntimeError
-
-    result = _compile(opts, opts.file)
-    if result.style is None:
-        return EXIT_SCRIPT
-    try:
-        return fn(result.style)
-    except HaircRuntimeError as exc:
-        sys.stderr.write(exc.render() + "\n")
-        return EXIT_IO
-    except MemoryError:
-        sys.stderr.write("error: out of memory  [E9002]\n  hint: use fewer hairs or steps\n")
-        return EXIT_IO
-
-
 def cmd_build(opts: argparse.Namespace) -> int:
+    from .runtime.export import output_format
     from .runtime.pipeline import build
 
-    return _runtime(opts, lambda style: build(style, opts.output, opts.format))
+    _runtime(output_format, opts.output, opts.format)  # a wrong output fails before any work
+    _runtime(build, _style(opts), opts.output, opts.format)
+    return EXIT_OK
 
 
 def cmd_render(opts: argparse.Namespace) -> int:
+    from .runtime.image_io import check_image_path
     from .runtime.pipeline import render_to_file
 
-    return _runtime(opts, lambda style: render_to_file(style, opts.output))
+    _runtime(check_image_path, opts.output)
+    _runtime(render_to_file, _style(opts), opts.output)
+    return EXIT_OK
 
 
 def cmd_viz(opts: argparse.Namespace) -> int:
+    from .runtime.image_io import check_image_path
     from .runtime.pipeline import visualize
 
-    return _runtime(opts, lambda style: visualize(style, opts.what, opts.output))
+    _runtime(check_image_path, opts.output)
+    _runtime(visualize, _style(opts), opts.what, opts.output)
+    return EXIT_OK
 
 
 def cmd_demo(opts: argparse.Namespace) -> int:
     from .compiler.pipeline import compile_target
-    from .runtime.errors import HaircRuntimeError
     from .runtime.pipeline import demo
 
     result = compile_target("stdlib:default")
-    _report(result)
+    _report(result.diagnostics, result.sources)
     if result.style is None:
         return EXIT_SCRIPT
-    try:
-        return demo(result.style, opts.output_dir)
-    except HaircRuntimeError as exc:
-        sys.stderr.write(exc.render() + "\n")
-        return EXIT_IO
+    done = _runtime(demo, result.style, opts.output_dir)
+    t = done.timings
+    print(
+        f"{done.strands} strands, {done.vertices} vertices: grow {t['grow']:.2f} s, "
+        f"render {t['render']:.2f} s, write {t['write']:.2f} s"
+    )
+    print(f"wrote {' and '.join(done.outputs)}")
+    return EXIT_OK
 
 
 COMMANDS = {
@@ -224,6 +314,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(exc.code) if isinstance(exc.code, int) else EXIT_USAGE
     try:
         return COMMANDS[opts.command](opts)
+    except _Exit as stop:
+        return stop.code
     except KeyboardInterrupt:
         sys.stderr.write("hairc: interrupted\n")
         return 130

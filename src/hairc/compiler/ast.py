@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .diagnostics import Span
+from ..diagnostics import Span
 
 
 # ---------------------------------------------------------------- expressions

@@ -10,7 +10,9 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from .diagnostics import Diagnostics, Span
+from .. import codes
+from ..diagnostics import Diagnostics, Span
+from ..ir.presets import preset_waves
 from .schema import SCHEMAS
 from .values import ANGLE, LENGTH, SCALAR, Dim, Num, Obj, Transform, Value, Vec, type_name
 
@@ -42,10 +44,14 @@ def _bind(ctx: CallContext, name: str, args: Args, params: list[tuple[str, objec
     for i, (key, value, span) in enumerate(args):
         if key is None:
             if seen_named:
-                ctx.fail("E0406", f"positional argument after named ones in {name}()", span)
+                ctx.fail(
+                    codes.POSITIONAL_AFTER_NAMED,
+                    f"positional argument after named ones in {name}()",
+                    span,
+                )
             if i >= len(params):
                 ctx.fail(
-                    "E0405",
+                    codes.TOO_MANY_POSITIONAL,
                     f"{name}() takes {len(params)} argument{'s' if len(params) != 1 else ''}, "
                     f"got {len(args)}",
                     span,
@@ -54,21 +60,21 @@ def _bind(ctx: CallContext, name: str, args: Args, params: list[tuple[str, objec
         else:
             seen_named = True
             if key not in names:
-                from .diagnostics import did_you_mean
+                from ..diagnostics import did_you_mean
 
                 ctx.fail(
-                    "E0402",
+                    codes.UNKNOWN_ARGUMENT,
                     f"{name}() has no argument '{key}'",
                     span,
                     did_you_mean(key, names) or f"its arguments: {', '.join(names)}",
                 )
         if key in out:
-            ctx.fail("E0404", f"argument '{key}' given twice in {name}()", span)
+            ctx.fail(codes.DUPLICATE_ARGUMENT, f"argument '{key}' given twice in {name}()", span)
         out[key] = (value, span)
     for p, default in params:
         if p not in out:
             if default is _REQ:
-                ctx.fail("E0403", f"{name}() needs the argument '{p}'", ctx.span)
+                ctx.fail(codes.MISSING_ARGUMENT, f"{name}() needs the argument '{p}'", ctx.span)
             out[p] = (default, ctx.span)
     return out
 
@@ -78,12 +84,12 @@ _REQ = object()
 
 def _num(ctx: CallContext, v: Value, span: Span, dim: Dim | None = None, what: str = "") -> Num:
     if not isinstance(v, Num):
-        ctx.fail("E0303", f"expected a number{what}, found {type_name(v)}", span)
+        ctx.fail(codes.WRONG_TYPE, f"expected a number{what}, found {type_name(v)}", span)
     if dim is not None and v.dim != dim and not (v.value == 0 and v.dim == SCALAR):
         from .values import describe_dim
 
         ctx.fail(
-            "E0304",
+            codes.WRONG_UNIT,
             f"expected {describe_dim(dim)}{what}, found {describe_dim(v.dim)}",
             span,
             _unit_hint(dim),
@@ -101,7 +107,7 @@ def _unit_hint(dim: Dim) -> str | None:
 
 def _vec3(ctx: CallContext, v: Value, span: Span, dim: Dim) -> tuple[float, float, float]:
     if not isinstance(v, Vec) or len(v.items) != 3:
-        ctx.fail("E0303", f"expected a vector (x, y, z), found {type_name(v)}", span)
+        ctx.fail(codes.WRONG_TYPE, f"expected a vector (x, y, z), found {type_name(v)}", span)
     return tuple(_num(ctx, x, x.span, dim).value for x in v.items)  # type: ignore[return-value]
 
 
@@ -110,7 +116,7 @@ def _same_dim(ctx: CallContext, name: str, values: list[tuple[Value, Span]]) -> 
     for n in nums[1:]:
         if n.dim != nums[0].dim:
             ctx.fail(
-                "E0301",
+                codes.MISMATCHED_UNITS,
                 f"{name}() mixes {n.dim.describe()} with {nums[0].dim.describe()}",
                 n.span,
             )
@@ -122,10 +128,10 @@ def _minmax(fn):
     def impl(ctx: CallContext, args: Args) -> Value:
         name = fn.__name__
         if len(args) < 1:
-            ctx.fail("E0403", f"{name}() needs at least one argument", ctx.span)
+            ctx.fail(codes.MISSING_ARGUMENT, f"{name}() needs at least one argument", ctx.span)
         for key, _, span in args:
             if key is not None:
-                ctx.fail("E0402", f"{name}() takes no named arguments", span)
+                ctx.fail(codes.UNKNOWN_ARGUMENT, f"{name}() takes no named arguments", span)
         nums = _same_dim(ctx, name, [(v, s) for _, v, s in args])
         best = fn(nums, key=lambda n: n.value)
         return Num(best.value, best.dim, ctx.span, all(n.integral for n in nums))
@@ -137,7 +143,7 @@ def _clamp(ctx: CallContext, args: Args) -> Value:
     b = _bind(ctx, "clamp", args, [("x", _REQ), ("lo", _REQ), ("hi", _REQ)])
     x, lo, hi = _same_dim(ctx, "clamp", [b["x"], b["lo"], b["hi"]])
     if lo.value > hi.value:
-        ctx.fail("E0503", "clamp() needs lo <= hi", ctx.span)
+        ctx.fail(codes.VALUE_OUT_OF_RANGE, "clamp() needs lo <= hi", ctx.span)
     return Num(min(max(x.value, lo.value), hi.value), x.dim, ctx.span)
 
 
@@ -146,7 +152,7 @@ def _trig(fn, name):
         b = _bind(ctx, name, args, [("x", _REQ)])
         x = _num(ctx, *b["x"])
         if x.dim not in (ANGLE, SCALAR):
-            ctx.fail("E0304", f"{name}() takes an angle, found {x.dim.describe()}", x.span)
+            ctx.fail(codes.WRONG_UNIT, f"{name}() takes an angle, found {x.dim.describe()}", x.span)
         return Num(fn(x.value), SCALAR, ctx.span)
 
     return impl
@@ -157,9 +163,9 @@ def _sqrt(ctx: CallContext, args: Args) -> Value:
     x = _num(ctx, *b["x"])
     half = x.dim.half()
     if half is None:
-        ctx.fail("E0304", f"sqrt() of {x.dim.describe()} has no unit", x.span)
+        ctx.fail(codes.WRONG_UNIT, f"sqrt() of {x.dim.describe()} has no unit", x.span)
     if x.value < 0:
-        ctx.fail("E0307", "sqrt() of a negative number", x.span)
+        ctx.fail(codes.OUT_OF_RANGE_RESULT, "sqrt() of a negative number", x.span)
     return Num(math.sqrt(x.value), half, ctx.span)
 
 
@@ -180,7 +186,7 @@ def _uniform(ctx: CallContext, args: Args) -> Value:
     b = _bind(ctx, "uniform", args, [("lo", _REQ), ("hi", _REQ)])
     lo, hi = _same_dim(ctx, "uniform", [b["lo"], b["hi"]])
     if hi.value < lo.value:
-        ctx.fail("E0503", "uniform(lo, hi) needs lo <= hi", ctx.span)
+        ctx.fail(codes.VALUE_OUT_OF_RANGE, "uniform(lo, hi) needs lo <= hi", ctx.span)
     return Num(lo.value + (hi.value - lo.value) * ctx.draw(), lo.dim, ctx.span)
 
 
@@ -188,7 +194,7 @@ def _normal(ctx: CallContext, args: Args) -> Value:
     b = _bind(ctx, "normal", args, [("mean", _REQ), ("std", _REQ)])
     mean, std = _same_dim(ctx, "normal", [b["mean"], b["std"]])
     if std.value < 0:
-        ctx.fail("E0503", "normal(mean, std) needs std >= 0", std.span)
+        ctx.fail(codes.VALUE_OUT_OF_RANGE, "normal(mean, std) needs std >= 0", std.span)
     return Num(ctx.gauss(mean.value, std.value), mean.dim, ctx.span)
 
 
@@ -226,7 +232,7 @@ def _rotation(axis: tuple[float, float, float], angle: float) -> tuple[float, ..
 def _unit(ctx: CallContext, v: tuple[float, float, float], span: Span, what: str):
     n = math.sqrt(sum(c * c for c in v))
     if n < 1e-12:
-        ctx.fail("E0503", f"{what} must not be the zero vector", span)
+        ctx.fail(codes.VALUE_OUT_OF_RANGE, f"{what} must not be the zero vector", span)
     return (v[0] / n, v[1] / n, v[2] / n)
 
 
@@ -296,7 +302,7 @@ def _preset(name: str):
         mag = _num(ctx, *b["magnitude"], dim=LENGTH, what=" for the magnitude").value
         period = _num(ctx, *b["period"], dim=LENGTH, what=" for the period").value
         if period <= 0:
-            ctx.fail("E0503", f"{name}() needs a period > 0", b["period"][1])
+            ctx.fail(codes.VALUE_OUT_OF_RANGE, f"{name}() needs a period > 0", b["period"][1])
         ph_v, ph_span = b["phase"]
         phase = 0.0 if ph_v is None else _num(ctx, ph_v, ph_span, dim=ANGLE).value
         x, y = preset_waves(name, mag, period, phase)
@@ -316,30 +322,6 @@ def _preset(name: str):
         return offset
 
     return impl
-
-
-def preset_waves(name: str, magnitude: float, period: float, phase: float):
-    """The three natural waves of §4.1 as (x, y) parameter dicts of Eq. (4)/(5).
-    uniplanar: a sine on x, nothing on y.
-    helix: a sine on x and a (negated) cosine on y of the same magnitude: the runtime keeps
-      roots fixed (it moves each vertex by Wave(t) - Wave(0)), so y phi0 = phase - pi/2 puts
-      the helix axis `magnitude` outwards of the sweep and the strand never dips into the head.
-    dished: a sine on x and on y m/2 sin(2 theta - pi/2) + m/2 = m sin^2(theta), never
-      negative, half the period (y = x^2 / m)."""
-    f = 1.0 / period
-    x = {"A": magnitude, "P0": f, "phi0": phase}
-    if name == "uniplanar":
-        y: dict[str, float] = {}
-    elif name == "helix":
-        y = {"A": magnitude, "P0": f, "phi0": phase - math.pi / 2}
-    else:
-        y = {
-            "A": magnitude / 2,
-            "P0": 2 * f,
-            "phi0": 2 * phase - math.pi / 2,
-            "bias": magnitude / 2,
-        }
-    return x, y
 
 
 def _wave_obj(params: dict[str, float], span: Span) -> Obj:

@@ -13,17 +13,14 @@ defaults filled in; `lower` turns it into the IR."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from .diagnostics import Diagnostics, Span, did_you_mean
-from .schema import (
-    BLOCKS,
-    PRIMITIVES,
-    REGION,
+from .. import codes
+from ..diagnostics import Diagnostics, Span, did_you_mean
+from ..ir.spec import (
     REQUIRED,
-    SCHEMAS,
-    STYLE,
     BoolT,
     ColourT,
     Enum,
@@ -34,11 +31,12 @@ from .schema import (
     Optional,
     Q,
     RegionRefs,
-    Schema,
     StrT,
     TransformT,
     VecT,
 )
+from ..ir.spec import describe_type as _describe_type
+from .schema import BLOCKS, PRIMITIVE_TYPE, REGION, SCHEMAS, STYLE, Schema
 from .values import (
     SCALAR,
     Bool,
@@ -92,14 +90,18 @@ def _check_record(rec: Record | Obj, schema: Schema, ctx: Context, what: str) ->
     entries = rec.entries if isinstance(rec, Record) else rec.args
     spans = rec.entry_spans if isinstance(rec, Record) else rec.arg_spans
     if isinstance(rec, Obj) and rec.positional:
-        ctx.diags.error("E0405", f"{what} takes no positional arguments", rec.positional[0].span)
+        ctx.diags.error(
+            codes.TOO_MANY_POSITIONAL,
+            f"{what} takes no positional arguments",
+            rec.positional[0].span,
+        )
     out = Checked(schema.kind, {}, rec.span, dict(spans))
     failed = False
     for key in entries:
         if key not in schema.by_name:
             kind = "setting" if isinstance(rec, Record) else "argument"
             ctx.diags.error(
-                "E0501" if isinstance(rec, Record) else "E0402",
+                codes.UNKNOWN_SETTING if isinstance(rec, Record) else codes.UNKNOWN_ARGUMENT,
                 f"unknown {kind} '{key}' in {what}",
                 spans.get(key, rec.span),
                 did_you_mean(key, schema.by_name)
@@ -122,7 +124,7 @@ def _check_record(rec: Record | Obj, schema: Schema, ctx: Context, what: str) ->
         sep = " = " if isinstance(rec, Record) else ": "
         names = ", ".join(f"'{m}'" for m in missing)
         ctx.diags.error(
-            "E0403",
+            codes.MISSING_ARGUMENT,
             f"{what} needs {names}",
             rec.span,
             "add " + ", ".join(f"`{m}{sep}...`" for m in missing),
@@ -152,7 +154,7 @@ def _check_obj(obj: Obj, schema: Schema, ctx: Context) -> Checked:
         if schema.positional == 0:
             names = ", ".join(p.name for p in schema.params) or "none"
             ctx.diags.error(
-                "E0405",
+                codes.TOO_MANY_POSITIONAL,
                 f"{what} takes only named arguments",
                 extra.span,
                 f"name it, e.g. {schema.params[0].name}: ... (arguments: {names})"
@@ -161,7 +163,7 @@ def _check_obj(obj: Obj, schema: Schema, ctx: Context) -> Checked:
             )
         else:
             ctx.diags.error(
-                "E0405",
+                codes.TOO_MANY_POSITIONAL,
                 f"{what} takes at most {schema.positional} positional argument"
                 f"{'s' if schema.positional > 1 else ''}, got {len(obj.positional)}",
                 extra.span,
@@ -171,7 +173,9 @@ def _check_obj(obj: Obj, schema: Schema, ctx: Context) -> Checked:
     for i, v in enumerate(obj.positional):
         name = schema.params[i].name
         if name in named:
-            ctx.diags.error("E0404", f"argument '{name}' given twice in {what}", spans[name])
+            ctx.diags.error(
+                codes.DUPLICATE_ARGUMENT, f"argument '{name}' given twice in {what}", spans[name]
+            )
             raise CheckFail(what)
         named[name] = v
         spans[name] = v.span
@@ -179,7 +183,7 @@ def _check_obj(obj: Obj, schema: Schema, ctx: Context) -> Checked:
         given = [g for g in group if g in named]
         if len(given) > 1:
             ctx.diags.error(
-                "E0507",
+                codes.EXCLUSIVE_ARGUMENTS,
                 f"{what} takes either {' or '.join(repr(g) for g in group)}, not both",
                 spans[given[1]],
                 f"remove '{given[1]}'",
@@ -188,7 +192,7 @@ def _check_obj(obj: Obj, schema: Schema, ctx: Context) -> Checked:
     for group in schema.one_required:
         if not any(g in named for g in group):
             ctx.diags.error(
-                "E0403",
+                codes.MISSING_ARGUMENT,
                 f"{what} needs one of {', '.join(repr(g) for g in group)}",
                 obj.span,
                 f"e.g. {schema.kind}({group[0]}: ...)",
@@ -198,7 +202,12 @@ def _check_obj(obj: Obj, schema: Schema, ctx: Context) -> Checked:
     checked.preset = obj.preset
     for holds, blame, message in schema.rules:
         if not holds(checked.values):
-            _fail(ctx, "E0503", f"{what}: {message}", checked.spans.get(blame, obj.span))
+            _fail(
+                ctx,
+                codes.VALUE_OUT_OF_RANGE,
+                f"{what}: {message}",
+                checked.spans.get(blame, obj.span),
+            )
     return checked
 
 
@@ -212,41 +221,11 @@ def _unknown_name(ctx: Context, sym: Sym, expected: str) -> None:
     hint = did_you_mean(sym.name, ctx.names_in_scope)
     _fail(
         ctx,
-        "E0201",
+        codes.UNKNOWN_NAME,
         f"unknown name '{sym.name}' (expected {expected})",
         sym.span,
         hint or "define it with `let` before using it",
     )
-
-
-def _describe_type(t: Any) -> str:
-    if isinstance(t, Q):
-        return describe_dim(t.dim)
-    if isinstance(t, Int):
-        return "a whole number"
-    if isinstance(t, BoolT):
-        return "true or false"
-    if isinstance(t, StrT):
-        return "a string"
-    if isinstance(t, ColourT):
-        return "a colour #rrggbb"
-    if isinstance(t, Enum):
-        return "one of " + ", ".join(t.choices)
-    if isinstance(t, VecT):
-        return f"a vector of {t.n} components"
-    if isinstance(t, ListT):
-        return "a list [...]"
-    if isinstance(t, ObjT):
-        return " or ".join(f"{k}(...)" for k in t.kinds)
-    if isinstance(t, OneOf):
-        return " or ".join(_describe_type(o) for o in t.options)
-    if isinstance(t, TransformT):
-        return "a transform (translate, rotate, euler, look_at)"
-    if isinstance(t, RegionRefs):
-        return "a list of region names"
-    if isinstance(t, Optional):
-        return _describe_type(t.inner) + " or none"
-    return str(t)
 
 
 def _matches(v: Value, t: Any) -> bool:
@@ -287,14 +266,14 @@ def _convert(v: Value, t: Any, ctx: Context, name: str, span: Span) -> Any:
                 hint = did_you_mean(v.name, symbols)
                 _fail(
                     ctx,
-                    "E0505",
+                    codes.INVALID_CHOICE,
                     f"'{v.name}' is not a valid {name}: expected {_describe_type(t)}",
                     v.span,
                     hint,
                 )
         _fail(
             ctx,
-            "E0303",
+            codes.WRONG_TYPE,
             f"'{name}' expects {_describe_type(t)}, found {type_name(v)}",
             v.span,
         )
@@ -307,13 +286,15 @@ def _convert(v: Value, t: Any, ctx: Context, name: str, span: Span) -> Any:
             return v.value
         if isinstance(v, Sym):
             _unknown_name(ctx, v, "true or false")
-        _fail(ctx, "E0303", f"'{name}' expects true or false, found {type_name(v)}", v.span)
+        _fail(
+            ctx, codes.WRONG_TYPE, f"'{name}' expects true or false, found {type_name(v)}", v.span
+        )
     if isinstance(t, StrT):
         if isinstance(v, Str):
             return v.value
         _fail(
             ctx,
-            "E0303",
+            codes.WRONG_TYPE,
             f"'{name}' expects a string, found {type_name(v)}",
             v.span,
             'quote it: "file.obj"',
@@ -321,7 +302,13 @@ def _convert(v: Value, t: Any, ctx: Context, name: str, span: Span) -> Any:
     if isinstance(t, ColourT):
         if isinstance(v, Colour):
             return v.rgb
-        _fail(ctx, "E0303", f"'{name}' expects a colour, found {type_name(v)}", v.span, "#rrggbb")
+        _fail(
+            ctx,
+            codes.WRONG_TYPE,
+            f"'{name}' expects a colour, found {type_name(v)}",
+            v.span,
+            "#rrggbb",
+        )
     if isinstance(t, Enum):
         if isinstance(v, (Sym, Str)):
             choice = v.name if isinstance(v, Sym) else v.value
@@ -329,17 +316,22 @@ def _convert(v: Value, t: Any, ctx: Context, name: str, span: Span) -> Any:
                 return choice
             _fail(
                 ctx,
-                "E0505",
+                codes.INVALID_CHOICE,
                 f"'{choice}' is not a valid {name}: expected one of {', '.join(t.choices)}",
                 v.span,
                 did_you_mean(choice, t.choices),
             )
-        _fail(ctx, "E0303", f"'{name}' expects {_describe_type(t)}, found {type_name(v)}", v.span)
+        _fail(
+            ctx,
+            codes.WRONG_TYPE,
+            f"'{name}' expects {_describe_type(t)}, found {type_name(v)}",
+            v.span,
+        )
     if isinstance(t, VecT):
         if not isinstance(v, Vec):
             _fail(
                 ctx,
-                "E0303",
+                codes.WRONG_TYPE,
                 f"'{name}' expects {_describe_type(t)}, found {type_name(v)}",
                 v.span,
                 "write vectors as (x, y, z)"
@@ -349,18 +341,19 @@ def _convert(v: Value, t: Any, ctx: Context, name: str, span: Span) -> Any:
         if len(v.items) != t.n:
             _fail(
                 ctx,
-                "E0303",
+                codes.WRONG_TYPE,
                 f"'{name}' expects {t.n} components, found {len(v.items)}",
                 v.span,
             )
         elems = t.elem if isinstance(t.elem, tuple) else (t.elem,) * t.n
-        return tuple(_convert(x, e, ctx, name, x.span) for x, e in zip(v.items, elems, strict=True))
+        out = tuple(_convert(x, e, ctx, name, x.span) for x, e in zip(v.items, elems, strict=True))
+        return _unit_vector(out, t.unit, ctx, v.span) if t.unit else out
     if isinstance(t, ListT):
         items = v.items if isinstance(v, ListV) else (v,)
         if not t.min_len <= len(items) <= t.max_len:
             _fail(
                 ctx,
-                "E0503",
+                codes.VALUE_OUT_OF_RANGE,
                 f"'{name}' needs between {t.min_len} and {t.max_len} items, found {len(items)}",
                 v.span,
             )
@@ -379,7 +372,7 @@ def _convert(v: Value, t: Any, ctx: Context, name: str, span: Span) -> Any:
             if v.kind not in t.kinds:
                 _fail(
                     ctx,
-                    "E0303",
+                    codes.WRONG_TYPE,
                     f"'{name}' expects {_describe_type(t)}, found {v.kind}(...)",
                     v.span,
                 )
@@ -393,7 +386,7 @@ def _convert(v: Value, t: Any, ctx: Context, name: str, span: Span) -> Any:
                 if any(p.default is REQUIRED for p in schema.params):
                     _fail(
                         ctx,
-                        "E0403",
+                        codes.MISSING_ARGUMENT,
                         f"'{v.name}' needs arguments: {v.name}(...)",
                         v.span,
                         "required: "
@@ -402,16 +395,26 @@ def _convert(v: Value, t: Any, ctx: Context, name: str, span: Span) -> Any:
                 return _check_obj(Obj(v.name, {}, [], v.span), schema, ctx)
             _fail(
                 ctx,
-                "E0505",
+                codes.INVALID_CHOICE,
                 f"'{v.name}' is not a valid {name}: expected {_describe_type(t)}",
                 v.span,
                 did_you_mean(v.name, t.kinds) or did_you_mean(v.name, ctx.names_in_scope),
             )
-        _fail(ctx, "E0303", f"'{name}' expects {_describe_type(t)}, found {type_name(v)}", v.span)
+        _fail(
+            ctx,
+            codes.WRONG_TYPE,
+            f"'{name}' expects {_describe_type(t)}, found {type_name(v)}",
+            v.span,
+        )
     if isinstance(t, TransformT):
         if isinstance(v, Transform):
             return v.matrix
-        _fail(ctx, "E0303", f"'{name}' expects {_describe_type(t)}, found {type_name(v)}", v.span)
+        _fail(
+            ctx,
+            codes.WRONG_TYPE,
+            f"'{name}' expects {_describe_type(t)}, found {type_name(v)}",
+            v.span,
+        )
     if isinstance(t, RegionRefs):
         items = v.items if isinstance(v, ListV) else (v,)
         names = []
@@ -419,13 +422,18 @@ def _convert(v: Value, t: Any, ctx: Context, name: str, span: Span) -> Any:
             if isinstance(x, (Sym, Str)):
                 names.append((x.name if isinstance(x, Sym) else x.value, x.span))
             else:
-                _fail(ctx, "E0303", f"a domain lists region names, found {type_name(x)}", x.span)
+                _fail(
+                    ctx,
+                    codes.WRONG_TYPE,
+                    f"a domain lists region names, found {type_name(x)}",
+                    x.span,
+                )
         return tuple(names)
     if t == "record":
         schema = BLOCKS[name]
         if isinstance(v, (Record, Obj)):
             return _check_record(v, schema, ctx, f"'{name}'")
-        _fail(ctx, "E0303", f"'{name}' is a block: write `{name} {{ ... }}`", v.span)
+        _fail(ctx, codes.WRONG_TYPE, f"'{name}' is a block: write `{name} {{ ... }}`", v.span)
     if t == "regions":
         return _check_regions(v, ctx)
     if t == "fields":
@@ -433,11 +441,24 @@ def _convert(v: Value, t: Any, ctx: Context, name: str, span: Span) -> Any:
     raise AssertionError(t)
 
 
+def _unit_vector(v: tuple[float, ...], what: str, ctx: Context, span: Span) -> tuple[float, ...]:
+    """A direction, normalised; the zero vector has none (E0503)."""
+    n = math.sqrt(sum(x * x for x in v))
+    if n < 1e-12:
+        _fail(ctx, codes.VALUE_OUT_OF_RANGE, f"{what} must not be the zero vector", span)
+    return tuple(x / n for x in v)
+
+
 def _quantity(v: Value, t: Q, ctx: Context, name: str) -> float:
     if isinstance(v, Sym):
         _unknown_name(ctx, v, describe_dim(t.dim))
     if not isinstance(v, Num):
-        _fail(ctx, "E0303", f"'{name}' expects {describe_dim(t.dim)}, found {type_name(v)}", v.span)
+        _fail(
+            ctx,
+            codes.WRONG_TYPE,
+            f"'{name}' expects {describe_dim(t.dim)}, found {type_name(v)}",
+            v.span,
+        )
     if v.dim != t.dim and not (v.value == 0 and v.dim == SCALAR):
         hint = None
         if v.dim == SCALAR:
@@ -451,7 +472,7 @@ def _quantity(v: Value, t: Q, ctx: Context, name: str) -> float:
             hint = "this parameter is a plain number: drop the unit"
         _fail(
             ctx,
-            "E0304",
+            codes.WRONG_UNIT,
             f"'{name}' expects {describe_dim(t.dim)}, found {describe_dim(v.dim)}",
             v.span,
             hint,
@@ -466,7 +487,7 @@ def _quantity(v: Value, t: Q, ctx: Context, name: str) -> float:
         right = ")" if t.hi_open or t.hi is None else "]"
         _fail(
             ctx,
-            "E0503",
+            codes.VALUE_OUT_OF_RANGE,
             f"'{name}' is {format_quantity(x, v.dim if v.dim == t.dim else t.dim)}, "
             f"outside {left}{lo}, {hi}{right}",
             v.span,
@@ -478,14 +499,16 @@ def _integer(v: Value, t: Int, ctx: Context, name: str) -> int:
     if isinstance(v, Sym):
         _unknown_name(ctx, v, "a whole number")
     if not isinstance(v, Num) or v.dim != SCALAR:
-        _fail(ctx, "E0303", f"'{name}' expects a whole number, found {type_name(v)}", v.span)
+        _fail(
+            ctx, codes.WRONG_TYPE, f"'{name}' expects a whole number, found {type_name(v)}", v.span
+        )
     if not v.integral and v.value != int(v.value):
-        _fail(ctx, "E0303", f"'{name}' expects a whole number, found {v.value:g}", v.span)
+        _fail(ctx, codes.WRONG_TYPE, f"'{name}' expects a whole number, found {v.value:g}", v.span)
     n = int(v.value)
     if t.hi is not None and n > t.hi and t.limit:
         _fail(
             ctx,
-            "E0506",
+            codes.BUDGET_EXCEEDED,
             f"'{name}' is {n}, over the {t.limit} of {t.hi}",
             v.span,
             "the limit keeps a job within memory and time; lower the value",
@@ -493,7 +516,7 @@ def _integer(v: Value, t: Int, ctx: Context, name: str) -> int:
     if (t.lo is not None and n < t.lo) or (t.hi is not None and n > t.hi):
         _fail(
             ctx,
-            "E0503",
+            codes.VALUE_OUT_OF_RANGE,
             f"'{name}' is {n}, outside [{t.lo}, {t.hi if t.hi is not None else 'inf'}]",
             v.span,
         )
@@ -502,12 +525,12 @@ def _integer(v: Value, t: Int, ctx: Context, name: str) -> int:
 
 def _check_regions(v: Value, ctx: Context) -> dict[str, Checked]:
     if not isinstance(v, Record):
-        _fail(ctx, "E0303", "'regions' is set by `region NAME { ... }` blocks", v.span)
+        _fail(ctx, codes.WRONG_TYPE, "'regions' is set by `region NAME { ... }` blocks", v.span)
     out = {}
     failed = False
     for name, rec in v.entries.items():
         if not isinstance(rec, (Record, Obj)):
-            ctx.diags.error("E0303", f"region '{name}' must be a block", rec.span)
+            ctx.diags.error(codes.WRONG_TYPE, f"region '{name}' must be a block", rec.span)
             failed = True
             continue
         try:
@@ -522,10 +545,10 @@ def _check_regions(v: Value, ctx: Context) -> dict[str, Checked]:
 
 def _check_fields(v: Value, ctx: Context) -> list[tuple[str, Checked]]:
     if not isinstance(v, Record):
-        _fail(ctx, "E0303", "'fields' is set by `field NAME = ...` declarations", v.span)
+        _fail(ctx, codes.WRONG_TYPE, "'fields' is set by `field NAME = ...` declarations", v.span)
     out: list[tuple[str, Checked]] = []
     failed = False
-    kinds = ObjT(PRIMITIVES)
+    kinds = PRIMITIVE_TYPE
     for name, value in v.entries.items():
         items = list(value.items) if isinstance(value, ListV) else [value]
         for i, item in enumerate(items):

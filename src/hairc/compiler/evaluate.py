@@ -19,9 +19,11 @@ import math
 import random
 from dataclasses import dataclass, field
 
+from .. import codes
+from ..diagnostics import Diagnostics, Span, did_you_mean
+from ..ir.falloffs import FALLOFFS
 from . import ast
 from .builtins import FUNCTIONS, RANDOM_FUNCTIONS, CallContext, EvalError, mat_mul
-from .diagnostics import Diagnostics, Span, did_you_mean
 from .resolve import ModuleInfo, find_style
 from .schema import MAX_REPEAT, SCHEMAS
 from .values import (
@@ -134,7 +136,7 @@ class Evaluator:
             if key in seen:
                 names = " -> ".join(s.name for _, s in reversed(chain)) + f" -> {found[1].name}"
                 self.diags.error(
-                    "E0210",
+                    codes.EXTENDS_CYCLE,
                     f"styles extend each other in a cycle: {names}",
                     style.extends.span,
                     "a style cannot be its own base",
@@ -168,7 +170,7 @@ class Evaluator:
             return 1
         if not isinstance(v, Num) or v.dim != SCALAR or not v.integral or v.value < 0:
             self.diags.error(
-                "E0303",
+                codes.WRONG_TYPE,
                 f"the seed must be a whole number >= 0, found {type_name(v)}"
                 + (f" {v.value:g}" if isinstance(v, Num) else ""),
                 v.span,
@@ -176,7 +178,7 @@ class Evaluator:
             )
             return 1
         if v.value >= 2**63:
-            self.diags.error("E0503", "the seed must be below 2^63", v.span, None)
+            self.diags.error(codes.VALUE_OUT_OF_RANGE, "the seed must be below 2^63", v.span, None)
             return 1
         return int(v.value)
 
@@ -230,7 +232,7 @@ class Evaluator:
             key = (id(regions), stmt.name)
             if key in self._assigned:
                 self.diags.error(
-                    "E0204",
+                    codes.DEFINED_TWICE,
                     f"region '{stmt.name}' is declared twice in this style",
                     stmt.name_span,
                     "merge the two declarations",
@@ -263,7 +265,7 @@ class Evaluator:
             else:
                 if key in self._assigned:
                     self.diags.error(
-                        "E0204",
+                        codes.DEFINED_TWICE,
                         f"field '{stmt.name}' is declared twice in this style",
                         stmt.name_span,
                         "give each primitive its own name",
@@ -277,7 +279,7 @@ class Evaluator:
             count = self.expr(stmt.count, scope)
             if not isinstance(count, Num) or count.dim != SCALAR or not count.integral:
                 self.diags.error(
-                    "E0303",
+                    codes.WRONG_TYPE,
                     f"repeat needs a whole number, found {type_name(count)}",
                     stmt.count.span,
                     "e.g. repeat 12 as i { ... }",
@@ -286,7 +288,7 @@ class Evaluator:
             n = int(count.value)
             if not 0 <= n <= MAX_REPEAT:
                 self.diags.error(
-                    "E0506",
+                    codes.BUDGET_EXCEEDED,
                     f"repeat {n}: the count must be between 0 and {MAX_REPEAT} (the repeat limit)",
                     stmt.count.span,
                     "273 rollers (the paper's Fig. 6(d)) is a large style",
@@ -295,7 +297,7 @@ class Evaluator:
             for s in stmt.body:
                 if not isinstance(s, (ast.FieldDecl, ast.Let, ast.Repeat)):
                     self.diags.error(
-                        "E0508",
+                        codes.NOT_ALLOWED_IN_REPEAT,
                         "only `field`, `let` and `repeat` may appear inside `repeat`",
                         s.span,
                         "move settings out of the repeat",
@@ -330,7 +332,7 @@ class Evaluator:
                 node.arg_spans[key] = span
             return new
         self.diags.error(
-            "E0303",
+            codes.WRONG_TYPE,
             f"'{key}' holds {type_name(current)}, which has no settings inside",
             span,
             f"assign it whole: `{key} = ...`",
@@ -358,7 +360,7 @@ class Evaluator:
                     current.items[index], (Obj, Record)
                 ):
                     self._fail(
-                        "E0602",
+                        codes.SET_INDEX_OUT_OF_RANGE,
                         f"'{'.'.join(path[: i + 2])}': '{key}' has {len(current.items)} items",
                         path_span,
                         f"indices run from 0 to {len(current.items) - 1}",
@@ -373,7 +375,7 @@ class Evaluator:
         last = path[-1]
         if i >= len(path) or last.isdigit():
             self._fail(
-                "E0602",
+                codes.SET_INDEX_OUT_OF_RANGE,
                 f"cannot replace a whole list item ('{'.'.join(path)}')",
                 path_span,
                 "set one of its arguments instead, e.g. fields.roller.3.strength=2",
@@ -382,7 +384,7 @@ class Evaluator:
         key = (id(node), last)
         if key in self._assigned and not allow_dup:
             self.diags.error(
-                "E0502",
+                codes.SETTING_TWICE,
                 f"'{'.'.join(path)}' is set twice in this style",
                 path_span,
                 "remove one of the two settings",
@@ -415,7 +417,7 @@ class Evaluator:
             return Num(e.value, SCALAR, e.span, integral)
         if e.unit not in UNITS:
             self._fail(
-                "E0302",
+                codes.UNKNOWN_UNIT,
                 f"unknown unit '{e.unit}' in {e.text}",
                 e.span,
                 did_you_mean(e.unit, UNITS) or "units: um mm cm m deg rad %",
@@ -423,14 +425,14 @@ class Evaluator:
         factor, dim = UNITS[e.unit]
         value = e.value * factor
         if not math.isfinite(value):
-            self._fail("E0108", f"the number {e.text} is too large", e.span)
+            self._fail(codes.MALFORMED_LITERAL, f"the number {e.text} is too large", e.span)
         return Num(value, dim, e.span)
 
     def _colour(self, e: ast.ColourLit) -> Colour:
         text = e.text[1:]
         if len(text) != 6 or any(c not in "0123456789abcdefABCDEF" for c in text):
             self._fail(
-                "E0108",
+                codes.MALFORMED_LITERAL,
                 f"malformed colour {e.text}: expected '#' and six hex digits",
                 e.span,
                 "e.g. #3b2314",
@@ -450,7 +452,7 @@ class Evaluator:
                 return Bool(CONSTANTS[name], e.span)
             if name in scope.info.imports or name in scope.info.styles:
                 what = "a module" if name in scope.info.imports else "a style"
-                self._fail("E0303", f"'{name}' is {what}, not a value", e.span)
+                self._fail(codes.WRONG_TYPE, f"'{name}' is {what}, not a value", e.span)
             return Sym(name, e.span)
         head, member = e.parts[0], e.parts[1]
         mod = scope.info.imports.get(head)
@@ -467,7 +469,7 @@ class Evaluator:
             return deep_copy(v)
         if key in self._let_active or len(self._let_active) > MAX_CALL_DEPTH:
             self._fail(
-                "E0211",
+                codes.RECURSIVE_LET,
                 f"'{name}' is defined in terms of itself",
                 span,
                 "a let cannot refer to itself, directly or through other lets",
@@ -494,7 +496,7 @@ class Evaluator:
             return Num(-v.value, v.dim, e.span, v.integral)
         elif isinstance(v, Vec):
             return Vec(tuple(self._unary(e, x) for x in v.items), e.span)
-        self._fail("E0306", f"cannot negate {type_name(v)}", e.span)
+        self._fail(codes.UNDEFINED_OPERATION, f"cannot negate {type_name(v)}", e.span)
         raise AssertionError
 
     def _binop(self, e: ast.BinOp, a: Value, b: Value) -> Value:
@@ -504,7 +506,7 @@ class Evaluator:
         if isinstance(a, Vec) and isinstance(b, Vec) and op in "+-":
             if len(a.items) != len(b.items):
                 self._fail(
-                    "E0306",
+                    codes.UNDEFINED_OPERATION,
                     f"cannot {'add' if op == '+' else 'subtract'} vectors of "
                     f"{len(a.items)} and {len(b.items)} components",
                     e.span,
@@ -518,7 +520,7 @@ class Evaluator:
             return Vec(tuple(self._binop(e, a, y) for y in b.items), e.span)
         if isinstance(a, Transform) and isinstance(b, Transform) and op == "*":
             return Transform(mat_mul(a.matrix, b.matrix), e.span)
-        falloffs = ("constant", "inverse_power", "smooth", "exponential", "product")
+        falloffs = FALLOFFS.kinds()
         if (
             op == "*"
             and isinstance(a, Obj)
@@ -535,7 +537,12 @@ class Evaluator:
             sym = a if isinstance(a, Sym) else b
             assert isinstance(sym, Sym)
             hint = f"'{sym.name}' is not defined here"
-        self._fail("E0306", f"cannot {verb} {type_name(a)} and {type_name(b)}", e.span, hint)
+        self._fail(
+            codes.UNDEFINED_OPERATION,
+            f"cannot {verb} {type_name(a)} and {type_name(b)}",
+            e.span,
+            hint,
+        )
         raise AssertionError
 
     def _arith(self, e: ast.BinOp, a: Num, b: Num) -> Num:
@@ -545,7 +552,7 @@ class Evaluator:
                 zero = (a.value == 0 and a.dim == SCALAR) or (b.value == 0 and b.dim == SCALAR)
                 if not zero:
                     self._fail(
-                        "E0301",
+                        codes.MISMATCHED_UNITS,
                         f"cannot {'add' if op == '+' else 'subtract'} {b.dim.describe()} "
                         f"{'to' if op == '+' else 'from'} {a.dim.describe()}",
                         e.span,
@@ -563,11 +570,13 @@ class Evaluator:
         else:
             if b.value == 0:
                 self._fail(
-                    "E0305", "division by zero", e.right.span if hasattr(e, "right") else e.span
+                    codes.DIVISION_BY_ZERO,
+                    "division by zero",
+                    e.right.span if hasattr(e, "right") else e.span,
                 )
             value, dim, integral = a.value / b.value, a.dim / b.dim, False
         if not math.isfinite(value):
-            self._fail("E0307", "the result is too large to represent", e.span)
+            self._fail(codes.OUT_OF_RANGE_RESULT, "the result is too large to represent", e.span)
         return Num(value, dim, e.span, integral)
 
     def _call(self, e: ast.Call, scope: _Scope) -> Value:
@@ -576,7 +585,7 @@ class Evaluator:
         if name in FUNCTIONS:
             if name in RANDOM_FUNCTIONS and self.seed is None:
                 self._fail(
-                    "E0212",
+                    codes.RANDOM_SEED,
                     f"{name}() draws from the seed, so the seed itself cannot use it",
                     e.span,
                     "write the seed as a whole number",
@@ -590,7 +599,7 @@ class Evaluator:
             if key is None:
                 if obj.args:
                     self._fail(
-                        "E0406",
+                        codes.POSITIONAL_AFTER_NAMED,
                         f"positional argument after named ones in {name}()",
                         span,
                         "put positional arguments first",
@@ -598,7 +607,9 @@ class Evaluator:
                 obj.positional.append(value)
                 continue
             if key in obj.args:
-                self._fail("E0404", f"argument '{key}' given twice in {name}()", span)
+                self._fail(
+                    codes.DUPLICATE_ARGUMENT, f"argument '{key}' given twice in {name}()", span
+                )
             obj.args[key] = value
             obj.arg_spans[key] = span
         return obj

@@ -9,11 +9,8 @@ Comments stay before the statement they preceded, or at the end of its line."""
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
+from ..diagnostics import Diagnostics
 from . import ast
-from .diagnostics import Diagnostics, SourceCache, render_all
 from .parse import parse
 
 WIDTH = 100
@@ -26,29 +23,6 @@ def format_source(text: str, file: str = "<input>") -> tuple[str | None, Diagnos
     if module is None:
         return None, diags
     return _Formatter(module).run(), diags
-
-
-def format_file(path: str, check: bool = False) -> int:
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        sys.stderr.write(f"{path}: error: cannot read: {exc}  [E0202]\n")
-        return 3
-    out, diags = format_source(text, path)
-    if out is None:
-        sources = SourceCache()
-        sources.add(path, text)
-        sys.stderr.write(render_all(diags.sorted(), sources))
-        return 1
-    if out == text:
-        return 0
-    if check:
-        sys.stderr.write(f"{path}: would reformat\n")
-        return 1
-    from ..runtime.atomic import write_atomic
-
-    write_atomic(path, out)
-    return 0
 
 
 # ---------------------------------------------------------------- expressions

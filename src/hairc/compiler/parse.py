@@ -13,8 +13,9 @@ from importlib import resources
 from lark import Lark, Token, Transformer, v_args
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
 
+from .. import codes
+from ..diagnostics import Diagnostics, Span
 from . import ast
-from .diagnostics import Diagnostics, Span
 
 KEYWORDS = frozenset({"import", "as", "let", "style", "extends", "region", "field", "repeat"})
 _NUMBER = re.compile(r"((\d+\.\d*|\.\d+|\d+)([eE][+-]?\d+)?)([a-zA-Z_%][a-zA-Z_0-9%]*)?")
@@ -304,18 +305,18 @@ def _report_syntax_error(exc: UnexpectedInput, text: str, file: str, diags: Diag
                 file, exc.line, exc.column, exc.line, exc.column + (end - exc.pos_in_stream)
             )
             diags.error(
-                "E0103",
+                codes.UNTERMINATED,
                 "unterminated string: the closing '\"' is missing",
                 span,
                 'strings end on the line they start: "like this"',
             )
             return
         if text.startswith("/*", exc.pos_in_stream):
-            diags.error("E0103", "unterminated comment: '*/' is missing", span, None)
+            diags.error(codes.UNTERMINATED, "unterminated comment: '*/' is missing", span, None)
             return
         if ch == "#":
             diags.error(
-                "E0108",
+                codes.MALFORMED_LITERAL,
                 "malformed colour: expected '#' and six hex digits",
                 span,
                 "write colours as #rrggbb, e.g. #3b2314; comments start with //",
@@ -323,7 +324,7 @@ def _report_syntax_error(exc: UnexpectedInput, text: str, file: str, diags: Diag
             return
         shown = repr(ch)[1:-1] if ch else "end of input"
         diags.error(
-            "E0101",
+            codes.UNEXPECTED_CHARACTER,
             f"unexpected character '{shown}'",
             span,
             "comments start with //; names use letters, digits and '_'",
@@ -337,7 +338,7 @@ def _report_syntax_error(exc: UnexpectedInput, text: str, file: str, diags: Diag
             bracket, offset = stack[-1]
             line, col = _pos(text, offset)
             diags.error(
-                "E0104",
+                codes.UNBALANCED_BRACKET,
                 f"unclosed '{bracket}': the file ends before its {closing[bracket]}",
                 Span.point(file, line, col),
                 f"add {closing[bracket]} to close the '{bracket}' opened here",
@@ -345,7 +346,7 @@ def _report_syntax_error(exc: UnexpectedInput, text: str, file: str, diags: Diag
             return
         line, col = _pos(text, max(0, len(text.rstrip()) - 1))
         diags.error(
-            "E0107",
+            codes.UNEXPECTED_EOF,
             "unexpected end of file: the last statement is incomplete",
             Span.point(file, line, col),
             "finish the statement, e.g. `name = value`",
@@ -357,7 +358,12 @@ def _report_syntax_error(exc: UnexpectedInput, text: str, file: str, diags: Diag
     span = _span(file, tok)
     found = _describe(tok.type, str(tok))
     if tok.type == "NUMBER" and not _NUMBER.fullmatch(str(tok)):
-        diags.error("E0108", f"malformed number {tok}", span, "write numbers like 2.5cm or 30deg")
+        diags.error(
+            codes.MALFORMED_LITERAL,
+            f"malformed number {tok}",
+            span,
+            "write numbers like 2.5cm or 30deg",
+        )
         return
     if "EQUAL" in expected and ("LBRACE" in expected or "DOT" in expected):
         if tok.type == "COLON":
@@ -365,12 +371,15 @@ def _report_syntax_error(exc: UnexpectedInput, text: str, file: str, diags: Diag
         else:
             hint = "a setting reads `name = value`; a block reads `name { ... }`"
         diags.error(
-            "E0105", f"expected '=' or '{{' after the setting name, found {found}", span, hint
+            codes.EXPECTED_ASSIGNMENT,
+            f"expected '=' or '{{' after the setting name, found {found}",
+            span,
+            hint,
         )
         return
     if "COMMA" in expected and tok.type in ("NAME", "NUMBER", "STRING", "COLOUR", "LPAR", "LSQB"):
         diags.error(
-            "E0106",
+            codes.MISSING_COMMA,
             f"missing ',' before {found}",
             span,
             "separate arguments and list items with commas",
@@ -378,7 +387,7 @@ def _report_syntax_error(exc: UnexpectedInput, text: str, file: str, diags: Diag
         return
     if tok.type == "NAME" and str(tok) in KEYWORDS and "NAME" in expected:
         diags.error(
-            "E0102",
+            codes.UNEXPECTED_TOKEN,
             f"the keyword '{tok}' cannot be used as a name",
             span,
             f"rename it, e.g. '{tok}_'",
@@ -391,15 +400,17 @@ def _report_syntax_error(exc: UnexpectedInput, text: str, file: str, diags: Diag
             hint = f"this {found} has no matching '{want}'"
             if stack and stack[-1][0] in "([":
                 hint = f"the '{stack[-1][0]}' still open needs {closing[stack[-1][0]]} first"
-            diags.error("E0104", f"unbalanced {found}", span, hint)
+            diags.error(codes.UNBALANCED_BRACKET, f"unbalanced {found}", span, hint)
             return
     top_level = {"IMPORT", "LET", "STYLE"}
     if expected and expected <= top_level | {"$END"}:
         diags.error(
-            "E0102",
+            codes.UNEXPECTED_TOKEN,
             f"unexpected {found} at the top level",
             span,
             "a file holds `import`, `let` and `style NAME { ... }` declarations",
         )
         return
-    diags.error("E0102", f"unexpected {found}; expected {_expected(expected)}", span, None)
+    diags.error(
+        codes.UNEXPECTED_TOKEN, f"unexpected {found}; expected {_expected(expected)}", span, None
+    )

@@ -14,9 +14,10 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from . import ast, ir
+from .. import codes, ir
+from ..diagnostics import Diagnostic, Diagnostics, SourceCache, Span
+from . import ast
 from .check import Context, check_style
-from .diagnostics import Diagnostic, Diagnostics, SourceCache, Span
 from .evaluate import Evaluator, Override
 from .lower import Lowerer
 from .parse import parse
@@ -52,7 +53,7 @@ def parse_overrides(
         path_text = path_text.strip()
         if not eq or not _PATH.fullmatch(path_text) or not value_text.strip():
             diags.error(
-                "E0601",
+                codes.MALFORMED_SET,
                 f"--set expects PATH=VALUE, found '{text}'",
                 Span(name, 1, 1, 1, len(text) + 1),
                 "e.g. --set render.camera=front or --set fields.gravity.strength=2",
@@ -67,7 +68,9 @@ def parse_overrides(
             continue
         if len(module.items) != 1 or not isinstance(module.items[0], ast.Let):
             diags.error(
-                "E0601", f"--set value '{value_text}' is not one expression", Span.point(name, 1, 1)
+                codes.MALFORMED_SET,
+                f"--set value '{value_text}' is not one expression",
+                Span.point(name, 1, 1),
             )
             continue
         span = Span(name, 1, 1, 1, len(path_text) + 1)
@@ -108,13 +111,13 @@ def compile_target(
 def _pick_styles(
     info: ModuleInfo, name: str | None, all_styles: bool, diags: Diagnostics
 ) -> list[ast.StyleDecl]:
-    from .diagnostics import did_you_mean
+    from ..diagnostics import did_you_mean
 
     styles = [i for i in info.module.items if isinstance(i, ast.StyleDecl)]
     if name is not None:
         if name not in info.styles:
             diags.error(
-                "E0206",
+                codes.NO_SUCH_STYLE,
                 f"no style '{name}' in {info.name}",
                 Span.point(info.name, 1, 1),
                 did_you_mean(name, info.styles) or f"styles here: {', '.join(info.styles)}",
@@ -124,7 +127,7 @@ def _pick_styles(
     if not styles:
         if not diags.has_errors:
             diags.error(
-                "E0206",
+                codes.NO_SUCH_STYLE,
                 f"{info.name} declares no style",
                 Span.point(info.name, 1, 1),
                 "add `style NAME { ... }` (a file of only lets is a module to import)",

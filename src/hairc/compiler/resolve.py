@@ -17,8 +17,9 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
+from .. import codes
+from ..diagnostics import Diagnostics, SourceCache, Span, did_you_mean
 from . import ast
-from .diagnostics import Diagnostics, SourceCache, Span, did_you_mean
 from .parse import parse
 
 MAX_IMPORTS = 256
@@ -49,6 +50,55 @@ def stdlib_folder() -> Path:
     return Path(__file__).resolve().parent.parent / "stdlib_styles"
 
 
+def read_source(
+    target: str, diags: Diagnostics, span: Span | None = None, shown: str | None = None
+) -> tuple[str, str] | None:
+    """(the name diagnostics show, the text) of a script: a file, or `stdlib:NAME`; None with
+    the diagnostic reported when it cannot be read (E0202, E0208, E0209). `span` is the import
+    that names it, if any; `shown` the name to show (default: the path as given)."""
+    if target.startswith("stdlib:"):
+        name = target[len("stdlib:") :]
+        text = stdlib_text(name) if name.replace("_", "").isalnum() else None
+        if text is None:
+            diags.error(
+                codes.UNKNOWN_STDLIB_STYLE,
+                f"no style '{name}' in the standard library",
+                span or Span.point(target, 1, 1),
+                did_you_mean(name, stdlib_names()) or "`hairc styles` lists the standard library",
+            )
+            return None
+        return target, text
+    shown = shown or target
+    path = Path(target)
+    try:
+        size = path.stat().st_size
+        if size > MAX_SOURCE_BYTES:
+            diags.error(
+                codes.SCRIPT_TOO_LARGE,
+                f"'{shown}' is {size} bytes; scripts are limited to {MAX_SOURCE_BYTES} bytes",
+                span or Span.point(shown, 1, 1),
+                "split it into modules and import them",
+            )
+            return None
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        reason = (
+            "it is not UTF-8 text"
+            if isinstance(exc, UnicodeDecodeError)
+            else (exc.strerror or str(exc))
+        )
+        diags.error(
+            codes.UNREADABLE_SCRIPT,
+            f"cannot read '{shown}': {reason}",
+            span or Span.point(shown, 1, 1),
+            "paths in `import` are relative to the importing file"
+            if span
+            else "check the file name",
+        )
+        return None
+    return shown, text
+
+
 class Loader:
     """Loads modules once each, detects cycles, and keeps every source text for diagnostics."""
 
@@ -66,50 +116,20 @@ class Loader:
     def load_target(self, target: str, span: Span | None, base: Path | None) -> ModuleInfo | None:
         """A command-line FILE argument or an import target."""
         if target.startswith("stdlib:"):
-            name = target[len("stdlib:") :]
-            text = stdlib_text(name) if name.replace("_", "").isalnum() else None
-            if text is None:
-                self.diags.error(
-                    "E0208",
-                    f"no style '{name}' in the standard library",
-                    span or Span.point(target, 1, 1),
-                    did_you_mean(name, stdlib_names())
-                    or "`hairc styles` lists the standard library",
-                )
+            found = read_source(target, self.diags, span)
+            if found is None:
                 return None
-            return self._load(f"stdlib:{name}", f"stdlib:{name}", stdlib_folder(), text)
+            name, text = found
+            return self._load(name, name, stdlib_folder(), text)
         path = (base / target) if base is not None and not os.path.isabs(target) else Path(target)
         shown = _display_path(path)
         key = f"file:{os.path.normcase(os.path.abspath(path))}"
         if key in self._by_key or key in self._loading:
             return self._load(key, shown, path.parent, None, span)
-        try:
-            size = path.stat().st_size
-            if size > MAX_SOURCE_BYTES:
-                self.diags.error(
-                    "E0209",
-                    f"'{shown}' is {size} bytes; scripts are limited to {MAX_SOURCE_BYTES} bytes",
-                    span or Span.point(shown, 1, 1),
-                    "split it into modules and import them",
-                )
-                return None
-            text = path.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            reason = (
-                "it is not UTF-8 text"
-                if isinstance(exc, UnicodeDecodeError)
-                else (exc.strerror or str(exc))
-            )
-            self.diags.error(
-                "E0202",
-                f"cannot read '{shown}': {reason}",
-                span or Span.point(shown, 1, 1),
-                "paths in `import` are relative to the importing file"
-                if span
-                else "check the file name",
-            )
+        found = read_source(str(path), self.diags, span, shown)
+        if found is None:
             return None
-        return self._load(key, shown, path.parent, text, span)
+        return self._load(key, shown, path.parent, found[1], span)
 
     # ------------------------------------------------------------ internals
     def _load(
@@ -124,7 +144,7 @@ class Loader:
             chain = self._loading[self._loading.index(key) :] + [key]
             shown = " -> ".join(_key_name(k) for k in chain)
             self.diags.error(
-                "E0203",
+                codes.IMPORT_CYCLE,
                 f"import cycle: {shown}",
                 span or Span.point(name, 1, 1),
                 "move what both files need into a third file that neither imports",
@@ -134,7 +154,7 @@ class Loader:
             return self._by_key[key]
         if len(self._by_key) + len(self._loading) >= MAX_IMPORTS:
             self.diags.error(
-                "E0207",
+                codes.IMPORT_LIMIT,
                 f"more than {MAX_IMPORTS} modules imported (the import limit)",
                 span or Span.point(name, 1, 1),
                 "a style needs few modules; look for an import that pulls in too much",
@@ -162,7 +182,7 @@ class Loader:
         def declare(name: str, span: Span) -> bool:
             if name in seen:
                 self.diags.error(
-                    "E0204",
+                    codes.DEFINED_TWICE,
                     f"'{name}' is defined twice in this file",
                     span,
                     "rename one of them",
@@ -225,7 +245,7 @@ def _check_references(info: ModuleInfo, diags: Diagnostics) -> None:
             name = e.callee.dotted
             if name not in CALLABLE_NAMES:
                 diags.error(
-                    "E0401",
+                    codes.UNKNOWN_FUNCTION,
                     f"unknown function '{name}'",
                     e.callee.span,
                     did_you_mean(name, CALLABLE_NAMES),
@@ -239,7 +259,7 @@ def _check_references(info: ModuleInfo, diags: Diagnostics) -> None:
                 if len(e.parts) != 2 or member not in mod.lets:
                     kind = "a style, not a value" if member in mod.styles else "not defined there"
                     diags.error(
-                        "E0201",
+                        codes.UNKNOWN_NAME,
                         f"'{e.dotted}': '{member}' of module '{head}' is {kind}",
                         e.span,
                         did_you_mean(member, mod.lets)
@@ -247,7 +267,7 @@ def _check_references(info: ModuleInfo, diags: Diagnostics) -> None:
                     )
             else:
                 diags.error(
-                    "E0201",
+                    codes.UNKNOWN_NAME,
                     f"unknown module '{head}' in '{e.dotted}'",
                     e.span,
                     did_you_mean(head, info.imports) or "import the module first",
@@ -282,7 +302,7 @@ def _check_references(info: ModuleInfo, diags: Diagnostics) -> None:
                     f"{a}.{s}" for a, m in info.imports.items() for s in m.styles
                 ]
                 diags.error(
-                    "E0205",
+                    codes.EXTENDS_NON_STYLE,
                     f"'{item.name}' extends '{item.extends.dotted}', which is no style in scope",
                     item.extends.span,
                     did_you_mean(item.extends.dotted, candidates)

@@ -1,104 +1,47 @@
 """The schemas: every constructor and every settings block, with its parameters' types, units,
-defaults and ranges. `check` validates values against these tables; `fmt`, the docs and the
-did-you-mean hints read them too. Defaults are in SI units."""
+defaults and ranges. `check` validates values against these tables; the did-you-mean hints and
+the docs read them too. Defaults are in SI units.
+
+The falloffs and the primitives are not written here: their schemas are derived from their
+registry entries (`ir.falloffs`, `ir.primitives`), and the parameter types from `ir.spec`."""
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
-from .values import ANGLE, LENGTH, SCALAR, Dim
-
-REQUIRED = object()
-
-
-# ---------------------------------------------------------------- types
-@dataclass(frozen=True)
-class Q:
-    """A number of dimension `dim`, optionally bounded."""
-
-    dim: Dim
-    lo: float | None = None
-    hi: float | None = None
-    lo_open: bool = False
-    hi_open: bool = False
-
-
-@dataclass(frozen=True)
-class Int:
-    lo: int | None = None
-    hi: int | None = None
-    limit: str = ""  # names the budget when `hi` is one (E0506 instead of E0503)
-
-
-@dataclass(frozen=True)
-class BoolT:
-    pass
-
-
-@dataclass(frozen=True)
-class StrT:
-    pass
-
-
-@dataclass(frozen=True)
-class ColourT:
-    pass
-
-
-@dataclass(frozen=True)
-class Enum:
-    choices: tuple[str, ...]
-
-
-@dataclass(frozen=True)
-class VecT:
-    n: int
-    elem: object  # one type for every component, or a tuple of n types
-
-
-@dataclass(frozen=True)
-class ListT:
-    elem: object
-    min_len: int = 0
-    max_len: int = 100_000
-
-
-@dataclass(frozen=True)
-class ObjT:
-    """A constructor value of one of `kinds`; a bare name of a kind with no required
-    parameters (e.g. `builtin`, `none`) means that constructor with its defaults."""
-
-    kinds: tuple[str, ...]
-
-
-@dataclass(frozen=True)
-class OneOf:
-    options: tuple[object, ...]
-
-
-@dataclass(frozen=True)
-class TransformT:
-    pass
-
-
-@dataclass(frozen=True)
-class RegionRefs:
-    """A list of region names (a primitive's domain)."""
-
-
-@dataclass(frozen=True)
-class Optional:
-    inner: object  # None (JSON null) is allowed and is the default
-
-
-@dataclass(frozen=True)
-class Param:
-    name: str
-    type: object
-    default: object = REQUIRED
-    doc: str = ""
+from ..ir import formats, limits
+from ..ir.falloffs import FALLOFFS
+from ..ir.presets import CAMERA_PRESETS
+from ..ir.primitives import PRIMITIVES, Primitive
+from ..ir.spec import (
+    ANG,
+    FRACTION,
+    LEN,
+    NONNEG_LEN,
+    NUM,
+    POS_LEN,
+    REQUIRED,
+    VEC3_LEN,
+    BoolT,
+    ColourT,
+    Enum,
+    Int,
+    ListT,
+    ObjT,
+    OneOf,
+    Optional,
+    Param,
+    Q,
+    StrT,
+    TransformT,
+    VecT,
+    own_params,
+    params_of,
+)
+from ..ir.units import ANGLE, LENGTH, SCALAR, Dim
 
 
 @dataclass(frozen=True)
@@ -121,32 +64,9 @@ def _p(name: str, type_: object, default: object = REQUIRED, doc: str = "") -> P
     return Param(name, type_, default, doc)
 
 
-LEN = Q(LENGTH)
-POS_LEN = Q(LENGTH, lo=0.0, lo_open=True)
-NONNEG_LEN = Q(LENGTH, lo=0.0)
-ANG = Q(ANGLE)
-NUM = Q(SCALAR)
-FRACTION = Q(SCALAR, lo=0.0, hi=1.0)
-INV_LEN = Q(Dim(-1, 0))
-INV_AREA = Q(Dim(-2, 0))
-VEC3 = VecT(3, NUM)
-VEC3_LEN = VecT(3, LEN)
-COLOUR_OR_NAME = ColourT()
-
-FALLOFFS = ("constant", "inverse_power", "smooth", "exponential", "product")
-PRIMITIVES = (
-    "uniform_field",
-    "point_charge",
-    "line_charge",
-    "ellipsoid_charge",
-    "linear_current",
-    "arc_current",
-    "comb",
-    "volume_wave",
-)
-FALLOFF = ObjT(FALLOFFS)
 BSP_NODE = ObjT(("split", "cut"))
 LENGTH_MODEL = OneOf((POS_LEN, ObjT(("bsp", "diamond"))))
+PRIMITIVE_TYPE = ObjT(PRIMITIVES)
 
 # Offset-function parameters (§4.1, Eq. 4 and 5) and their dimensions.
 WAVE_PARAMS: dict[str, Dim] = {
@@ -164,16 +84,11 @@ WAVE_PARAMS: dict[str, Dim] = {
     "bias": LENGTH,
 }
 
-_COMMON_PRIMITIVE = (
-    _p("strength", NUM, 1.0, "the inherent field strength"),
-    _p("falloff", FALLOFF, "constant", "the spatial term (§3.1)"),
-    _p("transform", TransformT(), None, "local -> world rigid transform"),
-    _p("domain", RegionRefs(), None, "the regions whose strands feel it (default: all)"),
-)
 
-
-def _prim(kind: str, doc: str, *params: Param) -> Schema:
-    return Schema(kind, tuple(params) + _COMMON_PRIMITIVE, doc)
+def _registered(cls: Any, base: type | None = None) -> Schema:
+    """The schema of a registry entry: its own parameters, then its family's common ones."""
+    params = own_params(cls, base) + params_of(base) if base else params_of(cls)
+    return Schema(cls.kind, params, cls.summary, positional=cls.positional, rules=cls.rules)
 
 
 SCHEMAS: dict[str, Schema] = {
@@ -205,7 +120,7 @@ SCHEMAS: dict[str, Schema] = {
         Schema(
             "split",
             (
-                _p("normal", VEC3),
+                _p("normal", VecT(3, NUM, unit="the plane normal")),
                 _p("point", VEC3_LEN, None),
                 _p("offset", LEN, None),
                 _p("above", BSP_NODE),
@@ -217,7 +132,7 @@ SCHEMAS: dict[str, Schema] = {
         Schema(
             "cut",
             (
-                _p("normal", VEC3),
+                _p("normal", VecT(3, NUM, unit="the plane normal")),
                 _p("point", VEC3_LEN, None),
                 _p("offset", LEN, None),
             ),
@@ -256,67 +171,10 @@ SCHEMAS: dict[str, Schema] = {
                 _p("flip", ListT(Enum(("x", "y", "z")), 0, 3), ()),
                 _p("transform", TransformT(), None),
                 _p("match", Enum(("nearest", "index")), "nearest"),
-                _p("format", Enum(("auto", "cyhair", "usc", "tfx", "gltf", "usd", "obj")), "auto"),
+                _p("format", Enum(("auto", *formats.STRAND_FORMATS)), "auto"),
             ),
             "original sweeps imported from a strand file (§3.4)",
             positional=1,
-        ),
-        # ---------------------------------------------------------- falloffs (§3.1)
-        Schema("constant", (_p("value", NUM, 1.0),), "uniform spatial term", positional=1),
-        Schema(
-            "inverse_power",
-            (_p("s0", NUM, 1.0), _p("r0", NONNEG_LEN, 0.0), _p("e", Q(SCALAR, lo=0.0), 2.0)),
-            "Eq. (1): s0 / (r - r0)^e",
-        ),
-        Schema(
-            "smooth",
-            (
-                _p("s0", NUM, 1.0),
-                _p("s1", NUM, 0.0),
-                _p("r0", NONNEG_LEN),
-                _p("r1", POS_LEN),
-            ),
-            "Eq. (2): s0 inside r0, a cosine to s1 at r1",
-            rules=((lambda v: v["r0"] < v["r1"], "r0", "r0 must be less than r1"),),
-        ),
-        Schema(
-            "exponential",
-            (_p("s0", NUM, 1.0), _p("scale", POS_LEN)),
-            "s0 * exp(-r / scale)",
-        ),
-        Schema("product", (_p("factors", ListT(FALLOFF, 2)),), "the product of falloffs"),
-        # ---------------------------------------------------------- primitives (§3.3)
-        _prim("uniform_field", "a uniform flow", _p("direction", VEC3)),
-        _prim("point_charge", "the field of a point charge: away from it for strength > 0"),
-        _prim("line_charge", "the field of a charged segment", _p("length", POS_LEN)),
-        _prim(
-            "ellipsoid_charge",
-            "normals of the ellipsoids x^2/a^2 + y^2/b^2 + z^2/c^2 = r^2 (Eq. 3)",
-            _p("a", Q(SCALAR, lo=0.0, lo_open=True), 1.0),
-            _p("b", Q(SCALAR, lo=0.0, lo_open=True), 1.0),
-            _p("c", Q(SCALAR, lo=0.0, lo_open=True), 1.0),
-        ),
-        _prim(
-            "linear_current",
-            "circles about a segment (a perming roller); twist tilts them into spirals",
-            _p("length", POS_LEN),
-            _p("twist", Q(ANGLE, lo=-math.pi / 2, hi=math.pi / 2), 0.0),
-        ),
-        _prim(
-            "arc_current",
-            "circles about an arc of a circle",
-            _p("radius", POS_LEN),
-            _p("sweep", Q(ANGLE, lo=0.0, hi=2 * math.pi, lo_open=True), math.pi),
-            _p("twist", Q(ANGLE, lo=-math.pi / 2, hi=math.pi / 2), 0.0),
-        ),
-        _prim("comb", "parallel to a short segment", _p("length", POS_LEN)),
-        _prim(
-            "volume_wave",
-            "volumetric waves in a pyramid from the scalp centroid",
-            _p("width_x", Q(ANGLE, lo=0.0, hi=math.pi / 2, lo_open=True, hi_open=True)),
-            _p("width_y", Q(ANGLE, lo=0.0, hi=math.pi / 2, lo_open=True, hi_open=True)),
-            _p("period", Q(ANGLE, lo=0.0, lo_open=True)),
-            _p("phase", ANG, 0.0),
         ),
         # ---------------------------------------------------------- curliness (§4)
         Schema(
@@ -329,14 +187,14 @@ SCHEMAS: dict[str, Schema] = {
             (
                 _p("x", ObjT(("wave",)), "wave"),
                 _p("y", ObjT(("wave",)), "wave"),
-                _p("noise", ListT(ObjT(("scale",)), 0, 8), ()),
+                _p("noise", ListT(ObjT(("scale",)), 0, limits.MAX_NOISE_SCALES), ()),
             ),
             "the offset function (§4.1) and its multi-scale noise (§4.3)",
         ),
         Schema(
             "scale",
             (
-                _p("grid", VecT(2, Int(1, 4096))),
+                _p("grid", VecT(2, Int(1, limits.MAX_GRID))),
                 _p("x", ObjT(("vary",)), None),
                 _p("y", ObjT(("vary",)), None),
             ),
@@ -353,7 +211,7 @@ SCHEMAS: dict[str, Schema] = {
             (
                 _p("strength", FRACTION, None, "pull this fraction of the way"),
                 _p("distance", NONNEG_LEN, None, "pull by this distance"),
-                _p("grid", VecT(2, Int(1, 4096)), None),
+                _p("grid", VecT(2, Int(1, limits.MAX_GRID)), None),
                 _p("scale", Int(1, 8), None, "use this noise scale's grid (1 = first)"),
                 _p("grow", BoolT(), False, "pull from 0 at the root to full at the tip"),
             ),
@@ -367,7 +225,7 @@ SCHEMAS: dict[str, Schema] = {
             (
                 _p("eye", VEC3_LEN),
                 _p("target", VEC3_LEN, (0.0, 0.0, 0.0)),
-                _p("up", VEC3, (0.0, 1.0, 0.0)),
+                _p("up", VecT(3, NUM, unit="up"), (0.0, 1.0, 0.0)),
                 _p(
                     "fov",
                     Q(ANGLE, lo=0.0, hi=math.pi, lo_open=True, hi_open=True),
@@ -379,7 +237,7 @@ SCHEMAS: dict[str, Schema] = {
         Schema(
             "light",
             (
-                _p("direction", VEC3),
+                _p("direction", VecT(3, NUM, unit="the light direction")),
                 _p("colour", ColourT(), (1.0, 1.0, 1.0)),
                 _p("intensity", Q(SCALAR, lo=0.0), 1.0),
             ),
@@ -388,7 +246,9 @@ SCHEMAS: dict[str, Schema] = {
     ]
 }
 
-CAMERA_PRESETS = ("front", "back", "left", "right", "three_quarter")
+# the registries' entries: falloffs (§3.1) and primitives (§3.3)
+SCHEMAS.update({cls.kind: _registered(cls) for cls in FALLOFFS})
+SCHEMAS.update({cls.kind: _registered(cls, Primitive) for cls in PRIMITIVES})
 
 # ---------------------------------------------------------------- settings blocks
 REGION = Schema(
@@ -406,7 +266,9 @@ COLLISION = Schema(
     "collision",
     (
         _p("enabled", BoolT(), True),
-        _p("resolution", Int(16, 2048), 256),
+        _p(
+            "resolution", Int(limits.MIN_DEPTH_MAP_RESOLUTION, limits.MAX_DEPTH_MAP_RESOLUTION), 256
+        ),
         _p("margin", NONNEG_LEN, 0.5e-3),
     ),
     "scalp and face collision through a spherical depth map (§3.2)",
@@ -415,10 +277,10 @@ COLLISION = Schema(
 RENDER = Schema(
     "render",
     (
-        _p("size", VecT(2, Int(1, 8192, "image size limit")), (1024, 1024)),
-        _p("supersample", Int(1, 4), 3),
+        _p("size", VecT(2, Int(1, limits.MAX_IMAGE_SIZE, "image size limit")), (1024, 1024)),
+        _p("supersample", Int(1, limits.MAX_SUPERSAMPLE), 3),
         _p("camera", OneOf((Enum(CAMERA_PRESETS), ObjT(("camera",)))), "three_quarter"),
-        _p("lights", ListT(ObjT(("light",)), 0, 8), None),
+        _p("lights", ListT(ObjT(("light",)), 0, limits.MAX_LIGHTS), None),
         _p("ambient", Q(SCALAR, lo=0.0, hi=1.0), 0.25),
         _p("background", OneOf((ColourT(), Enum(("transparent",)))), (0.94, 0.94, 0.94)),
         _p("hair_colour", ColourT(), (0.23, 0.14, 0.08)),
@@ -430,24 +292,25 @@ RENDER = Schema(
         _p("head_colour", ColourT(), (0.85, 0.66, 0.55)),
         _p("scalp_colour", Optional(ColourT()), None, "default: between hair and head colour"),
         _p("shadows", BoolT(), True),
-        _p("shadow_resolution", Int(64, 4096), 1024),
+        _p(
+            "shadow_resolution",
+            Int(limits.MIN_SHADOW_RESOLUTION, limits.MAX_SHADOW_RESOLUTION),
+            1024,
+        ),
     ),
     "render settings (§5)",
 )
 
-MAX_HAIRS = 200_000
-MAX_STEPS = 20_000
-MAX_PRIMITIVES = 10_000
-MAX_REPEAT = 10_000
+MAX_REPEAT = 10_000  # the language's own budget: iterations of one `repeat`
 
 STYLE = Schema(
     "style",
     (
         _p("seed", Int(0, 2**63 - 1), 1),
-        _p("hairs", Int(1, MAX_HAIRS, "hair limit"), 20_000),
+        _p("hairs", Int(1, limits.MAX_HAIRS, "hair limit"), 20_000),
         _p("head", ObjT(("builtin", "mesh")), "builtin"),
         _p("step", OneOf((POS_LEN, ObjT(("adaptive",)))), 1e-3),
-        _p("max_steps", Int(1, MAX_STEPS, "step limit"), 4000),
+        _p("max_steps", Int(1, limits.MAX_STEPS, "step limit"), 4000),
         _p("integrator", Enum(("euler", "midpoint")), "euler"),
         _p("length", LENGTH_MODEL, 0.2),
         _p("pliability", FRACTION, 1.0),

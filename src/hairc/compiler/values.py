@@ -9,34 +9,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from .diagnostics import Span
-
-
-@dataclass(frozen=True)
-class Dim:
-    """Exponents of length and angle; Dim() is a plain number."""
-
-    length: int = 0
-    angle: int = 0
-
-    def __mul__(self, other: Dim) -> Dim:
-        return Dim(self.length + other.length, self.angle + other.angle)
-
-    def __truediv__(self, other: Dim) -> Dim:
-        return Dim(self.length - other.length, self.angle - other.angle)
-
-    def half(self) -> Dim | None:
-        if self.length % 2 or self.angle % 2:
-            return None
-        return Dim(self.length // 2, self.angle // 2)
-
-    def describe(self) -> str:
-        return describe_dim(self)
-
-
-SCALAR = Dim()
-LENGTH = Dim(length=1)
-ANGLE = Dim(angle=1)
+from ..diagnostics import Span
+from ..ir.units import ANGLE, LENGTH, SCALAR, Dim, describe_dim
 
 # unit -> (SI factor, dimension)
 UNITS: dict[str, tuple[float, Dim]] = {
@@ -48,25 +22,6 @@ UNITS: dict[str, tuple[float, Dim]] = {
     "rad": (1.0, ANGLE),
     "%": (0.01, SCALAR),
 }
-
-
-def describe_dim(d: Dim) -> str:
-    names = {
-        SCALAR: "a plain number",
-        LENGTH: "a length",
-        ANGLE: "an angle",
-        Dim(-1, 0): "an inverse length (1/length)",
-        Dim(-2, 0): "an inverse area (1/length^2)",
-        Dim(2, 0): "an area",
-    }
-    if d in names:
-        return names[d]
-    parts = []
-    if d.length:
-        parts.append(f"m^{d.length}")
-    if d.angle:
-        parts.append(f"rad^{d.angle}")
-    return "a quantity in " + " ".join(parts)
 
 
 def format_quantity(value: float, d: Dim) -> str:

@@ -13,16 +13,16 @@ import math
 
 import numpy as np
 
-from hairc.compiler import ir
+from hairc import ir
 
-# The presets are IR data, so the compiler defines them (without numpy); re-exported here.
-from hairc.compiler.lower import CAMERA_PRESETS as PRESETS  # noqa: F401
-from hairc.compiler.lower import (  # noqa: F401
+# The presets are IR data (ir.presets); re-exported for the renderer's callers.
+from hairc.ir.presets import (  # noqa: F401
     PRESET_DISTANCE,
     PRESET_FOV,
     PRESET_TARGET,
     preset_camera,
 )
+from hairc.ir.types import CAMERA_PRESETS as PRESETS  # noqa: F401
 
 NEAR = 0.01  # metres: points closer to the eye than this are not drawn
 FAR = 100.0

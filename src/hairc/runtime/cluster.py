@@ -19,7 +19,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from hairc.compiler import ir
+from hairc import ir
 from hairc.runtime.noise import cell_index
 from hairc.runtime.strands import Strands
 
@@ -138,10 +138,13 @@ def _cluster_kernel(
 
 def cluster_strands(
     strands: Strands,
-    cluster: ir.Cluster,
+    cluster: ir.Cluster | None,
     seed: int | np.random.SeedSequence | np.random.Generator,
 ) -> Strands:
-    """§4.4: pull each cell's strands towards its representative (see the module doc)."""
+    """§4.4: pull each cell's strands towards its representative (see the module doc); no
+    clustering (None) or a zero pull returns the input."""
+    if cluster is None:
+        return strands
     if cluster.mode not in MODES:
         raise ValueError(f"cluster mode must be one of {MODES}, got {cluster.mode!r}")
     if cluster.amount == 0.0 or strands.count == 0:

@@ -1,36 +1,18 @@
-"""Vector-field primitives (§3.1, §3.3): orientation x strength x falloff(r) in a local frame.
+"""The field of a style's primitives (§3.1, §3.3): their superposition, and the packed form the
+numba tracer reads.
 
-Each `ir.Primitive` is evaluated in its local frame (the inverse of its 4x4 local -> world
-transform) and rotated back to world. Local conventions (segments on the local z axis, centred):
+What each primitive kind is (its parameters, its local orientation and distance r, how far its
+support reaches) is its registry entry in `ir.primitives`; the falloffs are `ir.falloffs`. Each
+`ir.Primitive` is evaluated in its local frame (the inverse of its 4x4 local -> world transform)
+and rotated back to world; a kind with `apex_at_centroid` (the volume wave) has its local origin
+at the scalp centroid. The field a strand rooted in region k feels is the sum over the
+primitives whose domain contains k (§3.1).
 
-- uniform:          orientation = `direction`; r = |p|.
-- point_charge:     orientation = p / |p| (away from the charge for strength > 0); r = |p|.
-- line_charge:      orientation = (p - q) / |p - q|, q the segment's nearest point; r = |p - q|.
-- ellipsoid_charge: orientation = the normal (x/a^2, y/b^2, z/c^2) of the Eq. (3) ellipsoid
-                    through p; r = sqrt(x^2/a^2 + y^2/b^2 + z^2/c^2) (Eq. 3).
-- linear_current:   circles about the local z axis (right-handed about +z for strength > 0),
-                    tilted by `twist` towards the axis direction: cos(twist) e_phi + sin(twist) e_z,
-                    which winds spirals along the roller; r = distance to the segment.
-- arc_current:      the same about an arc of `radius` in the local xy plane from +x through
-                    `sweep` radians: t x (p - q) normalised, t the arc's tangent at its nearest
-                    point q, tilted by `twist` towards t; r = |p - q|.
-- comb:             orientation = local +z; r = distance to the segment.
-- wave:             a pyramid of infinite height with its apex at the scalp centroid, its axis the
-                    transform's local +z (the transform's translation is not used: the apex is the
-                    centroid, §3.3), half-angles width_x (in the local xz plane) and width_y (in the
-                    local yz plane). Orientation = the unit vector from the centroid; strength gains
-                    sin(2 pi theta_y / period + phase), theta_y = atan2(y, z) the angle across the
-                    pyramid, so the spatial period shrinks towards the centroid; 0 outside; r = |p|.
-
-Zero-length orientations (a point charge at its own centre, a point on a current's axis) give a
-zero vector. The field a strand rooted in region k feels is the sum over the primitives whose
-domain contains k (§3.1).
-
-`field_at` is the numpy reference; `pack_field` builds flat arrays for the numba tracer (whose
-scalar twin of these formulas is trace._local_vector, with trace.field_at_packed to evaluate
-it), including what makes locality cheap (§6): per region the list of unbounded primitives in
-its domain, and a `SupportGrid` of the bounded ones, so each step evaluates only the few
-primitives that can be non-zero there.
+`field_at` is the numpy reference (the entries' `local_field`); `pack_field` builds flat arrays
+for the numba tracer (whose scalar twin of the entries' fields is trace._local_vector, with
+trace.field_at_packed to evaluate it), including what makes locality cheap (§6): per region the
+list of unbounded primitives in its domain, and a `SupportGrid` of the bounded ones, so each step
+evaluates only the few primitives that can be non-zero there.
 """
 
 from __future__ import annotations
@@ -41,74 +23,23 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hairc.compiler import ir
-from hairc.runtime.falloff import evaluate_falloff, flatten_falloff, support_radius
+from hairc import ir
+from hairc.ir.falloffs import evaluate_falloff, factor_records, support_radius
+from hairc.ir.primitives import N_PACKED
 
-KIND_CODES: dict[str, int] = {
-    "uniform": 0,
-    "point_charge": 1,
-    "line_charge": 2,
-    "ellipsoid_charge": 3,
-    "linear_current": 4,
-    "arc_current": 5,
-    "comb": 6,
-    "wave": 7,
-}
-
-N_PARAMS = 6  # packed parameters per primitive
-_TWO_PI = 2.0 * math.pi
+N_PARAMS = N_PACKED  # packed parameters per primitive
 
 
-# ---------------------------------------------------------------- frames and parameters
+# ---------------------------------------------------------------- frames and support
 def _local_frame(prim: ir.Primitive, centroid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(A, t): the local -> world linear part (3, 3) and origin (3,); the wave's origin is the
-    scalp centroid."""
+    """(A, t): the local -> world linear part (3, 3) and origin (3,); a kind whose apex is the
+    scalp centroid takes the centroid as its origin."""
     m = np.asarray(prim.transform, dtype=np.float64).reshape(4, 4)
     a = m[:3, :3].copy()
     t = m[:3, 3].copy()
-    if prim.kind == "wave":
+    if prim.apex_at_centroid:
         t = np.asarray(centroid, dtype=np.float64).reshape(3).copy()
     return a, t
-
-
-def _kind_params(prim: ir.Primitive) -> np.ndarray:
-    """N_PARAMS float64 parameters per kind, as the kernels read them."""
-    p = np.zeros(N_PARAMS, dtype=np.float64)
-    kind = prim.kind
-    if kind == "uniform":
-        d = np.asarray(prim.param("direction"), dtype=np.float64)
-        n = float(np.linalg.norm(d))
-        p[:3] = d / n if n > 0.0 else 0.0
-    elif kind in ("line_charge", "comb"):
-        p[0] = 0.5 * float(prim.param("length"))
-    elif kind == "ellipsoid_charge":
-        p[0] = 1.0 / float(prim.param("a")) ** 2
-        p[1] = 1.0 / float(prim.param("b")) ** 2
-        p[2] = 1.0 / float(prim.param("c")) ** 2
-    elif kind == "linear_current":
-        twist = float(prim.param("twist"))
-        p[:3] = 0.5 * float(prim.param("length")), math.cos(twist), math.sin(twist)
-    elif kind == "arc_current":
-        twist = float(prim.param("twist"))
-        sweep = float(prim.param("sweep"))
-        p[:] = (
-            float(prim.param("radius")),
-            sweep,
-            math.cos(twist),
-            math.sin(twist),
-            math.cos(sweep),
-            math.sin(sweep),
-        )
-    elif kind == "wave":
-        p[:4] = (
-            float(prim.param("width_x")),
-            float(prim.param("width_y")),
-            float(prim.param("period")),
-            float(prim.param("phase")),
-        )
-    elif kind != "point_charge":
-        raise ValueError(f"unknown primitive kind {kind!r}")
-    return p
 
 
 def _support_sphere(prim: ir.Primitive, a: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, float]:
@@ -118,87 +49,17 @@ def _support_sphere(prim: ir.Primitive, a: np.ndarray, t: np.ndarray) -> tuple[n
         radius = 0.0
     if not math.isfinite(radius):
         return t, math.inf
-    kind = prim.kind
-    if kind == "ellipsoid_charge":
-        radius *= max(float(prim.param(k)) for k in ("a", "b", "c"))
-    elif kind in ("line_charge", "comb", "linear_current"):
-        radius += 0.5 * float(prim.param("length"))
-    elif kind == "arc_current":
-        radius += float(prim.param("radius"))
     scale = float(np.linalg.norm(a, 2))  # 1 for a rigid transform
-    return t, radius * scale
+    return t, prim.support(radius) * scale
 
 
 # ---------------------------------------------------------------- numpy reference
-def _segment_offset(pl: np.ndarray, half: float) -> np.ndarray:
-    q = np.zeros_like(pl)
-    q[:, 2] = np.clip(pl[:, 2], -half, half)
-    return pl - q
-
-
-def _unit(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    n = np.linalg.norm(v, axis=1)
-    safe = np.where(n > 0.0, n, 1.0)
-    return np.where((n > 0.0)[:, None], v / safe[:, None], 0.0), n
-
-
-def _local_field(kind: str, par: np.ndarray, pl: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(orientation times any angular gain, r) in the local frame, vectorised over points."""
-    if kind == "uniform":
-        return np.broadcast_to(par[:3], pl.shape).copy(), np.linalg.norm(pl, axis=1)
-    if kind == "point_charge":
-        return _unit(pl)
-    if kind == "line_charge":
-        return _unit(_segment_offset(pl, par[0]))
-    if kind == "comb":
-        d = _segment_offset(pl, par[0])
-        o = np.zeros_like(pl)
-        o[:, 2] = 1.0
-        return o, np.linalg.norm(d, axis=1)
-    if kind == "ellipsoid_charge":
-        g = pl * par[:3]
-        r = np.sqrt(np.maximum(np.sum(pl * g, axis=1), 0.0))
-        return _unit(g)[0], r
-    if kind == "linear_current":
-        d = _segment_offset(pl, par[0])
-        circ, rho = _unit(np.stack([-pl[:, 1], pl[:, 0], np.zeros(len(pl))], axis=1))
-        o = par[1] * circ
-        o[:, 2] += par[2]
-        o[rho == 0.0] = 0.0
-        return o, np.linalg.norm(d, axis=1)
-    if kind == "arc_current":
-        radius, sweep, cos_twist, sin_twist = par[:4]
-        phi = np.mod(np.arctan2(pl[:, 1], pl[:, 0]), _TWO_PI)
-        on_arc = phi <= sweep
-        e0 = np.array([radius, 0.0, 0.0])
-        e1 = radius * np.array([math.cos(sweep), math.sin(sweep), 0.0])
-        d0 = np.sum((pl - e0) ** 2, axis=1)
-        d1 = np.sum((pl - e1) ** 2, axis=1)
-        phi_q = np.where(on_arc, phi, np.where(d1 < d0, sweep, 0.0))
-        q = radius * np.stack([np.cos(phi_q), np.sin(phi_q), np.zeros(len(pl))], axis=1)
-        tangent = np.stack([-np.sin(phi_q), np.cos(phi_q), np.zeros(len(pl))], axis=1)
-        d = pl - q
-        circ, n = _unit(np.cross(tangent, d))
-        o = cos_twist * circ + sin_twist * tangent
-        o[n == 0.0] = 0.0
-        return o, np.linalg.norm(d, axis=1)
-    if kind == "wave":
-        wx, wy, period, phase = par[:4]
-        x, y, z = pl[:, 0], pl[:, 1], pl[:, 2]
-        theta_y = np.arctan2(y, z)
-        inside = (z > 0.0) & (np.abs(np.arctan2(x, z)) <= wx) & (np.abs(theta_y) <= wy)
-        o, r = _unit(pl)
-        gain = np.where(inside, np.sin(_TWO_PI * theta_y / period + phase), 0.0)
-        return o * gain[:, None], r
-    raise ValueError(f"unknown primitive kind {kind!r}")
-
-
 def primitive_field(prim: ir.Primitive, points: np.ndarray, centroid: np.ndarray) -> np.ndarray:
     """float64 (N, 3): one primitive's vector at world points (numpy reference)."""
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     a, t = _local_frame(prim, np.asarray(centroid, dtype=np.float64))
     pl = (pts - t) @ np.linalg.inv(a).T
-    orientation, r = _local_field(prim.kind, _kind_params(prim), pl)
+    orientation, r = prim.local_field(pl)
     magnitude = prim.strength * evaluate_falloff(prim.falloff, r)
     return (orientation * magnitude[:, None]) @ a.T
 
@@ -231,7 +92,8 @@ def field_at(
 class PackedField:
     """The primitives of a style as flat arrays for the numba kernels.
 
-    kind int64 (M,), strength float64 (M,), params float64 (M, 6) (see `_kind_params`),
+    kind int64 (M,) (the entries' `code`), strength float64 (M,), params float64 (M, 6) (the
+    entries' `packed()`),
     frame float64 (M, 21): world -> local linear part (9, row-major), local origin (3),
     local -> world linear part (9); falloff factors as CSR: fo_start, fo_count int64 (M,),
     fo_code int64 (K,), fo_param float64 (K, 4); support spheres sphere_centre (M, 3) and
@@ -286,16 +148,14 @@ def pack_field(
     domain = np.zeros((m, len(names)), dtype=bool)
     centroid = np.asarray(centroid, dtype=np.float64).reshape(3)
     for i, prim in enumerate(primitives):
-        if prim.kind not in KIND_CODES:
-            raise ValueError(f"unknown primitive kind {prim.kind!r}")
-        kind[i] = KIND_CODES[prim.kind]
+        kind[i] = prim.code
         strength[i] = float(prim.strength)
-        params[i] = _kind_params(prim)
+        params[i] = prim.packed_row()
         a, t = _local_frame(prim, centroid)
         frame[i, :9] = np.linalg.inv(a).reshape(9)
         frame[i, 9:12] = t
         frame[i, 12:] = a.reshape(9)
-        factors = flatten_falloff(prim.falloff)
+        factors = factor_records(prim.falloff)
         fo_start[i] = len(codes)
         fo_count[i] = len(factors)
         for code, fp in factors:

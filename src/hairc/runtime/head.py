@@ -22,8 +22,8 @@ import numpy as np
 import pygltflib
 from numba import njit, prange
 
-from hairc.compiler import ir
-from hairc.runtime.errors import BudgetError, InputError
+from hairc import ir
+from hairc.errors import BudgetError, InputError
 from hairc.runtime.formats.gltf_lines import accessor, node_matrix
 from hairc.runtime.mesh import TriangleMesh
 

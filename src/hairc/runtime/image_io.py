@@ -18,11 +18,12 @@ import numpy as np
 import OpenImageIO as oiio
 
 from hairc import __version__
-from hairc.runtime.atomic import atomic_path
-from hairc.runtime.errors import InputError, OutputError
+from hairc.errors import InputError, OutputError
+from hairc.files import atomic_path, check_folder
+from hairc.ir import formats
 from hairc.runtime.render import linear_to_srgb, srgb_to_linear
 
-EXTENSIONS = (".png", ".exr", ".tif", ".tiff")
+EXTENSIONS = formats.extensions("image")
 # OIIO stamps the current time unless told otherwise; a fixed stamp keeps outputs
 # byte-identical for the same script and seed.
 FIXED_DATETIME = "1970:01:01 00:00:00"
@@ -53,6 +54,20 @@ def _encode_integer(rgba: np.ndarray, keep_alpha: bool, bits: int) -> np.ndarray
     return np.ascontiguousarray(np.rint(encoded * top).astype(dtype))
 
 
+def check_image_path(path: str | os.PathLike[str]) -> Path:
+    """The path of a picture to write, checked before any work: an image extension
+    (`ir.formats`) and an existing folder (OutputError)."""
+    target = Path(path)
+    if formats.by_extension(str(target), "image") is None:
+        raise OutputError(
+            f"cannot write a picture with extension {target.suffix or '(none)'!r}",
+            hint=f"use one of {', '.join(EXTENSIONS)}",
+            path=str(target),
+        )
+    check_folder(target)
+    return target
+
+
 def write_image(
     path: str | os.PathLike[str],
     rgba_linear: np.ndarray,
@@ -67,14 +82,8 @@ def write_image(
     `metadata` goes into the file's attributes ("Software" defaults to "hairc <version>");
     TIFF, which keeps no custom attributes, carries it as JSON in ImageDescription too.
     An unknown extension or a failed write raises OutputError and leaves no file."""
-    target = Path(path)
+    target = check_image_path(path)
     ext = target.suffix.lower()
-    if ext not in EXTENSIONS:
-        raise OutputError(
-            f"cannot write a picture with extension {target.suffix or '(none)'!r}",
-            hint=f"use one of {', '.join(EXTENSIONS)}",
-            path=str(target),
-        )
     rgba = _as_rgba(rgba_linear)
     h, w = rgba.shape[:2]
     opaque = bool(np.all(rgba[..., 3] >= 1.0))

@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-from hairc.compiler import ir
+from hairc import ir
 
 Seed = int | np.random.SeedSequence | np.random.Generator
 

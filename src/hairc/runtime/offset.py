@@ -31,9 +31,9 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from hairc.compiler import ir
-from hairc.compiler.builtins import preset_waves
-from hairc.runtime.errors import BudgetError
+from hairc import ir
+from hairc.errors import BudgetError
+from hairc.ir.presets import preset_waves
 from hairc.runtime.noise import curl_parameters
 from hairc.runtime.strands import Strands
 
@@ -88,15 +88,14 @@ def _preset(name: str):
         return ir.Wave(**x), ir.Wave(**y)
 
     make.__name__ = name
-    make.__doc__ = f"§4.1 {name} preset as (x, y) waves; see compiler.builtins.preset_waves."
+    make.__doc__ = f"§4.1 {name} preset as (x, y) waves; see ir.presets.preset_waves."
     return make
 
 
-uniplanar = _preset("uniplanar")
-helix = _preset("helix")
-dished = _preset("dished")
-
-PRESETS = {"uniplanar": uniplanar, "helix": helix, "dished": dished}
+PRESETS = {name: _preset(name) for name in ir.CURL_PRESETS}
+uniplanar = PRESETS["uniplanar"]
+helix = PRESETS["helix"]
+dished = PRESETS["dished"]
 
 
 # ---------------------------------------------------------------- kernel (§4.2)
@@ -502,11 +501,14 @@ def apply_offsets(
 
 def offset_strands(
     strands: Strands,
-    curl: ir.Curl,
+    curl: ir.Curl | None,
     centroid: np.ndarray,
     seed: int | np.random.SeedSequence | np.random.Generator,
 ) -> Strands:
     """The offset stage (§4.1-§4.3): per-strand parameters from `curl` and its multi-scale
-    noise (noise.curl_parameters), applied to the sweeps. No curl: the input itself."""
+    noise (noise.curl_parameters), applied to the sweeps. No curl (None, or every parameter
+    zero): the input itself."""
+    if curl is None:
+        return strands
     x_params, y_params = curl_parameters(curl, strands.root_map, seed)
     return apply_offsets(strands, x_params, y_params, centroid)

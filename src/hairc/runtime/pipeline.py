@@ -15,7 +15,6 @@ added later does not reshuffle the roots. Budgets are checked before the work th
 
 from __future__ import annotations
 
-import hashlib
 import time
 import zlib
 from dataclasses import dataclass, field
@@ -23,9 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__
-from ..compiler import ir
-from .errors import BudgetError, InputError
+from .. import __version__, ir
+from ..errors import BudgetError
 from .mesh import TriangleMesh
 from .strands import Strands
 
@@ -44,10 +42,6 @@ class Groom:
     centroid: np.ndarray
     strands: Strands
     timings: dict[str, float] = field(default_factory=dict)
-
-
-def ir_hash(style: ir.Style) -> str:
-    return hashlib.sha256(ir.to_json(style).encode()).hexdigest()
 
 
 def grow(style: ir.Style, *, verbose: bool = False) -> Groom:
@@ -100,7 +94,8 @@ def grow(style: ir.Style, *, verbose: bool = False) -> Groom:
     strands = traced.strands
     lap("trace")
     strands = curl_and_cluster(strands, style, frame.centroid)
-    if depth is not None and (style.curl.preset != "none" or style.cluster.amount > 0):
+    moved = style.curl is not None or (style.cluster is not None and style.cluster.amount > 0)
+    if depth is not None and moved:
         strands = collide_after_offsets(strands, depth, style.collision.margin)
     lap("offset+cluster")
     return Groom(style, head, frame.centroid, strands, timings)
@@ -110,9 +105,8 @@ def curl_and_cluster(strands: Strands, style: ir.Style, centroid: np.ndarray) ->
     from .cluster import cluster_strands
     from .offset import offset_strands
 
-    if style.curl.preset != "none" and strands.count:
+    if strands.count:
         strands = offset_strands(strands, style.curl, centroid, stream(style.seed, "curl"))
-    if style.cluster.amount > 0 and strands.count:
         strands = cluster_strands(strands, style.cluster, stream(style.seed, "cluster"))
     return strands
 
@@ -154,24 +148,22 @@ def check_step_budget(style: ir.Style, lengths: np.ndarray) -> None:
 
 
 # ---------------------------------------------------------------- outputs
-def build(style: ir.Style, output: str, fmt: str | None = None) -> int:
-    from .export import EXPORT_FORMATS, write_groom
+def build(style: ir.Style, output: str, fmt: str | None = None) -> Groom:
+    """Grow the style and write it to `output` in `fmt` (an `ir.formats` name with `output`;
+    None: by the extension). The output's format is known before any work (OutputError)."""
+    from .export import output_format, write_groom
 
-    fmt = fmt or EXPORT_FORMATS.get(Path(output).suffix.lower())
-    if fmt is None:
-        raise InputError(
-            f"cannot tell the output format of '{output}'",
-            hint="use .hair .glb .gltf .usda .usdc .obj, or --format",
-        )
-    write_groom(grow(style), output, fmt)
-    return 0
+    fmt = output_format(output, fmt)
+    groom = grow(style)
+    write_groom(groom, output, fmt)
+    return groom
 
 
 def image_metadata(style: ir.Style) -> dict[str, str]:
     return {
         "Software": f"hairc {__version__}",
         "hairc:version": __version__,
-        "hairc:script_hash": ir_hash(style),
+        "hairc:script_hash": ir.ir_hash(style),
         "hairc:seed": str(style.seed),
         "hairc:style": style.name,
     }
@@ -213,25 +205,37 @@ def render_groom(groom: Groom) -> np.ndarray:
     )
 
 
-def render_to_file(style: ir.Style, output: str) -> int:
-    from .image_io import write_image
+def render_to_file(style: ir.Style, output: str) -> Groom:
+    from .image_io import check_image_path, write_image
+    from .render import check_render_settings
 
+    check_image_path(output)
+    check_render_settings(style.render)  # the image budget, before any work
     groom = grow(style)
     image = render_groom(groom)
     write_image(output, image, image_metadata(style))
-    return 0
+    return groom
 
 
-def visualize(style: ir.Style, what: str, output: str) -> int:
+def visualize(style: ir.Style, what: str, output: str) -> None:
     from . import visualize as viz
-    from .image_io import write_image
+    from .image_io import check_image_path, write_image
 
+    check_image_path(output)
     image = viz.figure(style, what)
     write_image(output, image, image_metadata(style))
-    return 0
 
 
-def demo(style: ir.Style, out_dir: str) -> int:
+@dataclass(frozen=True)
+class DemoResult:
+    strands: int
+    vertices: int
+    timings: dict[str, float]  # grow, render, write: seconds
+    outputs: tuple[str, ...]
+
+
+def demo(style: ir.Style, out_dir: str) -> DemoResult:
+    """`make demo`: grow the style, render it to out_dir/demo.png, export out_dir/demo.glb."""
     from .export import write_groom
     from .image_io import write_image
 
@@ -242,12 +246,13 @@ def demo(style: ir.Style, out_dir: str) -> int:
     t1 = time.perf_counter()
     image = render_groom(groom)
     t2 = time.perf_counter()
-    write_image(folder / "demo.png", image, image_metadata(style))
-    write_groom(groom, str(folder / "demo.glb"), "glb")
+    png, glb = folder / "demo.png", folder / "demo.glb"
+    write_image(png, image, image_metadata(style))
+    write_groom(groom, str(glb), "glb")
     t3 = time.perf_counter()
-    print(
-        f"{groom.strands.count} strands, {groom.strands.points.shape[0]} vertices: "
-        f"grow {t1 - t0:.2f} s, render {t2 - t1:.2f} s, write {t3 - t2:.2f} s"
+    return DemoResult(
+        strands=groom.strands.count,
+        vertices=int(groom.strands.points.shape[0]),
+        timings={"grow": t1 - t0, "render": t2 - t1, "write": t3 - t2},
+        outputs=(str(png), str(glb)),
     )
-    print(f"wrote {folder / 'demo.png'} and {folder / 'demo.glb'}")
-    return 0

@@ -35,9 +35,9 @@ from typing import Any
 import numpy as np
 from numba import njit, prange
 
-from hairc.compiler import ir
+from hairc import ir
+from hairc.errors import BudgetError
 from hairc.runtime.camera import NEAR, camera_basis, focal_pixels
-from hairc.runtime.errors import BudgetError
 from hairc.runtime.mesh import TriangleMesh
 from hairc.runtime.strands import Strands
 
@@ -1109,7 +1109,7 @@ def render_memory(settings: ir.Render, vertices: int) -> int:
     return pixels * 32 + shadow + vertices * per_vertex
 
 
-def _check_budget(settings: ir.Render) -> tuple[int, int, int]:
+def check_render_settings(settings: ir.Render) -> tuple[int, int, int]:
     ss = int(settings.supersample)
     w = int(settings.width) * ss
     h = int(settings.height) * ss
@@ -1149,7 +1149,7 @@ class _Frame:
     """The supersampled frame: camera, head buffers and the hair accumulation buffer."""
 
     def __init__(self, settings: ir.Render, head: TriangleMesh | None):
-        self.ss, self.w, self.h = _check_budget(settings)
+        self.ss, self.w, self.h = check_render_settings(settings)
         eye, right, up, forward = camera_basis(settings.camera)
         self.eye = eye
         self.view = np.stack([eye, right, up, forward])
@@ -1255,7 +1255,7 @@ def render(
     if filter not in FILTERS:
         raise ValueError(f"unknown filter {filter!r}; expected one of {', '.join(FILTERS)}")
     clock = _Clock(stats)
-    _check_budget(settings)
+    check_render_settings(settings)
     need = render_memory(settings, 0 if strands is None else int(strands.points.shape[0]))
     if need > MEMORY_BUDGET:
         raise BudgetError(
@@ -1433,6 +1433,7 @@ __all__ = [
     "render",
     "render_memory",
     "render_points",
+    "check_render_settings",
     "spatial_order",
     "srgb_to_linear",
     "strand_colours",

@@ -19,9 +19,9 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
-from hairc.compiler import ir
+from hairc import ir
+from hairc.errors import InputError
 from hairc.runtime.collision import RayGrid, build_ray_grid, outermost_hits
-from hairc.runtime.errors import InputError
 from hairc.runtime.mesh import TriangleMesh
 
 EDGE_SAMPLES = 32  # points per contour edge of the densified region polygon

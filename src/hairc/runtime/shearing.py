@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hairc.compiler import ir
+from hairc import ir
 from hairc.runtime.scalp import Roots, ScalpFrame
 
 

@@ -18,8 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
-from hairc.compiler import ir
-from hairc.runtime.errors import InputError
+from hairc import ir
+from hairc.errors import InputError
 from hairc.runtime.formats import read_strands
 
 _DUPLICATE = 1e-12  # metres: consecutive control points closer than this are merged

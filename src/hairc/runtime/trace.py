@@ -33,10 +33,9 @@ from typing import NamedTuple, Protocol
 import numpy as np
 from numba import njit, prange
 
-from hairc.compiler import ir
-from hairc.runtime import falloff as _falloff
-from hairc.runtime import fields as _fields
-from hairc.runtime.errors import BudgetError
+from hairc import ir
+from hairc.errors import BudgetError
+from hairc.ir.falloffs import IP_MAX_VALUE, IP_MIN_DISTANCE
 from hairc.runtime.fields import PackedField, pack_field
 from hairc.runtime.strands import Strands
 from hairc.runtime.sweeps import PackedSweep
@@ -47,18 +46,22 @@ _SLIDES = 6  # collision: most slide-and-push passes that restore a pushed step'
 
 # The numba kernels of the tracer all live in this module: numba's on-disk cache is keyed on the
 # defining file only, so a kernel inlined from another module would go stale when that module
-# changes. The codes they read are repeated here and checked against fields.py and falloff.py.
-_UNIFORM, _POINT, _LINE, _ELLIPSOID, _LINEAR_CURRENT, _ARC_CURRENT, _COMB, _WAVE = range(8)
-_FO_CONSTANT, _FO_INVERSE_POWER, _FO_SMOOTH, _FO_EXPONENTIAL = range(4)
-_IP_MIN_DISTANCE = 1e-6
-_IP_MAX_VALUE = 1e30
-assert [_fields.KIND_CODES[k] for k in sorted(_fields.KIND_CODES, key=_fields.KIND_CODES.get)] == [
-    _UNIFORM, _POINT, _LINE, _ELLIPSOID, _LINEAR_CURRENT, _ARC_CURRENT, _COMB, _WAVE
-]  # fmt: skip
-assert (_falloff.CONSTANT, _falloff.INVERSE_POWER, _falloff.SMOOTH, _falloff.EXPONENTIAL) == (
-    _FO_CONSTANT, _FO_INVERSE_POWER, _FO_SMOOTH, _FO_EXPONENTIAL
-)  # fmt: skip
-assert (_falloff.IP_MIN_DISTANCE, _falloff.IP_MAX_VALUE) == (_IP_MIN_DISTANCE, _IP_MAX_VALUE)
+# changes. The kernel branches are selected by the registry entries' codes (ir.primitives,
+# ir.falloffs), read here as compile-time constants.
+_UNIFORM = ir.UniformField.code
+_POINT = ir.PointCharge.code
+_LINE = ir.LineCharge.code
+_ELLIPSOID = ir.EllipsoidCharge.code
+_LINEAR_CURRENT = ir.LinearCurrent.code
+_ARC_CURRENT = ir.ArcCurrent.code
+_COMB = ir.Comb.code
+_WAVE = ir.VolumeWave.code
+_FO_CONSTANT = ir.ConstantFalloff.code
+_FO_INVERSE_POWER = ir.InversePowerFalloff.code
+_FO_SMOOTH = ir.SmoothFalloff.code
+_FO_EXPONENTIAL = ir.ExponentialFalloff.code
+_IP_MIN_DISTANCE = IP_MIN_DISTANCE
+_IP_MAX_VALUE = IP_MAX_VALUE
 
 
 class DepthMapLike(Protocol):

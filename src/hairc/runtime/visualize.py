@@ -13,7 +13,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from hairc.compiler import ir
+from hairc import ir
 from hairc.runtime.mesh import TriangleMesh
 from hairc.runtime.render import render_points, srgb_to_linear
 

@@ -9,17 +9,18 @@ metres with Y up. `write_groom` dispatches on the format name the CLI gives.
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 from numba import njit, prange
 
-from hairc.compiler import ir
-from hairc.runtime.errors import OutputError
+from hairc import ir
+from hairc.errors import OutputError
+from hairc.files import check_folder
+from hairc.ir import formats
 from hairc.runtime.render import srgb_to_linear, strand_colours, strand_widths
 from hairc.runtime.strands import Strands
-
-FORMATS = ("glb", "gltf", "usd", "obj", "cyhair")
 
 
 def vertex_widths(strands: Strands, settings: ir.Render | None) -> np.ndarray:
@@ -110,56 +111,76 @@ def head_colour(settings: ir.Render | None) -> np.ndarray:
     return srgb_to_linear(settings.head_colour if settings else (0.85, 0.66, 0.55))
 
 
-# output extension -> format
-EXPORT_FORMATS = {
-    ".hair": "cyhair",
-    ".glb": "glb",
-    ".gltf": "gltf",
-    ".usda": "usd",
-    ".usdc": "usd",
-    ".usd": "usd",
-    ".obj": "obj",
+def _gltf(groom: Any, path: str, seed: Any, binary: bool) -> None:
+    from hairc.runtime.export.gltf import write_gltf
+
+    style = groom.style
+    write_gltf(path, groom.strands, groom.head, style.render, seed=seed, binary=binary)
+
+
+def _usd(groom: Any, path: str, seed: Any) -> None:
+    from hairc.runtime.export.usd import write_usd
+
+    write_usd(path, groom.strands, groom.head, groom.style.render, seed=seed)
+
+
+def _obj(groom: Any, path: str, seed: Any) -> None:
+    from hairc.runtime.export.obj import write_obj
+
+    write_obj(path, groom.strands, groom.head)
+
+
+def _cyhair(groom: Any, path: str, seed: Any) -> None:
+    from hairc.runtime.formats.cyhair import write_cyhair
+
+    strands, settings = groom.strands, groom.style.render
+    colours, per_vertex = strand_base_colours(strands, settings, seed)
+    write_cyhair(
+        path,
+        strands.points,
+        strands.offsets,
+        thickness=vertex_widths(strands, settings),
+        colour=vertex_colours(colours, per_vertex, strands.offsets),
+    )
+
+
+# output format (ir.formats, those with `output`) -> its writer (groom, path, colour seed)
+WRITERS: dict[str, Callable[[Any, str, Any], None]] = {
+    "glb": lambda groom, path, seed: _gltf(groom, path, seed, binary=True),
+    "gltf": lambda groom, path, seed: _gltf(groom, path, seed, binary=False),
+    "usd": _usd,
+    "obj": _obj,
+    "cyhair": _cyhair,
 }
 
 
+def output_format(output: str | os.PathLike[str], fmt: str | None = None) -> str:
+    """The format a groom is written to `output` in: `fmt`, or else by the extension; checked
+    with the output's folder before any work (OutputError)."""
+    path = str(output)
+    if fmt is None:
+        found = formats.by_extension(path, "output")
+        if found is None:
+            raise OutputError(
+                f"cannot tell the output format of '{path}'",
+                hint=f"use {' '.join(formats.extensions('output'))}, or --format",
+            )
+        fmt = found.name
+    if fmt not in WRITERS:
+        raise OutputError(
+            f"unknown export format {fmt!r}",
+            hint=f"use one of {', '.join(formats.OUTPUT_FORMATS)}",
+            path=path,
+        )
+    check_folder(path)
+    return fmt
+
+
 def write_groom(groom: Any, output: str | os.PathLike[str], fmt: str | None = None) -> None:
-    """Write a grown groom (`.strands`, `.head`, `.style`) in `fmt` ("glb", "gltf", "usd",
-    "obj" or "cyhair"; None: by the extension). Colours use the render's seed stream."""
+    """Write a grown groom (`.strands`, `.head`, `.style`) in `fmt` (see `output_format`).
+    Colours use the render's seed stream."""
     from hairc.runtime.pipeline import stream
 
     path = str(output)
-    if fmt is None:
-        fmt = EXPORT_FORMATS.get(os.path.splitext(path)[1].lower())
-    style = groom.style
-    settings = style.render
-    seed = stream(style.seed, "render")
-    if fmt in ("glb", "gltf"):
-        from hairc.runtime.export.gltf import write_gltf
-
-        write_gltf(path, groom.strands, groom.head, settings, seed=seed, binary=fmt == "glb")
-    elif fmt == "usd":
-        from hairc.runtime.export.usd import write_usd
-
-        write_usd(path, groom.strands, groom.head, settings, seed=seed)
-    elif fmt == "obj":
-        from hairc.runtime.export.obj import write_obj
-
-        write_obj(path, groom.strands, groom.head)
-    elif fmt == "cyhair":
-        from hairc.runtime.formats.cyhair import write_cyhair
-
-        strands = groom.strands
-        colours, per_vertex = strand_base_colours(strands, settings, seed)
-        write_cyhair(
-            path,
-            strands.points,
-            strands.offsets,
-            thickness=vertex_widths(strands, settings),
-            colour=vertex_colours(colours, per_vertex, strands.offsets),
-        )
-    else:
-        raise OutputError(
-            f"unknown export format {fmt!r}",
-            hint=f"use one of {', '.join(FORMATS)}",
-            path=path,
-        )
+    fmt = output_format(path, fmt)
+    WRITERS[fmt](groom, path, stream(groom.style.seed, "render"))

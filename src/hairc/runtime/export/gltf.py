@@ -20,10 +20,9 @@ from typing import Any
 import numpy as np
 import pygltflib as gl
 
-from hairc import __version__
-from hairc.compiler import ir
-from hairc.runtime.atomic import atomic_path
-from hairc.runtime.errors import OutputError
+from hairc import __version__, ir
+from hairc.errors import OutputError
+from hairc.files import atomic_path
 from hairc.runtime.export import (
     head_colour,
     line_indices,

@@ -15,8 +15,8 @@ import numpy as np
 from numba import njit, prange
 
 from hairc import __version__
-from hairc.runtime.atomic import atomic_path
-from hairc.runtime.errors import OutputError
+from hairc.errors import OutputError
+from hairc.files import atomic_path
 from hairc.runtime.mesh import TriangleMesh
 from hairc.runtime.strands import Strands
 

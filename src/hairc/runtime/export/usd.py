@@ -14,10 +14,9 @@ from typing import Any
 import numpy as np
 from pxr import Gf, Kind, Tf, Usd, UsdGeom, Vt
 
-from hairc import __version__
-from hairc.compiler import ir
-from hairc.runtime.atomic import atomic_path
-from hairc.runtime.errors import OutputError
+from hairc import __version__, ir
+from hairc.errors import OutputError
+from hairc.files import atomic_path
 from hairc.runtime.export import head_colour, strand_base_colours, vertex_colours, vertex_widths
 from hairc.runtime.mesh import TriangleMesh
 from hairc.runtime.render import bounds

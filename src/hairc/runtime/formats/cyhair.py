@@ -12,8 +12,9 @@ import struct
 
 import numpy as np
 
-from hairc.runtime.errors import InputError, OutputError
-from hairc.runtime.formats import check_curves, read_bytes, write_atomic
+from hairc.errors import InputError, OutputError
+from hairc.files import read_bytes, write_atomic
+from hairc.runtime.formats import check_curves
 
 HEADER = struct.Struct("<4sIIII f f 3f 88s")  # 128 bytes
 SIGNATURE = b"HAIR"

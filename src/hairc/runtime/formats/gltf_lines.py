@@ -23,8 +23,8 @@ from urllib.parse import unquote
 import numpy as np
 import pygltflib
 
-from hairc.runtime.errors import InputError
-from hairc.runtime.formats import read_bytes
+from hairc.errors import InputError
+from hairc.files import read_bytes
 
 LINES = 1
 LINE_STRIP = 3

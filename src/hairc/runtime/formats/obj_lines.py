@@ -18,8 +18,8 @@ import warnings
 
 import numpy as np
 
-from hairc.runtime.errors import InputError
-from hairc.runtime.formats import read_bytes
+from hairc.errors import InputError
+from hairc.files import read_bytes
 
 CHUNK_BYTES = 1 << 23  # parse 8 MiB of lines at a time (a few bytes of index per byte)
 

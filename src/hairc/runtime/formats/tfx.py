@@ -19,8 +19,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from hairc.runtime.errors import InputError
-from hairc.runtime.formats import check_curves, read_bytes, write_atomic
+from hairc.errors import InputError
+from hairc.files import read_bytes, write_atomic
+from hairc.runtime.formats import check_curves
 
 V3_HEADER_SIZE = 296
 V4_HEADER_SIZE = 160

@@ -11,8 +11,9 @@ import os
 
 import numpy as np
 
-from hairc.runtime.errors import InputError, OutputError
-from hairc.runtime.formats import check_curves, read_bytes, write_atomic
+from hairc.errors import InputError, OutputError
+from hairc.files import read_bytes, write_atomic
+from hairc.runtime.formats import check_curves
 
 MAX_POINTS_PER_STRAND = 65535  # the reference reader asserts < 65,536
 

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 from pxr import Sdf, Tf, Usd, UsdGeom
 
-from hairc.runtime.errors import InputError
+from hairc.errors import InputError
 
 _HINT = "check that it is a valid USD layer (.usda text or .usdc crate)"
 

@@ -1,13 +1,17 @@
-"""Errors the runtime reports to the CLI (never a traceback for the user).
-
-`InputError` is a file that cannot be read or is malformed (exit 3); `BudgetError` is a named
-resource limit that a job would exceed (exit 3). Both carry a stable code and a hint."""
+"""Errors of the runtime and of file input and output: typed, with a stable code (`hairc.codes`)
+and a hint. Only the command line turns them into messages and exit codes (3: an input or
+output file, or a resource limit); a user never sees a traceback for them."""
 
 from __future__ import annotations
 
+from . import codes
+from .codes import Code
+
 
 class HaircRuntimeError(Exception):
-    code = "E9000"
+    """The base of the runtime's errors; each subclass has its code."""
+
+    code: Code
 
     def __init__(self, message: str, *, hint: str | None = None, path: str | None = None):
         super().__init__(message)
@@ -26,16 +30,16 @@ class HaircRuntimeError(Exception):
 class InputError(HaircRuntimeError):
     """A mesh, strand or image file that is missing, unreadable or malformed."""
 
-    code = "E9001"
+    code = codes.INPUT_FAILURE
 
 
 class BudgetError(HaircRuntimeError):
     """A named limit (hairs, vertices, memory, image size) that the job would exceed."""
 
-    code = "E9002"
+    code = codes.RESOURCE_LIMIT
 
 
 class OutputError(HaircRuntimeError):
     """An output file that cannot be written."""
 
-    code = "E9003"
+    code = codes.OUTPUT_FAILURE

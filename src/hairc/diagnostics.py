@@ -1,7 +1,8 @@
 """Diagnostics: collected, never raised one by one (mypy's `Errors` is the model).
 
-Each diagnostic has a stable code (see `errorcodes.py`), a span, a message that says what was
-found and what was expected, and a hint when one is knowable. They are rendered once as
+Each diagnostic has a stable code (a constant of `hairc.codes`), a span, a message that says what
+was found and what was expected, and a hint when one is knowable. The compiler and the IR reader
+report through them. They are rendered once as
 
     file:line:col: error: message  [E0301]
        |
@@ -15,6 +16,8 @@ from __future__ import annotations
 import difflib
 from collections.abc import Iterable
 from dataclasses import dataclass, field
+
+from .codes import Code
 
 
 @dataclass(frozen=True, order=True)
@@ -37,7 +40,7 @@ class Span:
 
 @dataclass(frozen=True)
 class Diagnostic:
-    code: str
+    code: Code
     message: str
     span: Span
     hint: str | None = None
@@ -53,7 +56,7 @@ class Diagnostics:
 
     def error(
         self,
-        code: str,
+        code: Code,
         message: str,
         span: Span,
         hint: str | None = None,

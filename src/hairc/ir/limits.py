@@ -1,0 +1,16 @@
+"""Budgets: the largest job a style may ask for. The checker reports a script over one with
+E0506 naming it; `from_json` refuses an IR over one; the runtime checks the budgets that only it
+can compute (memory, vertices) before the work they bound."""
+
+MAX_HAIRS = 200_000
+MAX_STEPS = 20_000
+MAX_PRIMITIVES = 10_000
+MAX_IMAGE_SIZE = 8192  # pixels per side of a rendered image
+MAX_SUPERSAMPLE = 4
+MAX_GRID = 4096  # rings or sectors of a polar grid over the scalp
+MAX_SHADOW_RESOLUTION = 4096
+MIN_SHADOW_RESOLUTION = 64
+MAX_DEPTH_MAP_RESOLUTION = 2048
+MIN_DEPTH_MAP_RESOLUTION = 16
+MAX_LIGHTS = 8
+MAX_NOISE_SCALES = 8

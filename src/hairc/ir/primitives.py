@@ -1,0 +1,317 @@
+"""Vector-field primitives (§3.1, §3.3), one registry entry each.
+
+A primitive instance is orientation(p) x strength x falloff(r), evaluated in its local frame
+(`transform` maps local to world) and rotated back to world; the field a strand rooted in region
+k feels is the sum over the primitives whose `domain` holds k (§3.1).
+
+An entry is one class: its IR type (a frozen dataclass whose fields beyond the common ones are
+its parameters, declared with `spec.param`: the checker's schema, lowering, `from_json` and the
+docs read them), `packed()` (the six numbers its branch of the tracer's numba kernel
+`trace._local_vector` reads, selected by `code`), `support(radius)` (how far from the local
+origin it can be non-zero, given its falloff's support radius) and `local_field` (its numpy
+form: the reference the kernel is tested against and the field figures use).
+
+Local conventions (segments lie on the local z axis, centred on the origin):
+- uniform_field:    orientation = `direction`; r = |p|.
+- point_charge:     orientation = p / |p| (away from the charge for strength > 0); r = |p|.
+- line_charge:      orientation = (p - q) / |p - q|, q the segment's nearest point; r = |p - q|.
+- ellipsoid_charge: orientation = the normal (x/a^2, y/b^2, z/c^2) of the Eq. (3) ellipsoid
+                    through p; r = sqrt(x^2/a^2 + y^2/b^2 + z^2/c^2) (Eq. 3).
+- linear_current:   circles about the local z axis (right-handed about +z for strength > 0),
+                    tilted by `twist` towards the axis: cos(twist) e_phi + sin(twist) e_z, which
+                    winds spirals along the roller; r = distance to the segment.
+- arc_current:      the same about an arc of `radius` in the local xy plane from +x through
+                    `sweep` radians: t x (p - q) normalised, t the arc's tangent at its nearest
+                    point q, tilted by `twist` towards t; r = |p - q|.
+- comb:             orientation = local +z; r = distance to the segment.
+- volume_wave:      a pyramid of infinite height with its apex at the scalp centroid (the
+                    transform's translation is not used, §3.3), its axis the transform's local
+                    +z, half-angles width_x (in the local xz plane) and width_y (in the local yz
+                    plane). Orientation = the unit vector from the centroid; strength gains
+                    sin(2 pi theta_y / period + phase), theta_y = atan2(y, z) the angle across
+                    the pyramid, so the spatial period shrinks towards the centroid; 0 outside;
+                    r = |p|.
+Zero-length orientations (a point charge at its own centre, a point on a current's axis) give a
+zero vector.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+from .base import Mat4, Registry, Vec3
+from .falloffs import FALLOFF_TYPE, Falloff
+from .spec import ANG, NUM, POS_LEN, TWIST, Q, RegionRefs, TransformT, VecT, param
+from .units import ANGLE, SCALAR
+
+N_PACKED = 6  # numbers per primitive in the tracer's packed parameter rows
+_TWO_PI = 2.0 * math.pi
+
+PRIMITIVES: Registry[type[Primitive]] = Registry("primitive")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Primitive:
+    """What every primitive has: a name, a strength, a falloff, a local -> world rigid transform
+    and the regions whose strands feel it (all regions when the user gave none: listed)."""
+
+    kind: ClassVar[str] = ""
+    code: ClassVar[int] = -1  # the tracer kernel's branch
+    summary: ClassVar[str] = ""
+    apex_at_centroid: ClassVar[bool] = False  # its local origin is the scalp centroid
+    positional: ClassVar[int] = 0  # leading parameters a call may give without names
+    rules: ClassVar[tuple[tuple[Callable[[dict], bool], str, str], ...]] = ()  # as in falloffs
+
+    name: str
+    strength: float = param(NUM, 1.0, "the inherent field strength")
+    falloff: Falloff = param(FALLOFF_TYPE, "constant", "the spatial term (§3.1)")
+    transform: Mat4 = param(TransformT(), None, "local -> world rigid transform")
+    domain: tuple[str, ...] = param(
+        RegionRefs(), None, "the regions whose strands feel it (default: all)"
+    )
+
+    def packed(self) -> tuple[float, ...]:
+        """At most N_PACKED numbers for the kernel branch `code`."""
+        return ()
+
+    def support(self, radius: float) -> float:
+        """The local radius about the origin outside which the primitive is 0, given that its
+        falloff is 0 from `radius` on (radius is finite)."""
+        return radius
+
+    def local_field(self, pl: Any) -> tuple[Any, Any]:
+        """numpy: (orientation times any angular gain (N, 3), r (N,)) at local points (N, 3)."""
+        raise TypeError(f"{type(self).__name__} is no registered primitive kind")
+
+    def packed_row(self) -> Any:
+        """float64 (N_PACKED,): `packed()` padded with zeros."""
+        import numpy as np
+
+        row = np.zeros(N_PACKED, dtype=np.float64)
+        values = self.packed()
+        row[: len(values)] = values
+        return row
+
+
+# ---------------------------------------------------------------- numpy helpers
+def _unit(v: Any) -> tuple[Any, Any]:
+    import numpy as np
+
+    n = np.linalg.norm(v, axis=1)
+    safe = np.where(n > 0.0, n, 1.0)
+    return np.where((n > 0.0)[:, None], v / safe[:, None], 0.0), n
+
+
+def _segment_offset(pl: Any, half: float) -> Any:
+    import numpy as np
+
+    q = np.zeros_like(pl)
+    q[:, 2] = np.clip(pl[:, 2], -half, half)
+    return pl - q
+
+
+# ---------------------------------------------------------------- the kinds
+@PRIMITIVES.register
+@dataclass(frozen=True, kw_only=True)
+class UniformField(Primitive):
+    kind = "uniform_field"
+    code = 0
+    summary = "a uniform flow"
+    direction: Vec3 = param(VecT(3, NUM, unit="the direction"), doc="the flow (normalised)")
+
+    def packed(self) -> tuple[float, ...]:
+        import numpy as np
+
+        d = np.asarray(self.direction, dtype=np.float64)
+        n = float(np.linalg.norm(d))
+        return tuple(d / n) if n > 0.0 else (0.0, 0.0, 0.0)
+
+    def local_field(self, pl: Any) -> tuple[Any, Any]:
+        import numpy as np
+
+        par = self.packed_row()
+        return np.broadcast_to(par[:3], pl.shape).copy(), np.linalg.norm(pl, axis=1)
+
+
+@PRIMITIVES.register
+@dataclass(frozen=True, kw_only=True)
+class PointCharge(Primitive):
+    kind = "point_charge"
+    code = 1
+    summary = "the field of a point charge: away from it for strength > 0"
+
+    def local_field(self, pl: Any) -> tuple[Any, Any]:
+        return _unit(pl)
+
+
+@PRIMITIVES.register
+@dataclass(frozen=True, kw_only=True)
+class LineCharge(Primitive):
+    kind = "line_charge"
+    code = 2
+    summary = "the field of a charged segment"
+    length: float = param(POS_LEN, doc="the segment, centred on the local z axis")
+
+    def packed(self) -> tuple[float, ...]:
+        return (0.5 * float(self.length),)
+
+    def support(self, radius: float) -> float:
+        return radius + 0.5 * float(self.length)
+
+    def local_field(self, pl: Any) -> tuple[Any, Any]:
+        return _unit(_segment_offset(pl, self.packed_row()[0]))
+
+
+@PRIMITIVES.register
+@dataclass(frozen=True, kw_only=True)
+class EllipsoidCharge(Primitive):
+    kind = "ellipsoid_charge"
+    code = 3
+    summary = "normals of the ellipsoids x^2/a^2 + y^2/b^2 + z^2/c^2 = r^2 (Eq. 3)"
+    a: float = param(Q(SCALAR, lo=0.0, lo_open=True), 1.0, "the semi-axis ratio along x")
+    b: float = param(Q(SCALAR, lo=0.0, lo_open=True), 1.0, "the semi-axis ratio along y")
+    c: float = param(Q(SCALAR, lo=0.0, lo_open=True), 1.0, "the semi-axis ratio along z")
+
+    def packed(self) -> tuple[float, ...]:
+        return (1.0 / float(self.a) ** 2, 1.0 / float(self.b) ** 2, 1.0 / float(self.c) ** 2)
+
+    def support(self, radius: float) -> float:
+        return radius * max(float(self.a), float(self.b), float(self.c))
+
+    def local_field(self, pl: Any) -> tuple[Any, Any]:
+        import numpy as np
+
+        g = pl * self.packed_row()[:3]
+        r = np.sqrt(np.maximum(np.sum(pl * g, axis=1), 0.0))
+        return _unit(g)[0], r
+
+
+@PRIMITIVES.register
+@dataclass(frozen=True, kw_only=True)
+class LinearCurrent(Primitive):
+    kind = "linear_current"
+    code = 4
+    summary = "circles about a segment (a perming roller); twist tilts them into spirals"
+    length: float = param(POS_LEN, doc="the roller, centred on the local z axis")
+    twist: float = param(TWIST, 0.0, "tilts the circles towards +z into spirals")
+
+    def packed(self) -> tuple[float, ...]:
+        twist = float(self.twist)
+        return (0.5 * float(self.length), math.cos(twist), math.sin(twist))
+
+    def support(self, radius: float) -> float:
+        return radius + 0.5 * float(self.length)
+
+    def local_field(self, pl: Any) -> tuple[Any, Any]:
+        import numpy as np
+
+        par = self.packed_row()
+        d = _segment_offset(pl, par[0])
+        circ, rho = _unit(np.stack([-pl[:, 1], pl[:, 0], np.zeros(len(pl))], axis=1))
+        o = par[1] * circ
+        o[:, 2] += par[2]
+        o[rho == 0.0] = 0.0
+        return o, np.linalg.norm(d, axis=1)
+
+
+@PRIMITIVES.register
+@dataclass(frozen=True, kw_only=True)
+class ArcCurrent(Primitive):
+    kind = "arc_current"
+    code = 5
+    summary = "circles about an arc of a circle"
+    radius: float = param(POS_LEN, doc="the arc's radius, in the local xy plane")
+    sweep: float = param(
+        Q(ANGLE, lo=0.0, hi=_TWO_PI, lo_open=True), math.pi, "the arc from +x, counter-clockwise"
+    )
+    twist: float = param(TWIST, 0.0, "tilts the circles towards the arc's tangent")
+
+    def packed(self) -> tuple[float, ...]:
+        twist = float(self.twist)
+        sweep = float(self.sweep)
+        return (
+            float(self.radius),
+            sweep,
+            math.cos(twist),
+            math.sin(twist),
+            math.cos(sweep),
+            math.sin(sweep),
+        )
+
+    def support(self, radius: float) -> float:
+        return radius + float(self.radius)
+
+    def local_field(self, pl: Any) -> tuple[Any, Any]:
+        import numpy as np
+
+        radius, sweep, cos_twist, sin_twist = self.packed_row()[:4]
+        phi = np.mod(np.arctan2(pl[:, 1], pl[:, 0]), _TWO_PI)
+        on_arc = phi <= sweep
+        e0 = np.array([radius, 0.0, 0.0])
+        e1 = radius * np.array([math.cos(sweep), math.sin(sweep), 0.0])
+        d0 = np.sum((pl - e0) ** 2, axis=1)
+        d1 = np.sum((pl - e1) ** 2, axis=1)
+        phi_q = np.where(on_arc, phi, np.where(d1 < d0, sweep, 0.0))
+        q = radius * np.stack([np.cos(phi_q), np.sin(phi_q), np.zeros(len(pl))], axis=1)
+        tangent = np.stack([-np.sin(phi_q), np.cos(phi_q), np.zeros(len(pl))], axis=1)
+        d = pl - q
+        circ, n = _unit(np.cross(tangent, d))
+        o = cos_twist * circ + sin_twist * tangent
+        o[n == 0.0] = 0.0
+        return o, np.linalg.norm(d, axis=1)
+
+
+@PRIMITIVES.register
+@dataclass(frozen=True, kw_only=True)
+class Comb(Primitive):
+    kind = "comb"
+    code = 6
+    summary = "parallel to a short segment"
+    length: float = param(POS_LEN, doc="the segment, centred on the local z axis")
+
+    def packed(self) -> tuple[float, ...]:
+        return (0.5 * float(self.length),)
+
+    def support(self, radius: float) -> float:
+        return radius + 0.5 * float(self.length)
+
+    def local_field(self, pl: Any) -> tuple[Any, Any]:
+        import numpy as np
+
+        d = _segment_offset(pl, self.packed_row()[0])
+        o = np.zeros_like(pl)
+        o[:, 2] = 1.0
+        return o, np.linalg.norm(d, axis=1)
+
+
+_HALF_ANGLE = Q(ANGLE, lo=0.0, hi=math.pi / 2, lo_open=True, hi_open=True)
+
+
+@PRIMITIVES.register
+@dataclass(frozen=True, kw_only=True)
+class VolumeWave(Primitive):
+    kind = "volume_wave"
+    code = 7
+    summary = "volumetric waves in a pyramid from the scalp centroid"
+    apex_at_centroid = True
+    width_x: float = param(_HALF_ANGLE, doc="the pyramid's half-angle in the local xz plane")
+    width_y: float = param(_HALF_ANGLE, doc="the pyramid's half-angle in the local yz plane")
+    period: float = param(Q(ANGLE, lo=0.0, lo_open=True), doc="the waves' angular period")
+    phase: float = param(ANG, 0.0, "the waves' phase")
+
+    def packed(self) -> tuple[float, ...]:
+        return (float(self.width_x), float(self.width_y), float(self.period), float(self.phase))
+
+    def local_field(self, pl: Any) -> tuple[Any, Any]:
+        import numpy as np
+
+        wx, wy, period, phase = self.packed_row()[:4]
+        x, y, z = pl[:, 0], pl[:, 1], pl[:, 2]
+        theta_y = np.arctan2(y, z)
+        inside = (z > 0.0) & (np.abs(np.arctan2(x, z)) <= wx) & (np.abs(theta_y) <= wy)
+        o, r = _unit(pl)
+        gain = np.where(inside, np.sin(_TWO_PI * theta_y / period + phase), 0.0)
+        return o * gain[:, None], r
