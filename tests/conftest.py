@@ -1,4 +1,6 @@
-"""Shared test options: `pytest --update-goldens` rewrites the golden expectations."""
+"""Shared test options (`pytest --update-goldens` rewrites the golden expectations) and the
+third-party test data of ../shared/testdata, which tests reach through `third_party(...)`: a clone
+with nothing beside it still passes, those tests skipping with what is missing."""
 
 from __future__ import annotations
 
@@ -9,6 +11,22 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 SHARED = REPO.parent / "shared"
 TESTDATA = SHARED / "testdata"
+
+
+def third_party(*parts: str) -> Path:
+    """A file of the third-party test data beside the clone (../shared/testdata); skips the
+    calling test, saying what is missing, when it is not there (CI has it)."""
+    path = TESTDATA.joinpath(*parts)
+    if not path.exists():
+        pytest.skip(
+            f"needs the third-party test data {'/'.join(('shared', 'testdata') + parts)} "
+            f"beside this clone (absent here: {path})"
+        )
+    return path
+
+
+RUBY = ("heads", "tressfx_ruby_head.obj")
+PONYTAIL_SIDE = ("strands", "tressfx3_ponytail", "side.tfx")
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:

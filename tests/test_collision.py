@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 from numba import njit
 
+from conftest import RUBY, third_party
 from hairc import ir
 from hairc.runtime.collision import (
     build_depth_map,
@@ -21,7 +21,6 @@ from hairc.runtime.head import builtin_head, load_head
 from hairc.runtime.mesh import TriangleMesh
 from meshes import winding_numbers
 
-TESTDATA = Path(__file__).resolve().parents[2] / "shared" / "testdata"
 CENTRE = np.array([0.0, -0.005, -0.008])
 
 
@@ -177,9 +176,7 @@ def test_pushed_points_clear_the_open_ruby_head():
     """GIVEN the open Ruby head (metres) and points in its cranium WHEN pushed out THEN each
     lies beyond the true outermost surface along its ray from the centre (exact ray-triangle
     intersection against every triangle)."""
-    mesh = load_head(
-        ir.MeshHead(path=str(TESTDATA / "heads" / "tressfx_ruby_head.obj"), scale=0.01)
-    )
+    mesh = load_head(ir.MeshHead(path=str(third_party(*RUBY)), scale=0.01))
     centre = np.array([0.0, 0.9, -0.03])
     depth_map = build_depth_map(mesh, centre, 128)
     d = random_directions(300, 6)

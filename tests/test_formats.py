@@ -4,19 +4,16 @@ from __future__ import annotations
 
 import os
 import struct
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from conftest import third_party
 from hairc.errors import InputError, OutputError
 from hairc.runtime.formats import read_strands
 from hairc.runtime.formats.cyhair import read_cyhair, write_cyhair
 from hairc.runtime.formats.tfx import read_tfx, write_tfx
 from hairc.runtime.formats.usc import read_usc, write_usc
-
-TESTDATA = Path(__file__).resolve().parents[2] / "shared" / "testdata"
-STRANDS = TESTDATA / "strands"
 
 
 def curves(counts: list[int], seed: int = 7) -> tuple[np.ndarray, np.ndarray]:
@@ -175,7 +172,7 @@ def test_tressfx3_ponytail_samples_match_their_documented_counts_and_lengths(nam
     WHEN read
     THEN strand and vertex counts and min/mean/max strand lengths match LICENSES.md."""
     strands, verts, lo, mean, hi = PONYTAIL[name]
-    hair = read_tfx(STRANDS / "tressfx3_ponytail" / name)
+    hair = read_tfx(third_party("strands", "tressfx3_ponytail", name))
     assert hair.version == 3.0 and hair.inverse_mass is None
     assert hair.points.shape == (strands * verts, 3) and hair.points.dtype == np.float32
     np.testing.assert_array_equal(hair.offsets, np.arange(strands + 1) * verts)
@@ -190,10 +187,10 @@ def test_tressfx3_testhair_and_tressfx4_ratboy_samples():
     WHEN read (by extension through read_strands, and with read_tfx)
     THEN TestHair1 has 10027 x 4 points, every strand 11.00 long; Ratboy has 2228 x 32 points
     in metres (bbox about 0.2 x 0.9 x 0.6) with inverse mass 0 at every root and 1 at every tip."""
-    pts, offs = read_strands(STRANDS / "tressfx3_testhair1" / "TestHair1.tfx")
+    pts, offs = read_strands(third_party("strands", "tressfx3_testhair1", "TestHair1.tfx"))
     assert pts.shape == (40108, 3) and len(offs) == 10028
     np.testing.assert_allclose(strand_lengths(pts, offs), 11.0, atol=1e-4)
-    rat = read_tfx(STRANDS / "tressfx4_ratboy" / "Ratboy_mohawk.tfx")
+    rat = read_tfx(third_party("strands", "tressfx4_ratboy", "Ratboy_mohawk.tfx"))
     assert rat.version == 4.0 and rat.points.shape == (71296, 3)
     np.testing.assert_array_equal(rat.offsets, np.arange(2229) * 32)
     assert rat.inverse_mass is not None

@@ -10,14 +10,12 @@ import numpy as np
 import pygltflib
 import pytest
 
+from conftest import RUBY, third_party
 from hairc import ir
 from hairc.errors import BudgetError, InputError
 from hairc.runtime import head as head_module
 from hairc.runtime.head import builtin_head, load_head
 from meshes import winding_numbers
-
-TESTDATA = Path(__file__).resolve().parents[2] / "shared" / "testdata"
-RUBY = TESTDATA / "heads" / "tressfx_ruby_head.obj"
 
 
 def signed_volume(vertices: np.ndarray, faces: np.ndarray) -> float:
@@ -156,14 +154,15 @@ def test_load_ruby_obj_counts_and_scale():
     """GIVEN the TressFX Ruby head OBJ (4236 v; 86 tri, 4114 quads, 2 n-gons; centimetres) WHEN
     loaded with scale 0.01 THEN it has 4236 vertices, the fan-triangulated count computed from
     its face lines, and its bounding box in metres."""
-    text = RUBY.read_text().splitlines()
+    ruby = third_party(*RUBY)
+    text = ruby.read_text().splitlines()
     sizes = [len(line.split()) - 1 for line in text if line.startswith("f ")]
     assert len(sizes) == 4202
     assert sizes.count(3) == 86 and sizes.count(4) == 4114
     ngons = [s for s in sizes if s > 4]
     assert len(ngons) == 2
     expected = 86 + 2 * 4114 + sum(s - 2 for s in ngons)
-    mesh = load_head(ir.MeshHead(path=str(RUBY), scale=0.01))
+    mesh = load_head(ir.MeshHead(path=str(ruby), scale=0.01))
     assert mesh.vertices.shape == (4236, 3)
     assert mesh.faces.shape == (expected, 3)
     assert mesh.faces.dtype == np.int32 and mesh.scalp is None
@@ -284,14 +283,19 @@ def write_gltf(path: Path, vertices: np.ndarray, faces: np.ndarray, binary: bool
 
 @pytest.mark.parametrize("binary", [False, True])
 def test_gltf_loads_equal_to_its_obj_twin(tmp_path, binary):
-    """GIVEN the Ruby head written as glTF/GLB (two primitives, indexed and not, a LINES
-    primitive, two nested node transforms) WHEN loaded THEN it equals the OBJ loaded with the
-    same world matrix as its transform (same triangles, same vertex positions)."""
-    obj = load_head(ir.MeshHead(path=str(RUBY)))
-    path = tmp_path / ("ruby.glb" if binary else "ruby.gltf")
+    """GIVEN the built-in head written as OBJ by hairc's exporter, and as glTF/GLB (two
+    primitives, indexed and not, a LINES primitive, two nested node transforms) WHEN loaded
+    THEN the glTF equals the OBJ loaded with the same world matrix as its transform (same
+    triangles, same vertex positions)."""
+    from hairc.runtime.export.obj import write_obj
+
+    head_obj = tmp_path / "head.obj"
+    write_obj(head_obj, None, builtin_head())
+    obj = load_head(ir.MeshHead(path=str(head_obj)))
+    path = tmp_path / ("head.glb" if binary else "head.gltf")
     world = write_gltf(path, obj.vertices, obj.faces.astype(np.int64), binary)
     mesh = load_head(ir.MeshHead(path=str(path)))
-    twin = load_head(ir.MeshHead(path=str(RUBY), transform=tuple(world.reshape(-1))))
+    twin = load_head(ir.MeshHead(path=str(head_obj), transform=tuple(world.reshape(-1))))
     assert mesh.faces.shape == twin.faces.shape
     assert np.allclose(mesh.vertices[mesh.faces], twin.vertices[twin.faces], atol=1e-6)
 

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import TESTDATA
+from conftest import PONYTAIL_SIDE, RUBY, third_party
 from hairc.cli import main
 from hairc.compiler.pipeline import compile_target
 from hairc.ir import ir_hash
@@ -17,7 +17,6 @@ from hairc.runtime.formats.cyhair import read_cyhair
 from hairc.runtime.image_io import read_image
 from hairc.runtime.pipeline import grow
 
-RUBY = TESTDATA / "heads" / "tressfx_ruby_head.obj"
 SMALL = ["--hairs", "1500", "--set", "render.size=(160, 160)", "--set", "render.supersample=2"]
 
 
@@ -113,9 +112,10 @@ def test_groom_on_a_real_head_stays_outside_it(tmp_path: Path) -> None:
     """GIVEN hair grown with gravity, curl and clustering on the Ruby head (a real, open,
     quad mesh in centimetres) WHEN every vertex is compared with the exact outermost surface
     along its ray from the scalp centroid THEN none lies inside the head."""
+    ruby = third_party(*RUBY)
     script = tmp_path / "ruby.hair"
     script.write_text(
-        f'style ruby {{\n head = mesh("{RUBY}", scale: 1cm)\n hairs = 3000\n length = 25cm\n'
+        f'style ruby {{\n head = mesh("{ruby}", scale: 1cm)\n hairs = 3000\n length = 25cm\n'
         " field g = uniform_field(direction: (0, -1, 0))\n"
         " curl = helix(magnitude: 3mm, period: 2cm)\n cluster = cluster(strength: 40%)\n}\n"
     )
@@ -131,10 +131,11 @@ def test_tressfx_ponytail_sweep_on_the_ruby_head(tmp_path: Path) -> None:
     that head) as imported sweeps, matched to the nearest root, with pliability 0
     WHEN grown THEN each strand's first centimetre runs along its matched curve's first
     centimetre (median cosine > 0.9), and no vertex lies inside the head."""
-    side = TESTDATA / "strands" / "tressfx3_ponytail" / "side.tfx"
+    side = third_party(*PONYTAIL_SIDE)
+    ruby = third_party(*RUBY)
     script = tmp_path / "pony.hair"
     script.write_text(
-        f'style pony {{\n head = mesh("{RUBY}", scale: 1cm)\n hairs = 2000\n length = 20cm\n'
+        f'style pony {{\n head = mesh("{ruby}", scale: 1cm)\n hairs = 2000\n length = 20cm\n'
         f' pliability = 0\n sweep = curves("{side}", scale: 1cm, flip: [z])\n}}\n'
     )
     result = compile_target(str(script))

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from conftest import RUBY, third_party
 from hairc import ir
 from hairc.errors import InputError
 from hairc.runtime.collision import build_ray_grid, outermost_hits
@@ -22,8 +22,6 @@ from hairc.runtime.scalp import (
     sample_roots,
     scalp_frame,
 )
-
-TESTDATA = Path(__file__).resolve().parents[2] / "shared" / "testdata"
 
 
 def contour(points_deg, name="r", share=None, sampling="uniform") -> ir.Region:
@@ -146,9 +144,7 @@ def test_inferred_cranium_of_the_ruby_head():
     """GIVEN the Ruby head (open, 48 cm wide in metres at scale 0.01, no mask) WHEN framed THEN
     the inferred cranium contains the crown, not the face, and the centroid is enclosed by the
     head: rays up, back, left and right from it all hit the mesh."""
-    mesh = load_head(
-        ir.MeshHead(path=str(TESTDATA / "heads" / "tressfx_ruby_head.obj"), scale=0.01)
-    )
+    mesh = load_head(ir.MeshHead(path=str(third_party(*RUBY)), scale=0.01))
     mask = infer_scalp(mesh)
     centre = mesh.vertices[mesh.faces].mean(axis=1)
     assert mask[centre[:, 1].argmax()]

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,8 +22,6 @@ from hairc.runtime.sweeps import (
     tangent_at,
     transform_curves,
 )
-
-TESTDATA = Path(__file__).resolve().parents[2] / "shared" / "testdata"
 
 
 def helix(n: int, turns: float = 1.0, radius: float = 0.05, pitch: float = 0.1) -> np.ndarray:

@@ -9,14 +9,15 @@ from pathlib import Path
 
 import numba
 import numpy as np
+import pytest
 
+from conftest import PONYTAIL_SIDE, third_party
 from hairc import ir
 from hairc.runtime.collision import SphericalDepthMap, push_out
 from hairc.runtime.fields import field_at
 from hairc.runtime.sweeps import load_sweep_curves, pack_sweep
 from hairc.runtime.trace import _push_out, trace_strands
 
-TESTDATA = Path(__file__).resolve().parents[2] / "shared" / "testdata"
 RNG_SEED = 314
 
 
@@ -388,15 +389,37 @@ def test_tracer_depth_lookup_matches_the_collision_module():
 
 
 # ---------------------------------------------------------------- imported sweeps
-def test_imported_tressfx_sweep_with_pliability_zero_reproduces_the_curves():
-    """GIVEN the TressFX ponytail's side.tfx (centimetres, z negated onto the Ruby head) as the
-    imported sweep, matched to roots at the curves' own roots
+def _wavy_tfx(folder: Path) -> Path:
+    """A TressFX 3.0 file hairc writes itself: 60 strands of 40 vertices in centimetres,
+    hanging down in gentle spirals of different sizes (smooth like real guide strands)."""
+    from hairc.runtime.formats.tfx import write_tfx
+
+    rng = np.random.default_rng(RNG_SEED)
+    t = np.linspace(0.0, 1.0, 40)
+    strands = []
+    for _ in range(60):
+        start = rng.uniform(-8.0, 8.0, 3) + [0.0, 100.0, 0.0]
+        length, radius, turns = rng.uniform(12, 30), rng.uniform(0.3, 1.5), rng.uniform(0.3, 1.5)
+        a = 2 * np.pi * turns * t + rng.uniform(0, 2 * np.pi)
+        offset = np.stack([radius * np.cos(a), -length * t, radius * np.sin(a)], axis=1)
+        strands.append(start + offset - offset[0])
+    path = folder / "wavy.tfx"
+    write_tfx(path, np.concatenate(strands), np.arange(61) * 40)
+    return path
+
+
+@pytest.mark.parametrize("source", ["hairc", "tressfx_ponytail"])
+def test_imported_tressfx_sweep_with_pliability_zero_reproduces_the_curves(source, tmp_path):
+    """GIVEN a TressFX file as the imported sweep (one hairc writes, and the TressFX ponytail's
+    side.tfx, centimetres, z negated onto the Ruby head), matched to roots at the curves' own
+    roots
     WHEN traced with pliability 0, 2 mm steps and each curve's own length
     THEN every traced strand follows its curve: each vertex lies within 2.5% of the curve's
     length of the polyline point at the same arc length (step and tangent-interpolation error),
     and ends within 3% of the curve's tip."""
+    path = _wavy_tfx(tmp_path) if source == "hairc" else third_party(*PONYTAIL_SIDE)
     sweep = ir.CurveSweep(
-        path=str(TESTDATA / "strands" / "tressfx3_ponytail" / "side.tfx"), format="tfx",
+        path=str(path), format="tfx",
         scale=0.01, flip=("z",), transform=ir.IDENTITY, match="nearest",
     )  # fmt: skip
     curves = load_sweep_curves(sweep)
