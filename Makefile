@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 # The Khronos glTF validator (npm), which the export tests run on every .glb/.gltf they write.
 VALIDATOR := .cache/gltf-validator/node_modules/gltf-validator/package.json
 
-.PHONY: demo test lint fmt bench clean
+.PHONY: demo test lint fmt docs bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -32,6 +32,10 @@ lint: $(STAMP)
 fmt: $(STAMP)
 	$(BIN)/ruff format src tests bench
 	$(BIN)/ruff check --fix src tests bench
+
+# the docs' reference tables and docs/ERRORS.md, from the registries (a test fails when stale)
+docs: $(STAMP)
+	$(BIN)/python -m hairc.reference
 
 bench: $(STAMP)
 	$(BIN)/python bench/compile.py
