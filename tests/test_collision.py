@@ -15,7 +15,7 @@ from hairc.runtime.collision import (
     depth_at,
     outermost_hits,
     push_out,
-    push_out_kernel,
+    push_out_point,
 )
 from hairc.runtime.head import builtin_head, load_head
 from hairc.runtime.mesh import TriangleMesh
@@ -189,24 +189,25 @@ def test_pushed_points_clear_the_open_ruby_head():
 
 
 @njit
-def _kernel_many(points, centre, depth, res, margin):
+def _kernel_many(points, centre, depth, margin, outside):
     out = np.empty_like(points)
     for k in range(points.shape[0]):
-        x, y, z = push_out_kernel(
-            points[k, 0], points[k, 1], points[k, 2], centre[0], centre[1], centre[2], depth, res,
-            margin,
-        )  # fmt: skip
+        x, y, z = push_out_point(
+            points[k, 0], points[k, 1], points[k, 2], centre, depth, margin, outside
+        )
         out[k, 0], out[k, 1], out[k, 2] = x, y, z
     return out
 
 
 def test_push_out_kernel_matches_push_out_inside_numba():
-    """GIVEN the scalar numba kernel called from another njit function WHEN run over points
-    (including the centre itself) THEN it equals push_out; the centre leaves along +Y."""
+    """GIVEN the scalar numba kernel (the one the tracer inlines) called from another njit
+    function WHEN run over points (including the centre itself) THEN it equals push_out; the
+    centre leaves along +Y."""
     mesh = builtin_head()
     depth_map = build_depth_map(mesh, CENTRE, 64)
     points = CENTRE + np.random.default_rng(8).normal(scale=0.06, size=(500, 3))
     points[0] = CENTRE
-    got = _kernel_many(points, CENTRE, depth_map.depth, depth_map.resolution, 0.001)
+    d64 = depth_map.depth.astype(np.float64)
+    got = _kernel_many(points, CENTRE, d64, 0.001, float(d64.max()) + 0.001)
     assert np.array_equal(got, push_out(depth_map, points, 0.001))
     assert got[0, 0] == CENTRE[0] and got[0, 2] == CENTRE[2] and got[0, 1] > CENTRE[1] + 0.05

@@ -13,10 +13,9 @@ import pytest
 
 from conftest import PONYTAIL_SIDE, third_party
 from hairc import ir
-from hairc.runtime.collision import SphericalDepthMap, push_out
 from hairc.runtime.fields import field_at
 from hairc.runtime.sweeps import load_sweep_curves, pack_sweep
-from hairc.runtime.trace import _push_out, trace_strands
+from hairc.runtime.trace import trace_strands
 
 RNG_SEED = 314
 
@@ -365,27 +364,6 @@ def test_collision_keeps_every_vertex_outside_the_head():
         roots, normals, lengths, np.zeros(300, int), off, np.zeros(3), SphereDepth.make(0.1)
     ).strands
     assert np.mean(np.linalg.norm(s_off.points.astype(np.float64), axis=1) < 0.1) > 0.2
-
-
-def test_tracer_depth_lookup_matches_the_collision_module():
-    """GIVEN a bumpy spherical depth map (random radii 0.08..0.12 m, 16 x 32) off the origin
-    WHEN the tracer's own push-out and collision.push_out move random points (some at the
-    poles, one at the centre)
-    THEN they agree: same bilinear lookup, azimuth wrap, pole clamp and +Y exit at the centre."""
-    rng = np.random.default_rng(RNG_SEED)
-    depth = rng.uniform(0.08, 0.12, size=(16, 32)).astype(np.float32)
-    centre = np.array([0.01, 0.02, -0.01])
-    dm = SphericalDepthMap(centre=centre, depth=depth)
-    pts = centre + rng.normal(size=(3000, 3)) * 0.08
-    pts[:20, 0] = centre[0]
-    pts[:20, 2] = centre[2]  # straight above or below the centre
-    pts[20] = centre
-    expect = push_out(dm, pts, 0.0005)
-    d64 = depth.astype(np.float64)
-    outside = float(d64.max()) + 0.0005
-    got = np.array([_push_out(p[0], p[1], p[2], centre, d64, 0.0005, outside) for p in pts])
-    np.testing.assert_allclose(got, expect, atol=1e-12)
-    assert np.mean(np.any(got != pts, axis=1)) > 0.3
 
 
 # ---------------------------------------------------------------- imported sweeps

@@ -176,71 +176,88 @@ def build_depth_map(mesh: TriangleMesh, centre: np.ndarray, resolution: int) -> 
 
 
 # ---------------------------------------------------------------- lookups
-@njit(cache=True)
-def _lookup(depth, res, dx, dy, dz, r):
-    """Bilinear depth in direction d (|d| = r > 0): wraps in azimuth, clamps at the poles."""
-    delta = math.pi / res
-    cols = 2 * res
-    theta = math.acos(min(max(dy / r, -1.0), 1.0))
-    phi = math.atan2(dx, dz)
-    u = theta / delta - 0.5
-    v = (phi + math.pi) / delta - 0.5
-    i0 = int(math.floor(u))
-    fu = u - i0
-    if i0 < 0:  # above the first row of centres: the first row
+# One bilinear lookup and one push-out, inlined into the tracer's kernels and the array
+# functions below alike (jit.KernelCacheLocator recompiles the tracer when they change).
+@njit(cache=True, inline="always")
+def depth_lookup(dx: float, dy: float, dz: float, rad: float, depth: np.ndarray) -> float:
+    """The bilinear depth in direction d (|d| = rad > 0) from the centre: wraps in azimuth,
+    clamps to the first and last rows at the poles."""
+    res = depth.shape[0]
+    cols = depth.shape[1]
+    c = dy / rad
+    if c > 1.0:
+        c = 1.0
+    elif c < -1.0:
+        c = -1.0
+    u = math.acos(c) * res / math.pi - 0.5
+    v = (math.atan2(dx, dz) + math.pi) * res / math.pi - 0.5
+    i0f = math.floor(u)
+    fu = u - i0f
+    i0 = int(i0f)
+    i1 = i0 + 1
+    if i0 < 0:
         i0 = 0
-        fu = 0.0
-    elif i0 >= res - 1:  # below the last row of centres: the last row
-        i0 = res - 2
-        fu = 1.0
+    if i1 > res - 1:
+        i1 = res - 1
+    if i1 < 0:
+        i1 = 0
+    if i0 > res - 1:
+        i0 = res - 1
     j0f = math.floor(v)
     fv = v - j0f
     j0 = int(j0f) % cols
     j1 = (j0 + 1) % cols
-    i1 = i0 + 1
-    top = depth[i0, j0] * (1.0 - fv) + depth[i0, j1] * fv
-    bottom = depth[i1, j0] * (1.0 - fv) + depth[i1, j1] * fv
-    return top * (1.0 - fu) + bottom * fu
+    return (1.0 - fu) * ((1.0 - fv) * depth[i0, j0] + fv * depth[i0, j1]) + fu * (
+        (1.0 - fv) * depth[i1, j0] + fv * depth[i1, j1]
+    )
+
+
+@njit(cache=True, inline="always")
+def push_out_point(
+    px: float,
+    py: float,
+    pz: float,
+    centre: np.ndarray,
+    depth: np.ndarray,
+    margin: float,
+    outside: float,
+) -> tuple[float, float, float]:
+    """§3.2: a point closer to the centre than the depth map plus `margin` moves out along its
+    ray from the centre to depth + margin; the centre itself leaves along +Y (the top of the
+    scalp). `outside` is max(depth) + margin, beyond which no point needs a lookup."""
+    dx = px - centre[0]
+    dy = py - centre[1]
+    dz = pz - centre[2]
+    rad = math.sqrt(dx * dx + dy * dy + dz * dz)
+    if rad >= outside:
+        return px, py, pz
+    if rad == 0.0:
+        target = depth_lookup(0.0, 1.0, 0.0, 1.0, depth) + margin
+        return centre[0], centre[1] + target, centre[2]
+    target = depth_lookup(dx, dy, dz, rad, depth) + margin
+    if rad >= target:
+        return px, py, pz
+    k = target / rad
+    return centre[0] + dx * k, centre[1] + dy * k, centre[2] + dz * k
 
 
 @njit(cache=True, parallel=True)
-def _depth_many(depth, res, cx, cy, cz, points, out):
+def _depth_many(depth, centre, points, out):
     for k in prange(points.shape[0]):
-        dx = points[k, 0] - cx
-        dy = points[k, 1] - cy
-        dz = points[k, 2] - cz
+        dx = points[k, 0] - centre[0]
+        dy = points[k, 1] - centre[1]
+        dz = points[k, 2] - centre[2]
         r = math.sqrt(dx * dx + dy * dy + dz * dz)
         if r == 0.0:
-            dy = 1.0
-            r = 1.0
-        out[k] = _lookup(depth, res, dx, dy, dz, r)
-
-
-@njit(cache=True)
-def push_out_kernel(px, py, pz, cx, cy, cz, depth, res, margin):
-    """Scalar §3.2 collision for a numba tracer: a point closer to the centre than the depth map
-    (plus `margin`) moves out along its ray from the centre to depth + margin. Returns
-    (px, py, pz). `depth` is SphericalDepthMap.depth, `res` its resolution."""
-    dx = px - cx
-    dy = py - cy
-    dz = pz - cz
-    r = math.sqrt(dx * dx + dy * dy + dz * dz)
-    if r == 0.0:  # the centre itself: leave along +Y (the top of the scalp)
-        dx, dy, dz, r = 0.0, 1.0, 0.0, 1.0
-        limit = _lookup(depth, res, dx, dy, dz, r) + margin
-        return cx, cy + limit, cz
-    limit = _lookup(depth, res, dx, dy, dz, r) + margin
-    if r >= limit:
-        return px, py, pz
-    s = limit / r
-    return cx + dx * s, cy + dy * s, cz + dz * s
+            dx, dy, dz, r = 0.0, 1.0, 0.0, 1.0
+        out[k] = depth_lookup(dx, dy, dz, r, depth)
 
 
 @njit(cache=True, parallel=True)
-def _push_many(depth, res, cx, cy, cz, points, margin, out):
+def _push_many(depth, centre, points, margin, outside, out):
     for k in prange(points.shape[0]):
-        x, y, z = push_out_kernel(
-            points[k, 0], points[k, 1], points[k, 2], cx, cy, cz, depth, res, margin
+        x, y, z = push_out_point(
+            points[k, 0], points[k, 1], points[k, 2], centre, depth, margin, outside
         )
         out[k, 0] = x
         out[k, 1] = y
@@ -252,8 +269,7 @@ def depth_at(depth_map: SphericalDepthMap, points: np.ndarray) -> np.ndarray:
     centre (the point at the centre itself looks up +Y)."""
     p = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
     out = np.empty(p.shape[0], dtype=np.float64)
-    c = depth_map.centre
-    _depth_many(depth_map.depth, depth_map.resolution, c[0], c[1], c[2], p, out)
+    _depth_many(_depth64(depth_map), _centre(depth_map), p, out)
     return out.astype(np.float32)
 
 
@@ -262,9 +278,19 @@ def push_out(depth_map: SphericalDepthMap, points: np.ndarray, margin: float) ->
     the centre to depth + margin (§3.2); the others unchanged."""
     p = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
     out = np.empty_like(p)
-    c = depth_map.centre
-    _push_many(depth_map.depth, depth_map.resolution, c[0], c[1], c[2], p, float(margin), out)
+    depth = _depth64(depth_map)
+    outside = float(depth.max()) + float(margin) if depth.size else 0.0
+    _push_many(depth, _centre(depth_map), p, float(margin), outside, out)
     return out
+
+
+def _depth64(depth_map: SphericalDepthMap) -> np.ndarray:
+    """The map's depths as the kernels read them (float64, C order)."""
+    return np.ascontiguousarray(depth_map.depth, dtype=np.float64)
+
+
+def _centre(depth_map: SphericalDepthMap) -> np.ndarray:
+    return np.ascontiguousarray(depth_map.centre, dtype=np.float64).reshape(3)
 
 
 # ---------------------------------------------------------------- exact outermost ray hits

@@ -11,7 +11,10 @@ length (the root normal for the default straight sweep). A zero `dir` keeps the 
 Steps are fixed, or adaptive: a trial step of size h is evaluated and h shrinks until the
 direction turns by at most `tolerance` radians across it (and grows again after easy steps),
 within [min_size, max_size]; the direction at the accepted end point is reused for the next step.
-Both integrate with Euler steps, as in §3.4. The last step is shortened so that the arc length
+The integrator is the style's: `euler` steps along the direction at the step's start, as in
+§3.4; `midpoint` evaluates the direction half a step ahead and takes the whole step along it
+(second order: a tight curl keeps its radius instead of spiralling outwards by about pi h / r
+per turn, at two field evaluations a step). The last step is shortened so that the arc length
 equals the target. After each step a vertex inside the head is pushed out along its ray in the
 spherical depth map (§3.2), then slid along the chord from the previous vertex so that the
 segment keeps its step length (a strand pressed onto the scalp lies along it instead of piling up
@@ -19,7 +22,7 @@ on one spot); on a concave part of the head the second push may still shorten th
 past a silhouette (an ear) it may lengthen it: a pushed segment counts its true length.
 
 Locality (§6): a step evaluates the unbounded primitives in the domain of the strand's region,
-and of the bounded ones (finite support, see falloff.support_radius) only those listed in the
+and of the bounded ones (finite support, see ir.falloffs.support_radius) only those in the
 `SupportGrid` cell of the current vertex whose domain holds the region and whose support sphere
 contains the vertex. The test is exact (a skipped primitive is exactly 0 there), and a strand
 pays for the primitives near it only: 273 mutually exclusive rollers cost about what one does.
@@ -36,6 +39,7 @@ from numba import njit, prange
 from hairc import ir
 from hairc.errors import BudgetError
 from hairc.ir.falloffs import IP_MAX_VALUE, IP_MIN_DISTANCE
+from hairc.runtime.collision import push_out_point
 from hairc.runtime.fields import PackedField, pack_field
 from hairc.runtime.strands import Strands
 from hairc.runtime.sweeps import PackedSweep
@@ -44,10 +48,9 @@ _TRIALS = 12  # adaptive: most step-size reductions per step
 _SLIDES = 6  # collision: most slide-and-push passes that restore a pushed step's length
 
 
-# The numba kernels of the tracer all live in this module: numba's on-disk cache is keyed on the
-# defining file only, so a kernel inlined from another module would go stale when that module
-# changes. The kernel branches are selected by the registry entries' codes (ir.primitives,
-# ir.falloffs), read here as compile-time constants.
+# The kernel branches are selected by the registry entries' codes (ir.primitives, ir.falloffs),
+# read here as compile-time constants. The kernels inline collision.push_out_point; the cache
+# (jit.KernelCacheLocator) recompiles them when that module, or any other they import, changes.
 _UNIFORM = ir.UniformField.code
 _POINT = ir.PointCharge.code
 _LINE = ir.LineCharge.code
@@ -271,65 +274,6 @@ def field_at_packed(
 
 
 # ---------------------------------------------------------------- kernel helpers
-@njit(cache=True, inline="always")
-def _push_out(
-    px: float,
-    py: float,
-    pz: float,
-    centre: np.ndarray,
-    depth: np.ndarray,
-    margin: float,
-    outside: float,
-) -> tuple[float, float, float]:
-    """Push p out along its ray from the centre to the bilinear depth + margin (§3.2);
-    `outside` is max(depth) + margin, beyond which no point needs a lookup."""
-    dx = px - centre[0]
-    dy = py - centre[1]
-    dz = pz - centre[2]
-    rad = math.sqrt(dx * dx + dy * dy + dz * dz)
-    if rad >= outside:  # beyond the deepest point of the map: no lookup needed
-        return px, py, pz
-    res = depth.shape[0]
-    cols = depth.shape[1]
-    if rad == 0.0:  # the centre itself leaves along +Y (the top of the scalp)
-        dx, dy, dz = 0.0, 1.0, 0.0
-        c = 1.0
-    else:
-        c = dy / rad
-    if c > 1.0:
-        c = 1.0
-    elif c < -1.0:
-        c = -1.0
-    u = math.acos(c) * res / math.pi - 0.5
-    v = (math.atan2(dx, dz) + math.pi) * res / math.pi - 0.5
-    i0f = math.floor(u)
-    fu = u - i0f
-    i0 = int(i0f)
-    i1 = i0 + 1
-    if i0 < 0:
-        i0 = 0
-    if i1 > res - 1:
-        i1 = res - 1
-    if i1 < 0:
-        i1 = 0
-    if i0 > res - 1:
-        i0 = res - 1
-    j0f = math.floor(v)
-    fv = v - j0f
-    j0 = int(j0f) % cols
-    j1 = (j0 + 1) % cols
-    d = (1.0 - fu) * ((1.0 - fv) * depth[i0, j0] + fv * depth[i0, j1]) + fu * (
-        (1.0 - fv) * depth[i1, j0] + fv * depth[i1, j1]
-    )
-    target = d + margin
-    if rad >= target:
-        return px, py, pz
-    if rad == 0.0:
-        return centre[0], centre[1] + target, centre[2]
-    k = target / rad
-    return centre[0] + dx * k, centre[1] + dy * k, centre[2] + dz * k
-
-
 @njit(cache=True)
 def _slide(
     px: float,
@@ -376,7 +320,7 @@ def _slide(
         qx = centre[0] + rs * (c * ax + sn * wx / wn)
         qy = centre[1] + rs * (c * ay + sn * wy / wn)
         qz = centre[2] + rs * (c * az + sn * wz / wn)
-        nx, ny, nz = _push_out(qx, qy, qz, centre, depth, margin, outside)
+        nx, ny, nz = push_out_point(qx, qy, qz, centre, depth, margin, outside)
         if nx == qx and ny == qy and nz == qz:
             return qx, qy, qz
         ox, oy, oz = nx, ny, nz
@@ -524,7 +468,7 @@ def _trace_one(
             grow = 2.0 if ang <= 0.5 * tol else min(0.9 * tol / ang, 2.0)
             h_next = min(max(h * grow if grow > 1.0 else h, h_min), h_max)
         if phase == 1 and collide:
-            ox, oy, oz = _push_out(qx, qy, qz, centre, depth, margin, outside)
+            ox, oy, oz = push_out_point(qx, qy, qz, centre, depth, margin, outside)
             if ox != qx or oy != qy or oz != qz:
                 qx, qy, qz = _slide(
                     px, py, pz, ox, oy, oz, dx, dy, dz, h, centre, depth, margin, outside

@@ -1,0 +1,149 @@
+"""numba's on-disk cache of compiled kernels, made safe to share kernels between modules and to
+run from a read-only install.
+
+numba keys a cached kernel on its own source file only, so a kernel that inlines another
+module's kernel (the tracer calls the depth-map lookup of collision.py) would keep running the
+old code after that module changed. `KernelCacheLocator` keys every hairc kernel on its file
+and on every hairc module that file imports, transitively: change any of them and the kernel
+compiles again. It keeps the cache out of the installed package, under the first writable of
+$HAIRC_CACHE_DIR, $NUMBA_CACHE_DIR, $XDG_CACHE_HOME/hairc (~/.cache/hairc), or a folder in the
+system's temporary directory (a service account with no home, a read-only container), so a
+runtime command never fails for want of a writable cache.
+
+`install()` runs once, when `hairc.runtime` is imported, before any kernel is defined.
+"""
+
+from __future__ import annotations
+
+import ast
+import functools
+import hashlib
+import os
+import tempfile
+from pathlib import Path
+
+from numba.core import caching, config
+
+PACKAGE = Path(__file__).resolve().parents[1]  # src/hairc
+
+
+def cache_root() -> Path:
+    """The first writable folder of the candidates (see the module doc)."""
+    candidates = [os.environ.get("HAIRC_CACHE_DIR"), os.environ.get("NUMBA_CACHE_DIR")]
+    xdg = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    candidates.append(os.path.join(xdg, "hairc"))
+    uid = os.getuid() if hasattr(os, "getuid") else "user"
+    candidates.append(os.path.join(tempfile.gettempdir(), f"hairc-cache-{uid}"))
+    for candidate in candidates:
+        if candidate and _writable(Path(candidate)):
+            return Path(candidate)
+    return Path(tempfile.mkdtemp(prefix="hairc-cache-"))
+
+
+def _writable(folder: Path) -> bool:
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryFile(dir=folder).close()
+    except OSError:
+        return False
+    return True
+
+
+@functools.cache
+def _imports(path: Path) -> tuple[Path, ...]:
+    """The files of the hairc modules that `path` imports (absolute and relative imports)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    package = path.relative_to(PACKAGE.parent).with_suffix("").parts[:-1]
+    if path.name == "__init__.py":
+        package = path.relative_to(PACKAGE.parent).parts[:-1]
+    names: list[tuple[str, ...]] = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names += [tuple(a.name.split(".")) for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = tuple(node.module.split(".")) if node.module else ()
+            if node.level:
+                base = package[: len(package) - node.level + 1] + base
+            names.append(base)
+            names += [(*base, a.name) for a in node.names]
+    out = []
+    for parts in names:
+        if not parts or parts[0] != "hairc":
+            continue
+        for candidate in (PACKAGE.joinpath(*parts[1:]).with_suffix(".py"),
+                          PACKAGE.joinpath(*parts[1:], "__init__.py")):  # fmt: skip
+            if candidate.is_file():
+                out.append(candidate)
+    return tuple(sorted(set(out)))
+
+
+def dependencies(path: Path) -> tuple[Path, ...]:
+    """`path` and every hairc source file it imports, transitively."""
+    seen: set[Path] = set()
+    stack = [path.resolve()]
+    while stack:
+        p = stack.pop()
+        if p not in seen:
+            seen.add(p)
+            stack.extend(_imports(p))
+    return tuple(sorted(seen))
+
+
+def _stamp(path: Path) -> str:
+    digest = hashlib.sha256()
+    for dep in dependencies(path):
+        st = dep.stat()
+        digest.update(str(dep.relative_to(PACKAGE)).encode())
+        digest.update(caching._hash_source_file(str(dep), st.st_mtime, st.st_size))
+    return digest.hexdigest()
+
+
+class KernelCacheLocator(caching._CacheLocator):
+    """Caches hairc's kernels under `cache_root()`, stamped with their dependencies' sources."""
+
+    root: Path | None = None
+
+    def __init__(self, py_func, py_file):
+        self._py_file = Path(py_file).resolve()
+        self._lineno = py_func.__code__.co_firstlineno
+        root = KernelCacheLocator.root or cache_root()
+        KernelCacheLocator.root = root
+        self._cache_path = str(root / "numba" / self.get_suitable_cache_subpath(py_file))
+
+    def get_cache_path(self) -> str:
+        return self._cache_path
+
+    def get_source_stamp(self) -> str:
+        return _stamp(self._py_file)
+
+    def get_disambiguator(self) -> str:
+        return str(self._lineno)
+
+    @classmethod
+    def from_function(cls, py_func, py_file):
+        path = Path(py_file).resolve()
+        if not path.is_file() or PACKAGE not in path.parents:
+            return None  # not hairc's: numba's own locators take it
+        self = cls(py_func, py_file)
+        try:
+            self.ensure_cache_path()
+        except OSError:
+            return None
+        return self
+
+
+_NUMBA_LOCATORS = "UserProvidedCacheLocator, InTreeCacheLocator, UserWideCacheLocator, " \
+                  "IPythonCacheLocator, ZipCacheLocator"  # fmt: skip
+
+
+def install() -> None:
+    """Make numba find hairc's kernels with `KernelCacheLocator` (other code keeps numba's):
+    through numba's NUMBA_CACHE_LOCATOR_CLASSES setting where it has one, else first in its
+    list of locators."""
+    if hasattr(config, "CACHE_LOCATOR_CLASSES"):
+        ours = f"{__name__}.KernelCacheLocator"
+        current = config.CACHE_LOCATOR_CLASSES or _NUMBA_LOCATORS
+        if ours not in current:
+            config.CACHE_LOCATOR_CLASSES = f"{ours}, {current}"
+    elif KernelCacheLocator not in caching._CacheImpl._locator_classes:
+        caching._CacheImpl._locator_classes.insert(0, KernelCacheLocator)

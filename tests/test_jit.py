@@ -1,0 +1,83 @@
+"""The kernel cache: keyed on every module a kernel's file imports, and placed where it can be
+written (runtime/jit.py)."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+from hairc.runtime import collision, jit, trace
+
+
+def test_a_kernel_depends_on_the_modules_it_inlines() -> None:
+    """GIVEN the tracer's module WHEN its dependencies are listed THEN they hold the depth-map
+    kernels it inlines (collision.py) and the registry whose codes it reads."""
+    deps = {p.relative_to(jit.PACKAGE).as_posix() for p in jit.dependencies(Path(trace.__file__))}
+    assert {"runtime/trace.py", "runtime/collision.py", "ir/primitives.py"} <= deps
+    assert "compiler/lower.py" not in deps
+
+
+def test_a_change_to_a_dependency_changes_the_stamp(monkeypatch) -> None:
+    """GIVEN the tracer's cache stamp WHEN collision.py's contents change (its hash) THEN the
+    stamp differs, so numba recompiles the tracer instead of running stale inlined code."""
+    before = jit._stamp(Path(trace.__file__))
+    real = jit.caching._hash_source_file
+    target = str(Path(collision.__file__).resolve())
+
+    def changed(path, mtime, size):
+        return b"edited" if path == target else real(path, mtime, size)
+
+    monkeypatch.setattr(jit.caching, "_hash_source_file", changed)
+    assert jit._stamp(Path(trace.__file__)) != before
+
+
+def test_kernels_are_cached_outside_the_package() -> None:
+    """GIVEN a compiled tracer kernel WHEN its cache is located THEN it lies under the cache root,
+    not beside the installed code."""
+    path = Path(trace._trace_all._cache.cache_path)
+    assert jit.KernelCacheLocator.root is not None
+    assert jit.KernelCacheLocator.root in path.parents
+    assert jit.PACKAGE not in path.parents
+
+
+def _no_home(tmp_path: Path) -> str:
+    """A HOME no account can write under, even root: a regular file."""
+    home = tmp_path / "home-is-a-file"
+    home.write_text("")
+    return str(home)
+
+
+def test_no_writable_home_falls_back_to_the_temporary_folder(tmp_path, monkeypatch) -> None:
+    """GIVEN no writable home and no cache settings WHEN the cache root is chosen THEN it is a
+    folder in the temporary directory; HAIRC_CACHE_DIR, when writable, comes first."""
+    for name in ("HAIRC_CACHE_DIR", "NUMBA_CACHE_DIR", "XDG_CACHE_HOME"):
+        monkeypatch.delenv(name, raising=False)
+    monkeypatch.setenv("HOME", _no_home(tmp_path))
+    temp = tmp_path / "temp"
+    temp.mkdir()
+    monkeypatch.setattr(jit.tempfile, "tempdir", str(temp))
+    assert jit.cache_root().parent == temp
+    monkeypatch.setenv("HAIRC_CACHE_DIR", str(tmp_path / "mine"))
+    assert jit.cache_root() == tmp_path / "mine"
+
+
+def test_a_build_runs_for_an_account_without_a_home(tmp_path) -> None:
+    """GIVEN a HOME that cannot be written and no cache settings (a service account, a
+    read-only container)
+    WHEN `hairc build` runs THEN it succeeds, with no traceback (the kernels come from the
+    temporary folder, here pre-filled with this run's compiled kernels)."""
+    root = jit.KernelCacheLocator.root or jit.cache_root()
+    (tmp_path / f"hairc-cache-{os.getuid()}").symlink_to(root, target_is_directory=True)
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("HAIRC_CACHE_DIR", "NUMBA_CACHE_DIR", "XDG_CACHE_HOME")}  # fmt: skip
+    env.update(HOME=_no_home(tmp_path), TMPDIR=str(tmp_path))
+    out = tmp_path / "x.hair"
+    command = ["build", "stdlib:bob", "--hairs", "200", "-o", str(out)]
+    done = subprocess.run(
+        [sys.executable, "-m", "hairc.cli", *command],
+        env=env, capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert "Traceback" not in done.stderr and out.stat().st_size > 0
