@@ -23,10 +23,8 @@ import math
 import numpy as np
 
 from hairc import ir
+from hairc.runtime.streams import Seed, seed_sequence, substream
 
-Seed = int | np.random.SeedSequence | np.random.Generator
-
-_STREAM_TAG = 0x4E4F4953  # "NOIS": keeps these streams apart from SeedSequence.spawn children
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _MIX1 = np.uint64(0xBF58476D1CE4E5B9)
 _MIX2 = np.uint64(0x94D049BB133111EB)
@@ -64,27 +62,6 @@ def _lattice(
     u = (np.asarray(azimuth, dtype=np.float64) + math.pi) / (2.0 * math.pi) * sectors
     v = np.asarray(polar, dtype=np.float64) / math.pi * rings
     return u, v
-
-
-# ---------------------------------------------------------------- seeds
-def seed_sequence(seed: Seed) -> np.random.SeedSequence:
-    """A SeedSequence from an int, a SeedSequence (itself) or a Generator (4 draws)."""
-    if isinstance(seed, np.random.SeedSequence):
-        return seed
-    if isinstance(seed, np.random.Generator):
-        words = seed.integers(0, 2**63 - 1, size=4, dtype=np.int64)
-        return np.random.SeedSequence([int(w) for w in words])
-    return np.random.SeedSequence(int(seed))
-
-
-def stream(seed: Seed, *key: int) -> np.random.SeedSequence:
-    """The independent stream named by `key` (non-negative ints) under `seed`."""
-    root = seed_sequence(seed)
-    return np.random.SeedSequence(
-        entropy=root.entropy,
-        spawn_key=(*root.spawn_key, _STREAM_TAG, *key),
-        pool_size=root.pool_size,
-    )
 
 
 def _mix(z: np.ndarray) -> np.ndarray:
@@ -234,6 +211,7 @@ def curl_parameters(
             if var.std == 0.0:
                 params[axis][:, k] += var.mean
                 continue
-            noise = scale_noise(scale, fine.rings, fine.sectors, cells, stream(root, *key, repeat))
+            seed_k = substream(root, *key, repeat)
+            noise = scale_noise(scale, fine.rings, fine.sectors, cells, seed_k)
             params[axis][:, k] += (var.mean + var.std * noise)[inverse]
     return params[0], params[1]

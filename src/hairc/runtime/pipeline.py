@@ -10,13 +10,13 @@
     cluster   (cluster.py)    §4.4 pull strands towards their cell's representative
     render    (render.py)     §5  or export (export/, formats/)
 
-Randomness flows from the style's seed through named streams (`stream(seed, name)`), so a stage
-added later does not reshuffle the roots. Budgets are checked before the work they bound."""
+Randomness flows from the style's seed through named streams (`streams.stage(seed, name)`), so
+a stage added later does not reshuffle the roots. Budgets are checked before the work they
+bound."""
 
 from __future__ import annotations
 
 import time
-import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -26,13 +26,9 @@ from .. import __version__, ir
 from ..errors import BudgetError
 from .mesh import TriangleMesh
 from .strands import Strands
+from .streams import stage
 
 MEMORY_BUDGET = 6 * 1024**3  # bytes the tracer's buffers may take
-
-
-def stream(seed: int, name: str) -> np.random.SeedSequence:
-    """The named random stream of a stage."""
-    return np.random.SeedSequence([seed, zlib.crc32(name.encode())])
 
 
 @dataclass
@@ -65,7 +61,7 @@ def grow(style: ir.Style, *, verbose: bool = False) -> Groom:
     lap("head")
     frame = scalp_frame(head)
     roots = sample_roots(
-        head, frame, style.regions, style.hairs, np.random.default_rng(stream(style.seed, "roots"))
+        head, frame, style.regions, style.hairs, np.random.default_rng(stage(style.seed, "roots"))
     )
     lap("scalp")
     depth = (
@@ -106,8 +102,8 @@ def curl_and_cluster(strands: Strands, style: ir.Style, centroid: np.ndarray) ->
     from .offset import offset_strands
 
     if strands.count:
-        strands = offset_strands(strands, style.curl, centroid, stream(style.seed, "curl"))
-        strands = cluster_strands(strands, style.cluster, stream(style.seed, "cluster"))
+        strands = offset_strands(strands, style.curl, centroid, stage(style.seed, "curl"))
+        strands = cluster_strands(strands, style.cluster, stage(style.seed, "cluster"))
     return strands
 
 
@@ -200,7 +196,7 @@ def render_groom(groom: Groom) -> np.ndarray:
         groom.strands,
         groom.head,
         style.render,
-        stream(style.seed, "render"),
+        stage(style.seed, "render"),
         face_colours=scalp_face_colours(style, groom.head, groom.centroid),
     )
 

@@ -155,9 +155,9 @@ def figure(style: ir.Style, what: str) -> np.ndarray:
     head, seen by the style's camera). Linear RGB at the style's render size."""
     from hairc.runtime.fields import field_at
     from hairc.runtime.head import load_head
-    from hairc.runtime.pipeline import stream
     from hairc.runtime.scalp import sample_roots, scalp_frame
     from hairc.runtime.shearing import strand_lengths
+    from hairc.runtime.streams import stage
 
     if what not in FIGURES:
         raise ValueError(f"unknown figure {what!r}; expected one of {', '.join(FIGURES)}")
@@ -174,7 +174,7 @@ def figure(style: ir.Style, what: str) -> np.ndarray:
             size=(0.5, 0.5 * settings.height / settings.width),
             resolution=(settings.width, settings.height),
         )
-    rng = np.random.default_rng(stream(style.seed, "roots"))
+    rng = np.random.default_rng(stage(style.seed, "roots"))
     roots = sample_roots(head, frame, style.regions, style.hairs, rng)
     if what == "lengths":
         lengths = strand_lengths(roots, style.regions, style.length, frame)

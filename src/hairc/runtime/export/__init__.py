@@ -21,6 +21,7 @@ from hairc.files import check_folder
 from hairc.ir import formats
 from hairc.runtime.render import srgb_to_linear, strand_colours, strand_widths
 from hairc.runtime.strands import Strands
+from hairc.runtime.streams import stage
 
 
 def vertex_widths(strands: Strands, settings: ir.Render | None) -> np.ndarray:
@@ -179,8 +180,6 @@ def output_format(output: str | os.PathLike[str], fmt: str | None = None) -> str
 def write_groom(groom: Any, output: str | os.PathLike[str], fmt: str | None = None) -> None:
     """Write a grown groom (`.strands`, `.head`, `.style`) in `fmt` (see `output_format`).
     Colours use the render's seed stream."""
-    from hairc.runtime.pipeline import stream
-
     path = str(output)
     fmt = output_format(path, fmt)
-    WRITERS[fmt](groom, path, stream(groom.style.seed, "render"))
+    WRITERS[fmt](groom, path, stage(groom.style.seed, "render"))
