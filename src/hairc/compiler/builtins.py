@@ -11,8 +11,11 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from .. import codes
+from ..codes import Code
 from ..diagnostics import Diagnostics, Span
 from ..ir.presets import preset_waves
+from ..ir.spec import REQUIRED, Param
+from .arguments import bind_arguments, split_arguments
 from .schema import SCHEMAS
 from .values import ANGLE, LENGTH, SCALAR, Dim, Num, Obj, Transform, Value, Vec, type_name
 
@@ -28,7 +31,7 @@ class CallContext:
     draw: Callable[[], float]  # a uniform draw in [0, 1) from the statement's stream
     gauss: Callable[[float, float], float]
 
-    def fail(self, code: str, message: str, span: Span | None = None, hint: str | None = None):
+    def fail(self, code: Code, message: str, span: Span | None = None, hint: str | None = None):
         self.diags.error(code, message, span or self.span, hint)
         raise EvalError(message)
 
@@ -37,49 +40,18 @@ Args = list[tuple[str | None, Value, Span]]
 
 
 def _bind(ctx: CallContext, name: str, args: Args, params: list[tuple[str, object]]) -> dict:
-    """Positional then named binding with arity errors; params: (name, default or REQ)."""
-    out: dict[str, tuple[Value, Span]] = {}
-    names = [p for p, _ in params]
-    seen_named = False
-    for i, (key, value, span) in enumerate(args):
-        if key is None:
-            if seen_named:
-                ctx.fail(
-                    codes.POSITIONAL_AFTER_NAMED,
-                    f"positional argument after named ones in {name}()",
-                    span,
-                )
-            if i >= len(params):
-                ctx.fail(
-                    codes.TOO_MANY_POSITIONAL,
-                    f"{name}() takes {len(params)} argument{'s' if len(params) != 1 else ''}, "
-                    f"got {len(args)}",
-                    span,
-                )
-            key = names[i]
-        else:
-            seen_named = True
-            if key not in names:
-                from ..diagnostics import did_you_mean
-
-                ctx.fail(
-                    codes.UNKNOWN_ARGUMENT,
-                    f"{name}() has no argument '{key}'",
-                    span,
-                    did_you_mean(key, names) or f"its arguments: {', '.join(names)}",
-                )
-        if key in out:
-            ctx.fail(codes.DUPLICATE_ARGUMENT, f"argument '{key}' given twice in {name}()", span)
-        out[key] = (value, span)
+    """The arguments by parameter name, defaults filled in (arguments.py has the rules);
+    params: (name, default or REQUIRED)."""
+    split = split_arguments(f"{name}()", args, ctx.diags)
+    if split is None:
+        raise EvalError(name)
+    specs = [Param(p, None, d) for p, d in params]
+    bound = bind_arguments(f"{name}()", *split, specs, len(specs), ctx.span, ctx.diags)
+    if bound is None:
+        raise EvalError(name)
     for p, default in params:
-        if p not in out:
-            if default is _REQ:
-                ctx.fail(codes.MISSING_ARGUMENT, f"{name}() needs the argument '{p}'", ctx.span)
-            out[p] = (default, ctx.span)
-    return out
-
-
-_REQ = object()
+        bound.setdefault(p, (default, ctx.span))
+    return bound
 
 
 def _num(ctx: CallContext, v: Value, span: Span, dim: Dim | None = None, what: str = "") -> Num:
@@ -140,7 +112,7 @@ def _minmax(fn):
 
 
 def _clamp(ctx: CallContext, args: Args) -> Value:
-    b = _bind(ctx, "clamp", args, [("x", _REQ), ("lo", _REQ), ("hi", _REQ)])
+    b = _bind(ctx, "clamp", args, [("x", REQUIRED), ("lo", REQUIRED), ("hi", REQUIRED)])
     x, lo, hi = _same_dim(ctx, "clamp", [b["x"], b["lo"], b["hi"]])
     if lo.value > hi.value:
         ctx.fail(codes.VALUE_OUT_OF_RANGE, "clamp() needs lo <= hi", ctx.span)
@@ -149,7 +121,7 @@ def _clamp(ctx: CallContext, args: Args) -> Value:
 
 def _trig(fn, name):
     def impl(ctx: CallContext, args: Args) -> Value:
-        b = _bind(ctx, name, args, [("x", _REQ)])
+        b = _bind(ctx, name, args, [("x", REQUIRED)])
         x = _num(ctx, *b["x"])
         if x.dim not in (ANGLE, SCALAR):
             ctx.fail(codes.WRONG_UNIT, f"{name}() takes an angle, found {x.dim.describe()}", x.span)
@@ -159,7 +131,7 @@ def _trig(fn, name):
 
 
 def _sqrt(ctx: CallContext, args: Args) -> Value:
-    b = _bind(ctx, "sqrt", args, [("x", _REQ)])
+    b = _bind(ctx, "sqrt", args, [("x", REQUIRED)])
     x = _num(ctx, *b["x"])
     half = x.dim.half()
     if half is None:
@@ -170,20 +142,20 @@ def _sqrt(ctx: CallContext, args: Args) -> Value:
 
 
 def _abs(ctx: CallContext, args: Args) -> Value:
-    b = _bind(ctx, "abs", args, [("x", _REQ)])
+    b = _bind(ctx, "abs", args, [("x", REQUIRED)])
     x = _num(ctx, *b["x"])
     return Num(abs(x.value), x.dim, ctx.span, x.integral)
 
 
 def _floor(ctx: CallContext, args: Args) -> Value:
-    b = _bind(ctx, "floor", args, [("x", _REQ)])
+    b = _bind(ctx, "floor", args, [("x", REQUIRED)])
     x = _num(ctx, *b["x"], dim=SCALAR)
     return Num(float(math.floor(x.value)), SCALAR, ctx.span, True)
 
 
 # ---------------------------------------------------------------- random draws
 def _uniform(ctx: CallContext, args: Args) -> Value:
-    b = _bind(ctx, "uniform", args, [("lo", _REQ), ("hi", _REQ)])
+    b = _bind(ctx, "uniform", args, [("lo", REQUIRED), ("hi", REQUIRED)])
     lo, hi = _same_dim(ctx, "uniform", [b["lo"], b["hi"]])
     if hi.value < lo.value:
         ctx.fail(codes.VALUE_OUT_OF_RANGE, "uniform(lo, hi) needs lo <= hi", ctx.span)
@@ -191,7 +163,7 @@ def _uniform(ctx: CallContext, args: Args) -> Value:
 
 
 def _normal(ctx: CallContext, args: Args) -> Value:
-    b = _bind(ctx, "normal", args, [("mean", _REQ), ("std", _REQ)])
+    b = _bind(ctx, "normal", args, [("mean", REQUIRED), ("std", REQUIRED)])
     mean, std = _same_dim(ctx, "normal", [b["mean"], b["std"]])
     if std.value < 0:
         ctx.fail(codes.VALUE_OUT_OF_RANGE, "normal(mean, std) needs std >= 0", std.span)
@@ -237,14 +209,14 @@ def _unit(ctx: CallContext, v: tuple[float, float, float], span: Span, what: str
 
 
 def _translate(ctx: CallContext, args: Args) -> Value:
-    b = _bind(ctx, "translate", args, [("offset", _REQ)])
+    b = _bind(ctx, "translate", args, [("offset", REQUIRED)])
     x, y, z = _vec3(ctx, *b["offset"], dim=LENGTH)
     m = (1.0, 0.0, 0.0, x, 0.0, 1.0, 0.0, y, 0.0, 0.0, 1.0, z, 0.0, 0.0, 0.0, 1.0)
     return Transform(m, ctx.span)
 
 
 def _rotate(ctx: CallContext, args: Args) -> Value:
-    b = _bind(ctx, "rotate", args, [("axis", _REQ), ("angle", _REQ)])
+    b = _bind(ctx, "rotate", args, [("axis", REQUIRED), ("angle", REQUIRED)])
     axis = _unit(ctx, _vec3(ctx, *b["axis"], dim=SCALAR), b["axis"][1], "the rotation axis")
     angle = _num(ctx, *b["angle"], dim=ANGLE).value
     return Transform(_rotation(axis, angle), ctx.span)
@@ -269,7 +241,7 @@ def _euler(ctx: CallContext, args: Args) -> Value:
 
 def _look_at(ctx: CallContext, args: Args) -> Value:
     """A frame at `position` whose local +z points at `target` and local +y towards `up`."""
-    b = _bind(ctx, "look_at", args, [("position", _REQ), ("target", _REQ), ("up", None)])
+    b = _bind(ctx, "look_at", args, [("position", REQUIRED), ("target", REQUIRED), ("up", None)])
     p = _vec3(ctx, *b["position"], dim=LENGTH)
     t = _vec3(ctx, *b["target"], dim=LENGTH)
     up_v, up_span = b["up"]
@@ -297,7 +269,7 @@ def _preset(name: str):
             ctx,
             name,
             args,
-            [("magnitude", _REQ), ("period", _REQ), ("phase", None), ("noise", None)],
+            [("magnitude", REQUIRED), ("period", REQUIRED), ("phase", None), ("noise", None)],
         )
         mag = _num(ctx, *b["magnitude"], dim=LENGTH, what=" for the magnitude").value
         period = _num(ctx, *b["period"], dim=LENGTH, what=" for the period").value

@@ -36,6 +36,7 @@ from ..ir.spec import (
     VecT,
 )
 from ..ir.spec import describe_type as _describe_type
+from .arguments import bind_arguments
 from .schema import BLOCKS, PRIMITIVE_TYPE, REGION, SCHEMAS, STYLE, Schema
 from .values import (
     SCALAR,
@@ -87,49 +88,62 @@ def check_style(tree: Record, ctx: Context) -> Checked | None:
 
 # ---------------------------------------------------------------- records and objects
 def _check_record(rec: Record | Obj, schema: Schema, ctx: Context, what: str) -> Checked:
+    """A block of settings (or a call written where a block belongs): every setting known
+    (E0501), the required ones present (E0403), then each value checked."""
     entries = rec.entries if isinstance(rec, Record) else rec.args
     spans = rec.entry_spans if isinstance(rec, Record) else rec.arg_spans
+    failed = False
     if isinstance(rec, Obj) and rec.positional:
         ctx.diags.error(
             codes.TOO_MANY_POSITIONAL,
             f"{what} takes no positional arguments",
             rec.positional[0].span,
         )
-    out = Checked(schema.kind, {}, rec.span, dict(spans))
-    failed = False
     for key in entries:
         if key not in schema.by_name:
-            kind = "setting" if isinstance(rec, Record) else "argument"
             ctx.diags.error(
-                codes.UNKNOWN_SETTING if isinstance(rec, Record) else codes.UNKNOWN_ARGUMENT,
-                f"unknown {kind} '{key}' in {what}",
+                codes.UNKNOWN_SETTING,
+                f"unknown setting '{key}' in {what}",
                 spans.get(key, rec.span),
                 did_you_mean(key, schema.by_name)
                 or f"known: {', '.join(p.name for p in schema.params)}",
             )
             failed = True
-    missing = []
-    for p in schema.params:
-        if p.name in entries:
-            span = spans.get(p.name, rec.span)
-            try:
-                out.values[p.name] = _convert(entries[p.name], p.type, ctx, p.name, span)
-            except CheckFail:
-                failed = True
-        elif p.default is REQUIRED:
-            missing.append(p.name)
-        else:
-            out.values[p.name] = _default(p, ctx, rec.span)
+    missing = [p.name for p in schema.params if p.default is REQUIRED and p.name not in entries]
     if missing:
-        sep = " = " if isinstance(rec, Record) else ": "
-        names = ", ".join(f"'{m}'" for m in missing)
         ctx.diags.error(
             codes.MISSING_ARGUMENT,
-            f"{what} needs {names}",
+            f"{what} needs {', '.join(repr(m) for m in missing)}",
             rec.span,
-            "add " + ", ".join(f"`{m}{sep}...`" for m in missing),
+            "add " + ", ".join(f"`{m} = ...`" for m in missing),
         )
         failed = True
+    try:
+        out = _check_values(entries, spans, rec.span, schema, ctx, what)
+    except CheckFail:
+        failed = True
+    if failed:
+        raise CheckFail(what)
+    return out
+
+
+def _check_values(
+    entries: dict[str, Value], spans: dict[str, Span], span: Span, schema: Schema, ctx: Context,
+    what: str,
+) -> Checked:  # fmt: skip
+    """Each given value against its parameter's type; the others take their defaults."""
+    out = Checked(schema.kind, {}, span, dict(spans))
+    failed = False
+    for p in schema.params:
+        if p.name in entries:
+            try:
+                out.values[p.name] = _convert(
+                    entries[p.name], p.type, ctx, p.name, spans.get(p.name, span)
+                )
+            except CheckFail:
+                failed = True
+        elif p.default is not REQUIRED:
+            out.values[p.name] = _default(p, ctx, span)
     if failed:
         raise CheckFail(what)
     return out
@@ -147,38 +161,19 @@ def _default(p: Any, ctx: Context, span: Span) -> Any:
 
 def _check_obj(obj: Obj, schema: Schema, ctx: Context) -> Checked:
     what = f"{schema.kind}()"
-    named = dict(obj.args)
-    spans = dict(obj.arg_spans)
-    if len(obj.positional) > schema.positional:
-        extra = obj.positional[schema.positional]
-        if schema.positional == 0:
-            names = ", ".join(p.name for p in schema.params) or "none"
-            ctx.diags.error(
-                codes.TOO_MANY_POSITIONAL,
-                f"{what} takes only named arguments",
-                extra.span,
-                f"name it, e.g. {schema.params[0].name}: ... (arguments: {names})"
-                if schema.params
-                else None,
-            )
-        else:
-            ctx.diags.error(
-                codes.TOO_MANY_POSITIONAL,
-                f"{what} takes at most {schema.positional} positional argument"
-                f"{'s' if schema.positional > 1 else ''}, got {len(obj.positional)}",
-                extra.span,
-                "name the others",
-            )
+    bound = bind_arguments(
+        what,
+        [(v, v.span) for v in obj.positional],
+        {k: (v, obj.arg_spans.get(k, v.span)) for k, v in obj.args.items()},
+        schema.params,
+        schema.positional,
+        obj.span,
+        ctx.diags,
+    )
+    if bound is None:
         raise CheckFail(what)
-    for i, v in enumerate(obj.positional):
-        name = schema.params[i].name
-        if name in named:
-            ctx.diags.error(
-                codes.DUPLICATE_ARGUMENT, f"argument '{name}' given twice in {what}", spans[name]
-            )
-            raise CheckFail(what)
-        named[name] = v
-        spans[name] = v.span
+    named = {k: v for k, (v, _) in bound.items()}
+    spans = {k: span for k, (_, span) in bound.items()}
     for group in schema.exclusive:
         given = [g for g in group if g in named]
         if len(given) > 1:
@@ -198,7 +193,7 @@ def _check_obj(obj: Obj, schema: Schema, ctx: Context) -> Checked:
                 f"e.g. {schema.kind}({group[0]}: ...)",
             )
             raise CheckFail(what)
-    checked = _check_record(Obj(obj.kind, named, [], obj.span, spans), schema, ctx, what)
+    checked = _check_values(named, spans, obj.span, schema, ctx, what)
     checked.preset = obj.preset
     for holds, blame, message in schema.rules:
         if not holds(checked.values):

@@ -23,6 +23,7 @@ from .. import codes
 from ..diagnostics import Diagnostics, Span, did_you_mean
 from ..ir.falloffs import FALLOFFS
 from . import ast
+from .arguments import split_arguments
 from .builtins import FUNCTIONS, RANDOM_FUNCTIONS, CallContext, EvalError, mat_mul
 from .resolve import ModuleInfo, find_style
 from .schema import MAX_REPEAT, SCHEMAS
@@ -594,25 +595,17 @@ class Evaluator:
             return FUNCTIONS[name](ctx, args)
         if name not in SCHEMAS:
             raise EvalError(name)  # reported by resolve
-        obj = Obj(name, {}, [], e.span)
-        for key, value, span in args:
-            if key is None:
-                if obj.args:
-                    self._fail(
-                        codes.POSITIONAL_AFTER_NAMED,
-                        f"positional argument after named ones in {name}()",
-                        span,
-                        "put positional arguments first",
-                    )
-                obj.positional.append(value)
-                continue
-            if key in obj.args:
-                self._fail(
-                    codes.DUPLICATE_ARGUMENT, f"argument '{key}' given twice in {name}()", span
-                )
-            obj.args[key] = value
-            obj.arg_spans[key] = span
-        return obj
+        split = split_arguments(f"{name}()", args, self.diags)
+        if split is None:
+            raise EvalError(name)
+        positional, named = split
+        return Obj(
+            name,
+            {k: v for k, (v, _) in named.items()},
+            [v for v, _ in positional],
+            e.span,
+            {k: span for k, (_, span) in named.items()},
+        )
 
     # ------------------------------------------------------------ random streams
     def _rng(self) -> random.Random:
