@@ -206,3 +206,17 @@ def test_version_starts_fast() -> None:
         [sys.executable, "-m", "hairc.cli", "--version"], capture_output=True, text=True, check=True
     )
     assert out.stdout.startswith("hairc ")
+
+
+def test_the_grammars_own_example_compiles(tmp_path: Path) -> None:
+    """GIVEN the example in the header comment of grammar/hair.lark WHEN compiled THEN it has no
+    errors (the comment cannot drift from the language)."""
+    grammar = Path(__file__).resolve().parents[1] / "src" / "hairc" / "grammar" / "hair.lark"
+    lines = grammar.read_text(encoding="utf-8").splitlines()
+    example = [ln[5:] for ln in lines if ln.startswith("//   ")]
+    assert len(example) > 5
+    script = tmp_path / "example.hair"
+    script.write_text("\n".join(example) + "\n", encoding="utf-8")
+    result = compile_target(str(script))
+    assert result.ok, result.diagnostics
+    assert len(result.style.primitives) > 12

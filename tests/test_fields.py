@@ -12,6 +12,7 @@ from hairc import ir
 from hairc.ir import falloffs as fo
 from hairc.runtime.fields import field_at, pack_field, primitive_field
 from hairc.runtime.trace import falloff_factor, field_at_packed
+from kinds import example_primitive
 
 RNG_SEED = 20010101
 UNIT = ir.ConstantFalloff()
@@ -48,15 +49,9 @@ def rigid(angle: float, axis: tuple[float, float, float], t: tuple[float, float,
     return tuple(float(v) for v in m.reshape(16))
 
 
+# one example of every registered kind (a kind registered tomorrow is tested tomorrow)
 ALL_KINDS = [
-    prim("uniform_field", {"direction": (0.0, 0.6, 0.8)}),
-    prim("point_charge"),
-    prim("line_charge", {"length": 0.1}),
-    prim("ellipsoid_charge", {"a": 1.0, "b": 2.0, "c": 0.5}),
-    prim("linear_current", {"length": 0.2, "twist": 0.3}),
-    prim("arc_current", {"radius": 0.05, "sweep": 4.0, "twist": 0.2}),
-    prim("comb", {"length": 0.05}),
-    prim("volume_wave", {"width_x": 0.6, "width_y": 0.5, "period": 0.2, "phase": 0.4}),
+    example_primitive(cls, np.random.default_rng(k)) for k, cls in enumerate(ir.PRIMITIVES)
 ]
 
 

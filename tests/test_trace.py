@@ -16,6 +16,7 @@ from hairc import ir
 from hairc.runtime.fields import field_at
 from hairc.runtime.sweeps import load_sweep_curves, pack_sweep
 from hairc.runtime.trace import trace_strands
+from kinds import example_primitive
 
 RNG_SEED = 314
 
@@ -154,21 +155,16 @@ def test_traced_strands_match_a_numpy_euler_reference_with_locality_and_domains(
     THEN every vertex equals a plain numpy Euler integration that evaluates every primitive
     whose domain holds the strand's region at every step."""
     rng = np.random.default_rng(RNG_SEED)
-    kinds = [
-        ("point_charge", {}),
-        ("line_charge", {"length": 0.03}),
-        ("linear_current", {"length": 0.04, "twist": 0.2}),
-        ("comb", {"length": 0.02}),
-        ("ellipsoid_charge", {"a": 1.0, "b": 0.5, "c": 2.0}),
-        ("arc_current", {"radius": 0.02, "sweep": 3.0, "twist": 0.1}),
-    ]
+    kinds = list(ir.PRIMITIVES)  # every registered kind, with parameters drawn from its specs
     prims = []
     for i in range(40):
-        kind, params = kinds[i % len(kinds)]
         sd = ir.SmoothFalloff(s0=1.0, s1=0.0, r0=0.005, r1=float(rng.uniform(0.01, 0.04)))
+        at = [*ir.IDENTITY]
+        at[3], at[7], at[11] = rng.uniform(-0.15, 0.15, 3)
         prims.append(
-            prim(kind, params, strength=float(rng.uniform(-2, 2)), falloff=sd,
-                 at=tuple(rng.uniform(-0.15, 0.15, 3)), domain=(("a",), ("b",), ("a", "b"))[i % 3])
+            example_primitive(kinds[i % len(kinds)], rng, size=0.04, name=f"p{i}",
+                              strength=float(rng.uniform(-2, 2)), falloff=sd, transform=tuple(at),
+                              domain=(("a",), ("b",), ("a", "b"))[i % 3])
         )  # fmt: skip
     prims.append(prim("uniform_field", {"direction": (0.0, -1.0, 0.0)}, strength=0.5))
     prims[-1] = dataclasses.replace(prims[-1], domain=("a", "b"))
