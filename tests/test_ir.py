@@ -39,19 +39,30 @@ def _run(*argv: str) -> tuple[int, str, str]:
 
 # ---------------------------------------------------------------- the shape and its version
 def test_the_ir_version_names_its_shape() -> None:
-    """GIVEN the IR's dataclasses and registries WHEN their shape is fingerprinted THEN it is the
-    shape that IR_VERSION names: a change of shape cannot land without a new version."""
-    got = ir.shape_fingerprint()
-    assert got == ir.IR_SHAPE, (
-        f"the IR's shape changed (fingerprint {got}): raise IR_VERSION in src/hairc/ir/version.py "
-        f"and set IR_SHAPE = {got!r}"
+    """GIVEN the IR's dataclasses and registries WHEN their shape is fingerprinted THEN the core
+    is the shape that IR_VERSION names and every kind has its recorded digest: a change of shape
+    cannot land without a new version, and a new kind is recorded (additive, same version)."""
+    core, kinds = ir.shape_fingerprint()
+    assert core == ir.IR_SHAPE, (
+        f"the IR's shape changed (fingerprint {core}): raise IR_VERSION in src/hairc/ir/version.py "
+        f"and set IR_SHAPE = {core!r}"
+    )
+    new = {k: v for k, v in kinds.items() if k not in ir.IR_KINDS}
+    assert not new, f"new kinds: add to IR_KINDS in src/hairc/ir/version.py: {new}"
+    changed = sorted(k for k, v in ir.IR_KINDS.items() if kinds.get(k) != v)
+    assert not changed, (
+        f"kinds changed or removed: {changed}: raise IR_VERSION and record the new digests "
+        f"{ {k: kinds.get(k) for k in changed} }"
     )
 
 
-def test_a_new_field_changes_the_fingerprint(monkeypatch: pytest.MonkeyPatch) -> None:
-    """GIVEN a registry with one more kind WHEN fingerprinted THEN the fingerprint differs (the
-    version test can fail)."""
-    before = ir.shape_fingerprint()
+def test_the_fingerprint_sees_a_new_kind_and_a_changed_field(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """GIVEN a registry with one more kind, then a core type with one more field WHEN
+    fingerprinted THEN the first adds a kind digest and keeps the core; the second changes the
+    core (the version test can fail)."""
+    core, kinds = ir.shape_fingerprint()
 
     @dataclasses.dataclass(frozen=True, kw_only=True)
     class Extra(ir.Primitive):
@@ -59,7 +70,19 @@ def test_a_new_field_changes_the_fingerprint(monkeypatch: pytest.MonkeyPatch) ->
         code = 999
 
     monkeypatch.setitem(ir.PRIMITIVES._by_kind, "extra_for_test", Extra)
-    assert ir.shape_fingerprint() != before
+    core2, kinds2 = ir.shape_fingerprint()
+    assert core2 == core and set(kinds2) - set(kinds) == {"primitive:extra_for_test"}
+
+    @dataclasses.dataclass(frozen=True)
+    class Collision2(ir.Collision):
+        extra: float = 0.0
+
+    from hairc.ir import codec
+
+    original = codec._hints
+    hints = {**original(ir.Style), "collision": Collision2}
+    monkeypatch.setattr(codec, "_hints", lambda cls: hints if cls is ir.Style else original(cls))
+    assert ir.shape_fingerprint()[0] != core
 
 
 # ---------------------------------------------------------------- round trips

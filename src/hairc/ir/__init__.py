@@ -38,12 +38,13 @@ from .primitives import (
 )
 from .types import *  # noqa: F403 - the IR's dataclasses are its vocabulary
 from .types import __all__ as _type_names
-from .version import IR_SHAPE, IR_VERSION
+from .version import IR_KINDS, IR_SHAPE, IR_VERSION
 
 __all__ = [
     *_type_names,
     "FALLOFFS",
     "IDENTITY",
+    "IR_KINDS",
     "IR_SHAPE",
     "IR_VERSION",
     "PRIMITIVES",

@@ -401,10 +401,13 @@ def _span(text: str, file: str, path: Path) -> Span:
 
 
 # ---------------------------------------------------------------- the shape
-def shape_fingerprint() -> str:
-    """A digest of the IR's shape: every type reachable from Style (and every registered
-    kind) with its fields, their types and enumerations; ranges and docs are not shape."""
-    lines: list[str] = []
+def shape_fingerprint() -> tuple[str, dict[str, str]]:
+    """The IR's shape: (a digest of every type reachable from Style other than the registries'
+    kinds, {kind: a digest of that kind's fields}), over field names, types and enumerations
+    (ranges and docs are not shape). A registry kind's digest covers its own fields, so a new
+    kind adds an entry and leaves the others (and the core) as they were."""
+    core: list[str] = []
+    kinds: dict[str, str] = {}
     seen: set[Any] = set()
 
     def describe(tp: Any) -> str:
@@ -420,21 +423,26 @@ def shape_fingerprint() -> str:
             return "tuple[" + ",".join(describe(a) if a is not Ellipsis else "..."
                                        for a in typing.get_args(tp)) + "]"  # fmt: skip
         if tp in _REGISTRIES:
-            for member in _REGISTRIES[tp]:
-                visit(member)
+            if tp not in seen:
+                seen.add(tp)
+                for member in _REGISTRIES[tp]:
+                    kinds[f"{tp.__name__.lower()}:{member.kind}"] = _digest([record(member)])
             return f"<{tp.__name__}>"
         if dataclasses.is_dataclass(tp):
-            visit(tp)
+            if tp not in seen:
+                seen.add(tp)
+                core.append(record(tp))
             return tp.__name__
         return getattr(tp, "__name__", repr(tp))
 
-    def visit(cls: type) -> None:
-        if cls in seen:
-            return
-        seen.add(cls)
+    def record(cls: type) -> str:
         hints = _hints(cls)
         fields = ",".join(f"{f.name}:{describe(hints[f.name])}" for f in dataclasses.fields(cls))
-        lines.append(f"{cls.__name__}({getattr(cls, 'kind', '') or ''}){{{fields}}}")
+        return f"{cls.__name__}({getattr(cls, 'kind', '') or ''}){{{fields}}}"
 
-    visit(Style)
+    describe(Style)
+    return _digest(core), dict(sorted(kinds.items()))
+
+
+def _digest(lines: list[str]) -> str:
     return hashlib.sha256("\n".join(sorted(lines)).encode()).hexdigest()[:16]
