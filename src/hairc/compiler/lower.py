@@ -17,6 +17,7 @@ Rules:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 from typing import Any
@@ -58,6 +59,23 @@ def canonical_source(target: str) -> str:
 
 class _Fail(Exception):
     pass
+
+
+def _same_named(cls: type, c: Checked) -> dict[str, Any]:
+    """The checked settings that an IR type holds as they are: those whose name is one of its
+    fields and whose value is a plain one (a number, a flag, a choice, a colour); the others
+    (blocks, constructors) are lowered by their own methods."""
+    names = {f.name for f in dataclasses.fields(cls)}
+    plain = (bool, int, float, str, tuple)
+    return {
+        key: value
+        for key, value in c.values.items()
+        if key in names and isinstance(value, plain) and not _holds_checked(value)
+    }
+
+
+def _holds_checked(value: Any) -> bool:
+    return isinstance(value, tuple) and any(isinstance(v, Checked) for v in value)
 
 
 class Lowerer:
@@ -104,16 +122,8 @@ class Lowerer:
             self.step_budget(parts, c["max_steps"], c.spans.get("max_steps", c.span))
         except _Fail:
             return None
-        return ir.Style(
-            name=name,
-            source=self.source,
-            seed=seed,
-            hairs=c["hairs"],
-            max_steps=c["max_steps"],
-            integrator=c["integrator"],
-            pliability=c["pliability"],
-            **parts,
-        )
+        own = {"name": name, "source": self.source, "seed": seed}
+        return ir.Style(**{**_same_named(ir.Style, c), **parts, **own})
 
     # ------------------------------------------------------------ pieces
     def path(self, text: str, span: Span, what: str) -> str:
@@ -310,7 +320,7 @@ class Lowerer:
         )
 
     def collision(self, c: Checked) -> ir.Collision:
-        return ir.Collision(c["enabled"], c["resolution"], c["margin"])
+        return ir.Collision(**_same_named(ir.Collision, c))
 
     def curl(self, c: Checked) -> ir.Curl | None:
         if c.kind == "none":
@@ -386,10 +396,7 @@ class Lowerer:
         transparent = c["background"] == "transparent"
         background = (0.0, 0.0, 0.0) if transparent else c["background"]
         width, height = c["size"]
-        same = ("supersample", "ambient", "hair_colour", "hair_colour_variation", "root_width",
-                "tip_width", "specular", "shininess", "head_colour", "shadows",
-                "shadow_resolution")  # fmt: skip
-        return ir.Render(
+        derived = dict(
             width=width,
             height=height,
             camera=camera,
@@ -400,5 +407,5 @@ class Lowerer:
             or tuple(
                 0.35 * h + 0.65 * r for h, r in zip(c["head_colour"], c["hair_colour"], strict=True)
             ),
-            **{key: c[key] for key in same},
         )
+        return ir.Render(**{**_same_named(ir.Render, c), **derived})
