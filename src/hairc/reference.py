@@ -17,7 +17,18 @@ from pathlib import Path
 
 from . import codes, ir
 from .ir import formats
-from .ir.spec import REQUIRED, Param, Q, VecT, describe_type, own_params, params_of
+from .ir.spec import (
+    REQUIRED,
+    ColourT,
+    Int,
+    OneOf,
+    Param,
+    Q,
+    VecT,
+    describe_type,
+    own_params,
+    params_of,
+)
 from .ir.units import ANGLE, LENGTH
 
 DOCS = Path(__file__).resolve().parents[2] / "docs"
@@ -43,6 +54,11 @@ def _range(t: Q) -> str:
 
 def _type(p: Param) -> str:
     t = p.type
+    if t in ("record", "regions", "fields"):
+        return "a block" if t == "record" else "declarations"
+    if isinstance(t, Int):
+        bounds = f"{t.lo}..{t.hi}" if t.hi is not None else f">= {t.lo}"
+        return f"a whole number ({bounds})" if t.lo is not None else "a whole number"
     if isinstance(t, Q):
         text = describe_type(t)
         bounds = _range(t)
@@ -60,15 +76,41 @@ def _default(p: Param) -> str:
         return {"transform": "identity", "domain": "every region"}.get(p.name, "none")
     if isinstance(d, str):
         return f"`{d}()`" if d in ir.FALLOFFS else f"`{d}`"
+    if isinstance(d, bool):
+        return "`true`" if d else "`false`"
     if isinstance(d, float | int) and isinstance(p.type, Q):
         return _number(float(d), p.type.dim)
+    if isinstance(d, float | int) and isinstance(p.type, OneOf):
+        dims = [o.dim for o in p.type.options if isinstance(o, Q)]
+        return _number(float(d), dims[0]) if dims else f"`{d}`"
+    if isinstance(d, tuple) and _is_colour(p.type) and len(d) == 3:
+        return "`#" + "".join(f"{round(c * 255):02x}" for c in d) + "`"
+    if isinstance(d, tuple):
+        return "`(" + ", ".join(f"{x:g}" for x in d) + ")`"
     return f"`{d}`"
+
+
+def _is_colour(t: object) -> bool:
+    if isinstance(t, ColourT):
+        return True
+    return isinstance(t, OneOf) and any(isinstance(o, ColourT) for o in t.options)
 
 
 def _params(params: tuple[Param, ...]) -> str:
     if not params:
         return "none"
     return "<br>".join(f"`{p.name}`: {_type(p)}, {_default(p)}" for p in params)
+
+
+def settings_table(block: str) -> str:
+    """The settings of the style, or of one of its blocks (render, collision, region)."""
+    from .compiler import schema
+
+    table = {"style": schema.STYLE, "region": schema.REGION, **schema.BLOCKS}[block]
+    rows = ["| setting | type | default | what it does |", "| --- | --- | --- | --- |"]
+    for p in table.params:
+        rows.append(f"| `{p.name}` | {_type(p)} | {_default(p)} | {p.doc} |")
+    return "\n".join(rows) + "\n"
 
 
 def primitives_table() -> str:
@@ -117,6 +159,10 @@ def errors_page() -> str:
 
 
 BLOCKS: dict[str, Callable[[], str]] = {
+    "settings": lambda: settings_table("style"),
+    "region": lambda: settings_table("region"),
+    "collision": lambda: settings_table("collision"),
+    "render": lambda: settings_table("render"),
     "primitives": primitives_table,
     "falloffs": falloffs_table,
     "formats": formats_table,
