@@ -51,18 +51,18 @@ _SLIDES = 6  # collision: most slide-and-push passes that restore a pushed step'
 # The kernel branches are selected by the registry entries' codes (ir.primitives, ir.falloffs),
 # read here as compile-time constants. The kernels inline collision.push_out_point; the cache
 # (jit.KernelCacheLocator) recompiles them when that module, or any other they import, changes.
-_UNIFORM = ir.UniformField.code
-_POINT = ir.PointCharge.code
-_LINE = ir.LineCharge.code
-_ELLIPSOID = ir.EllipsoidCharge.code
-_LINEAR_CURRENT = ir.LinearCurrent.code
-_ARC_CURRENT = ir.ArcCurrent.code
-_COMB = ir.Comb.code
-_WAVE = ir.VolumeWave.code
-_FO_CONSTANT = ir.ConstantFalloff.code
-_FO_INVERSE_POWER = ir.InversePowerFalloff.code
-_FO_SMOOTH = ir.SmoothFalloff.code
-_FO_EXPONENTIAL = ir.ExponentialFalloff.code
+_UNIFORM = ir.PRIMITIVES["uniform_field"].code
+_POINT = ir.PRIMITIVES["point_charge"].code
+_LINE = ir.PRIMITIVES["line_charge"].code
+_ELLIPSOID = ir.PRIMITIVES["ellipsoid_charge"].code
+_LINEAR_CURRENT = ir.PRIMITIVES["linear_current"].code
+_ARC_CURRENT = ir.PRIMITIVES["arc_current"].code
+_COMB = ir.PRIMITIVES["comb"].code
+_WAVE = ir.PRIMITIVES["volume_wave"].code
+_FO_CONSTANT = ir.FALLOFFS["constant"].code
+_FO_INVERSE_POWER = ir.FALLOFFS["inverse_power"].code
+_FO_SMOOTH = ir.FALLOFFS["smooth"].code
+_FO_EXPONENTIAL = ir.FALLOFFS["exponential"].code
 _IP_MIN_DISTANCE = IP_MIN_DISTANCE
 _IP_MAX_VALUE = IP_MAX_VALUE
 
