@@ -447,3 +447,41 @@ def test_midpoint_integration_keeps_tight_curls_on_their_circle():
         np.testing.assert_allclose(end_arc(s), lengths, atol=1e-6)
     assert drift["euler"] > 0.015
     assert drift["midpoint"] < 0.001
+
+
+def test_gather_lines_close_on_their_tube_exponentially_and_never_turn_back():
+    """GIVEN a gather (tube radius R = 1 cm, reach 3 cm) and roots behind the tie at distances
+    rho0 from its axis, some outside the tube and some inside
+    WHEN their field lines are traced (midpoint steps of 0.5 mm)
+    THEN every line moves on along +z (never stops, never turns back), keeps its azimuth, and
+    follows rho - R = (rho0 - R) exp(-(z - z0) / reach) outside the tube (the closed form of
+    d rho / dz = -(rho - R) / reach), while a line inside the tube runs straight along z."""
+    radius, reach = 0.01, 0.03
+    gather = ir.PRIMITIVES["gather"](
+        name="tie", strength=1.0, falloff=UNIT, transform=ir.IDENTITY, domain=("all",),
+        radius=radius, reach=reach,
+    )  # fmt: skip
+    style = make_style([gather], ir.FixedStep(0.0005))
+    style = dataclasses.replace(style, integrator="midpoint")
+    rng = np.random.default_rng(RNG_SEED)
+    n = 40
+    rho0 = np.concatenate([rng.uniform(0.015, 0.08, n - 8), rng.uniform(0.0, 0.009, 8)])
+    phi = rng.uniform(0, 2 * np.pi, n)
+    z0 = rng.uniform(-0.1, -0.02, n)
+    roots = np.stack([rho0 * np.cos(phi), rho0 * np.sin(phi), z0], axis=1)
+    lengths = np.full(n, 0.25)
+    normals = np.tile([0.0, 0.0, 1.0], (n, 1))
+    s = trace_strands(roots, normals, lengths, np.zeros(n, int), style, np.zeros(3)).strands
+    for j in range(n):
+        p = s.strand(j).astype(np.float64)
+        assert np.all(np.diff(p[:, 2]) > 0.0)  # on along +z at every step
+        rho = np.hypot(p[:, 0], p[:, 1])
+        azimuth = np.arctan2(p[:, 1], p[:, 0])
+        if rho0[j] > 1e-4:
+            assert np.allclose(np.angle(np.exp(1j * (azimuth - phi[j]))), 0.0, atol=1e-5)
+        if rho0[j] > radius:
+            expect = radius + (rho0[j] - radius) * np.exp(-(p[:, 2] - z0[j]) / reach)
+            assert np.max(np.abs(rho - expect)) < 2e-4 * max(1.0, rho0[j] / radius)
+            assert rho[-1] < radius + 0.05 * (rho0[j] - radius) + 1e-4  # gathered
+        else:
+            assert np.max(np.abs(rho - rho0[j])) < 1e-6  # inside the tube: straight on

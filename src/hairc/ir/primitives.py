@@ -31,6 +31,12 @@ Local conventions (segments lie on the local z axis, centred on the origin):
                     sin(2 pi theta_y / period + phase), theta_y = atan2(y, z) the angle across
                     the pyramid, so the spatial period shrinks towards the centroid; 0 outside;
                     r = |p|.
+- gather:           hair drawn into a tube of `radius` about the local z axis and along +z: the
+                    orientation is (-(rho - radius) e_rho, reach) normalised outside the tube
+                    (rho its distance from the axis) and +z inside, so a field line approaches
+                    the tube as rho - radius = (rho0 - radius) exp(-dz / reach), never stops and
+                    never turns back (a ponytail's tie, where an attracting charge would trap
+                    the hair); r = |p|.
 Zero-length orientations (a point charge at its own centre, a point on a current's axis) give a
 zero vector.
 """
@@ -315,3 +321,25 @@ class VolumeWave(Primitive):
         o, r = _unit(pl)
         gain = np.where(inside, np.sin(_TWO_PI * theta_y / period + phase), 0.0)
         return o * gain[:, None], r
+
+
+@PRIMITIVES.register
+@dataclass(frozen=True, kw_only=True)
+class Gather(Primitive):
+    kind = "gather"
+    code = 8
+    summary = "hair drawn into a tube about local z and on along +z (a ponytail's tie)"
+    radius: float = param(POS_LEN, 0.01, "the tube's radius: the tied hair's thickness")
+    reach: float = param(POS_LEN, 0.03, "the distance over which hair closes on the tube")
+
+    def packed(self) -> tuple[float, ...]:
+        return (float(self.radius), float(self.reach))
+
+    def local_field(self, pl: Any) -> tuple[Any, Any]:
+        import numpy as np
+
+        radius, reach = self.packed_row()[:2]
+        rho = np.hypot(pl[:, 0], pl[:, 1])
+        pull = np.maximum(rho - radius, 0.0) / np.where(rho > 0.0, rho, 1.0)
+        o = np.stack([-pl[:, 0] * pull, -pl[:, 1] * pull, np.full(len(pl), reach)], axis=1)
+        return _unit(o)[0], np.linalg.norm(pl, axis=1)

@@ -23,6 +23,7 @@ IR_KINDS = {
     "primitive:arc_current": "3f03ad9a926f11b8",
     "primitive:comb": "3b862d5d08b6f2db",
     "primitive:ellipsoid_charge": "51b63b7f27a65873",
+    "primitive:gather": "fec7496ac799b2a4",
     "primitive:line_charge": "b86095c099888ee1",
     "primitive:linear_current": "8b6eb71e0bfbf183",
     "primitive:point_charge": "fc2c1d15547f0727",

@@ -59,6 +59,7 @@ _LINEAR_CURRENT = ir.PRIMITIVES["linear_current"].code
 _ARC_CURRENT = ir.PRIMITIVES["arc_current"].code
 _COMB = ir.PRIMITIVES["comb"].code
 _WAVE = ir.PRIMITIVES["volume_wave"].code
+_GATHER = ir.PRIMITIVES["gather"].code
 _FO_CONSTANT = ir.FALLOFFS["constant"].code
 _FO_INVERSE_POWER = ir.FALLOFFS["inverse_power"].code
 _FO_SMOOTH = ir.FALLOFFS["smooth"].code
@@ -162,6 +163,12 @@ def _local_vector(
             return x / r, y / r, ez / r, r
         ox, oy, oz = _circulation(x, y, 0.0, 0.0, 0.0, 1.0, p1, p2)
         return ox, oy, oz, r
+    if k == _GATHER:  # radius p0, reach p1
+        rho = math.sqrt(x * x + y * y)
+        pull = (rho - p0) / rho if rho > p0 else 0.0
+        ox, oy, oz = -x * pull, -y * pull, p1
+        n = math.sqrt(ox * ox + oy * oy + oz * oz)
+        return ox / n, oy / n, oz / n, math.sqrt(x * x + y * y + z * z)
     if k == _ELLIPSOID:
         gx = x * p0
         gy = y * p1
