@@ -22,11 +22,11 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from hairc.runtime.colour import strand_colours, strand_widths  # noqa: E402
 from hairc.runtime.export import line_indices, vertex_colours_unorm16  # noqa: E402
 from hairc.runtime.export.gltf import write_gltf  # noqa: E402
 from hairc.runtime.export.obj import write_obj  # noqa: E402
 from hairc.runtime.export.usd import write_usd  # noqa: E402
-from hairc.runtime.render import strand_colours, strand_widths  # noqa: E402
 from render import sphere_mesh, synthetic_groom, target_settings  # noqa: E402
 
 FORMATS = ("glb", "gltf", "usdc", "usda", "obj")

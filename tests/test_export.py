@@ -17,6 +17,7 @@ from pxr import Usd, UsdGeom, UsdValidation
 from hairc import ir
 from hairc.errors import OutputError
 from hairc.runtime.camera import preset_camera
+from hairc.runtime.colour import srgb_to_linear, strand_colours, strand_widths
 from hairc.runtime.export import gltf as gltf_module
 from hairc.runtime.export import line_indices, write_groom
 from hairc.runtime.export.gltf import write_gltf
@@ -24,7 +25,6 @@ from hairc.runtime.export.obj import write_obj
 from hairc.runtime.export.usd import write_usd
 from hairc.runtime.formats import read_strands
 from hairc.runtime.mesh import TriangleMesh
-from hairc.runtime.render import srgb_to_linear, strand_colours, strand_widths
 from hairc.runtime.strands import Strands
 from meshes import uv_sphere
 

@@ -12,17 +12,9 @@ from hairc import ir
 from hairc.errors import BudgetError, OutputError
 from hairc.runtime import camera as cam
 from hairc.runtime import image_io
+from hairc.runtime.colour import srgb_to_linear, strand_colours, strand_widths
 from hairc.runtime.image_io import read_image, write_image
-from hairc.runtime.render import (
-    build_shadow_maps,
-    downsample,
-    kajiya_kay,
-    line_coverage,
-    render,
-    srgb_to_linear,
-    strand_colours,
-    strand_widths,
-)
+from hairc.runtime.render import build_shadow_maps, downsample, kajiya_kay, line_coverage, render
 from hairc.runtime.strands import Strands
 from meshes import uv_sphere
 

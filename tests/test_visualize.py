@@ -10,7 +10,7 @@ import pytest
 
 from hairc import ir
 from hairc.runtime import camera as cam
-from hairc.runtime.render import srgb_to_linear
+from hairc.runtime.colour import srgb_to_linear
 from hairc.runtime.visualize import (
     NO_HAIR_COLOUR,
     field_slice_image,

@@ -21,7 +21,7 @@ from hairc import __version__
 from hairc.errors import InputError, OutputError
 from hairc.files import atomic_path, check_folder
 from hairc.ir import formats
-from hairc.runtime.render import linear_to_srgb, srgb_to_linear
+from hairc.runtime.colour import linear_to_srgb, srgb_to_linear
 
 EXTENSIONS = formats.extensions("image")
 # OIIO stamps the current time unless told otherwise; a fixed stamp keeps outputs

@@ -8,7 +8,7 @@
     trace     (trace.py)      §3.2 field lines of the primitives (fields.py), with pliability
     offset    (offset.py)     §4.1-4.3 curliness, its parameters from multi-scale noise
     cluster   (cluster.py)    §4.4 pull strands towards their cell's representative
-    render    (render.py)     §5  or export (export/, formats/)
+    render    (render/)       §5  or export (export/, formats/); colours, widths: colour.py
 
 Randomness flows from the style's seed through named streams (`streams.stage(seed, name)`), so
 a stage added later does not reshuffle the roots. Budgets are checked before the work they
@@ -169,7 +169,7 @@ def scalp_face_colours(style: ir.Style, head: TriangleMesh, centroid: np.ndarray
     """Linear per-triangle head colours: the scalp colour where a triangle's centre lies in
     one of the style's regions (so skin does not shine through the roots), the head colour
     elsewhere."""
-    from .render import srgb_to_linear
+    from .colour import srgb_to_linear
     from .scalp import flatten, region_mask
 
     v = head.vertices

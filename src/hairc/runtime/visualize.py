@@ -14,8 +14,9 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from hairc import ir
+from hairc.runtime.colour import srgb_to_linear
 from hairc.runtime.mesh import TriangleMesh
-from hairc.runtime.render import render_points, srgb_to_linear
+from hairc.runtime.render import render_points
 
 FIGURES = ("field", "lengths", "regions")
 

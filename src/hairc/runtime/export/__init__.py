@@ -19,7 +19,7 @@ from hairc import ir
 from hairc.errors import OutputError
 from hairc.files import check_folder
 from hairc.ir import formats
-from hairc.runtime.render import srgb_to_linear, strand_colours, strand_widths
+from hairc.runtime.colour import srgb_to_linear, strand_colours, strand_widths
 from hairc.runtime.strands import Strands
 from hairc.runtime.streams import stage
 

@@ -23,6 +23,7 @@ import pygltflib as gl
 from hairc import __version__, ir
 from hairc.errors import OutputError
 from hairc.files import atomic_path
+from hairc.runtime.bounds import bounds
 from hairc.runtime.export import (
     head_colour,
     line_indices,
@@ -31,7 +32,6 @@ from hairc.runtime.export import (
     vertex_widths,
 )
 from hairc.runtime.mesh import TriangleMesh
-from hairc.runtime.render import bounds
 from hairc.runtime.strands import Strands
 
 _GLB_MAGIC = 0x46546C67  # "glTF"

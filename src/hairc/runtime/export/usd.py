@@ -17,9 +17,9 @@ from pxr import Gf, Kind, Tf, Usd, UsdGeom, Vt
 from hairc import __version__, ir
 from hairc.errors import OutputError
 from hairc.files import atomic_path
+from hairc.runtime.bounds import bounds
 from hairc.runtime.export import head_colour, strand_base_colours, vertex_colours, vertex_widths
 from hairc.runtime.mesh import TriangleMesh
-from hairc.runtime.render import bounds
 from hairc.runtime.strands import Strands
 
 EXTENSIONS = (".usda", ".usdc", ".usd")

@@ -1,0 +1,80 @@
+"""Colour and width of strands, shared by the renderer and the exporters.
+
+sRGB <-> linear (the IR's colours are sRGB-encoded; the renderer and the exporters work in
+linear light, image_io.py encodes it again for 8- and 16-bit files), the per-vertex widths
+(the strands' own, or the render settings' root-to-tip taper) and the per-strand colours (the
+hair colour with a seeded brightness jitter).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numba import njit, prange
+
+from hairc import ir
+from hairc.runtime.strands import Strands
+
+
+# ---------------------------------------------------------------- sRGB
+def srgb_to_linear(c: Any) -> np.ndarray:
+    """The sRGB transfer function inverted (IEC 61966-2-1): encoded 0..1 -> linear."""
+    c = np.asarray(c, dtype=np.float64)
+    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+
+
+def linear_to_srgb(c: Any) -> np.ndarray:
+    """Linear 0..1 -> sRGB-encoded 0..1 (values are clipped to 0..1 first)."""
+    c = np.clip(np.asarray(c, dtype=np.float64), 0.0, 1.0)
+    return np.where(c <= 0.0031308, 12.92 * c, 1.055 * c ** (1.0 / 2.4) - 0.055)
+
+
+# ---------------------------------------------------------------- widths and colours
+@njit(parallel=True, cache=True)
+def _taper_widths(points, offsets, root_width, tip_width, out):
+    n = offsets.shape[0] - 1
+    for s in prange(n):
+        a = offsets[s]
+        b = offsets[s + 1]
+        total = 0.0
+        for i in range(a + 1, b):
+            dx = points[i, 0] - points[i - 1, 0]
+            dy = points[i, 1] - points[i - 1, 1]
+            dz = points[i, 2] - points[i - 1, 2]
+            total += math.sqrt(dx * dx + dy * dy + dz * dz)
+        run = 0.0
+        out[a] = root_width
+        for i in range(a + 1, b):
+            dx = points[i, 0] - points[i - 1, 0]
+            dy = points[i, 1] - points[i - 1, 1]
+            dz = points[i, 2] - points[i - 1, 2]
+            run += math.sqrt(dx * dx + dy * dy + dz * dz)
+            f = run / total if total > 0.0 else 0.0
+            out[i] = root_width + (tip_width - root_width) * f
+
+
+def strand_widths(strands: Strands, settings: ir.Render) -> np.ndarray:
+    """float32 (V,): the strands' own widths, or root_width tapering linearly by arc length
+    to tip_width."""
+    if strands.width is not None:
+        return np.ascontiguousarray(strands.width, dtype=np.float32)
+    out = np.empty(strands.points.shape[0], dtype=np.float32)
+    if out.shape[0]:
+        _taper_widths(
+            np.ascontiguousarray(strands.points, dtype=np.float32),
+            np.ascontiguousarray(strands.offsets, dtype=np.int64),
+            float(settings.root_width),
+            float(settings.tip_width),
+            out,
+        )
+    return out
+
+
+def strand_colours(strands: Strands, settings: ir.Render, rng: np.random.Generator) -> np.ndarray:
+    """float32 (N, 3) linear colour per strand: hair_colour (sRGB in the IR) with a seeded
+    per-strand relative brightness jitter of +-hair_colour_variation."""
+    base = srgb_to_linear(settings.hair_colour)
+    jitter = rng.uniform(-1.0, 1.0, size=strands.count) * settings.hair_colour_variation
+    return np.clip(base[None, :] * (1.0 + jitter[:, None]), 0.0, 1.0).astype(np.float32)

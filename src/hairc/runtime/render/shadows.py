@@ -1,0 +1,404 @@
+"""§5 self-shadowing: per light, a deep opacity map of the hair and a depth map of the head.
+
+The paper shadows with a shadow buffer [12], or better, with deep shadows [14]; this is
+Yuksel & Keyser's deep opacity maps, a cheap form of [14]: the hair's coverage accumulated in
+depth layers that start at the first hair seen from the light, blurred, and turned into the
+light left before each layer (Beer-Lambert). `_transmittance` reads them at a point: at the
+midpoint of every drawn hair segment (`_segment_shadows`, before shading) and at every head
+pixel (composite.py).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from hairc.runtime.bounds import bounds
+from hairc.runtime.mesh import TriangleMesh
+from hairc.runtime.render.raster import _edge, spatial_order
+
+OPACITY_LAYERS = 16  # deep opacity map layers per texel
+SHADOW_CHUNKS = 2  # strand chunks splatting the deep opacity maps in parallel (fixed: determinism)
+SHADOW_DENSITY = 1.0  # transmittance = exp(-density * accumulated coverage) (Beer-Lambert)
+MAX_SHADOW_RESOLUTION = 4096
+MIN_SHADOW_RESOLUTION = 8
+
+
+# ---------------------------------------------------------------- deep opacity maps
+# Each light's map is one float32 array (R, R, K + 3) per texel: [0] the depth of the first
+# hair seen from the light (inf: none), [1] the head's depth (inf: none), [2 + k] the light
+# left at the start of layer k (k = 0..K): exp(-density x the hair coverage in front of it)
+# (Beer-Lambert, computed once per texel rather than per lookup). Layer k starts
+# delta * k^2 behind the first hair: thin layers where shadows change fastest, at the lit
+# surface of the hair.
+_FIRST = 0
+_HEAD = 1
+_LAYERS = 2
+
+
+@njit(cache=True)
+def _light_coords(x, y, z, basis):
+    u = x * basis[0, 0] + y * basis[0, 1] + z * basis[0, 2]
+    v = x * basis[1, 0] + y * basis[1, 1] + z * basis[1, 2]
+    d = x * basis[2, 0] + y * basis[2, 1] + z * basis[2, 2]
+    return u, v, d
+
+
+@njit(parallel=True, cache=True)
+def _shadow_first_depth(points, offsets, order, basis, frame, out):
+    """out[c]: the nearest hair depth per texel over chunk c of the strands (in `order`),
+    sampled at most a texel apart along every segment; the chunks run in parallel."""
+    nch = out.shape[0]
+    res = out.shape[1]
+    n = order.shape[0]
+    u0 = frame[0]
+    v0 = frame[1]
+    inv_texel = frame[4]
+    for c in prange(nch):
+        for k in range(c * n // nch, (c + 1) * n // nch):
+            s = order[k]
+            i0 = offsets[s]
+            ua, va, da = _light_coords(points[i0, 0], points[i0, 1], points[i0, 2], basis)
+            for i in range(i0 + 1, offsets[s + 1]):
+                ub, vb, db = _light_coords(points[i, 0], points[i, 1], points[i, 2], basis)
+                xa = (ua - u0) * inv_texel
+                ya = (va - v0) * inv_texel
+                xb = (ub - u0) * inv_texel
+                yb = (vb - v0) * inv_texel
+                pieces = int(math.sqrt((xb - xa) ** 2 + (yb - ya) ** 2)) + 1
+                for p in range(pieces):
+                    t = (p + 0.5) / pieces
+                    tx = int(xa + t * (xb - xa))
+                    ty = int(ya + t * (yb - ya))
+                    if 0 <= tx < res and 0 <= ty < res:
+                        d = da + t * (db - da)
+                        if d < out[c, ty, tx]:
+                            out[c, ty, tx] = d
+                ua, va, da = ub, vb, db
+
+
+@njit(parallel=True, cache=True)
+def _shadow_dilate_first(src, out):
+    """out[..., _FIRST] = the 3x3 minimum of src: the layers of a texel next to hair start
+    at that hair, so the blurred coverage (`_shadow_blur_rows`, `_shadow_blur_cols_accumulate`)
+    lands in a layer that exists."""
+    res = src.shape[0]
+    for y in prange(res):
+        for x in range(res):
+            m = np.inf
+            for j in range(max(0, y - 1), min(res, y + 2)):
+                for i in range(max(0, x - 1), min(res, x + 2)):
+                    m = min(m, src[j, i])
+            out[y, x, _FIRST] = m
+
+
+@njit(parallel=True, cache=True)
+def _shadow_deposit(points, offsets, order, widths, basis, frame, first, out):
+    """out[c, ..., k]: the coverage (width x length across the light / texel area) of the
+    segments of chunk c of the strands in layer k of each texel (layer k starts
+    delta * k^2 behind `first`), in pieces at most a texel long; chunks run in parallel and
+    each texel sums its chunk in strand order (deterministic: the chunks are fixed)."""
+    nch = out.shape[0]
+    res = out.shape[1]
+    layers = out.shape[3]
+    n = order.shape[0]
+    u0 = frame[0]
+    v0 = frame[1]
+    inv_texel = frame[4]
+    inv_delta = frame[5]
+    for c in prange(nch):
+        for k in range(c * n // nch, (c + 1) * n // nch):
+            s = order[k]
+            i0 = offsets[s]
+            ua, va, da = _light_coords(points[i0, 0], points[i0, 1], points[i0, 2], basis)
+            for i in range(i0 + 1, offsets[s + 1]):
+                ub, vb, db = _light_coords(points[i, 0], points[i, 1], points[i, 2], basis)
+                xa = (ua - u0) * inv_texel
+                ya = (va - v0) * inv_texel
+                xb = (ub - u0) * inv_texel
+                yb = (vb - v0) * inv_texel
+                length = math.sqrt((xb - xa) ** 2 + (yb - ya) ** 2)  # in texels
+                pieces = int(length) + 1
+                # a texel's coverage: width x length / texel^2, split over the pieces
+                cover = 0.5 * (widths[i - 1] + widths[i]) * inv_texel * length / pieces
+                for p in range(pieces):
+                    t = (p + 0.5) / pieces
+                    tx = int(xa + t * (xb - xa))
+                    ty = int(ya + t * (yb - ya))
+                    if 0 <= tx < res and 0 <= ty < res:
+                        rel = da + t * (db - da) - first[ty, tx]
+                        layer = min(int(math.sqrt(max(rel, 0.0) * inv_delta)), layers - 1)
+                        out[c, ty, tx, layer] += cover
+                ua, va, da = ub, vb, db
+
+
+@njit(parallel=True, cache=True)
+def _segment_shadows(points, offsets, order, drawn, light, sh_basis, sh_frame, sh_maps, out):
+    """out[i, light]: the transmittance at the midpoint of segment i where drawn[i] >= 0 (one
+    light per call, the strands in spatial order, so neighbouring lookups share the cache)."""
+    for k in prange(order.shape[0]):
+        s = order[k]
+        for i in range(offsets[s], offsets[s + 1] - 1):
+            if drawn[i] < 0:
+                continue
+            out[i, light] = _transmittance(
+                0.5 * (points[i, 0] + points[i + 1, 0]),
+                0.5 * (points[i, 1] + points[i + 1, 1]),
+                0.5 * (points[i, 2] + points[i + 1, 2]),
+                light,
+                sh_basis,
+                sh_frame,
+                sh_maps,
+            )
+
+
+@njit(parallel=True, cache=True)
+def _shadow_blur_rows(chunks, out):
+    """The chunks summed (in order) and filtered by a [1 2 1] / 4 tent along x per layer."""
+    nch = chunks.shape[0]
+    res = chunks.shape[1]
+    layers = chunks.shape[3]
+    for y in prange(res):
+        for x in range(res):
+            xl = max(x - 1, 0)
+            xr = min(x + 1, res - 1)
+            for k in range(layers):
+                v = 0.0
+                for c in range(nch):
+                    v += 0.25 * chunks[c, y, xl, k] + 0.5 * chunks[c, y, x, k]
+                    v += 0.25 * chunks[c, y, xr, k]
+                out[y, x, _LAYERS + 1 + k] = v
+
+
+@njit(parallel=True, cache=True)
+def _shadow_blur_cols_accumulate(maps):
+    """In place: the tent along y, then prefix sums over the layers (the coverage in front
+    of each layer) turned into the light left there; parallel over columns, each walking
+    down its rows with the previous row's original values carried."""
+    res = maps.shape[0]
+    n = maps.shape[2]
+    for x in prange(res):
+        prev = np.empty(n)
+        for k in range(n):
+            prev[k] = maps[0, x, k]
+        for y in range(res):
+            below = min(y + 1, res - 1)
+            run = 0.0
+            maps[y, x, _LAYERS] = 1.0
+            for k in range(_LAYERS + 1, n):
+                cur = maps[y, x, k]
+                run += 0.25 * prev[k] + 0.5 * cur + 0.25 * maps[below, x, k]
+                prev[k] = cur
+                maps[y, x, k] = math.exp(-SHADOW_DENSITY * run)
+
+
+@njit(parallel=True, cache=True)
+def _fill_slot(maps, slot, value):
+    """maps[..., slot] = value for (L, R, R, C) maps, parallel over rows."""
+    for y in prange(maps.shape[1]):
+        for light in range(maps.shape[0]):
+            for x in range(maps.shape[2]):
+                maps[light, y, x, slot] = value
+
+
+@njit(parallel=True, cache=True)
+def _zero(chunks):
+    for y in prange(chunks.shape[1]):
+        chunks[:, y] = 0.0
+
+
+@njit(cache=True)
+def _head_shadow_depth(verts, faces, basis, u0, v0, texel, out):
+    """The head's nearest depth from the light per texel (orthographic z-buffer)."""
+    res = out.shape[0]
+    nv = verts.shape[0]
+    tu = np.empty(nv)
+    tv = np.empty(nv)
+    td = np.empty(nv)
+    for i in range(nv):
+        u, v, d = _light_coords(verts[i, 0], verts[i, 1], verts[i, 2], basis)
+        tu[i] = (u - u0) / texel
+        tv[i] = (v - v0) / texel
+        td[i] = d
+    for f in range(faces.shape[0]):
+        a = faces[f, 0]
+        b = faces[f, 1]
+        c = faces[f, 2]
+        area = _edge(tu[a], tv[a], tu[b], tv[b], tu[c], tv[c])
+        if abs(area) < 1e-12:
+            continue
+        x_lo = max(0, int(math.ceil(min(tu[a], tu[b], tu[c]) - 0.5)))
+        x_hi = min(res - 1, int(math.floor(max(tu[a], tu[b], tu[c]) - 0.5)))
+        y_lo = max(0, int(math.ceil(min(tv[a], tv[b], tv[c]) - 0.5)))
+        y_hi = min(res - 1, int(math.floor(max(tv[a], tv[b], tv[c]) - 0.5)))
+        for y in range(y_lo, y_hi + 1):
+            py = y + 0.5
+            for x in range(x_lo, x_hi + 1):
+                px = x + 0.5
+                w0 = _edge(tu[b], tv[b], tu[c], tv[c], px, py) / area
+                w1 = _edge(tu[c], tv[c], tu[a], tv[a], px, py) / area
+                w2 = 1.0 - w0 - w1
+                if w0 < 0.0 or w1 < 0.0 or w2 < 0.0:
+                    continue
+                d = w0 * td[a] + w1 * td[b] + w2 * td[c]
+                if d < out[y, x, _HEAD]:
+                    out[y, x, _HEAD] = d
+
+
+@njit(cache=True)
+def _transmittance(x, y, z, light, sh_basis, sh_frame, sh_maps):
+    """The fraction of `light` reaching (x, y, z): the head's shadow times exp(-density x
+    the hair coverage in front of the point), read from the (pre-filtered) deep opacity map
+    at the point's texel, interpolated linearly inside its layer. The maps keep an empty
+    margin, so indices are clamped."""
+    basis = sh_basis[light]
+    u0 = sh_frame[light, 0]
+    v0 = sh_frame[light, 1]
+    texel = sh_frame[light, 2]
+    inv_texel = sh_frame[light, 4]
+    inv_delta = sh_frame[light, 5]
+    res = sh_maps.shape[1]
+    layers = sh_maps.shape[3] - 3
+    u, v, d = _light_coords(x, y, z, basis)
+    tx = min(max(int((u - u0) * inv_texel), 0), res - 1)
+    ty = min(max(int((v - v0) * inv_texel), 0), res - 1)
+    rec = sh_maps[light, ty, tx]
+    lit = 1.0 if d <= rec[_HEAD] + texel else 0.0
+    # layer k spans [k, k + 1) of sqrt(depth behind the first hair / delta); the last layer
+    # takes everything deeper, interpolated linearly to the far side of the scene
+    rel = max(d - rec[_FIRST], 0.0)
+    kf = math.sqrt(min(rel * inv_delta, float(layers * layers)))
+    layer = min(int(kf), layers - 1)
+    frac = kf - layer
+    if layer == layers - 1:
+        start = sh_frame[light, 3] * layer * layer
+        frac = min((rel - start) / max(sh_frame[light, 6] - start, 1e-12), 1.0)
+    t0 = rec[_LAYERS + layer]
+    return lit * (t0 + frac * (rec[_LAYERS + 1 + layer] - t0))
+
+
+@njit(parallel=True, cache=True)
+def _transmittance_many(pts, light, sh_basis, sh_frame, sh_maps):
+    out = np.empty(pts.shape[0])
+    for i in prange(pts.shape[0]):
+        out[i] = _transmittance(pts[i, 0], pts[i, 1], pts[i, 2], light, sh_basis, sh_frame, sh_maps)
+    return out
+
+
+class ShadowMaps:
+    """Per light: an orthonormal light frame and a deep opacity + head depth map."""
+
+    def __init__(self, basis: np.ndarray, frame: np.ndarray, maps: np.ndarray):
+        self.basis = basis  # float64 (L, 3, 3): rows u, v, w (w: the direction light travels)
+        # float64 (L, 7): u0, v0, texel, delta (layer unit), 1/texel, 1/delta, scene depth
+        self.frame = frame
+        # float32 (L, R, R, K + 3): first hair depth, head depth, light left before each layer
+        self.maps = maps
+
+    @staticmethod
+    def empty() -> ShadowMaps:
+        """Maps that let all light through (no hair, no head)."""
+        maps = np.ones((1, 2, 2, OPACITY_LAYERS + 3), dtype=np.float32)
+        maps[..., _FIRST] = np.inf
+        maps[..., _HEAD] = np.inf
+        return ShadowMaps(np.eye(3)[None], np.ones((1, 7)), maps)
+
+    def transmittance(self, points: np.ndarray, light: int = 0) -> np.ndarray:
+        """float64 (N,): the fraction of `light` reaching each point."""
+        pts = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
+        return _transmittance_many(pts, light, self.basis, self.frame, self.maps)
+
+
+def _light_basis(direction: np.ndarray) -> np.ndarray:
+    w = -direction / np.linalg.norm(direction)
+    helper = np.array([0.0, 1.0, 0.0]) if abs(w[1]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    u = np.cross(helper, w)
+    u /= np.linalg.norm(u)
+    v = np.cross(w, u)
+    return np.stack([u, v, w])
+
+
+def build_shadow_maps(
+    points: np.ndarray,
+    offsets: np.ndarray,
+    widths: np.ndarray,
+    head: TriangleMesh | None,
+    light_dirs: np.ndarray,
+    resolution: int,
+    order: np.ndarray | None = None,
+    segment_shadows: np.ndarray | None = None,
+    segment_drawn: np.ndarray | None = None,
+    hair_bounds: tuple[np.ndarray, np.ndarray] | None = None,
+) -> ShadowMaps:
+    """Deep opacity maps of the hair and depth maps of the head, one per light direction
+    (unit vectors towards the lights), `resolution` texels square over the scene's extent.
+
+    With `segment_shadows` (float32 (V, >= L)), entry [i, l] receives the transmittance of
+    light l at the midpoint of segment i (vertices i, i + 1) wherever `segment_drawn[i]` >= 0
+    (None: every segment); other rows are left as they are."""
+    res = max(int(resolution), MIN_SHADOW_RESOLUTION)
+    corners = []
+    if points.shape[0]:
+        corners += list(hair_bounds if hair_bounds is not None else bounds(points))
+    if head is not None and head.vertices.shape[0]:
+        corners += list(bounds(head.vertices))
+    if light_dirs.shape[0] == 0 or not corners:
+        return ShadowMaps.empty()
+    lo = np.min(np.array(corners, dtype=np.float64), axis=0)
+    hi = np.max(np.array(corners, dtype=np.float64), axis=0)
+    box = np.array(
+        [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+    )
+    pts = np.ascontiguousarray(points, dtype=np.float32)
+    offs = np.ascontiguousarray(offsets, dtype=np.int64)
+    if order is None:
+        order = spatial_order(pts, offs)
+    n_lights = light_dirs.shape[0]
+    basis = np.zeros((n_lights, 3, 3))
+    frame = np.zeros((n_lights, 7))
+    maps = np.empty((n_lights, res, res, OPACITY_LAYERS + 3), dtype=np.float32)
+    _fill_slot(maps, _HEAD, np.inf)  # the kernels below write every other entry
+    chunks = np.empty((SHADOW_CHUNKS, res, res, OPACITY_LAYERS), dtype=np.float32)
+    for light in range(n_lights):
+        b = _light_basis(np.asarray(light_dirs[light], dtype=np.float64))
+        proj = box @ b.T
+        pmin = proj.min(axis=0)
+        pmax = proj.max(axis=0)
+        # 2% margin plus two empty texels on every side: lookups clamp to the border.
+        extent = max(pmax[0] - pmin[0], pmax[1] - pmin[1], 1e-6) * 1.02 * res / (res - 4)
+        texel = extent / res
+        u0 = 0.5 * (pmin[0] + pmax[0]) - 0.5 * extent
+        v0 = 0.5 * (pmin[1] + pmax[1]) - 0.5 * extent
+        delta = max(extent, pmax[2] - pmin[2]) / 2000.0  # 0.25 mm for a head: 64 mm in 16
+        basis[light] = b
+        depth = pmax[2] - pmin[2]
+        frame[light] = (u0, v0, texel, delta, 1.0 / texel, 1.0 / delta, depth)
+        if head is not None and head.faces.shape[0]:
+            _head_shadow_depth(
+                np.ascontiguousarray(head.vertices, dtype=np.float64),
+                np.ascontiguousarray(head.faces, dtype=np.int64),
+                b,
+                u0,
+                v0,
+                texel,
+                maps[light],
+            )
+        if pts.shape[0]:
+            chunk_first = np.full((SHADOW_CHUNKS, res, res), np.inf, dtype=np.float32)
+            _shadow_first_depth(pts, offs, order, b, frame[light], chunk_first)
+            _shadow_dilate_first(chunk_first.min(axis=0), maps[light])
+            _zero(chunks)
+            _shadow_deposit(pts, offs, order, widths, b, frame[light], maps[light, ..., _FIRST],
+                            chunks)  # fmt: skip
+            _shadow_blur_rows(chunks, maps[light])
+            _shadow_blur_cols_accumulate(maps[light])
+            if segment_shadows is not None:
+                drawn = np.zeros(pts.shape[0], np.int32) if segment_drawn is None else segment_drawn
+                _segment_shadows(pts, offs, order, drawn, light, basis, frame, maps,
+                                 segment_shadows)  # fmt: skip
+        else:
+            maps[light, ..., _FIRST] = np.inf
+            maps[light, ..., _LAYERS:] = 1.0
+    return ShadowMaps(basis, frame, maps)
