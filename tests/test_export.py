@@ -317,3 +317,87 @@ def test_write_groom_dispatches_on_format(tmp_path):
     np.testing.assert_allclose(points, strands.points)
     with pytest.raises(OutputError, match="unknown export format"):
         write_groom(g, tmp_path / "a.xyz", "xyz")
+
+
+# ---------------------------------------------------------------- strands for datasets and engines
+def _curly(n: int = 30, seed: int = 5) -> Strands:
+    """n helical strands of 20..90 unevenly spaced vertices (a groom's varying counts)."""
+    rng = np.random.default_rng(seed)
+    lines = []
+    for _ in range(n):
+        m = int(rng.integers(20, 91))
+        t = np.sort(rng.uniform(0.0, 1.0, m))
+        t[0], t[-1] = 0.0, 1.0
+        a = t * rng.uniform(4, 20) + rng.uniform(0, 6)
+        root = rng.normal(size=3) * 0.05 + [0.0, 0.1, 0.0]
+        lines.append(root + np.stack([0.01 * np.cos(a), -0.3 * t, 0.01 * np.sin(a)], axis=1))
+    counts = [len(p) for p in lines]
+    return Strands(
+        points=np.concatenate(lines).astype(np.float32),
+        offsets=np.concatenate([[0], np.cumsum(counts)]).astype(np.int64),
+        region=np.zeros(n, np.int16),
+        root_normal=np.tile(np.float32([0, 1, 0]), (n, 1)),
+        root_map=np.zeros((n, 2), np.float32),
+    )
+
+
+def _groom_of(strands: Strands) -> SimpleNamespace:
+    return SimpleNamespace(strands=strands, head=cube(), style=SimpleNamespace(seed=2,
+                           render=settings()))  # fmt: skip
+
+
+def test_usc_export_reads_back_as_the_same_strands(tmp_path):
+    """GIVEN a groom of strands with different vertex counts WHEN written as USC-HairSalon
+    .data (by extension) and read back by the reader that imports sweeps THEN the points and
+    offsets are exactly the groom's, and the file has the format's size."""
+    strands = _curly()
+    write_groom(_groom_of(strands), tmp_path / "groom.data")
+    points, offsets = read_strands(tmp_path / "groom.data")
+    np.testing.assert_array_equal(offsets, strands.offsets)
+    np.testing.assert_array_equal(points, strands.points)
+    size = (tmp_path / "groom.data").stat().st_size
+    assert size == 4 + 4 * strands.count + 12 * len(strands.points)
+
+
+def test_tfx_export_reads_back_as_the_strands_resampled(tmp_path):
+    """GIVEN a groom of strands with different vertex counts WHEN written as TressFX (by
+    extension) and read back by the TressFX reader THEN it is version 4.0 with 32 vertices per
+    strand in TressFX's left-handed frame (z negated): roots and tips are the groom's, every
+    vertex lies on its strand's polyline, evenly spaced along its arc length, and inverse mass
+    is 0 at the roots."""
+    from hairc.runtime.export import TFX_VERTICES
+    from hairc.runtime.formats.tfx import read_tfx
+
+    strands = _curly()
+    write_groom(_groom_of(strands), tmp_path / "groom.tfx")
+    hair = read_tfx(tmp_path / "groom.tfx")
+    assert hair.version == 4.0
+    np.testing.assert_array_equal(hair.offsets, np.arange(strands.count + 1) * TFX_VERTICES)
+    assert np.all(hair.inverse_mass[hair.offsets[:-1]] == 0.0)
+    back = hair.points.astype(np.float64) * [1.0, 1.0, -1.0]
+    for j in range(strands.count):
+        original = strands.strand(j).astype(np.float64)
+        got = back[j * TFX_VERTICES : (j + 1) * TFX_VERTICES]
+        np.testing.assert_allclose(got[[0, -1]], original[[0, -1]], atol=1e-6)
+        a, ab = original[:-1], np.diff(original, axis=0)
+        w = np.clip(np.einsum("pij,ij->pi", got[:, None] - a, ab) / np.sum(ab * ab, 1), 0, 1)
+        gap = np.linalg.norm(got[:, None] - (a + w[..., None] * ab), axis=2)  # (point, segment)
+        on = np.argmin(gap, axis=1)
+        assert gap[np.arange(len(got)), on].max() < 1e-6  # on the polyline
+        seg = np.linalg.norm(ab, axis=1)
+        arc = np.concatenate([[0.0], np.cumsum(seg)])[on] + w[np.arange(len(got)), on] * seg[on]
+        np.testing.assert_allclose(np.diff(arc), arc[-1] / (TFX_VERTICES - 1), rtol=1e-3)
+
+
+def test_the_cli_builds_the_new_formats(tmp_path):
+    """GIVEN a stdlib style WHEN `hairc build` writes .tfx and .data (and --format names one)
+    THEN both exit 0 and read back with the groom's strand count."""
+    from hairc.cli import main
+
+    for name, fmt in (("a.tfx", []), ("a.data", []), ("b.bin", ["--format", "usc"])):
+        code = main(["build", "stdlib:bob", "--hairs", "150", "-o", str(tmp_path / name), *fmt])
+        assert code == 0
+    n = len(read_strands(tmp_path / "a.data")[1]) - 1
+    assert 100 < n <= 150
+    assert len(read_strands(tmp_path / "a.tfx")[1]) - 1 == n
+    assert len(read_strands(tmp_path / "b.bin", "usc")[1]) - 1 == n

@@ -30,8 +30,8 @@ def _row(name: str, extensions: tuple[str, ...], title: str, *roles: str) -> Fil
 
 FORMATS: tuple[FileFormat, ...] = (
     _row("cyhair", (".hair",), "cyHair binary strands (Cem Yuksel)", _STRANDS, _OUTPUT),
-    _row("usc", (".data",), "USC-HairSalon binary strands", _STRANDS),
-    _row("tfx", (".tfx",), "AMD TressFX binary strands", _STRANDS),
+    _row("usc", (".data",), "USC-HairSalon binary strands", _STRANDS, _OUTPUT),
+    _row("tfx", (".tfx",), "AMD TressFX binary strands", _STRANDS, _OUTPUT),
     _row("glb", (".glb",), "glTF 2.0 binary: hair as LINES, the head", _STRANDS, _MESH, _OUTPUT),
     _row("gltf", (".gltf",), "glTF 2.0 JSON: hair as LINES, the head", _STRANDS, _MESH, _OUTPUT),
     _row("usd", (".usda", ".usdc", ".usd"), "USD: BasisCurves hair, the head", _STRANDS, _OUTPUT),

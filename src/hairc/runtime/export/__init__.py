@@ -145,6 +145,55 @@ def _cyhair(groom: Any, path: str, seed: Any) -> None:
     )
 
 
+def _usc(groom: Any, path: str, seed: Any) -> None:
+    """USC-HairSalon .data, as hair datasets use it: the strands' points, metres, Y up."""
+    from hairc.runtime.formats.usc import write_usc
+
+    write_usc(path, groom.strands.points, groom.strands.offsets)
+
+
+TFX_VERTICES = 32  # vertices per strand in a TressFX file (a power of two its simulation takes)
+
+
+def _tfx(groom: Any, path: str, seed: Any) -> None:
+    """TressFX 4.0, what game engines load: every strand resampled by arc length to
+    TFX_VERTICES vertices (TressFX needs one count for all), metres, in TressFX's own frame
+    (DirectX, left-handed: z negated, as AMD's samples; read it back with flip: [z])."""
+    from hairc.runtime.formats.tfx import write_tfx
+
+    points, offsets = resample_strands(groom.strands.points, groom.strands.offsets, TFX_VERTICES)
+    points[:, 2] = -points[:, 2]
+    write_tfx(path, points, offsets, version=4)
+
+
+def resample_strands(
+    points: np.ndarray, offsets: np.ndarray, count: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Every strand as `count` vertices evenly spaced along its arc length, roots and tips
+    kept: (points float32 (N * count, 3), offsets int64 (N + 1,))."""
+    pts = np.asarray(points, dtype=np.float64)
+    offs = np.asarray(offsets, dtype=np.int64)
+    n = len(offs) - 1
+    strand = np.repeat(np.arange(n), np.diff(offs))
+    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    seg[offs[1:-1] - 1] = 0.0  # no segment joins one strand's tip to the next one's root
+    arc = np.concatenate([[0.0], np.cumsum(seg)])
+    arc -= np.repeat(arc[offs[:-1]], np.diff(offs))  # from each strand's root
+    total = arc[offs[1:] - 1]
+    u = arc / np.where(total > 0.0, total, 1.0)[strand]
+    key = 2.0 * strand + u  # strand-major, each strand's u in [0, 1]
+    target = 2.0 * np.repeat(np.arange(n), count) + np.tile(np.linspace(0.0, 1.0, count), n)
+    lo = np.searchsorted(key, target, side="right") - 1
+    first = np.repeat(offs[:-1], count)
+    last = np.repeat(offs[1:] - 2, count)  # the last segment's start
+    lo = np.clip(lo, first, np.maximum(last, first))
+    hi = np.minimum(lo + 1, np.repeat(offs[1:] - 1, count))
+    du = key[hi] - key[lo]
+    w = np.where(du > 0.0, (target - key[lo]) / np.where(du > 0.0, du, 1.0), 0.0)
+    out = pts[lo] + np.clip(w, 0.0, 1.0)[:, None] * (pts[hi] - pts[lo])
+    return out.astype(np.float32), np.arange(n + 1, dtype=np.int64) * count
+
+
 # output format (ir.formats, those with `output`) -> its writer (groom, path, colour seed)
 WRITERS: dict[str, Callable[[Any, str, Any], None]] = {
     "glb": lambda groom, path, seed: _gltf(groom, path, seed, binary=True),
@@ -152,6 +201,8 @@ WRITERS: dict[str, Callable[[Any, str, Any], None]] = {
     "usd": _usd,
     "obj": _obj,
     "cyhair": _cyhair,
+    "usc": _usc,
+    "tfx": _tfx,
 }
 
 
