@@ -153,12 +153,12 @@ class PointCharge(Primitive):
         return _unit(pl)
 
 
-@PRIMITIVES.register
 @dataclass(frozen=True, kw_only=True)
-class LineCharge(Primitive):
-    kind = "line_charge"
-    code = 2
-    summary = "the field of a charged segment"
+class _Segment(Primitive):
+    """What the kinds about a segment on the local z axis share (not a kind itself): its
+    length, the half length first in their packed numbers, and their support reaching half
+    the segment further."""
+
     length: float = param(POS_LEN, doc="the segment, centred on the local z axis")
 
     def packed(self) -> tuple[float, ...]:
@@ -166,6 +166,14 @@ class LineCharge(Primitive):
 
     def support(self, radius: float) -> float:
         return radius + 0.5 * float(self.length)
+
+
+@PRIMITIVES.register
+@dataclass(frozen=True, kw_only=True)
+class LineCharge(_Segment):
+    kind = "line_charge"
+    code = 2
+    summary = "the field of a charged segment"
 
     def local_field(self, pl: Any) -> tuple[Any, Any]:
         return _unit(_segment_offset(pl, self.packed_row()[0]))
@@ -197,19 +205,15 @@ class EllipsoidCharge(Primitive):
 
 @PRIMITIVES.register
 @dataclass(frozen=True, kw_only=True)
-class LinearCurrent(Primitive):
+class LinearCurrent(_Segment):
     kind = "linear_current"
     code = 4
     summary = "circles about a segment (a perming roller); twist tilts them into spirals"
-    length: float = param(POS_LEN, doc="the roller, centred on the local z axis")
     twist: float = param(TWIST, 0.0, "tilts the circles towards +z into spirals")
 
     def packed(self) -> tuple[float, ...]:
         twist = float(self.twist)
-        return (0.5 * float(self.length), math.cos(twist), math.sin(twist))
-
-    def support(self, radius: float) -> float:
-        return radius + 0.5 * float(self.length)
+        return (*super().packed(), math.cos(twist), math.sin(twist))
 
     def local_field(self, pl: Any) -> tuple[Any, Any]:
         import numpy as np
@@ -272,17 +276,10 @@ class ArcCurrent(Primitive):
 
 @PRIMITIVES.register
 @dataclass(frozen=True, kw_only=True)
-class Comb(Primitive):
+class Comb(_Segment):
     kind = "comb"
     code = 6
     summary = "parallel to a short segment"
-    length: float = param(POS_LEN, doc="the segment, centred on the local z axis")
-
-    def packed(self) -> tuple[float, ...]:
-        return (0.5 * float(self.length),)
-
-    def support(self, radius: float) -> float:
-        return radius + 0.5 * float(self.length)
 
     def local_field(self, pl: Any) -> tuple[Any, Any]:
         import numpy as np
