@@ -12,7 +12,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..ir import formats, limits
+from ..ir import formats, limits, presets
 from ..ir.falloffs import FALLOFFS
 from ..ir.presets import CAMERA_PRESETS
 from ..ir.primitives import PRIMITIVES, Primitive
@@ -325,13 +325,13 @@ RENDER = Schema(
             (0.94, 0.94, 0.94),
             "a colour, or transparent",
         ),
-        _p("hair_colour", ColourT(), (0.23, 0.14, 0.08), "the hair's base colour"),
+        _p("hair_colour", ColourT(), presets.HAIR_COLOUR, "the hair's base colour"),
         _p("hair_colour_variation", FRACTION, 0.08, "per-strand relative jitter of the colour"),
-        _p("root_width", POS_LEN, 80e-6, "a strand's width at the root"),
-        _p("tip_width", POS_LEN, 30e-6, "its width at the tip (linear taper)"),
+        _p("root_width", POS_LEN, presets.ROOT_WIDTH, "a strand's width at the root"),
+        _p("tip_width", POS_LEN, presets.TIP_WIDTH, "its width at the tip (linear taper)"),
         _p("specular", Q(SCALAR, lo=0.0), 0.35, "Kajiya-Kay highlight strength"),
         _p("shininess", Q(SCALAR, lo=1.0, hi=1000.0), 40.0, "Kajiya-Kay highlight exponent"),
-        _p("head_colour", ColourT(), (0.85, 0.66, 0.55), "the skin"),
+        _p("head_colour", ColourT(), presets.HEAD_COLOUR, "the skin"),
         _p("scalp_colour", Optional(ColourT()), None, "default: between hair and head colour"),
         _p("shadows", BoolT(), True, "deep opacity shadow maps (§5)"),
         _p(

@@ -1,11 +1,18 @@
-"""Tables the compiler and the runtime both read: the camera presets (§5) and the curliness
-presets of §4.1."""
+"""Tables the compiler and the runtime both read: the camera presets (§5), the curliness
+presets of §4.1, and the default look of hair and head (the render settings' defaults, which
+the exporters also use for curves written without render settings)."""
 
 from __future__ import annotations
 
 import math
 
 from .types import CAMERA_PRESETS, Camera
+
+# the default look (sRGB colours, widths in metres)
+HAIR_COLOUR = (0.23, 0.14, 0.08)
+HEAD_COLOUR = (0.85, 0.66, 0.55)
+ROOT_WIDTH = 80e-6
+TIP_WIDTH = 30e-6
 
 # A head of about 25 cm with some hair below it: a 30 degree vertical field of view 0.75 m away
 # sees 0.40 m top to bottom.

@@ -18,7 +18,7 @@ from numba import njit, prange
 from hairc import ir
 from hairc.errors import OutputError
 from hairc.files import check_folder
-from hairc.ir import formats
+from hairc.ir import formats, presets
 from hairc.runtime.colour import srgb_to_linear, strand_colours, strand_widths
 from hairc.runtime.strands import Strands
 from hairc.runtime.streams import stage
@@ -26,10 +26,10 @@ from hairc.runtime.streams import stage
 
 def vertex_widths(strands: Strands, settings: ir.Render | None) -> np.ndarray:
     """float32 (V,): the strands' widths, else the render settings' root-to-tip taper, else
-    a constant 80 micrometres."""
+    the default root width all along."""
     if strands.width is not None or settings is not None:
         return strand_widths(strands, settings)  # type: ignore[arg-type]
-    return np.full(strands.points.shape[0], 80e-6, dtype=np.float32)
+    return np.full(strands.points.shape[0], presets.ROOT_WIDTH, dtype=np.float32)
 
 
 def strand_base_colours(
@@ -40,8 +40,8 @@ def strand_base_colours(
     if strands.colour is not None:
         return np.ascontiguousarray(strands.colour, dtype=np.float32), True
     if settings is None:
-        grey = np.full((strands.count, 3), 0.1, dtype=np.float32)
-        return grey, False
+        plain = srgb_to_linear(presets.HAIR_COLOUR).astype(np.float32)
+        return np.ascontiguousarray(np.broadcast_to(plain, (strands.count, 3))), False
     return strand_colours(strands, settings, np.random.default_rng(seed)), False
 
 
@@ -109,7 +109,7 @@ def line_indices(offsets: np.ndarray) -> np.ndarray:
 
 def head_colour(settings: ir.Render | None) -> np.ndarray:
     """The head's linear colour (the IR holds sRGB)."""
-    return srgb_to_linear(settings.head_colour if settings else (0.85, 0.66, 0.55))
+    return srgb_to_linear(settings.head_colour if settings else presets.HEAD_COLOUR)
 
 
 def _gltf(groom: Any, path: str, seed: Any, binary: bool) -> None:
