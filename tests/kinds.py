@@ -48,4 +48,3 @@ def example_primitive(
     }
     base.update(common)
     return cls(**base, **values)
-

@@ -125,6 +125,7 @@ def test_malformed_json_is_not_ir() -> None:
     assert err.diagnostic.span.line == 3
     assert _reject("[1, 2]").diagnostic.code == codes.NOT_IR_JSON
     assert _reject('{"version": NaN}').diagnostic.code == codes.NOT_IR_JSON
+    assert _reject("[" * 100_000 + "]" * 100_000).diagnostic.code == codes.NOT_IR_JSON
 
 
 def test_another_version_is_refused() -> None:
@@ -163,6 +164,14 @@ def test_an_unknown_kind_is_refused_where_it_is() -> None:
         (lambda d: d["primitives"][1].update(domain=["nowhere"]), "no region 'nowhere'"),
         (lambda d: d["render"].update(width=0), "render.width: 0 is outside"),
         (lambda d: d["head"].update(transform=[1.0] * 15), "expected 16 numbers"),
+        (lambda d: d["regions"][0].update(contour=d["regions"][0]["contour"][:2]), "3 points"),
+        (lambda d: d["render"]["camera"].update(eye=[0.0, -0.03, 0.0]), "eye and target"),
+        (
+            lambda d: d.update(
+                step={"kind": "adaptive", "tolerance": 0.1, "min_size": 0.01, "max_size": 0.001}
+            ),
+            "min_size must not exceed",
+        ),  # fmt: skip
     ],
 )
 def test_invalid_values_are_refused(edit, words: str) -> None:

@@ -56,6 +56,40 @@ def bind_arguments(
     diags: Diagnostics,
 ) -> Bound | None:
     """The arguments by parameter name (defaults are not filled in); None after reporting."""
+    names, required = _signature(params)
+    if len(positional) <= max_positional and named.keys() <= names.keys():
+        bound: Bound = dict(zip(names, positional, strict=False))  # the common case, fast
+        if not bound.keys() & named.keys():
+            bound.update(named)
+            if all(r in bound for r in required):
+                return bound
+    return _bind_slowly(callee, positional, named, params, max_positional, span, diags)
+
+
+_SIGNATURES: dict[int, tuple[Sequence[Param], dict[str, None], tuple[str, ...]]] = {}
+
+
+def _signature(params: Sequence[Param]) -> tuple[dict[str, None], tuple[str, ...]]:
+    """(parameter names in order, the required ones) of a parameter list, computed once per
+    list (schemas and built-ins keep theirs for the whole run)."""
+    found = _SIGNATURES.get(id(params))
+    if found is None or found[0] is not params:
+        names = dict.fromkeys(p.name for p in params)
+        required = tuple(p.name for p in params if p.default is REQUIRED)
+        found = _SIGNATURES[id(params)] = (params, names, required)
+    return found[1], found[2]
+
+
+def _bind_slowly(
+    callee: str,
+    positional: Sequence[tuple[Value, Span]],
+    named: Mapping[str, tuple[Value, Span]],
+    params: Sequence[Param],
+    max_positional: int,
+    span: Span,
+    diags: Diagnostics,
+) -> Bound | None:
+    """The binding with every rule checked and reported (see the module doc)."""
     names = [p.name for p in params]
     if len(positional) > max_positional:
         extra = positional[max_positional][1]

@@ -6,6 +6,7 @@ Constructors (`point_charge(...)`, `render` blocks, ...) are not here: they stay
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -39,13 +40,18 @@ class CallContext:
 Args = list[tuple[str | None, Value, Span]]
 
 
+@functools.cache
+def _specs(params: tuple[tuple[str, object], ...]) -> tuple[Param, ...]:
+    return tuple(Param(p, None, d) for p, d in params)
+
+
 def _bind(ctx: CallContext, name: str, args: Args, params: list[tuple[str, object]]) -> dict:
     """The arguments by parameter name, defaults filled in (arguments.py has the rules);
     params: (name, default or REQUIRED)."""
     split = split_arguments(f"{name}()", args, ctx.diags)
     if split is None:
         raise EvalError(name)
-    specs = [Param(p, None, d) for p, d in params]
+    specs = _specs(tuple(params))
     bound = bind_arguments(f"{name}()", *split, specs, len(specs), ctx.span, ctx.diags)
     if bound is None:
         raise EvalError(name)

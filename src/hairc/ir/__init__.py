@@ -13,64 +13,114 @@ or the runtime.
     version.py     the IR version
 """
 
-from .base import IDENTITY, Colour, Mat4, Registry, Vec3
-from .codec import IRError, format_float, from_json, ir_hash, shape_fingerprint, to_json
-from .falloffs import (
-    FALLOFFS,
-    ConstantFalloff,
-    ExponentialFalloff,
-    Falloff,
-    InversePowerFalloff,
-    ProductFalloff,
-    SmoothFalloff,
-)
-from .primitives import (
-    PRIMITIVES,
-    ArcCurrent,
-    Comb,
-    EllipsoidCharge,
-    LinearCurrent,
-    LineCharge,
-    PointCharge,
-    Primitive,
-    UniformField,
-    VolumeWave,
-)
-from .types import *  # noqa: F403 - the IR's dataclasses are its vocabulary
-from .types import __all__ as _type_names
-from .version import IR_KINDS, IR_SHAPE, IR_VERSION
+from __future__ import annotations
 
-__all__ = [
-    *_type_names,
-    "FALLOFFS",
-    "IDENTITY",
-    "IR_KINDS",
-    "IR_SHAPE",
-    "IR_VERSION",
-    "PRIMITIVES",
-    "ArcCurrent",
-    "Colour",
-    "Comb",
-    "ConstantFalloff",
-    "EllipsoidCharge",
-    "ExponentialFalloff",
-    "Falloff",
-    "IRError",
-    "InversePowerFalloff",
-    "LineCharge",
-    "LinearCurrent",
-    "Mat4",
-    "PointCharge",
-    "Primitive",
-    "ProductFalloff",
-    "Registry",
-    "SmoothFalloff",
-    "UniformField",
-    "Vec3",
-    "VolumeWave",
-    "format_float",
-    "from_json",
-    "ir_hash",
-    "shape_fingerprint",
-    "to_json",
-]
+import importlib
+from typing import TYPE_CHECKING, Any
+
+# Each name and the submodule that defines it. The package imports a submodule when one of its
+# names is first used, so `hairc --version` or a reader of `ir.formats` alone pays for neither
+# the dataclasses nor the codec.
+_WHERE = {
+    **dict.fromkeys(("IDENTITY", "Colour", "Mat4", "Registry", "Vec3"), "base"),
+    **dict.fromkeys(
+        ("IRError", "format_float", "from_json", "ir_hash", "shape_fingerprint", "to_json"),
+        "codec",
+    ),
+    **dict.fromkeys(
+        (
+            "FALLOFFS",
+            "ConstantFalloff",
+            "ExponentialFalloff",
+            "Falloff",
+            "InversePowerFalloff",
+            "ProductFalloff",
+            "SmoothFalloff",
+        ),
+        "falloffs",
+    ),  # fmt: skip
+    **dict.fromkeys(
+        (
+            "PRIMITIVES",
+            "ArcCurrent",
+            "Comb",
+            "EllipsoidCharge",
+            "Gather",
+            "LinearCurrent",
+            "LineCharge",
+            "PointCharge",
+            "Primitive",
+            "UniformField",
+            "VolumeWave",
+        ),
+        "primitives",
+    ),  # fmt: skip
+    **dict.fromkeys(("IR_KINDS", "IR_SHAPE", "IR_VERSION"), "version"),
+    **dict.fromkeys(
+        (
+            "CAMERA_PRESETS",
+            "CURL_PRESETS",
+            "OFFSET_PARAMS",
+            "AdaptiveStep",
+            "BspCut",
+            "BspLength",
+            "BspNode",
+            "BspSplit",
+            "BuiltinHead",
+            "Camera",
+            "Cluster",
+            "Collision",
+            "ContourPoint",
+            "Curl",
+            "CurveSweep",
+            "DiamondLength",
+            "FixedLength",
+            "FixedStep",
+            "Head",
+            "LengthModel",
+            "Light",
+            "MeshHead",
+            "NoiseScale",
+            "Plane",
+            "Region",
+            "Render",
+            "Step",
+            "StraightSweep",
+            "Style",
+            "Sweep",
+            "Variation",
+            "Wave",
+        ),
+        "types",
+    ),  # fmt: skip
+}
+__all__ = sorted(_WHERE)
+
+
+def __getattr__(name: str) -> Any:
+    module = _WHERE.get(name)
+    if module is None:
+        raise AttributeError(f"module 'hairc.ir' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_WHERE))
+
+
+if TYPE_CHECKING:
+    from .base import IDENTITY, Colour, Mat4, Registry, Vec3  # noqa: F401
+    from .codec import (  # noqa: F401
+        IRError,
+        format_float,
+        from_json,
+        ir_hash,
+        shape_fingerprint,
+        to_json,
+    )
+    from .falloffs import *  # noqa: F403
+    from .primitives import *  # noqa: F403
+    from .types import *  # noqa: F403
+    from .version import IR_KINDS, IR_SHAPE, IR_VERSION  # noqa: F401

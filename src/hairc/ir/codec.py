@@ -29,7 +29,7 @@ from . import limits
 from .falloffs import FALLOFFS, Falloff
 from .primitives import PRIMITIVES, Primitive
 from .spec import Enum, Int, Q, VecT, params_of
-from .types import Style
+from .types import AdaptiveStep, Style
 from .version import IR_VERSION
 
 Path = tuple[str | int, ...]  # a value's place in the JSON: keys and list indices
@@ -133,9 +133,11 @@ def from_json(text: str, file: str = "<ir>") -> Style:
     """The `Style` an IR text holds, validated (see the module's rules); IRError if not."""
     try:
         data = json.loads(text, parse_constant=_reject_constant)
-    except (json.JSONDecodeError, ValueError) as exc:
+    except (json.JSONDecodeError, ValueError, RecursionError) as exc:
         line, col = (exc.lineno, exc.colno) if isinstance(exc, json.JSONDecodeError) else (1, 1)
         message = exc.msg if isinstance(exc, json.JSONDecodeError) else str(exc)
+        if isinstance(exc, RecursionError):
+            message = "its values are nested too deeply"
         diag = Diagnostic(
             codes.NOT_IR_JSON,
             f"not an IR file: {message}",
@@ -154,7 +156,12 @@ def from_json(text: str, file: str = "<ir>") -> Style:
                 ("version",) if "version" in data else (),
                 "compile the script again with this hairc: hairc ir SCRIPT -o NAME.ir.json",
             )
-        style = _decode(Style, data, ())
+        try:
+            style = _decode(Style, data, ())
+        except RecursionError:
+            raise _Invalid(
+                codes.INVALID_IR, "the IR is nested too deeply to be a style", ()
+            ) from None
         _check_style(style)
     except _Invalid as bad:
         diag = Diagnostic(bad.code, bad.message, _span(text, file, bad.path), bad.hint)
@@ -327,9 +334,19 @@ def _check_style(style: Style) -> None:
         for region in prim.domain:
             if region not in names:
                 _fail(("primitives", i, "domain"), f"no region '{region}' in this style")
+    for i, region in enumerate(style.regions):
+        if len(region.contour) < 3:
+            _fail(("regions", i, "contour"), "a contour needs at least 3 points")
     for path, normal in _planes(style):
         if abs(math.sqrt(sum(c * c for c in normal)) - 1.0) > 1e-6:
             _fail(path, "a plane's normal must have unit length")
+    if isinstance(style.step, AdaptiveStep) and style.step.min_size > style.step.max_size:
+        _fail(("step", "min_size"), "an adaptive step's min_size must not exceed its max_size")
+    camera = style.render.camera
+    if math.dist(camera.eye, camera.target) < 1e-6:
+        _fail(("render", "camera", "eye"), "the camera's eye and target coincide")
+    if not any(camera.up):
+        _fail(("render", "camera", "up"), "the camera's up must not be the zero vector")
 
 
 def _planes(style: Style) -> list[tuple[Path, tuple[float, ...]]]:

@@ -8,6 +8,7 @@ against their ranges. Defaults here are the language's: the IR itself always hol
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -136,6 +137,7 @@ def param(type_: object, default: object = REQUIRED, doc: str = "") -> Any:
     return dataclasses.field(metadata=meta)
 
 
+@functools.cache
 def params_of(cls: type) -> tuple[Param, ...]:
     """The parameters a registry class declares with `param(...)`, in declaration order."""
     out = []
@@ -146,6 +148,7 @@ def params_of(cls: type) -> tuple[Param, ...]:
     return tuple(out)
 
 
+@functools.cache
 def own_params(cls: type, base: type) -> tuple[Param, ...]:
     """The parameters of `cls` that its registry base class does not declare."""
     common = {p.name for p in params_of(base)}

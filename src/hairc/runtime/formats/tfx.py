@@ -19,7 +19,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from hairc.errors import InputError
+from hairc.errors import InputError, OutputError
 from hairc.files import read_bytes, write_atomic
 from hairc.runtime.formats import check_curves
 
@@ -89,7 +89,10 @@ def write_tfx(
     pts, offs = check_curves(points, offsets)
     counts = np.diff(offs)
     if len(counts) == 0 or np.any(counts != counts[0]) or counts[0] < 2:
-        raise ValueError("TressFX needs >= 1 strand, all with the same count (>= 2) of vertices")
+        raise OutputError(
+            "a TressFX file needs at least one strand, all of one vertex count (2 or more)",
+            path=str(path),
+        )
     strands, verts = len(counts), int(counts[0])
     if version == 3:
         header = bytearray(V3_HEADER_SIZE)
