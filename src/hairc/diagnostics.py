@@ -14,6 +14,7 @@ report through them. They are rendered once as
 from __future__ import annotations
 
 import difflib
+import functools
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 
@@ -53,6 +54,7 @@ class Diagnostics:
     """The collector every pass writes to."""
 
     items: list[Diagnostic] = field(default_factory=list)
+    _seen: set[Diagnostic] = field(default_factory=set, repr=False, compare=False)
 
     def error(
         self,
@@ -62,14 +64,17 @@ class Diagnostics:
         hint: str | None = None,
         notes: Iterable[tuple[Span, str]] = (),
     ) -> None:
-        diag = Diagnostic(code, message, span, hint, "error", tuple(notes))
-        if diag not in self.items:
-            self.items.append(diag)
+        self._add(Diagnostic(code, message, span, hint, "error", tuple(notes)))
 
     def extend(self, other: Iterable[Diagnostic]) -> None:
         for d in other:
-            if d not in self.items:
-                self.items.append(d)
+            self._add(d)
+
+    def _add(self, diag: Diagnostic) -> None:
+        """Keep each diagnostic once (a set: reporting stays linear in their number)."""
+        if diag not in self._seen:
+            self._seen.add(diag)
+            self.items.append(diag)
 
     @property
     def has_errors(self) -> bool:
@@ -81,7 +86,12 @@ class Diagnostics:
 
 def did_you_mean(word: str, candidates: Iterable[str]) -> str | None:
     """A hint naming the closest candidate, or None when nothing is close."""
-    pool = sorted(set(candidates))
+    return _closest(word, frozenset(candidates))
+
+
+@functools.lru_cache(maxsize=1024)
+def _closest(word: str, candidates: frozenset[str]) -> str | None:
+    pool = sorted(candidates)
     matches = difflib.get_close_matches(word, pool, n=1, cutoff=0.6)
     if not matches:
         lowered = {c.lower(): c for c in pool}
@@ -126,13 +136,32 @@ def _excerpt(s: Span, sources: SourceCache) -> list[str]:
     gutter = " " * len(number)
     end_col = s.end_col if s.end_line == s.line else len(text) + 1
     width = max(1, min(end_col, len(text) + 1) - s.col)
-    marker = " " * (s.col - 1) + "^" + "~" * (width - 1)
+    col = s.col
+    if len(text) > EXCERPT_WIDTH:  # a long line: the window around the caret
+        start = max(0, min(col - 1 - EXCERPT_WIDTH // 3, len(text) - EXCERPT_WIDTH))
+        shown = text[start : start + EXCERPT_WIDTH]
+        more = start + EXCERPT_WIDTH < len(text)
+        text = ("..." if start else "") + shown + ("..." if more else "")
+        col = col - start + (3 if start else 0)
+        width = max(1, min(width, EXCERPT_WIDTH - (col - 1)))
+    marker = " " * (col - 1) + "^" + "~" * (width - 1)
     return [f" {gutter} |", f" {number} | {text}", f" {gutter} | {marker}"]
 
 
-def render_all(diags: Iterable[Diagnostic], sources: SourceCache) -> str:
+EXCERPT_WIDTH = 100  # characters of a source line shown around a caret
+
+
+MAX_SHOWN = 50  # diagnostics rendered in full; the rest are counted
+
+
+def render_all(diags: Iterable[Diagnostic], sources: SourceCache, most: int = MAX_SHOWN) -> str:
+    """Every diagnostic (the first `most` of them in full, then a count of the others) and a
+    summary line."""
     items = list(diags)
-    body = "\n".join(render(d, sources) for d in items)
+    shown = "\n".join(render(d, sources) for d in items[:most])
+    if len(items) > most:
+        rest = len(items) - most
+        shown += f"\n... and {rest} more error{'s' if rest != 1 else ''} (fix these first)"
     errors = sum(1 for d in items if d.severity == "error")
     summary = f"found {errors} error{'s' if errors != 1 else ''}"
-    return body + "\n" + summary + "\n"
+    return shown + "\n" + summary + "\n"
