@@ -96,6 +96,14 @@ MALFORMED_LITERAL = _code(
     """
     A number too large to represent, or a colour that is not `#` and six hex digits.""",
 )
+NESTED_TOO_DEEPLY = _code(
+    "E0109",
+    "NESTED_TOO_DEEPLY",
+    "nested too deeply",
+    """
+    Brackets, signs, operators or blocks nested deeper than the nesting limit (100 levels).
+    Name the inner parts with `let` and use the names.""",
+)
 
 # ---------------------------------------------------------------- E02xx names and modules
 UNKNOWN_NAME = _code(

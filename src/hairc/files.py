@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import stat
 import tempfile
 from collections.abc import Iterable, Iterator
 from pathlib import Path
@@ -56,13 +57,40 @@ def write_atomic(path: str | os.PathLike[str], data: bytes | str | Iterable[byte
             f.write(chunk)
 
 
-def read_bytes(path: str | os.PathLike[str], what: str) -> bytes:
-    """The whole file, or InputError naming it and `what` it should have been."""
+MAX_INPUT_BYTES = 2 * 1024**3  # the largest mesh, strand or IR file hairc reads
+
+
+def input_problem(path: str | os.PathLike[str], limit: int = MAX_INPUT_BYTES) -> str | None:
+    """Why `path` cannot be read as an input, checked before reading it, or None: it must be
+    an existing regular file (not a directory, a device such as /dev/zero, a pipe or a socket,
+    which read without bound or block) of at most `limit` bytes."""
     try:
-        return Path(path).read_bytes()
+        st = os.stat(path)
     except FileNotFoundError:
-        raise InputError(f"{what} file not found", path=str(path)) from None
-    except IsADirectoryError:
-        raise InputError(f"the {what} file is a directory", path=str(path)) from None
+        return "does not exist"
     except OSError as exc:
-        raise InputError(f"cannot read {what} file: {exc.strerror}", path=str(path)) from None
+        return f"cannot be read: {exc.strerror or exc}"
+    if stat.S_ISDIR(st.st_mode):
+        return "is a directory, not a file"
+    if not stat.S_ISREG(st.st_mode):
+        return "is not a regular file (a device, a pipe or a socket)"
+    if st.st_size > limit:
+        return f"is {st.st_size} bytes, over the input limit of {limit} bytes"
+    return None
+
+
+def read_bytes(path: str | os.PathLike[str], what: str, limit: int = MAX_INPUT_BYTES) -> bytes:
+    """The whole file, checked first (`input_problem`), or InputError naming it and `what` it
+    should have been."""
+    problem = input_problem(path, limit)
+    if problem is not None:
+        raise InputError(f"the {what} file {problem}", path=str(path))
+    try:
+        with open(path, "rb") as f:
+            data = f.read(limit + 1)
+    except OSError as exc:
+        raise InputError(f"cannot read the {what} file: {exc.strerror}", path=str(path)) from None
+    if len(data) > limit:  # it grew while we looked
+        message = f"the {what} file is over the input limit of {limit} bytes"
+        raise InputError(message, path=str(path))
+    return data

@@ -252,7 +252,10 @@ def _look_at(ctx: CallContext, args: Args) -> Value:
     t = _vec3(ctx, *b["target"], dim=LENGTH)
     up_v, up_span = b["up"]
     up = (0.0, 1.0, 0.0) if up_v is None else _vec3(ctx, up_v, up_span, dim=SCALAR)
-    z = _unit(ctx, (t[0] - p[0], t[1] - p[1], t[2] - p[2]), ctx.span, "target - position")
+    gap = (t[0] - p[0], t[1] - p[1], t[2] - p[2])
+    if not all(math.isfinite(g) for g in gap):
+        ctx.fail(codes.OUT_OF_RANGE_RESULT, "look_at(): position and target are too far apart")
+    z = _unit(ctx, gap, ctx.span, "target - position")
     x = (up[1] * z[2] - up[2] * z[1], up[2] * z[0] - up[0] * z[2], up[0] * z[1] - up[1] * z[0])
     if math.sqrt(sum(c * c for c in x)) < 1e-9:
         x = (1.0, 0.0, 0.0) if abs(z[0]) < 0.9 else (0.0, 1.0, 0.0)

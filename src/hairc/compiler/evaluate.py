@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from .. import codes
 from ..diagnostics import Diagnostics, Span, did_you_mean
 from ..ir.falloffs import FALLOFFS
+from ..ir.limits import MAX_PRIMITIVES
 from . import ast
 from .arguments import split_arguments
 from .builtins import FUNCTIONS, RANDOM_FUNCTIONS, CallContext, EvalError, mat_mul
@@ -45,8 +46,6 @@ from .values import (
     deep_copy,
     type_name,
 )
-
-MAX_CALL_DEPTH = 64  # lets referring to lets
 
 
 @dataclass(frozen=True)
@@ -87,16 +86,21 @@ class _Scope:
 CONSTANTS = {"true": True, "false": False}
 
 
+class _OverBudget(Exception):
+    """Stops evaluating a style at once: a budget is spent (its diagnostic is reported)."""
+
+
 class Evaluator:
     def __init__(self, diags: Diagnostics):
         self.diags = diags
         self.seed: int | None = None
         self._let_memo: dict[tuple[int, str], Value | None] = {}
-        self._let_active: list[tuple[int, str]] = []
         self._stream_key = ""
         self._draws = 0
         self._assigned: set[tuple[int, str]] = set()
         self._repeat_first: set[tuple[int, str]] = set()
+        self._repeats = 1  # how many times the enclosing repeats run their bodies, together
+        self._fields = 0  # field primitives made so far
 
     # ------------------------------------------------------------ entry point
     def evaluate_style(
@@ -105,9 +109,12 @@ class Evaluator:
         chain = self._chain(info, decl)
         self.seed = self._find_seed(chain, overrides, info)
         tree = Record({}, decl.span)
-        for mod, style in chain:
-            self._assigned = set()
-            self._apply(style.body, tree, _Scope(mod), style.name, (), ())
+        try:
+            for mod, style in chain:
+                self._assigned = set()
+                self._apply(style.body, tree, _Scope(mod), style.name, (), ())
+        except _OverBudget:
+            return tree, self.seed
         self._assigned = set()
         for ov in overrides:
             self._stream_key = f"--set/{'.'.join(ov.path)}"
@@ -250,6 +257,15 @@ class Evaluator:
             assert isinstance(target, Record)
             self._apply(stmt.body, target, scope, style, prefix + ("regions", stmt.name), indices)
         elif isinstance(stmt, ast.FieldDecl):
+            self._fields += 1
+            if self._fields > MAX_PRIMITIVES:
+                self.diags.error(
+                    codes.BUDGET_EXCEEDED,
+                    f"over {MAX_PRIMITIVES} field primitives (the primitive limit)",
+                    stmt.span,
+                    "fewer fields, or fewer repeats of them",
+                )
+                raise _OverBudget  # stop the whole style: every later field is over too
             self._begin(style, prefix + ("fields", stmt.name), indices)
             value = self.expr(stmt.value, scope)
             fields = self._container_at(container, ("fields",), stmt.span)
@@ -286,13 +302,24 @@ class Evaluator:
                     "e.g. repeat 12 as i { ... }",
                 )
                 return
-            n = int(count.value)
-            if not 0 <= n <= MAX_REPEAT:
+            if not 0 <= count.value <= MAX_REPEAT:
                 self.diags.error(
                     codes.BUDGET_EXCEEDED,
-                    f"repeat {n}: the count must be between 0 and {MAX_REPEAT} (the repeat limit)",
+                    f"repeat {count.value:.6g}: the count must be between 0 and {MAX_REPEAT} "
+                    "(the repeat limit)",
                     stmt.count.span,
                     "273 rollers (the paper's Fig. 6(d)) is a large style",
+                )
+                return
+            n = int(count.value)
+            total = self._repeats * n  # nested repeats multiply: checked before expanding
+            if total > MAX_REPEAT:
+                self.diags.error(
+                    codes.BUDGET_EXCEEDED,
+                    f"repeat {n} inside repeats of {self._repeats} runs its body {total} times, "
+                    f"over the repeat limit of {MAX_REPEAT}",
+                    stmt.count.span,
+                    "nested repeats multiply; repeat fewer times",
                 )
                 return
             for s in stmt.body:
@@ -306,11 +333,25 @@ class Evaluator:
                     return
             if not indices:
                 self._repeat_first = set()
-            for i in range(n):
-                inner = scope.child()
-                if stmt.var:
-                    inner.names[stmt.var] = Num(float(i), SCALAR, stmt.span, True)
-                self._apply(stmt.body, container, inner, style, prefix, indices + (i,))
+            made = sum(isinstance(s, ast.FieldDecl) for s in stmt.body) * total
+            if self._fields + made > MAX_PRIMITIVES:
+                self.diags.error(
+                    codes.BUDGET_EXCEEDED,
+                    f"this repeat makes {made} field primitives, over the primitive limit of "
+                    f"{MAX_PRIMITIVES}",
+                    stmt.count.span,
+                    "fewer fields, or fewer repeats of them",
+                )
+                raise _OverBudget
+            outer, self._repeats = self._repeats, total
+            try:
+                for i in range(n):
+                    inner = scope.child()
+                    if stmt.var:
+                        inner.names[stmt.var] = Num(float(i), SCALAR, stmt.span, True)
+                    self._apply(stmt.body, container, inner, style, prefix, indices + (i,))
+            finally:
+                self._repeats = outer
 
     # ------------------------------------------------------------ the settings tree
     def _container_at(self, root: Record | Obj, path: tuple[str, ...], span: Span) -> Record | Obj:
@@ -413,6 +454,8 @@ class Evaluator:
         raise EvalError(message)
 
     def _number(self, e: ast.Number) -> Num:
+        if not math.isfinite(e.value):  # 1e400: no float holds it
+            self._fail(codes.MALFORMED_LITERAL, f"the number {e.text} is too large", e.span)
         if e.unit == "":
             integral = not any(c in e.text for c in ".eE")
             return Num(e.value, SCALAR, e.span, integral)
@@ -462,32 +505,61 @@ class Evaluator:
         return _respan(self._module_let(mod, member, e.span), e.span)
 
     def _module_let(self, info: ModuleInfo, name: str, span: Span) -> Value:
+        """A module-level let's value. Its dependencies are ordered first (without recursion:
+        a chain of any length is fine, a cycle is E0211) and evaluated bottom-up, so each
+        evaluation finds the lets it names already evaluated."""
+        key = (id(info), name)
+        if key not in self._let_memo:
+            for dep_info, dep_name in self._let_order(info, name, span):
+                self._evaluate_let(dep_info, dep_name)
+        v = self._let_memo[key]
+        if v is None:
+            raise EvalError(name)
+        return deep_copy(v)
+
+    def _let_order(
+        self, info: ModuleInfo, name: str, span: Span
+    ) -> list[tuple[ModuleInfo, str]]:
+        """The lets to evaluate for (info, name), dependencies before dependants."""
+        order: list[tuple[ModuleInfo, str]] = []
+        path = [(info, name, iter(_let_references(info, name)))]
+        on_path = {(id(info), name)}
+        done: set[tuple[int, str]] = set()
+        while path:
+            mod, let, refs = path[-1]
+            for dep_mod, dep_name, ref_span in refs:
+                dep = (id(dep_mod), dep_name)
+                if dep in self._let_memo or dep in done:
+                    continue
+                if dep in on_path:
+                    self._fail(
+                        codes.RECURSIVE_LET,
+                        f"'{dep_name}' is defined in terms of itself",
+                        ref_span,
+                        "a let cannot refer to itself, directly or through other lets",
+                    )
+                on_path.add(dep)
+                path.append((dep_mod, dep_name, iter(_let_references(dep_mod, dep_name))))
+                break
+            else:
+                path.pop()
+                on_path.discard((id(mod), let))
+                done.add((id(mod), let))
+                order.append((mod, let))
+        return order
+
+    def _evaluate_let(self, info: ModuleInfo, name: str) -> None:
         key = (id(info), name)
         if key in self._let_memo:
-            v = self._let_memo[key]
-            if v is None:
-                raise EvalError(name)
-            return deep_copy(v)
-        if key in self._let_active or len(self._let_active) > MAX_CALL_DEPTH:
-            self._fail(
-                codes.RECURSIVE_LET,
-                f"'{name}' is defined in terms of itself",
-                span,
-                "a let cannot refer to itself, directly or through other lets",
-            )
+            return
         saved = (self._stream_key, self._draws)
         self._stream_key, self._draws = f"let:{info.name}:{name}", 0
-        self._let_active.append(key)
         try:
-            value = self.expr(info.lets[name].value, _Scope(info))
+            self._let_memo[key] = self.expr(info.lets[name].value, _Scope(info))
         except EvalError:
             self._let_memo[key] = None
-            raise
         finally:
-            self._let_active.pop()
             self._stream_key, self._draws = saved
-        self._let_memo[key] = value
-        return deep_copy(value)
 
     def _unary(self, e: ast.Unary, v: Value) -> Value:
         if e.op == "+":
@@ -520,7 +592,13 @@ class Evaluator:
         if isinstance(a, Num) and isinstance(b, Vec) and op == "*":
             return Vec(tuple(self._binop(e, a, y) for y in b.items), e.span)
         if isinstance(a, Transform) and isinstance(b, Transform) and op == "*":
-            return Transform(mat_mul(a.matrix, b.matrix), e.span)
+            m = mat_mul(a.matrix, b.matrix)
+            if not all(math.isfinite(x) for x in m):
+                self._fail(
+                    codes.OUT_OF_RANGE_RESULT, "the composed transform is too large to represent",
+                    e.span,
+                )  # fmt: skip
+            return Transform(m, e.span)
         falloffs = FALLOFFS.kinds()
         if (
             op == "*"
@@ -632,6 +710,33 @@ _EXPR = {
     ast.BinOp: lambda ev, e, scope: ev._binop(e, ev.expr(e.left, scope), ev.expr(e.right, scope)),
     ast.Call: lambda ev, e, scope: ev._call(e, scope),
 }
+
+
+def _let_references(info: ModuleInfo, name: str) -> list[tuple[ModuleInfo, str, Span]]:
+    """The module lets that the let `name` of `info` names in its value: (module, let, the
+    span of the name), in source order."""
+    out = []
+    stack: list[ast.Expr] = [info.lets[name].value]
+    while stack:
+        e = stack.pop()
+        if isinstance(e, ast.Name):
+            if len(e.parts) == 1 and e.parts[0] in info.lets:
+                out.append((info, e.parts[0], e.span))
+            elif len(e.parts) == 2 and e.parts[0] in info.imports:
+                mod = info.imports[e.parts[0]]
+                if e.parts[1] in mod.lets:
+                    out.append((mod, e.parts[1], e.span))
+        elif isinstance(e, ast.Call):
+            stack.extend(a.value for a in reversed(e.args))
+        elif isinstance(e, (ast.Vector, ast.ListExpr)):
+            stack.extend(reversed(e.items))
+        elif isinstance(e, ast.BinOp):
+            stack.extend((e.right, e.left))
+        elif isinstance(e, ast.Unary):
+            stack.append(e.operand)
+        elif isinstance(e, ast.Paren):
+            stack.append(e.inner)
+    return out
 
 
 def _respan(v: Value, span: Span) -> Value:

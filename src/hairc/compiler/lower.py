@@ -25,6 +25,7 @@ from typing import Any
 from .. import codes, ir
 from ..codes import Code
 from ..diagnostics import Diagnostics, Span, did_you_mean
+from ..files import MAX_INPUT_BYTES, input_problem
 from ..ir import formats, limits
 from ..ir.presets import preset_camera
 from ..ir.spec import own_params
@@ -59,6 +60,28 @@ def canonical_source(target: str) -> str:
 
 class _Fail(Exception):
     pass
+
+
+def _non_finite(node: Any, path: str = "") -> str | None:
+    """The path of the first NaN or infinity in an IR value, or None."""
+    if isinstance(node, float):
+        return None if math.isfinite(node) else path or "a value"
+    if isinstance(node, tuple):
+        for i, item in enumerate(node):
+            found = _non_finite(item, f"{path}.{i}")
+            if found is not None:
+                return found
+        return None
+    if dataclasses.is_dataclass(node):
+        for f in dataclasses.fields(node):
+            found = _non_finite(getattr(node, f.name), f"{path}.{f.name}" if path else f.name)
+            if found is not None:
+                return found
+    return None
+
+
+def _length_text(x: float) -> str:
+    return f"{x * 100:g}cm" if x < 1e6 else f"{x:.3g}m"
 
 
 def _same_named(cls: type, c: Checked) -> dict[str, Any]:
@@ -123,7 +146,17 @@ class Lowerer:
         except _Fail:
             return None
         own = {"name": name, "source": self.source, "seed": seed}
-        return ir.Style(**{**_same_named(ir.Style, c), **parts, **own})
+        style = ir.Style(**{**_same_named(ir.Style, c), **parts, **own})
+        where = _non_finite(style)
+        if where is not None:  # an overflow no earlier check caught: the IR holds none
+            self.diags.error(
+                codes.OUT_OF_RANGE_RESULT,
+                f"'{where}' of this style is too large to represent",
+                c.span,
+                "keep lengths and strengths within reason (metres, not light years)",
+            )
+            return None
+        return style
 
     # ------------------------------------------------------------ pieces
     def path(self, text: str, span: Span, what: str) -> str:
@@ -131,12 +164,21 @@ class Lowerer:
         p = Path(text)
         if not p.is_absolute() and folder is not None:
             p = folder / p
-        if not p.is_file():
+        problem = input_problem(p, limit=2**62)
+        if problem is not None:
             self.fail(
                 codes.FILE_NOT_FOUND,
-                f"{what} '{text}' does not exist",
+                f"{what} '{text}' {problem}",
                 span,
                 "paths are relative to the script that names them",
+            )
+        size = p.stat().st_size
+        if size > MAX_INPUT_BYTES:
+            self.fail(
+                codes.BUDGET_EXCEEDED,
+                f"{what} '{text}' is {size} bytes, over the input limit of {MAX_INPUT_BYTES}",
+                span,
+                "hairc reads mesh and strand files of up to 2 GiB",
             )
         return str(p.resolve())
 
@@ -230,11 +272,16 @@ class Lowerer:
                               model.front, model.bottom)  # fmt: skip
         step = parts["step"]
         smallest = step.size if isinstance(step, ir.FixedStep) else step.min_size
-        needed = math.ceil(longest / smallest - 1e-9) if longest > 0 else 0
-        if needed > max_steps:
+        ratio = longest / smallest if longest > 0 else 0.0  # inf for a huge length: no ceil
+        if ratio - 1e-9 > max_steps:
+            needed = (
+                f"{math.ceil(ratio - 1e-9)}"
+                if ratio < 1e15
+                else (f"about {ratio:.3g}" if math.isfinite(ratio) else "countless")
+            )
             self.fail(
                 codes.BUDGET_EXCEEDED,
-                f"a {longest * 100:g}cm strand at {smallest * 1000:g}mm steps needs {needed} "
+                f"a {_length_text(longest)} strand at {smallest * 1000:g}mm steps needs {needed} "
                 f"steps, over the step limit max_steps = {max_steps}",
                 span,
                 f"raise max_steps (at most {limits.MAX_STEPS}) or take longer steps",

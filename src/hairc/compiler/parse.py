@@ -10,7 +10,7 @@ import functools
 import re
 from importlib import resources
 
-from lark import Lark, Token, Transformer, v_args
+from lark import Lark, Token, Transformer, Tree, v_args
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
 
 from .. import codes
@@ -18,7 +18,12 @@ from ..diagnostics import Diagnostics, Span
 from . import ast
 
 KEYWORDS = frozenset({"import", "as", "let", "style", "extends", "region", "field", "repeat"})
-_NUMBER = re.compile(r"((\d+\.\d*|\.\d+|\d+)([eE][+-]?\d+)?)([a-zA-Z_%][a-zA-Z_0-9%]*)?")
+# ASCII digits only: a full-width "１" is no number (E0101)
+_NUMBER = re.compile(
+    r"(([0-9]+\.[0-9]*|\.[0-9]+|[0-9]+)([eE][+-]?[0-9]+)?)([a-zA-Z_%][a-zA-Z_0-9%]*)?"
+)
+MAX_NESTING = 100  # levels of brackets, signs, operators and blocks in one file (E0109)
+_UNIT_APART = re.compile(r"[0-9.]\s+(um|mm|cm|m|deg|rad)\s*$")
 
 # Human names of terminals, for "expected ..." messages.
 _TOKEN_NAMES = {
@@ -220,17 +225,45 @@ def _unescape(text: str) -> str:
 
 
 def parse(text: str, file: str, diags: Diagnostics) -> ast.Module | None:
-    """Parse one file. On a syntax error, report it (E01xx) and return None."""
+    """Parse one file. On a syntax error, report it (E01xx) and return None. A byte-order mark
+    at the start is not part of the script. Nesting deeper than MAX_NESTING is E0109, so no
+    later pass recurses deeper than that."""
+    if text.startswith("\ufeff"):
+        text = text[1:]
     _comment_sink.clear()
     try:
         tree = _parser().parse(text)
     except UnexpectedInput as exc:
         _report_syntax_error(exc, text, file, diags)
         return None
-    comments = [ast.Comment(str(t), _span(file, t)) for t in _comment_sink]
-    _comment_sink.clear()
+    finally:
+        comments = [ast.Comment(str(t), _span(file, t)) for t in _comment_sink]
+        _comment_sink.clear()
+    deep = _too_deep(tree)
+    if deep is not None:
+        diags.error(
+            codes.NESTED_TOO_DEEPLY,
+            f"nested more than {MAX_NESTING} levels deep (brackets, signs, operators or blocks)",
+            _span(file, deep),
+            "name the inner parts with `let` and use the names",
+        )
+        return None
     items = _ToAst(file).transform(tree)
     return ast.Module(file, items, tuple(comments))
+
+
+def _too_deep(tree: Tree) -> object | None:
+    """The meta of the first node nested deeper than MAX_NESTING (walked without recursion),
+    or None."""
+    stack: list[tuple[object, int]] = [(tree, 0)]
+    while stack:
+        node, depth = stack.pop()
+        if not isinstance(node, Tree):
+            continue
+        if depth > MAX_NESTING:
+            return node.meta
+        stack.extend((child, depth + 1) for child in node.children)
+    return None
 
 
 def _describe(token_type: str, value: str = "") -> str:
@@ -363,6 +396,17 @@ def _report_syntax_error(exc: UnexpectedInput, text: str, file: str, diags: Diag
             f"malformed number {tok}",
             span,
             "write numbers like 2.5cm or 30deg",
+        )
+        return
+    apart = _UNIT_APART.search(text, 0, tok.start_pos or 0) if tok.start_pos else None
+    if apart is not None and "EQUAL" in expected:
+        line, col = _pos(text, apart.start(1))
+        unit = apart.group(1)
+        diags.error(
+            codes.UNEXPECTED_TOKEN,
+            f"the unit '{unit}' stands apart from its number",
+            Span(file, line, col, line, col + len(unit)),
+            f"write the unit against the number, with no space: 10{unit}",
         )
         return
     if "EQUAL" in expected and ("LBRACE" in expected or "DOT" in expected):

@@ -19,6 +19,7 @@ from pathlib import Path
 
 from .. import codes
 from ..diagnostics import Diagnostics, SourceCache, Span, did_you_mean
+from ..files import input_problem
 from . import ast
 from .parse import parse
 
@@ -69,34 +70,51 @@ def read_source(
             return None
         return target, text
     shown = shown or target
-    path = Path(target)
-    try:
-        size = path.stat().st_size
-        if size > MAX_SOURCE_BYTES:
-            diags.error(
-                codes.SCRIPT_TOO_LARGE,
-                f"'{shown}' is {size} bytes; scripts are limited to {MAX_SOURCE_BYTES} bytes",
-                span or Span.point(shown, 1, 1),
-                "split it into modules and import them",
-            )
-            return None
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        reason = (
-            "it is not UTF-8 text"
-            if isinstance(exc, UnicodeDecodeError)
-            else (exc.strerror or str(exc))
-        )
+    where = span or Span.point(shown, 1, 1)
+    hint = "paths in `import` are relative to the importing file" if span else "check the name"
+    problem = input_problem(target, limit=2**62)
+    if problem is not None:
+        diags.error(codes.UNREADABLE_SCRIPT, f"cannot read '{shown}': it {problem}", where, hint)
+        return None
+    if _starts_with(target, b"HAIR"):
         diags.error(
             codes.UNREADABLE_SCRIPT,
-            f"cannot read '{shown}': {reason}",
-            span or Span.point(shown, 1, 1),
-            "paths in `import` are relative to the importing file"
-            if span
-            else "check the file name",
+            f"cannot read '{shown}': it is a cyHair strand file (it starts with HAIR), "
+            "not a script",
+            where,
+            "scripts are UTF-8 text; cyHair files are what `hairc build -o x.hair` writes",
         )
         return None
+    size = os.stat(target).st_size
+    if size > MAX_SOURCE_BYTES:
+        diags.error(
+            codes.SCRIPT_TOO_LARGE,
+            f"'{shown}' is {size} bytes; scripts are limited to {MAX_SOURCE_BYTES} bytes",
+            where,
+            "split it into modules and import them",
+        )
+        return None
+    try:
+        with open(target, "rb") as f:
+            data = f.read(MAX_SOURCE_BYTES + 1)
+        text = data.decode("utf-8")
+    except OSError as exc:
+        reason = exc.strerror or str(exc)
+        diags.error(codes.UNREADABLE_SCRIPT, f"cannot read '{shown}': {reason}", where, hint)
+        return None
+    except UnicodeDecodeError:
+        reason, hint = "it is not UTF-8 text", "a script is a text file in UTF-8"
+        diags.error(codes.UNREADABLE_SCRIPT, f"cannot read '{shown}': {reason}", where, hint)
+        return None
     return shown, text
+
+
+def _starts_with(path: str, magic: bytes) -> bool:
+    try:
+        with open(path, "rb") as f:
+            return f.read(len(magic)) == magic
+    except OSError:
+        return False
 
 
 class Loader:

@@ -24,6 +24,7 @@ from numba import njit, prange
 
 from hairc import ir
 from hairc.errors import BudgetError, InputError
+from hairc.files import input_problem, read_bytes
 from hairc.runtime.formats.gltf_lines import accessor, node_matrix
 from hairc.runtime.mesh import TriangleMesh
 
@@ -424,12 +425,7 @@ def _transformed(mesh: TriangleMesh, transform: ir.Mat4, scale: float = 1.0) -> 
 # ---------------------------------------------------------------- OBJ
 def _read_obj(path: Path) -> tuple[np.ndarray, np.ndarray]:
     """Vertices and fan-triangulated faces of a Wavefront OBJ (positions only)."""
-    try:
-        text = path.read_text(encoding="utf-8", errors="replace")
-    except OSError as exc:
-        raise InputError(
-            f"cannot read the head mesh: {exc.strerror}", hint=_CORRUPT, path=str(path)
-        ) from exc
+    text = read_bytes(path, "head mesh").decode("utf-8", errors="replace")
     coords = array("d")
     tris = array("q")
     count = 0
@@ -609,9 +605,10 @@ def load_head(head: ir.Head) -> TriangleMesh:
             hint="use a .obj, .gltf or .glb file",
             path=str(path),
         )
-    if not path.is_file():
+    problem = input_problem(path)
+    if problem is not None:
         raise InputError(
-            "the head mesh file does not exist",
+            f"the head mesh file {problem}",
             hint="paths are relative to the script's folder",
             path=str(path),
         )

@@ -16,6 +16,7 @@ bound."""
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -127,13 +128,15 @@ def check_step_budget(style: ir.Style, lengths: np.ndarray) -> None:
     if lengths.size == 0:
         return
     longest = float(np.max(lengths))
-    needed = int(np.ceil(longest / _smallest_step(style) - 1e-9))
-    if needed > style.max_steps:
+    ratio = longest / _smallest_step(style)  # compared as a float: a huge length is no overflow
+    if not ratio - 1e-9 <= style.max_steps:
+        needed = f"{math.ceil(ratio - 1e-9)}" if ratio < 1e15 else f"about {ratio:.3g}"
         raise BudgetError(
-            f"the longest strand ({longest * 100:.1f}cm) needs {needed} steps, over the step "
+            f"the longest strand ({longest:.4g} m) needs {needed} steps, over the step "
             f"limit max_steps = {style.max_steps}",
             hint="raise max_steps, take longer steps, or shorten the cut",
         )
+    needed = max(math.ceil(ratio - 1e-9), 0)
     estimate = lengths.size * (min(needed, style.max_steps) + 1) * 3 * 4 * 3
     if estimate > MEMORY_BUDGET:
         raise BudgetError(

@@ -21,6 +21,7 @@ import numpy as np
 from pxr import Sdf, Tf, Usd, UsdGeom
 
 from hairc.errors import InputError
+from hairc.files import input_problem
 
 _HINT = "check that it is a valid USD layer (.usda text or .usdc crate)"
 
@@ -30,8 +31,9 @@ def read_usd_curves(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarra
     world frame, metres when the stage authors metersPerUnit (else file units). InputError when
     the file is missing, malformed, or holds no BasisCurves prim."""
     where = str(path)
-    if not Path(path).is_file():
-        raise InputError("USD file not found", path=where)
+    problem = input_problem(path)
+    if problem is not None:
+        raise InputError(f"the USD file {problem}", path=where)
     if Sdf.FileFormat.FindByExtension(Path(path).suffix) is None:  # USD picks by extension
         raise InputError(
             f"USD cannot open a file named {Path(path).suffix or '(no extension)'!r}",
