@@ -128,7 +128,8 @@ def test_a_cyhair_file_is_named_as_such_not_read_as_a_script(tmp_path):
     [
         "repeat 1000 { repeat 1000 { field f = point_charge() } }",
         "repeat 300 { repeat 300 { field f = point_charge() } }",
-        "repeat 5000 { field a = point_charge() field b = comb(length: 1cm) field c = point_charge() }",
+        "repeat 5000 { field a = point_charge()  field b = comb(length: 1cm)\n"
+        "  field c = point_charge() }",
     ],
 )
 def test_every_repeat_limit_is_reached_at_once(tmp_path, body):
