@@ -311,7 +311,7 @@ BAD_FILES = {
     ),
     "no-bin.gltf": (
         lambda d: _gltf_json(d, lambda j: j["buffers"][0].update(uri="gone.bin")),
-        "not found",
+        "does not exist",
     ),
     "bad-scene.gltf": (lambda d: _gltf_json(d, lambda j: j.update(scene=4)), "scene 4"),
     "empty.usda": (lambda d: b"", "not a valid usda layer"),
@@ -349,7 +349,7 @@ def test_malformed_empty_and_curveless_files_raise_input_error(tmp_path: Path, n
 @pytest.mark.parametrize("ext", [".glb", ".usda", ".obj"])
 def test_missing_files_raise_input_error(tmp_path: Path, ext: str) -> None:
     """GIVEN a path to no file WHEN read as sweep curves THEN InputError says it is missing."""
-    with pytest.raises(InputError, match="not found"):
+    with pytest.raises(InputError, match="does not exist"):
         read_strands(tmp_path / f"nothing{ext}")
 
 

@@ -24,13 +24,13 @@ def test_golden_case(case: Path, update_goldens: bool) -> None:
     assert expected is not None, f"no expectation for {case.name}: run pytest --update-goldens"
     path, text = expected
     outcome = run_case(case)
-    assert outcome.code in (0, 1, 3), outcome.stderr
+    assert outcome.code in (0, 1, 2, 3), outcome.stderr
     assert path.suffix == (".json" if outcome.code == 0 else ".stderr"), outcome.text
     assert outcome.text == text
     if case.stem.startswith("ok_"):
         assert outcome.code == 0
     if case.stem.startswith("err_"):
-        assert outcome.code in (1, 3) and "Traceback" not in outcome.stderr
+        assert outcome.code in (1, 2, 3) and "Traceback" not in outcome.stderr
 
 
 def test_there_are_enough_cases() -> None:

@@ -185,3 +185,104 @@ def test_a_byte_order_mark_is_no_part_of_the_script(tmp_path):
 def test_full_width_digits_are_no_number(tmp_path):
     code, _, err = run("check", script(tmp_path, "style s { hairs = １０ }\n"))
     assert code == 1 and "[E0101]" in err
+
+
+# ---------------------------------------------------------------- 1. no command loses data
+def test_no_command_writes_over_its_own_inputs(tmp_path):
+    """GIVEN a script importing a module and naming a sweep WHEN build, ir, render or viz is
+    pointed at the script, the import or the sweep, or at another script THEN it refuses with
+    exit 2 before any work, and every file keeps its bytes."""
+    (tmp_path / "lib.hair").write_text("let long = 20cm\n")
+    run("build", "stdlib:bob", "--hairs", "20", "-o", str(tmp_path / "guide.hair"))
+    main_script = script(
+        tmp_path,
+        'import "lib.hair"\nstyle s {\n hairs = 20\n length = lib.long\n'
+        ' sweep = curves("guide.hair")\n}\n',
+    )
+    other = script(tmp_path, "style o { hairs = 5 }\n", "other.hair")
+    before = {p: p.read_bytes() for p in tmp_path.iterdir()}
+    for target in (main_script, str(tmp_path / "lib.hair"), str(tmp_path / "guide.hair"), other):
+        for command in ("build", "ir", "render", "viz"):
+            argv = [command, main_script, "-o", target]
+            if command == "viz":
+                argv.insert(1, "lengths")
+            code, _, err = run(*argv)
+            assert code == 2 and "refusing to write" in err, (argv, err)
+    assert {p: p.read_bytes() for p in tmp_path.iterdir()} == before
+    out = tmp_path / "fresh.hair"  # a new .hair output is cyHair, and may be rewritten
+    assert run("build", main_script, "-o", str(out))[0] == 0
+    assert out.read_bytes()[:4] == b"HAIR"
+    assert run("build", main_script, "-o", str(out))[0] == 0
+
+
+def test_standard_output_takes_text_only(tmp_path):
+    code, text, _ = run("ir", "stdlib:bob", "-o", "-")
+    assert code == 0 and text.startswith("{")
+    for command in (["build"], ["render"], ["viz", "field"]):
+        code, _, err = run(*command, "stdlib:bob", "-o", "-")
+        assert code == 2 and "binary" in err
+
+
+# ---------------------------------------------------------------- 8. the exit-code contract
+def _commands(file: str, out: Path) -> dict[str, list[str]]:
+    return {
+        "check": ["check", file],
+        "ir": ["ir", file],
+        "fmt": ["fmt", "--check", file],
+        "build": ["build", file, "-o", str(out / "x.glb")],
+        "render": ["render", file, "-o", str(out / "x.png")],
+        "viz": ["viz", "lengths", file, "-o", str(out / "v.png")],
+    }
+
+
+@pytest.mark.parametrize("command", ["check", "ir", "fmt", "build", "render", "viz"])
+def test_the_exit_code_contract_holds_in_every_command(tmp_path, command):
+    """GIVEN each command WHEN given a missing file, a script with an error, wrong command-line
+    values, or an output folder that does not exist THEN the exit codes are the README's: 1 for
+    the script and its files, 2 for the command line, 3 for the runtime's outputs."""
+    bad = script(tmp_path, "style s { hairs = 10cm }\n", "bad.hair")
+    assert run(*_commands(str(tmp_path / "missing.hair"), tmp_path)[command])[0] == 1
+    assert run(*_commands(bad, tmp_path)[command])[0] == 1
+    argv = _commands("stdlib:bob", tmp_path)[command]
+    assert run(*argv, "--bogus")[0] == 2
+    if command != "fmt":
+        for wrong in (["--seed", "-1"], ["--hairs", "0"], ["--set", "garbage"],
+                      ["--set", "hairs=abc"], ["--set", "fields.nosuch.strength=2"]):  # fmt: skip
+            code, _, err = run(*argv, *wrong)
+            assert code == 2, (argv, wrong, err)
+    if command in ("build", "render", "viz"):
+        nowhere = [a.replace(str(tmp_path), str(tmp_path / "no" / "such")) for a in argv]
+        code, _, err = run(*nowhere)
+        assert code == 3 and "does not exist" in err
+    if command == "build":
+        assert run(*argv, "--format", "bogus")[0] == 2
+    if command == "render":
+        code, _, err = run("render", "stdlib:bob", "-o", str(tmp_path / "x.jpg"))
+        assert code == 3 and ".jpg" in err  # refused before any work
+
+
+# ---------------------------------------------------------------- 12. promises the docs make
+def test_a_module_of_lets_passes_check(tmp_path):
+    path = script(tmp_path, "let parting = 12deg\nlet long = 30cm\n", "lib.hair")
+    assert run("check", path)[0] == 0
+    code, _, err = run("ir", path)
+    assert code == 1 and "declares no style" in err
+
+
+def test_check_reads_the_files_a_script_names(tmp_path):
+    """GIVEN scripts naming a mesh with no scalp, an empty strand file and a truncated one
+    WHEN checked THEN check fails (exit 1) at the string that names the file, as build would."""
+    (tmp_path / "box.obj").write_text(
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\nf 1 2 4\nf 1 3 4\nf 2 3 4\n"
+    )
+    (tmp_path / "empty.data").write_bytes(b"\0\0\0\0")
+    (tmp_path / "cut.data").write_bytes(b"\x05\0\0\0\x03\0\0\0")
+    cases = {
+        'head = mesh("box.obj")': "no scalp",
+        'sweep = curves("empty.data")': "no strand",
+        'sweep = curves("cut.data")': "USC",
+    }
+    for line, words in cases.items():
+        path = script(tmp_path, f"style s {{\n    {line}\n}}\n", "probe.hair")
+        code, _, err = run("check", path)
+        assert code == 1 and words in err and "probe.hair:2:" in err, err

@@ -1,9 +1,16 @@
 """The `hairc` command line.
 
-Exit codes: 0 ok; 1 the script (or IR file) has errors, or cannot be read; 2 bad command line;
-3 input/output or resource failure of the runtime. `get_options(argv)` parses; `main(argv) ->
-int` runs. The compiler and the runtime return data and raise typed errors; this module alone
-prints and maps them to exit codes, so a user's mistake never shows a traceback."""
+Exit codes, the same in every command:
+- 0: done.
+- 1: the script (or IR file) has errors, or a script, import, mesh or strand file it needs is
+  missing or cannot be read as what it should be.
+- 2: the command line is wrong: an unknown option or value, a `--set` that is malformed or does
+  not fit the style, `-o` naming one of the command's own inputs or a script, `-o -` where the
+  output is binary.
+- 3: the runtime failed on an input's contents, a resource limit, or writing an output.
+`get_options(argv)` parses; `main(argv) -> int` runs. The compiler and the runtime return data
+and raise typed errors; this module alone prints and maps them to exit codes, so a user's
+mistake never shows a traceback."""
 
 from __future__ import annotations
 
@@ -33,7 +40,26 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(EXIT_USAGE)
 
 
+def _count(lo: int, hi: int, what: str):
+    """An argparse type: a whole number in lo..hi (else exit 2 with the range)."""
+
+    def parse(text: str) -> int:
+        try:
+            n = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"{what} must be a whole number, not {text!r}"
+            ) from None
+        if not lo <= n <= hi:
+            raise argparse.ArgumentTypeError(f"{what} must lie in {lo}..{hi}, not {n}")
+        return n
+
+    return parse
+
+
 def _add_compile_options(p: argparse.ArgumentParser) -> None:
+    from .ir.limits import MAX_HAIRS
+
     p.add_argument("--style", help="the style to use when the file declares several")
     p.add_argument(
         "--set",
@@ -43,8 +69,8 @@ def _add_compile_options(p: argparse.ArgumentParser) -> None:
         metavar="PATH=VALUE",
         help="override a setting, e.g. --set render.camera=front (repeatable)",
     )
-    p.add_argument("--hairs", type=int, help="short for --set hairs=N")
-    p.add_argument("--seed", type=int, help="short for --set seed=S")
+    p.add_argument("--hairs", type=_count(1, MAX_HAIRS, "--hairs"), help="short for --set hairs=N")
+    p.add_argument("--seed", type=_count(0, 2**63 - 1, "--seed"), help="short for --set seed=S")
 
 
 def get_options(argv: Sequence[str]) -> argparse.Namespace:
@@ -62,7 +88,7 @@ def get_options(argv: Sequence[str]) -> argparse.Namespace:
     p = sub.add_parser("ir", help="print the canonical JSON IR of a style")
     p.add_argument("file", metavar="FILE", help=script)
     _add_compile_options(p)
-    p.add_argument("-o", "--output", help="write to this file instead of stdout")
+    p.add_argument("-o", "--output", help="write to this file (- or none: standard output)")
 
     p = sub.add_parser("fmt", help="format scripts canonically")
     p.add_argument("files", nargs="+", metavar="FILE")
@@ -119,6 +145,12 @@ def _compile(opts: argparse.Namespace, target: str, all_styles: bool = False):
     return result
 
 
+def _failure(result) -> int:
+    """The exit code of a compile that failed: 2 when a --set is wrong, else 1."""
+    wrong_set = any(d.span.file.startswith("<--set") for d in result.diagnostics)
+    return EXIT_USAGE if wrong_set else EXIT_SCRIPT
+
+
 def is_ir_file(target: str) -> bool:
     """A FILE argument that names compiled IR (NAME.ir.json, or any .json) instead of a script."""
     return target.lower().endswith(".json")
@@ -151,13 +183,60 @@ def _read_ir(opts: argparse.Namespace, target: str):
 
 
 def _style(opts: argparse.Namespace):
-    """The style a runtime command works on: FILE compiled, or read as IR."""
+    """The style a runtime command works on (FILE compiled, or read as IR), with every file it
+    reads checked against the command's output first (`_guard_output`)."""
     if is_ir_file(opts.file):
-        return _read_ir(opts, opts.file)
-    result = _compile(opts, opts.file)
-    if result.style is None:
-        raise _Exit(EXIT_SCRIPT)
-    return result.style
+        style = _read_ir(opts, opts.file)
+        inputs = [opts.file, *_ir_files(style)]
+    else:
+        result = _compile(opts, opts.file)
+        if result.style is None:
+            raise _Exit(_failure(result))
+        style, inputs = result.style, result.inputs
+    _guard_output(getattr(opts, "output", None), inputs)
+    return style
+
+
+def _ir_files(style) -> list[str]:
+    return [x.path for x in (style.head, style.sweep) if hasattr(x, "path")]
+
+
+def _guard_output(output: str | None, inputs: Sequence[str]) -> None:
+    """Refuse (exit 2, before any work) an output that would write over one of the command's
+    own inputs, or over a script: `.hair` is both a script's extension and cyHair's."""
+    if not output or output == "-":
+        return
+    target = os.path.realpath(output)
+    for path in inputs:
+        if os.path.realpath(path) == target:
+            sys.stderr.write(
+                f"hairc: error: refusing to write {output}: it is an input of this command "
+                "(the script, an import, a mesh or a strand file)\n"
+            )
+            raise _Exit(EXIT_USAGE)
+    if os.path.isfile(output) and output.lower().endswith(".hair") and not _is_cyhair(output):
+        sys.stderr.write(
+            f"hairc: error: refusing to write {output}: it holds a script, not cyHair strands "
+            "(cyHair files start with the bytes HAIR); choose another name\n"
+        )
+        raise _Exit(EXIT_USAGE)
+
+
+def _is_cyhair(path: str) -> bool:
+    try:
+        with open(path, "rb") as f:
+            return f.read(4) == b"HAIR"
+    except OSError:
+        return False
+
+
+def _binary_output(opts: argparse.Namespace) -> None:
+    """`-o -` (standard output) is for text; a strand file or a picture needs a file name."""
+    if opts.output == "-":
+        sys.stderr.write(
+            f"hairc: error: -o -: `hairc {opts.command}` writes a binary file; name one\n"
+        )
+        raise _Exit(EXIT_USAGE)
 
 
 def _runtime(fn, *args: Any) -> Any:
@@ -179,6 +258,7 @@ def _runtime(fn, *args: Any) -> Any:
 
 # ---------------------------------------------------------------- commands
 def cmd_check(opts: argparse.Namespace) -> int:
+    """Every style of every file compiled, and the files they name read as `build` would."""
     status = EXIT_OK
     for f in opts.files:
         if is_ir_file(f):
@@ -189,16 +269,41 @@ def cmd_check(opts: argparse.Namespace) -> int:
             continue
         result = _compile(opts, f, all_styles=opts.style is None)
         if not result.ok:
-            status = EXIT_SCRIPT
+            status = max(status, _failure(result))
+        elif not _inputs_readable(result):
+            status = max(status, EXIT_SCRIPT)
     return status
 
 
+def _inputs_readable(result) -> bool:
+    """Read the meshes and strand files the styles name (headers, counts, scalp); report a bad
+    one at the string that names it. True when all are fine."""
+    if not result.files:
+        return True
+    from .diagnostics import Diagnostic
+    from .errors import InputError
+    from .runtime.pipeline import check_inputs
+
+    spans = {f.path: f.span for f in result.files}
+    bad = []
+    for style in result.styles:
+        try:
+            check_inputs(style)
+        except InputError as exc:
+            span = spans.get(exc.path or "", result.files[0].span)
+            bad.append(Diagnostic(exc.code, exc.message, span, exc.hint))
+    _report(sorted(set(bad), key=lambda d: (d.span.line, d.span.col)), result.sources)
+    return not bad
+
+
 def cmd_ir(opts: argparse.Namespace) -> int:
-    from .files import write_atomic
+    from .files import check_folder, write_atomic
     from .ir import to_json
 
+    if opts.output and opts.output != "-":
+        _runtime(check_folder, opts.output)
     text = to_json(_style(opts))
-    if opts.output:
+    if opts.output and opts.output != "-":
         _runtime(write_atomic, opts.output, text)
         return EXIT_OK
     sys.stdout.write(text)
@@ -254,8 +359,10 @@ def cmd_build(opts: argparse.Namespace) -> int:
     from .runtime.export import output_format
     from .runtime.pipeline import build
 
+    _binary_output(opts)
+    style = _style(opts)  # compiled, and not written over (exit 2)
     _runtime(output_format, opts.output, opts.format)  # a wrong output fails before any work
-    _runtime(build, _style(opts), opts.output, opts.format)
+    _runtime(build, style, opts.output, opts.format)
     return EXIT_OK
 
 
@@ -263,8 +370,10 @@ def cmd_render(opts: argparse.Namespace) -> int:
     from .runtime.image_io import check_image_path
     from .runtime.pipeline import render_to_file
 
+    _binary_output(opts)
+    style = _style(opts)
     _runtime(check_image_path, opts.output)
-    _runtime(render_to_file, _style(opts), opts.output)
+    _runtime(render_to_file, style, opts.output)
     return EXIT_OK
 
 
@@ -272,8 +381,10 @@ def cmd_viz(opts: argparse.Namespace) -> int:
     from .runtime.image_io import check_image_path
     from .runtime.pipeline import visualize
 
+    _binary_output(opts)
+    style = _style(opts)
     _runtime(check_image_path, opts.output)
-    _runtime(visualize, _style(opts), opts.what, opts.output)
+    _runtime(visualize, style, opts.what, opts.output)
     return EXIT_OK
 
 
@@ -284,7 +395,7 @@ def cmd_demo(opts: argparse.Namespace) -> int:
     result = compile_target("stdlib:default")
     _report(result.diagnostics, result.sources)
     if result.style is None:
-        return EXIT_SCRIPT
+        return _failure(result)
     done = _runtime(demo, result.style, opts.output_dir)
     t = done.timings
     print(

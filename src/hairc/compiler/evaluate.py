@@ -124,10 +124,47 @@ class Evaluator:
                     value: Value = Num(float(self.seed), SCALAR, ov.span, True)
                 else:
                     value = self.expr(ov.value, _Scope(info))
+                self._check_override(tree, ov)
                 self._set_path(tree, ov.path, value, ov.span, ov.span, allow_dup=True)
             except EvalError:
                 pass
         return tree, self.seed
+
+    def _check_override(self, tree: Record, ov: Override) -> None:
+        """A --set into `fields.NAME` or `regions.NAME` names one the style has (a --set never
+        declares a field or a region), and indexes a field exactly when it is a list."""
+        path = ov.path
+        if len(path) < 2 or path[0] not in ("fields", "regions"):
+            return
+        kind = "field" if path[0] == "fields" else "region"
+        holder = tree.entries.get(path[0])
+        names = list(holder.entries) if isinstance(holder, Record) else []
+        if path[1] not in names:
+            self._fail(
+                codes.UNKNOWN_SETTING,
+                f"--set {'.'.join(path)}: the style has no {kind} '{path[1]}'",
+                ov.span,
+                did_you_mean(path[1], names)
+                or (f"its {kind}s: {', '.join(names)}" if names else f"it declares no {kind}"),
+            )
+        if kind == "region" or len(path) < 3:
+            return
+        item = holder.entries[path[1]]  # type: ignore[union-attr]
+        if isinstance(item, ListV) and not path[2].isdigit():
+            self._fail(
+                codes.SET_INDEX_OUT_OF_RANGE,
+                f"--set {'.'.join(path)}: field '{path[1]}' is a list of {len(item.items)} "
+                "primitives",
+                ov.span,
+                f"name one by its index, e.g. fields.{path[1]}.0.{path[2]}",
+            )
+        if not isinstance(item, ListV) and path[2].isdigit():
+            self._fail(
+                codes.SET_INDEX_OUT_OF_RANGE,
+                f"--set {'.'.join(path)}: field '{path[1]}' is one primitive, not a list",
+                ov.span,
+                f"drop the index: fields.{path[1]}.{'.'.join(path[3:]) or 'strength'}",
+            )
 
     def _chain(
         self, info: ModuleInfo, decl: ast.StyleDecl

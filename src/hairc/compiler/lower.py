@@ -106,6 +106,7 @@ class Lowerer:
         self.diags = diags
         self.folders = folders
         self.source = canonical_source(source)
+        self.files: list[tuple[str, str, Span]] = []  # (role, absolute path, span) named
 
     def fail(self, code: Code, message: str, span: Span, hint: str | None = None):
         self.diags.error(code, message, span, hint)
@@ -159,7 +160,7 @@ class Lowerer:
         return style
 
     # ------------------------------------------------------------ pieces
-    def path(self, text: str, span: Span, what: str) -> str:
+    def path(self, text: str, span: Span, what: str, role: str) -> str:
         folder = self.folders.get(span.file)
         p = Path(text)
         if not p.is_absolute() and folder is not None:
@@ -180,14 +181,16 @@ class Lowerer:
                 span,
                 "hairc reads mesh and strand files of up to 2 GiB",
             )
-        return str(p.resolve())
+        resolved = str(p.resolve())
+        self.files.append((role, resolved, span))
+        return resolved
 
     def head(self, c: Checked) -> ir.Head:
         transform = c["transform"] or ir.IDENTITY
         if c.kind == "builtin":
             return ir.BuiltinHead(transform=transform)
         pspan = c.spans.get("path", c.span)
-        path = self.path(c["path"], pspan, "the head mesh")
+        path = self.path(c["path"], pspan, "the head mesh", "mesh")
         if formats.by_extension(path, "mesh") is None:
             names = ", ".join(formats.extensions("mesh"))
             self.fail(
@@ -345,7 +348,7 @@ class Lowerer:
         if c.kind == "straight":
             return ir.StraightSweep()
         pspan = c.spans.get("path", c.span)
-        path = self.path(c["path"], pspan, "the sweep file")
+        path = self.path(c["path"], pspan, "the sweep file", "sweep")
         fmt = c["format"]
         if fmt == "auto":
             found = formats.by_extension(path, "strands")

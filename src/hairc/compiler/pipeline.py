@@ -26,11 +26,28 @@ from .resolve import Loader, ModuleInfo
 _PATH = re.compile(r"[A-Za-z_][A-Za-z_0-9]*(\.([A-Za-z_][A-Za-z_0-9]*|\d+))*")
 
 
+@dataclass(frozen=True)
+class FileRef:
+    """A file a script names: its role ("mesh" or "sweep"), absolute path and the span of the
+    string that names it (for diagnostics about its contents)."""
+
+    role: str
+    path: str
+    span: Span
+
+
 @dataclass
 class CompileResult:
     styles: list[ir.Style] = field(default_factory=list)
     diagnostics: list[Diagnostic] = field(default_factory=list)
     sources: SourceCache = field(default_factory=SourceCache)
+    scripts: list[str] = field(default_factory=list)  # every script file read (absolute)
+    files: list[FileRef] = field(default_factory=list)  # the meshes and sweeps they name
+
+    @property
+    def inputs(self) -> list[str]:
+        """Every file the compiled styles read: scripts, imports, meshes, sweeps."""
+        return [*self.scripts, *(f.path for f in self.files)]
 
     @property
     def ok(self) -> bool:
@@ -101,9 +118,10 @@ def compile_target(
         decls = _pick_styles(info, style, all_styles, diags)
         folders = _folders(loader)
         for decl in decls:
-            compiled = _compile_style(info, decl, overrides, diags, folders, target)
+            compiled = _compile_style(info, decl, overrides, diags, folders, target, result)
             if compiled is not None:
                 result.styles.append(compiled)
+    result.scripts = loader.files()
     result.diagnostics = diags.sorted()
     return result
 
@@ -125,7 +143,7 @@ def _pick_styles(
             return []
         return [info.styles[name]]
     if not styles:
-        if not diags.has_errors:
+        if not diags.has_errors and not all_styles:  # `check`: a file of lets is a module
             diags.error(
                 codes.NO_SUCH_STYLE,
                 f"{info.name} declares no style",
@@ -151,6 +169,7 @@ def _compile_style(
     diags: Diagnostics,
     folders: dict[str, Path | None],
     source: str,
+    result: CompileResult,
 ) -> ir.Style | None:
     before = len(diags.items)
     evaluator = Evaluator(diags)
@@ -159,4 +178,7 @@ def _compile_style(
     checked = check_style(tree, Context(diags, names))
     if checked is None or len(diags.items) > before:
         return None
-    return Lowerer(diags, folders, source).style(decl.name, checked, seed)
+    lowerer = Lowerer(diags, folders, source)
+    style = lowerer.style(decl.name, checked, seed)
+    result.files.extend(FileRef(role, path, span) for role, path, span in lowerer.files)
+    return style

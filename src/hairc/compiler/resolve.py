@@ -127,6 +127,10 @@ class Loader:
         self._loading: list[str] = []
 
     # ------------------------------------------------------------ entry points
+    def files(self) -> list[str]:
+        """The absolute paths of every script file loaded (the target and its imports)."""
+        return [key[len("file:") :] for key in self._by_key if key.startswith("file:")]
+
     def load_text(self, text: str, name: str, folder: Path | None) -> ModuleInfo | None:
         key = f"text:{name}"
         return self._load(key, name, folder, text)

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__, ir
-from ..errors import BudgetError
+from ..errors import BudgetError, InputError
 from .mesh import TriangleMesh
 from .strands import Strands
 from .streams import stage
@@ -96,6 +96,28 @@ def grow(style: ir.Style, *, verbose: bool = False) -> Groom:
         strands = collide_after_offsets(strands, depth, style.collision.margin)
     lap("offset+cluster")
     return Groom(style, head, frame.centroid, strands, timings)
+
+
+def check_inputs(style: ir.Style) -> None:
+    """Read the files a style names as `grow` would (the head mesh with its scalp, the sweep's
+    strands), raising the InputError `grow` would, with `path` set; `hairc check` runs it so
+    that it does not pass what `build` then rejects."""
+    from .head import load_head
+    from .scalp import scalp_frame
+    from .sweeps import load_sweep_curves
+
+    if isinstance(style.head, ir.MeshHead):
+        try:
+            scalp_frame(load_head(style.head))
+        except InputError as exc:
+            exc.path = style.head.path
+            raise
+    if isinstance(style.sweep, ir.CurveSweep):
+        try:
+            load_sweep_curves(style.sweep)
+        except InputError as exc:
+            exc.path = style.sweep.path
+            raise
 
 
 def curl_and_cluster(strands: Strands, style: ir.Style, centroid: np.ndarray) -> Strands:

@@ -129,8 +129,15 @@ def transform_curves(
 
 
 def load_sweep_curves(sweep: ir.CurveSweep) -> SweepCurves:
-    """Read an imported sweep's file and place its curves in the world (§3.4)."""
+    """Read an imported sweep's file and place its curves in the world (§3.4); InputError when
+    it holds no strand to follow."""
     points, offsets = read_strands(sweep.path, sweep.format)
+    if len(offsets) < 2 or int(np.max(np.diff(offsets))) < 2:
+        raise InputError(
+            "the sweep file holds no strand of two points or more to follow",
+            hint="export guide strands into it, or use sweep = straight",
+            path=sweep.path,
+        )
     world = transform_curves(points, sweep.scale, sweep.flip, sweep.transform)
     return sweep_curves(world, offsets)
 
