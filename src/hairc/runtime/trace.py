@@ -19,7 +19,9 @@ equals the target. After each step a vertex inside the head is pushed out along 
 spherical depth map (§3.2), then slid along the chord from the previous vertex so that the
 segment keeps its step length (a strand pressed onto the scalp lies along it instead of piling up
 on one spot); on a concave part of the head the second push may still shorten the segment, and
-past a silhouette (an ear) it may lengthen it: a pushed segment counts its true length.
+past a silhouette (an ear) it may lengthen it: a pushed segment counts its true length. No
+segment is shorter than _MIN_SEGMENT: a strand pressed onto the head so that it cannot move on
+ends there.
 
 Locality (§6): a step evaluates the unbounded primitives in the domain of the strand's region,
 and of the bounded ones (finite support, see ir.falloffs.support_radius) only those in the
@@ -46,6 +48,10 @@ from hairc.runtime.sweeps import PackedSweep
 
 _TRIALS = 12  # adaptive: most step-size reductions per step
 _SLIDES = 6  # collision: most slide-and-push passes that restore a pushed step's length
+# No segment is shorter: a strand whose next step would be (a sliver left over from its length,
+# or a step pressed back onto its last vertex by the collision) ends where it is, instead of
+# writing zero-length segments up to max_steps.
+_MIN_SEGMENT = 1e-7  # metres
 
 
 # The kernel branches are selected by the registry entries' codes (ir.primitives, ir.falloffs),
@@ -79,7 +85,8 @@ class DepthMapLike(Protocol):
 
 class TraceResult(NamedTuple):
     """The traced strands and `kept` int64 (N',): the input root indices they come from
-    (roots with length <= 0 are dropped), so strands.region == region[kept]."""
+    (roots with length <= 0 are dropped, and roots pressed onto the head so that not one step
+    grows), so strands.region == region[kept]."""
 
     strands: Strands
     kept: np.ndarray
@@ -492,6 +499,8 @@ def _trace_one(
                     w = (length - s) / seg
                     qx, qy, qz = px + w * sx, py + w * sy, pz + w * sz
                     seg = length - s
+                if seg < _MIN_SEGMENT:
+                    break  # pressed onto the head, the strand cannot move on: it ends here
                 h = seg
             px, py, pz = qx, qy, qz
             s += h
@@ -506,12 +515,12 @@ def _trace_one(
             break
         if adaptive:
             remaining = length - s
-            if remaining <= 1e-12 * length:
+            if remaining <= 1e-12 * length or remaining < _MIN_SEGMENT:
                 break
             h = min(h_next, remaining)
         else:
             remaining = length - s
-            if steps >= n_fixed or remaining <= 1e-12 * length:
+            if steps >= n_fixed or remaining <= 1e-12 * length or remaining < _MIN_SEGMENT:
                 break
             h = h_fixed if steps < n_fixed - 1 and remaining > h_fixed else remaining
         trial = 0
@@ -655,7 +664,8 @@ def trace_strands(
         assert np.array_equal(written, steps)
     elif not np.array_equal(written, steps):
         # a fixed-step strand whose pushed segment jumped past a silhouette reached its length
-        # in fewer steps: drop the rows it did not write
+        # in fewer steps, or one pressed onto the head ended early: drop the rows it did not
+        # write
         assert np.all(written <= steps)
         keep_rows = np.arange(points.shape[0]) - np.repeat(offsets[:-1], steps + 1)
         points = points[keep_rows <= np.repeat(written, steps + 1)]
@@ -666,6 +676,14 @@ def trace_strands(
         rmap = np.zeros((n, 2), dtype=np.float32)
     else:
         rmap = np.asarray(root_map, dtype=np.float32).reshape(n_in, 2)[kept]
+    if np.any(written == 0):  # pressed onto the head at its root: no strand grows there
+        grew = written > 0
+        rows = np.repeat(grew, written + 1)
+        points = points[rows]
+        written, kept, regs = written[grew], kept[grew], regs[grew]
+        unit_normals, rmap = unit_normals[grew], rmap[grew]
+        offsets = np.zeros(len(written) + 1, dtype=np.int64)
+        np.cumsum(written + 1, out=offsets[1:])
     strands = Strands(
         points=points,
         offsets=offsets,
