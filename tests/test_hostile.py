@@ -286,3 +286,31 @@ def test_check_reads_the_files_a_script_names(tmp_path):
         path = script(tmp_path, f"style s {{\n    {line}\n}}\n", "probe.hair")
         code, _, err = run("check", path)
         assert code == 1 and words in err and "probe.hair:2:" in err, err
+
+
+def test_a_set_into_a_missing_field_or_a_wrong_index_says_so():
+    """GIVEN --set paths into a field the style lacks, an index into a field that is one
+    primitive, and a list field without an index WHEN checked THEN each names what is wrong
+    (not a constructor's arguments), exit 2."""
+    cases = {
+        ("stdlib:bob", "fields.nosuch.strength=1"): "has no field 'nosuch'",
+        ("stdlib:bob", "fields.gravit.strength=1"): "did you mean 'gravity'",
+        ("stdlib:bob", "fields.gravity.3.strength=1"): "one primitive, not a list",
+        ("stdlib:rollers", "fields.roller.strength=1"): "a list of 273 primitives",
+        ("stdlib:rollers", "fields.roller.300.strength=1"): "has 273 items",
+        ("stdlib:bob", "regions.nowhere.share=50%"): "has no region 'nowhere'",
+    }
+    for (target, setting), words in cases.items():
+        code, _, err = run("check", target, "--set", setting)
+        assert code == 2 and words in err and "()" not in err.splitlines()[0], err
+
+
+def test_fmt_checks_the_standard_library_and_never_rewrites_it():
+    assert run("fmt", "--check", "stdlib:default")[0] == 0
+
+
+def test_a_wrong_picture_name_fails_before_the_hair_grows(tmp_path):
+    start = time.perf_counter()
+    code, _, err = run("render", "stdlib:rollers", "-o", str(tmp_path / "out.jpg"))
+    assert code == 3 and ".jpg" in err
+    assert time.perf_counter() - start < 2.0  # growing 273 rollers' hair takes far longer

@@ -554,9 +554,7 @@ class Evaluator:
             raise EvalError(name)
         return deep_copy(v)
 
-    def _let_order(
-        self, info: ModuleInfo, name: str, span: Span
-    ) -> list[tuple[ModuleInfo, str]]:
+    def _let_order(self, info: ModuleInfo, name: str, span: Span) -> list[tuple[ModuleInfo, str]]:
         """The lets to evaluate for (info, name), dependencies before dependants."""
         order: list[tuple[ModuleInfo, str]] = []
         path = [(info, name, iter(_let_references(info, name)))]
