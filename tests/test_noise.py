@@ -45,23 +45,20 @@ def test_cell_index_convention() -> None:
         noise.cell_index(pts, 0, 8)
 
 
-def test_perlin_is_periodic_zero_on_the_lattice_and_pinned_on_top() -> None:
-    """GIVEN gradient noise with period 7 in u
-    WHEN evaluated
-    THEN it repeats with period 7 in u, vanishes at lattice points and along v == 0, and is
-    not trivially zero elsewhere."""
+def test_perlin_is_zero_on_the_lattice_bounded_and_of_known_variance() -> None:
+    """GIVEN 3D gradient noise
+    WHEN evaluated at lattice points and at random points over many seeds
+    THEN it vanishes at lattice points, stays bounded, and its empirical variance at each
+    point matches perlin3_variance (the closed form over random unit gradients)."""
     rng = np.random.default_rng(1)
-    u = rng.uniform(0, 7, 2000)
-    v = rng.uniform(0, 5, 2000)
-    base = noise.perlin2(u, v, 7, 3)
-    assert np.abs(noise.perlin2(u + 7.0, v, 7, 3) - base).max() < 1e-9
-    assert np.abs(noise.perlin2(u - 14.0, v, 7, 3) - base).max() < 1e-9
-    iu, iv = np.meshgrid(np.arange(8.0), np.arange(1.0, 6.0))
-    assert np.all(noise.perlin2(iu, iv, 7, 3) == 0.0)
-    assert np.all(noise.perlin2(u, np.zeros_like(u), 7, 3) == 0.0)
-    assert np.abs(noise.perlin2(u, np.zeros_like(u), 7, 3, pin_v0=False)).max() > 0.05
-    assert 0.1 < base.std() < 0.4
-    assert np.abs(base).max() < 0.75
+    lattice = rng.integers(-20, 20, (500, 3)).astype(np.float64)
+    assert np.all(noise.perlin3(lattice, 3) == 0.0)
+    pts = rng.uniform(-5, 5, (40, 3))
+    values = np.stack([noise.perlin3(pts, seed) for seed in range(2000)])
+    assert np.abs(values).max() < 1.2
+    expected = noise.perlin3_variance(pts)
+    assert np.allclose(values.var(axis=0), expected, rtol=0.15)
+    assert np.all(noise.perlin3_variance(lattice) == 0.0)
 
 
 def test_perlin_is_smooth_and_seeded() -> None:
@@ -70,16 +67,66 @@ def test_perlin_is_smooth_and_seeded() -> None:
     THEN it is Lipschitz (bounded slope), another seed gives another field, the same seed
     the same bits."""
     rng = np.random.default_rng(2)
-    u = rng.uniform(0, 16, 5000)
-    v = rng.uniform(0.5, 8, 5000)
+    p = rng.uniform(-8, 8, (5000, 3))
     h = 1e-4
-    a = noise.perlin2(u, v, 16, 5)
-    slope = np.maximum(
-        np.abs(noise.perlin2(u + h, v, 16, 5) - a), np.abs(noise.perlin2(u, v + h, 16, 5) - a)
-    )
-    assert slope.max() / h < 4.0
-    assert noise.perlin2(u, v, 16, 5).tobytes() == a.tobytes()
-    assert np.corrcoef(noise.perlin2(u, v, 16, 6), a)[0, 1] < 0.2
+    a = noise.perlin3(p, 5)
+    slope = max(np.abs(noise.perlin3(p + h * np.eye(3)[k], 5) - a).max() for k in range(3))
+    assert slope / h < 4.0
+    assert noise.perlin3(p, 5).tobytes() == a.tobytes()
+    assert abs(np.corrcoef(noise.perlin3(p, 6), a)[0, 1]) < 0.1
+
+
+def _own_cells(rings: int, sectors: int, seeds: int) -> np.ndarray:
+    """(seeds, rings, sectors): a scale's noise read at its own cells' centres."""
+    s = ir.NoiseScale(rings, sectors, ())
+    cells = np.arange(rings * sectors)
+    return np.stack(
+        [noise.scale_noise(s, rings, sectors, cells, seed) for seed in range(seeds)]
+    ).reshape(seeds, rings, sectors)
+
+
+@pytest.mark.parametrize("grid", [(4, 8), (8, 16), (16, 32)])
+def test_neighbouring_cells_of_one_scale_correlate(grid: tuple[int, int]) -> None:
+    """GIVEN one scale read at the centres of its own cells (the finest scale of a style)
+    WHEN the correlation over seeds of each cell with its neighbour around the ring and with
+    its neighbour across rings is measured
+    THEN both are clearly positive (the noise is smooth over the scalp, "far from white
+    noise", §4.3), cells far apart are uncorrelated, and cells opposite each other across the
+    seam at azimuth +-pi correlate like any neighbours."""
+    rings, sectors = grid
+    f = _own_cells(rings, sectors, 300)
+
+    def corr(a: np.ndarray, b: np.ndarray) -> float:
+        return float(np.corrcoef(a, b)[0, 1])
+
+    inner = range(1, rings - 1)
+    around = np.mean([corr(f[:, i, j], f[:, i, (j + 1) % sectors]) for i in inner
+                      for j in range(sectors)])  # fmt: skip
+    across = np.mean([corr(f[:, i, j], f[:, i + 1, j]) for i in range(1, rings - 2)
+                      for j in range(sectors)])  # fmt: skip
+    far = np.mean([corr(f[:, i, j], f[:, i, (j + sectors // 2) % sectors]) for i in inner
+                   for j in range(sectors)])  # fmt: skip
+    seam = np.mean([corr(f[:, i, 0], f[:, i, sectors - 1]) for i in inner])
+    assert around > 0.3
+    assert across > 0.3
+    assert abs(far) < 0.1
+    assert seam > 0.3
+
+
+def test_the_top_of_the_scalp_is_an_ordinary_point() -> None:
+    """GIVEN a fine scale (32 x 64) read at its own cells
+    WHEN the cells of ring 0 (they all touch the top of the scalp) are compared
+    THEN cells on opposite sides of the top (half way round the ring, a tenth of a radian,
+    half a lattice spacing, apart) correlate like cells that far apart anywhere else: the
+    noise is continuous where all azimuths meet; and it is not forced to the mean there."""
+    f = _own_cells(32, 64, 200)
+    ring0 = f[:, 0, :]
+    opposite = np.mean([np.corrcoef(ring0[:, j], ring0[:, j + 32])[0, 1] for j in range(32)])
+    equator = f[:, 15, :]
+    apart = np.mean([np.corrcoef(equator[:, j], equator[:, j + 1])[0, 1] for j in range(63)])
+    assert opposite > 0.2
+    assert opposite == pytest.approx(apart, abs=0.15)
+    assert float(np.std(ring0.mean(axis=1))) > 0.5
 
 
 @pytest.mark.parametrize(

@@ -256,7 +256,7 @@ def test_no_roots_under_overlapping_geometry():
         faces=np.concatenate([sphere.faces, disc_f + n]).astype(np.int32),
         scalp=np.concatenate([np.ones(sphere.faces.shape[0], bool), np.zeros(32, bool)]),
     )
-    frame = ScalpFrame(centroid=c, sphere_centre=c, sphere_radius=0.09)
+    frame = ScalpFrame(centroid=c, sphere_centre=c, sphere_radius=0.09, reach=np.full(6, 0.09))
     half = contour([(a, 89.0) for a in range(0, 360, 30)])
     roots = sample_roots(mesh, frame, (half,), 5000, np.random.default_rng(4))
     assert roots.count == 5000

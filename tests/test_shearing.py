@@ -18,7 +18,8 @@ from hairc.runtime.shearing import (
 
 O = np.array([0.01, 0.02, -0.01])
 R = 0.09
-FRAME = ScalpFrame(centroid=O, sphere_centre=O, sphere_radius=R)
+REACH = np.array([0.075, 0.07, 0.09, 0.21, 0.1, 0.095])  # +X -X +Y -Y +Z -Z, like a head
+FRAME = ScalpFrame(centroid=O, sphere_centre=O, sphere_radius=R, reach=REACH)
 DIAMOND = ir.DiamondLength(top=0.3, bottom=-0.1, front=0.05, back=0.4, left=0.2, right=0.1)
 
 
@@ -158,37 +159,81 @@ def test_bsp_tree_sends_roots_to_the_right_leaf():
 
 
 def test_diamond_is_exact_at_the_six_points_and_linear_between():
-    """GIVEN the diamond (top .3, bottom -.1, front .05, back .4, left .2, right .1) WHEN roots
-    lie along the axes, at edge midpoints, at a face centre, at any distance THEN the six
-    lengths are exact, midpoints average two, the face centre averages three."""
+    """GIVEN the diamond (top .3, bottom -.1, front .05, back .4, left .2, right .1) on a
+    regular octahedron (the same reach on every axis) WHEN roots lie along the axes, at edge
+    midpoints, at a face centre, at any distance THEN the six lengths are exact, midpoints
+    average two, the face centre averages three."""
     axes = unit([[0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1], [1, 0, 0], [-1, 0, 0]])
-    got = diamond_lengths(DIAMOND, O + 0.07 * axes, O)
+    even = np.full(6, 0.1)
+    got = diamond_lengths(DIAMOND, O + 0.07 * axes, O, even)
     assert np.allclose(got, [0.3, -0.1, 0.05, 0.4, 0.2, 0.1])
+    assert np.allclose(diamond_lengths(DIAMOND, O + 0.07 * axes, O, REACH), got)
     mids = unit([[1, 1, 0], [-1, 0, -1], [0, -1, 1]]) * np.array([[0.05], [0.5], [2.0]])
-    assert np.allclose(diamond_lengths(DIAMOND, O + mids, O), [0.25, 0.25, -0.025])
-    centre = diamond_lengths(DIAMOND, O + np.array([[0.1, -0.1, 0.1]]), O)
+    assert np.allclose(diamond_lengths(DIAMOND, O + mids, O, even), [0.25, 0.25, -0.025])
+    centre = diamond_lengths(DIAMOND, O + np.array([[0.1, -0.1, 0.1]]), O, even)
     assert math.isclose(centre[0], (0.2 - 0.1 + 0.05) / 3)
 
 
-def test_diamond_matches_barycentric_interpolation_in_its_triangle():
-    """GIVEN random root directions WHEN interpolated THEN the length equals the barycentric
-    interpolation of the octant triangle's corner lengths, the barycentric coordinates solved
-    from the projected point (3x3 linear system) rather than from |d| weights."""
+def _ray_hits_triangle(d: np.ndarray, corners: np.ndarray) -> np.ndarray | None:
+    """The barycentric coordinates where the ray t d (t > 0) from the origin crosses the
+    triangle `corners` (3 x 3, rows), or None: Cramer's rule on t d = sum w_i c_i, sum w = 1."""
+    a = np.column_stack([corners[1] - corners[0], corners[2] - corners[0], -d])
+    if abs(np.linalg.det(a)) < 1e-15:
+        return None
+    u, v, t = np.linalg.solve(a, -corners[0])
+    if t <= 0 or u < -1e-9 or v < -1e-9 or u + v > 1 + 1e-9:
+        return None
+    return np.array([1 - u - v, u, v])
+
+
+def test_diamond_interpolates_on_the_triangle_the_central_projection_hits():
+    """GIVEN the diamond's six vertices at unequal distances along the axes (a head is
+    longer down its neck than across its ears) and random root directions WHEN interpolated
+    THEN the length is the barycentric interpolation at the point where the ray from the
+    centroid through the root crosses the one of the eight triangles it hits (found by
+    intersecting the ray with all eight, not from the octant's signs), and that differs from
+    the regular octahedron's |d| weights by centimetres."""
     rng = np.random.default_rng(14)
-    d = rng.normal(size=(200, 3))
-    got = diamond_lengths(DIAMOND, O + d, O)
-    for k in range(200):
-        s = np.sign(d[k])
-        corners = np.diag(s)  # rows: the octant's three vertices on the axes
-        q = d[k] / np.abs(d[k]).sum()  # the ray's point on |x| + |y| + |z| = 1
-        w = np.linalg.solve(corners.T, q)
-        lengths = [
-            DIAMOND.left if s[0] > 0 else DIAMOND.right,
-            DIAMOND.top if s[1] > 0 else DIAMOND.bottom,
-            DIAMOND.front if s[2] > 0 else DIAMOND.back,
-        ]
-        assert math.isclose(w.sum(), 1.0) and np.all(w >= 0)
-        assert math.isclose(got[k], float(w @ lengths), abs_tol=1e-12)
+    d = rng.normal(size=(300, 3))
+    got = diamond_lengths(DIAMOND, O + d, O, REACH)
+    vertex = REACH[:, None] * np.array(
+        [[1.0, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]]
+    )
+    at = [DIAMOND.left, DIAMOND.right, DIAMOND.top, DIAMOND.bottom, DIAMOND.front, DIAMOND.back]
+    triangles = [(x, y, z) for x in (0, 1) for y in (2, 3) for z in (4, 5)]
+    for k in range(d.shape[0]):
+        hits = [(tri, w) for tri in triangles
+                if (w := _ray_hits_triangle(d[k], vertex[list(tri)])) is not None]  # fmt: skip
+        assert hits, d[k]
+        tri, w = hits[0]
+        expected = float(w @ np.array([at[i] for i in tri]))
+        assert math.isclose(got[k], expected, abs_tol=1e-12)
+    regular = diamond_lengths(DIAMOND, O + d, O, np.full(6, 0.1))
+    assert np.abs(got - regular).max() > 0.03
+
+
+def test_the_frame_reaches_where_the_head_meets_the_axes():
+    """GIVEN an ellipsoid head (semi-axes 7, 9 and 10 cm) centred off the origin, whose scalp
+    is its upper half WHEN its frame is taken THEN `reach` is the ellipsoid's semi-axis
+    along each axis through the centroid, to the ellipsoid's accuracy as a mesh."""
+    from hairc.runtime.mesh import TriangleMesh
+    from hairc.runtime.scalp import axis_reach
+
+    n = 64
+    theta, phi = np.meshgrid(np.linspace(0, np.pi, n + 1), np.linspace(0, 2 * np.pi, 2 * n + 1))
+    dirs = np.stack([np.sin(theta) * np.sin(phi), np.cos(theta), np.sin(theta) * np.cos(phi)], -1)
+    c = np.array([0.003, -0.01, 0.02])
+    vertices = (c + dirs * np.array([0.07, 0.09, 0.1])).reshape(-1, 3)
+    idx = np.arange(vertices.shape[0]).reshape(2 * n + 1, n + 1)
+    quads = np.stack([idx[:-1, :-1], idx[1:, :-1], idx[1:, 1:], idx[:-1, 1:]], -1).reshape(-1, 4)
+    faces = np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]]).astype(np.int32)
+    mesh = TriangleMesh(vertices=vertices, faces=faces)
+    reach = axis_reach(mesh, c, 1.0)
+    assert np.allclose(reach, [0.07, 0.07, 0.09, 0.09, 0.1, 0.1], atol=2e-4)
+    open_top = TriangleMesh(
+        vertices=vertices, faces=faces[(vertices[faces][:, :, 1] < c[1]).any(1)]
+    )
+    assert axis_reach(open_top, c, 0.5)[2] == 0.5  # the +Y axis leaves through the hole
 
 
 def test_strand_lengths_use_the_region_or_the_style_default():

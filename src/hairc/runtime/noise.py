@@ -4,13 +4,18 @@ The grid of a scale is polar over the flattened scalp map: `rings` cells along t
 over [0, pi] (ring 0 touches the top of the scalp), `sectors` cells around the top over azimuth
 [-pi, pi) (sector 0 starts at -pi, the back). Cell index = ring * sectors + sector.
 
-Each scale's noise is 2D gradient (Perlin) noise on a lattice whose points are that scale's cell
-corners: lattice coordinates u = (azimuth + pi) / 2pi * sectors (periodic with period
-`sectors`) and v = polar / pi * rings. The lattice row v == 0 (the top of the scalp, where all
-azimuths meet) has zero gradients, so every scale is continuous over the top. Noise is read at
-the centre of each cell of the finest grid (the scale with the most cells), so strands from one
-finest cell share their parameters (§4.4), and divided by its expected standard deviation over
-those centres (area weighted, computed in closed form), so each scale has unit spread.
+"Random hair curliness is far from white noise" (§4.3): each scale's noise is 3D gradient
+(Perlin) noise read on the unit sphere of directions from the scalp centroid, on a lattice
+LATTICE_CELLS times coarser than the scale's cells (the lattice spacing is LATTICE_CELLS times
+the geometric mean of a cell's polar and equatorial azimuthal extent, in radians). So one scale
+varies smoothly over about two of its own cells and neighbouring cells correlate (a lattice as fine
+as the cells, read at the cell centres, leaves neighbours exactly uncorrelated by symmetry);
+and on the sphere the top of the scalp, where all azimuths meet, is an ordinary point, with no
+seam at azimuth +-pi. The lattice is shifted by a seeded offset. Noise is read at the centre of
+each cell of the finest grid (the scale with the most cells), so strands from one finest cell
+share their parameters (§4.4), and divided by its expected standard deviation over those
+centres (area weighted, in closed form over the random gradients), so each scale has unit
+spread.
 
 Random streams are keyed by (rings, sectors, axis, parameter, repeat) under the seed, so adding
 or reordering variations does not reshuffle the others.
@@ -56,12 +61,33 @@ def _check_grid(rings: int, sectors: int) -> None:
         raise ValueError(f"a polar grid needs rings, sectors >= 1, got {rings} x {sectors}")
 
 
-def _lattice(
-    azimuth: np.ndarray, polar: np.ndarray, rings: int, sectors: int
-) -> tuple[np.ndarray, np.ndarray]:
-    u = (np.asarray(azimuth, dtype=np.float64) + math.pi) / (2.0 * math.pi) * sectors
-    v = np.asarray(polar, dtype=np.float64) / math.pi * rings
-    return u, v
+LATTICE_CELLS = 2.0  # a scale's noise lattice spacing, in that scale's cells
+
+
+def lattice_spacing(rings: int, sectors: int) -> float:
+    """The noise lattice spacing of a (rings x sectors) scale on the unit sphere: LATTICE_CELLS
+    times the geometric mean of a cell's polar extent pi / rings and its azimuthal extent at
+    the equator 2 pi / sectors."""
+    _check_grid(rings, sectors)
+    return LATTICE_CELLS * math.sqrt((math.pi / rings) * (2.0 * math.pi / sectors))
+
+
+def _directions(azimuth: np.ndarray, polar: np.ndarray) -> np.ndarray:
+    """(N, 3) unit directions of flattened-map points (scalp.flatten's convention)."""
+    a = np.asarray(azimuth, dtype=np.float64)
+    p = np.asarray(polar, dtype=np.float64)
+    s = np.sin(p)
+    return np.stack([s * np.sin(a), np.cos(p), s * np.cos(a)], axis=-1)
+
+
+def _lattice_points(
+    azimuth: np.ndarray, polar: np.ndarray, rings: int, sectors: int, seed: Seed
+) -> np.ndarray:
+    """(N, 3) lattice coordinates of map points for a scale: direction / spacing + a seeded
+    offset in [0, 1)^3 (so the lattice does not line up with the crown or the axes)."""
+    state = seed_sequence(seed).generate_state(6, np.uint64)
+    shift = (state[3:6] >> np.uint64(11)).astype(np.float64) / 2.0**53
+    return _directions(azimuth, polar) / lattice_spacing(rings, sectors) + shift
 
 
 def _mix(z: np.ndarray) -> np.ndarray:
@@ -76,88 +102,64 @@ def _fade(f: np.ndarray) -> np.ndarray:
     return f * f * f * (f * (f * 6.0 - 15.0) + 10.0)
 
 
-def perlin2(
-    u: np.ndarray,
-    v: np.ndarray,
-    period_u: int,
-    seed: Seed,
-    *,
-    pin_v0: bool = True,
-) -> np.ndarray:
-    """2D gradient noise [Perlin 1985] at (u, v) in lattice units, periodic in u with the
-    integer period `period_u`. Gradients are unit vectors at hashed random angles, one per
-    lattice point (i mod period_u, j); with `pin_v0` the row j == 0 has zero gradients (the
-    noise vanishes along v == 0). Quintic fade. Raw values: about +-0.7, zero at lattice
-    points. Same seed and points give the same bits."""
-    if period_u < 1:
-        raise ValueError(f"period_u must be >= 1, got {period_u}")
-    u = np.asarray(u, dtype=np.float64)
-    v = np.asarray(v, dtype=np.float64)
-    shape = np.broadcast_shapes(u.shape, v.shape)
-    u = np.broadcast_to(u, shape).ravel()
-    v = np.broadcast_to(v, shape).ravel()
-    k0, k1 = seed_sequence(seed).generate_state(2, np.uint64)
-    fu0 = np.floor(u)
-    fv0 = np.floor(v)
-    fu = u - fu0
-    fv = v - fv0
-    i0 = np.mod(fu0.astype(np.int64), period_u)
-    i1 = np.mod(i0 + 1, period_u)
-    j0 = fv0.astype(np.int64)
-    j1 = j0 + 1
-
-    def corner(i: np.ndarray, j: np.ndarray, du: np.ndarray, dv: np.ndarray) -> np.ndarray:
-        h = _mix(i.astype(np.uint64) * _GOLDEN + k0)
-        h = _mix(h ^ (j.view(np.uint64) * _GOLDEN + k1))
-        angle = (h >> np.uint64(11)).astype(np.float64) * (2.0 * math.pi / 2.0**53)
-        dot = np.cos(angle) * du + np.sin(angle) * dv
-        return np.where(j == 0, 0.0, dot) if pin_v0 else dot
-
-    n00 = corner(i0, j0, fu, fv)
-    n10 = corner(i1, j0, fu - 1.0, fv)
-    n01 = corner(i0, j1, fu, fv - 1.0)
-    n11 = corner(i1, j1, fu - 1.0, fv - 1.0)
-    su = _fade(fu)
-    sv = _fade(fv)
-    lo = n00 + su * (n10 - n00)
-    hi = n01 + su * (n11 - n01)
-    return (lo + sv * (hi - lo)).reshape(shape)
+_CORNERS = tuple((a, b, c) for a in (0, 1) for b in (0, 1) for c in (0, 1))
 
 
-def noise_std(
-    rings: int, sectors: int, fine_rings: int, fine_sectors: int, *, pin_v0: bool = True
-) -> float:
-    """The expected standard deviation of `perlin2` on the lattice of a (rings x sectors)
-    scale, read at the centres of the (fine_rings x fine_sectors) cells, area weighted
-    (sin polar). Closed form: with independent uniformly random gradient directions,
-    Var(g . d) = |d|^2 / 2, so Var = sum over corners of w^2 |d|^2 / 2; the grid of centres is
-    a tensor product, so the mean separates into azimuth and polar factors."""
-    _check_grid(rings, sectors)
+def _cell(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    base = np.floor(p)
+    return base.astype(np.int64), p - base
+
+
+def perlin3(points: np.ndarray, seed: Seed) -> np.ndarray:
+    """3D gradient noise [Perlin 1985] at (N, 3) points in lattice units: one gradient per
+    integer lattice point, uniformly distributed over the unit sphere from a hash of the point
+    and the seed; quintic fade, trilinear blend. Zero at lattice points; raw values about
+    +-1. Same seed and points give the same bits."""
+    index, frac = _cell(points)
+    k0, k1, k2 = seed_sequence(seed).generate_state(3, np.uint64)
+    fade = _fade(frac)
+    out = np.zeros(index.shape[0])
+    for corner in _CORNERS:
+        c = np.asarray(corner)
+        i = (index + c).view(np.uint64)
+        h = _mix(i[:, 0] * _GOLDEN + k0)
+        h = _mix(h ^ (i[:, 1] * _GOLDEN + k1))
+        h = _mix(h ^ (i[:, 2] * _GOLDEN + k2))
+        z = (h >> np.uint64(40)).astype(np.float64) * (2.0 / 2.0**24) - 1.0  # 24 bits
+        angle = (h & np.uint64(0xFFFFFF)).astype(np.float64) * (2.0 * math.pi / 2.0**24)
+        r = np.sqrt(np.maximum(1.0 - z * z, 0.0))
+        d = frac - c
+        dot = r * np.cos(angle) * d[:, 0] + r * np.sin(angle) * d[:, 1] + z * d[:, 2]
+        w = np.prod(np.where(c == 1, fade, 1.0 - fade), axis=1)
+        out += w * dot
+    return out
+
+
+def perlin3_variance(points: np.ndarray) -> np.ndarray:
+    """float64 (N,): the variance of `perlin3` at each point over the random gradients:
+    independent unit gradients uniform on the sphere give Var(g . d) = |d|^2 / 3, so
+    Var = sum over the 8 corners of w^2 |d|^2 / 3."""
+    index, frac = _cell(points)
+    fade = _fade(frac)
+    var = np.zeros(index.shape[0])
+    for corner in _CORNERS:
+        c = np.asarray(corner)
+        w = np.prod(np.where(c == 1, fade, 1.0 - fade), axis=1)
+        var += w * w * np.sum((frac - c) ** 2, axis=1)
+    return var / 3.0
+
+
+def noise_std(rings: int, sectors: int, fine_rings: int, fine_sectors: int, seed: Seed) -> float:
+    """The expected standard deviation of the (rings x sectors) scale's `perlin3` read at the
+    centres of the (fine_rings x fine_sectors) cells, area weighted (sin polar): the square
+    root of the area-weighted mean of `perlin3_variance` at those points (which depends on
+    the seed only through the lattice's offset)."""
     _check_grid(fine_rings, fine_sectors)
-    azimuth = -math.pi + (np.arange(fine_sectors) + 0.5) * (2.0 * math.pi / fine_sectors)
-    polar = (np.arange(fine_rings) + 0.5) * (math.pi / fine_rings)
-    u, v = _lattice(azimuth, polar, rings, sectors)
-    fu = u - np.floor(u)
-    su = _fade(fu)
-    if sectors == 1:  # both azimuth corners are the same lattice point: one gradient
-        x_terms = [(1.0, float(np.mean((fu - su) ** 2)))]
-    else:
-        x_terms = [
-            (float(np.mean((1 - su) ** 2)), float(np.mean((1 - su) ** 2 * fu**2))),
-            (float(np.mean(su**2)), float(np.mean(su**2 * (fu - 1) ** 2))),
-        ]
-    j0 = np.floor(v)
-    fv = v - j0
-    sv = _fade(fv)
+    azimuth, polar = cell_centres(np.arange(fine_rings * fine_sectors), fine_rings, fine_sectors)
+    var = perlin3_variance(_lattice_points(azimuth, polar, rings, sectors, seed))
     area = np.sin(polar)
-    area = area / area.sum()
-    low = area * ((j0 != 0) if pin_v0 else 1.0)
-    y_terms = [
-        (float(np.sum(low * (1 - sv) ** 2)), float(np.sum(low * (1 - sv) ** 2 * fv**2))),
-        (float(np.sum(area * sv**2)), float(np.sum(area * sv**2 * (fv - 1) ** 2))),
-    ]
-    var = 0.5 * sum(xw * yd + xd * yw for xw, xd in x_terms for yw, yd in y_terms)
-    return math.sqrt(var)
+    return math.sqrt(float(var @ area) / float(area.sum()))
 
 
 def scale_noise(
@@ -169,9 +171,8 @@ def scale_noise(
 ) -> np.ndarray:
     """float64: unit-spread noise of `scale` at the centres of the given finest-grid cells."""
     azimuth, polar = cell_centres(cells, fine_rings, fine_sectors)
-    u, v = _lattice(azimuth, polar, scale.rings, scale.sectors)
-    raw = perlin2(u, v, scale.sectors, seed)
-    return raw / noise_std(scale.rings, scale.sectors, fine_rings, fine_sectors)
+    raw = perlin3(_lattice_points(azimuth, polar, scale.rings, scale.sectors, seed), seed)
+    return raw / noise_std(scale.rings, scale.sectors, fine_rings, fine_sectors, seed)
 
 
 def finest_scale(curl: ir.Curl) -> ir.NoiseScale | None:

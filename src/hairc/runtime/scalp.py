@@ -36,11 +36,54 @@ _SAME_SURFACE = 1e-5  # metres: a ray hit this close beyond a root is the root's
 class ScalpFrame:
     """`centroid`: the scalp centroid, the origin of the flattened map, of the depth map and
     of the diamond (§2, §3.2); `sphere_centre`, `sphere_radius`: the least-squares sphere of
-    the scalp that approximates it for shearing (§2)."""
+    the scalp that approximates it for shearing (§2); `reach`: float64 (6,), the distances
+    from the centroid to where the head meets the axes +X, -X, +Y, -Y, +Z, -Z (the diamond's
+    six vertices, `axis_reach`)."""
 
     centroid: np.ndarray
     sphere_centre: np.ndarray
     sphere_radius: float
+    reach: np.ndarray
+
+
+AXES = np.array(
+    [[1.0, 0, 0], [-1.0, 0, 0], [0, 1.0, 0], [0, -1.0, 0], [0, 0, 1.0], [0, 0, -1.0]]
+)  # +X (left), -X (right), +Y (top), -Y (bottom), +Z (front), -Z (back)
+
+
+def axis_reach(mesh: TriangleMesh, centre: np.ndarray, fallback: float) -> np.ndarray:
+    """float64 (6,): along each of AXES from `centre`, the distance to the outermost crossing
+    of the mesh (exact ray-triangle tests against every face, Möller-Trumbore; a sliver
+    triangle edge-on to the axis is no crossing); `fallback`
+    (the scalp sphere's radius) for an axis that leaves an open mesh without crossing it."""
+    c = np.asarray(centre, dtype=np.float64).reshape(3)
+    tri = np.asarray(mesh.vertices, dtype=np.float64)[np.asarray(mesh.faces)]
+    a = tri[:, 0] - c
+    e1 = tri[:, 1] - tri[:, 0]
+    e2 = tri[:, 2] - tri[:, 0]
+    size = np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1)
+    out = np.full(6, float(fallback))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for k, d in enumerate(AXES):
+            h = np.cross(d, e2)
+            det = np.einsum("ij,ij->i", e1, h)
+            inv = 1.0 / det
+            s = -a
+            u = np.einsum("ij,ij->i", s, h) * inv
+            q = np.cross(s, e1)
+            v = (q @ d) * inv
+            t = np.einsum("ij,ij->i", e2, q) * inv
+            eps = 1e-12
+            hit = (
+                (np.abs(det) > 1e-9 * size)
+                & (u >= -eps)
+                & (v >= -eps)
+                & (u + v <= 1.0 + eps)
+                & (t > 0.0)
+            )
+            if hit.any():
+                out[k] = float(t[hit].max())
+    return out
 
 
 def _fit_sphere(points: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, float] | None:
@@ -118,9 +161,11 @@ def scalp_frame(mesh: TriangleMesh) -> ScalpFrame:
     fit = _fit_sphere(points, areas / areas.sum())
     if fit is None or np.linalg.norm(fit[0] - mean) > extent:
         radius = float((np.linalg.norm(points - mean, axis=1) * areas).sum() / areas.sum())
-        return ScalpFrame(centroid=mean, sphere_centre=mean.copy(), sphere_radius=radius)
+        reach = axis_reach(mesh, mean, radius)
+        return ScalpFrame(mean, sphere_centre=mean.copy(), sphere_radius=radius, reach=reach)
     centre, radius = fit
-    return ScalpFrame(centroid=centre.copy(), sphere_centre=centre, sphere_radius=radius)
+    reach = axis_reach(mesh, centre, radius)
+    return ScalpFrame(centre.copy(), sphere_centre=centre, sphere_radius=radius, reach=reach)
 
 
 # ---------------------------------------------------------------- the flattened map

@@ -6,7 +6,8 @@ Two length distributions, as in the paper:
   shortest path outside the scalp between its root and that reference plane ... We actually use
   a sphere to approximate the shape of the scalp";
 - the six-point "diamond": lengths at the head's intersections with the axes of the frame at
-  the scalp centroid, interpolated linearly over the octahedron's eight triangles.
+  the scalp centroid, interpolated linearly over the eight triangles those six points span,
+  on the triangle that a root's central projection from the centroid hits.
 
 Lengths <= 0 mean "no hair here": they are returned as they are and the caller drops those
 strands (the diamond may interpolate to negative lengths; a root past its cut plane gets 0).
@@ -85,14 +86,18 @@ def bsp_lengths(model: ir.BspLength, positions: np.ndarray, frame: ScalpFrame) -
 
 
 def diamond_lengths(
-    model: ir.DiamondLength, positions: np.ndarray, centroid: np.ndarray
+    model: ir.DiamondLength, positions: np.ndarray, centroid: np.ndarray, reach: np.ndarray
 ) -> np.ndarray:
-    """float64 (N,): the root's direction from the centroid projected onto the octahedron
-    |x| + |y| + |z| = 1 and its length interpolated linearly in that octant's triangle: the
-    barycentric weights are |dx|, |dy|, |dz| normalised to sum 1, weighting the lengths at the
-    triangle's three corners (left/right, top/bottom, front/back)."""
+    """float64 (N,): §2's diamond. Its six vertices are where the head meets the axes from the
+    centroid, at distances `reach` (+X, -X, +Y, -Y, +Z, -Z; ScalpFrame.reach). A root's
+    direction d from the centroid, projected centrally onto the plane of its octant's
+    triangle (the vertices a_x sx e_x, a_y sy e_y, a_z sz e_z, s the signs of d), hits it
+    where |dx| / a_x + |dy| / a_y + |dz| / a_z scales d to the plane; the barycentric
+    coordinates of that point are the three terms over their sum, and weight the lengths at
+    the triangle's corners (left/right, top/bottom, front/back)."""
     d = np.asarray(positions, dtype=np.float64).reshape(-1, 3) - np.asarray(centroid, float)
-    a = np.abs(d)
+    r = np.asarray(reach, dtype=np.float64).reshape(6)
+    a = np.abs(d) / np.where(d >= 0.0, r[[0, 2, 4]], r[[1, 3, 5]])
     total = a.sum(axis=1)
     w = np.where(total[:, None] > 0.0, a / np.maximum(total, 1e-300)[:, None], 0.0)
     w[total == 0.0, 1] = 1.0  # the centroid itself: the top's length
@@ -110,7 +115,7 @@ def lengths_of(model: ir.LengthModel, positions: np.ndarray, frame: ScalpFrame) 
     if isinstance(model, ir.BspLength):
         return bsp_lengths(model, p, frame)
     if isinstance(model, ir.DiamondLength):
-        return diamond_lengths(model, p, frame.centroid)
+        return diamond_lengths(model, p, frame.centroid, frame.reach)
     raise TypeError(f"not a length model: {model!r}")
 
 
