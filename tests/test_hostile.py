@@ -114,6 +114,22 @@ def test_devices_pipes_and_directories_are_refused_before_reading(tmp_path):
         assert time.perf_counter() - start < 5
 
 
+def test_a_nul_character_in_a_path_is_a_diagnostic(tmp_path):
+    """GIVEN an import, a mesh and a sweep whose path strings hold a NUL character (found by
+    the fuzz campaign: os.stat raised ValueError) WHEN checked and compiled to IR THEN each
+    is a positioned diagnostic that names the NUL, exit 1."""
+    bodies = [
+        'import "modules/a\0b.hair"\nstyle s {}\n',
+        'style s { head = mesh("he\0ad.obj") }\n',
+        'style s { sweep = curves("c\0.data") }\n',
+    ]
+    for k, body in enumerate(bodies):
+        target = script(tmp_path, body, f"n{k}.hair")
+        for command in ("check", "ir"):
+            code, _, err = run(command, target)
+            assert code == 1 and "NUL character" in err and f"n{k}.hair:" in err, err
+
+
 def test_a_cyhair_file_is_named_as_such_not_read_as_a_script(tmp_path):
     out = tmp_path / "strands.hair"
     assert run("build", "stdlib:bob", "--hairs", "50", "-o", str(out), "--format", "cyhair")[0] == 0

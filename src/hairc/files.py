@@ -63,7 +63,10 @@ MAX_INPUT_BYTES = 2 * 1024**3  # the largest mesh, strand or IR file hairc reads
 def input_problem(path: str | os.PathLike[str], limit: int = MAX_INPUT_BYTES) -> str | None:
     """Why `path` cannot be read as an input, checked before reading it, or None: it must be
     an existing regular file (not a directory, a device such as /dev/zero, a pipe or a socket,
-    which read without bound or block) of at most `limit` bytes."""
+    which read without bound or block) of at most `limit` bytes. A path with a NUL character
+    in it names no file on any system."""
+    if "\0" in os.fsdecode(path):
+        return "is not a valid path: it contains a NUL character"
     try:
         st = os.stat(path)
     except FileNotFoundError:
