@@ -144,6 +144,9 @@ def target_settings(
         scalp_colour=(0.85, 0.66, 0.55),
         shadows=shadows,
         shadow_resolution=1024,
+        coverage_hairs=50_000,
+        tinted_specular=0.3,
+        tinted_shift=math.radians(8.0),
     )
 
 

@@ -1,6 +1,7 @@
 """Golden tests as data: `tests/golden/<case>.hair` beside `<case>.ir.json` (it compiles, and
 `hairc ir` prints exactly that) or `<case>.stderr` (it fails with exit 1, 2 for a wrong
-command line, 3 for the runtime, and exactly these diagnostics). A first line `// args: ...` gives extra command-line arguments;
+command line, 3 for the runtime, and exactly these diagnostics). A first line `// args: ...`
+gives extra command-line arguments;
 a first line `// run: COMMAND ...` runs that command instead of `hairc ir` (`{case}` is the
 case's file name, `{tmp}` a fresh empty folder, shown as `<tmp>`), for the errors of IR files
 and of the runtime. The runner works in the golden folder, so paths in diagnostics are

@@ -122,6 +122,9 @@ def settings() -> ir.Render:
         scalp_colour=(0.85, 0.66, 0.55),
         shadows=False,
         shadow_resolution=256,
+        coverage_hairs=0,
+        tinted_specular=0.0,
+        tinted_shift=0.0,
     )
 
 

@@ -14,6 +14,7 @@ from hairc.runtime import camera as cam
 from hairc.runtime import image_io
 from hairc.runtime.colour import srgb_to_linear, strand_colours, strand_widths
 from hairc.runtime.image_io import read_image, write_image
+from hairc.runtime.mesh import TriangleMesh
 from hairc.runtime.render import build_shadow_maps, downsample, kajiya_kay, line_coverage, render
 from hairc.runtime.strands import Strands
 from meshes import uv_sphere
@@ -64,6 +65,9 @@ def make_settings(**changes) -> ir.Render:
         scalp_colour=(0.8, 0.8, 0.8),
         shadows=False,
         shadow_resolution=256,
+        coverage_hairs=0,
+        tinted_specular=0.0,
+        tinted_shift=0.0,
     )
     return dataclasses.replace(base, **changes)
 
@@ -98,16 +102,48 @@ def bresenham(x0: int, y0: int, x1: int, y1: int) -> list[tuple[int, int]]:
     [((2, 3), (13, 6)), ((13, 6), (2, 3)), ((5, 2), (9, 15)), ((9, 15), (5, 2)), ((1, 9), (14, 9))],
 )
 def test_line_covers_exactly_the_bresenham_pixels(start, end):
-    """GIVEN a segment between the centres of two pixels (slopes without rounding ties)
+    """GIVEN a segment between the centres of two pixels (slopes without rounding ties), half a
+    pixel wide (a one-pixel line: its opacity per step stays under 1)
     WHEN the hair rasteriser draws it
     THEN it covers exactly Bresenham's pixels from the first pixel up to, not including, the
-    last one (the next segment of a strand owns that pixel)."""
+    last one (the next segment of a strand owns that pixel), each with the width times the
+    hair length per step."""
     pts = np.array([start, end], dtype=np.float64) + 0.5
-    cov = line_coverage(pts, (20, 20), width_px=1.0)
+    cov = line_coverage(pts, (20, 20), width_px=0.5)
     got = {(int(x), int(y)) for y, x in zip(*np.nonzero(cov), strict=True)}
     expected = set(bresenham(*start, *end)[:-1])
     assert got == expected
-    assert np.all(cov[cov > 0] == 1.0)
+    dx, dy = abs(end[0] - start[0]), abs(end[1] - start[1])
+    step = math.hypot(dx, dy) / max(dx, dy)
+    assert np.allclose(cov[cov > 0], 0.5 * step)
+
+
+@pytest.mark.parametrize("width", [1.0, 2.5, 4.0])
+@pytest.mark.parametrize("end", [(30.5, 11.5), (30.5, 20.0), (12.5, 30.5)])
+def test_a_hair_wider_than_a_pixel_keeps_its_coverage(width, end):
+    """GIVEN a segment `width` pixels wide, shallow, steep or diagonal
+    WHEN the hair rasteriser draws it
+    THEN at every step along its major axis the opacities across it add up to its width
+    times its length per step (its coverage), over the neighbouring pixels that band covers,
+    centred on the line: opaque inside, the part covered at its two edges."""
+    start = (2.5, 2.5)
+    pts = np.array([start, end])
+    cov = line_coverage(pts, (40, 40), width_px=width)
+    dx, dy = end[0] - start[0], end[1] - start[1]
+    major = 1 if abs(dx) >= abs(dy) else 0  # sum across rows per column, or across columns
+    step = math.hypot(dx, dy) / max(abs(dx), abs(dy))
+    per_step = cov.sum(axis=1 - major)
+    inner = per_step[per_step > 0][1:-1]
+    assert np.allclose(inner, width * step, rtol=1e-5)
+    assert cov.max() <= 1.0 + 1e-6
+    lines = cov.T if major == 1 else cov  # lines[k]: the pixels across the line at step k
+    along, across = (0, 1) if major == 1 else (1, 0)
+    slope = (dy / dx) if major == 1 else (dx / dy)
+    for k in range(5, 15):
+        centre = start[across] + (k + 0.5 - start[along]) * slope  # the line at pixel k
+        lo, hi = centre - 0.5 * width * step, centre + 0.5 * width * step
+        expected = [max(0.0, min(hi, p + 1.0) - max(lo, float(p))) for p in range(40)]
+        assert np.allclose(lines[k], expected, atol=1e-5)
 
 
 def test_polyline_covers_each_pixel_once():
@@ -367,8 +403,9 @@ def test_widths_taper_linearly_by_arc_length():
 def test_colour_jitter_is_seeded_and_bounded():
     """GIVEN 200 strands and a colour variation of 0.2
     WHEN per-strand colours are drawn twice with the same seed and once with another
-    THEN the same seed gives the same colours, another seed others, and every colour lies
-    within +-20% of the linear hair colour."""
+    THEN the same seed gives the same colours, another seed others, every colour lies
+    within +-20% x (1 +- 10%) of the linear hair colour, and the strands differ in tone as
+    well as brightness (red over blue varies) while green follows brightness alone."""
     strands = make_strands([[(0, 0, 0), (0, 0, 0.1)]] * 200)
     s = make_settings(hair_colour_variation=0.2)
     a = strand_colours(strands, s, np.random.default_rng(5))
@@ -377,7 +414,10 @@ def test_colour_jitter_is_seeded_and_bounded():
     base = srgb_to_linear(0.5)
     np.testing.assert_array_equal(a, b)
     assert not np.array_equal(a, c)
-    assert np.all(np.abs(a / base - 1.0) <= 0.2 + 1e-6)
+    assert np.all(np.abs(a / base - 1.0) <= 1.2 * 1.1 - 1.0 + 1e-6)
+    assert np.all(np.abs(a[:, 1] / base - 1.0) <= 0.2 + 1e-6)
+    tone = a[:, 0] / a[:, 2]
+    assert tone.min() < 0.95 and tone.max() > 1.05
 
 
 def test_render_is_deterministic():
@@ -559,3 +599,106 @@ def test_same_picture_gives_identical_files(tmp_path):
         a = write_image(tmp_path / f"a{ext}", img, META).read_bytes()
         b = write_image(tmp_path / f"b{ext}", img, META).read_bytes()
         assert a == b
+
+
+# ---------------------------------------------------------------- pictures that read as hair
+def test_a_sparse_groom_covers_the_picture_like_a_dense_one():
+    """GIVEN a sheet of parallel strands in front of a black background, once as 600 strands
+    and once as the first 40 of them (the same hairs, thinned)
+    WHEN both are rendered with coverage_hairs 600, each with its own hair count
+    THEN the sparse sheet's widths are scaled by 600 / 40 and it covers the sheet's area
+    about as much (mean alpha within 15%) in about the same colour; with coverage_hairs 0 it
+    covers about 40 / 600 as much."""
+    s = make_settings(width=96, height=96, supersample=2, coverage_hairs=600)
+    xs = np.linspace(-0.1, 0.1, 600)
+    rng = np.random.default_rng(3)
+    rng.shuffle(xs)
+    sheet = [[(x, CENTRE_Y + 0.1, 0.0), (x + 0.002, CENTRE_Y - 0.1, 0.0)] for x in xs]
+    dense = render(make_strands(sheet, width=2e-4), None, s, 0, hairs=600)
+    sparse = render(make_strands(sheet[:40], width=2e-4), None, s, 0, hairs=40)
+    physical = render(make_strands(sheet[:40], width=2e-4), None,
+                      dataclasses.replace(s, coverage_hairs=0), 0, hairs=40)  # fmt: skip
+    window = (slice(30, 66), slice(30, 66))
+    a_dense = dense[window][..., 3].mean()
+    a_sparse = sparse[window][..., 3].mean()
+    assert 0.1 < a_dense < 0.9
+    assert a_sparse == pytest.approx(a_dense, rel=0.15)
+    assert physical[window][..., 3].mean() == pytest.approx(a_dense * 40 / 600, rel=0.3)
+    colour = lambda img: img[window][..., :3].sum(axis=(0, 1)) / img[window][..., 3].sum()  # noqa: E731
+    np.testing.assert_allclose(colour(sparse), colour(dense), rtol=0.02)
+    from hairc.runtime.render.frame import coverage_scale
+
+    assert coverage_scale(s, 40) == 15.0 and coverage_scale(s, 6000) == 1.0
+
+
+def test_the_tinted_highlight_is_the_hair_colour_shifted_towards_the_tips():
+    """GIVEN a horizontal strand (root at -x) seen from the front, lit so that Kajiya-Kay's
+    highlight is off (the light 60 degrees from the mirror cone) and the tinted lobe, shifted
+    towards the tips, is on
+    WHEN it is rendered with specular 0.5 and tinted_specular 0.4
+    THEN the pixel holds base x (ambient + diffuse) + 0.5 KK + 0.4 tint x TRT with the lobes
+    of `kajiya_kay` and `tinted_lobe`, the tint the base colour over its largest channel; a
+    light mirrored about the normal plane (towards the roots) gets less of the tinted lobe."""
+    from hairc.runtime.render.shading import highlight_tint, tinted_lobe
+
+    shift = math.radians(10.0)
+    t = np.array([1.0, 0.0, 0.0])
+    view = np.array([0.0, 0.0, 1.0])
+    # theta_o = 0; theta_i = 2 shift puts the tinted lobe's peak on the light
+    to_tip = np.array([math.sin(2 * shift), 0.0, math.cos(2 * shift)])
+    to_root = np.array([-math.sin(2 * shift), 0.0, math.cos(2 * shift)])
+    base = np.array([0.4, 0.2, 0.05])
+    y = CENTRE_Y + 1e-4
+    for direction in (to_tip, to_root):
+        s = make_settings(
+            lights=(ir.Light(tuple(direction), (1.0, 1.0, 1.0), 1.0),),
+            ambient=0.1, specular=0.5, shininess=400.0, tinted_specular=0.4, tinted_shift=shift,
+        )  # fmt: skip
+        strand = make_strands([[(-0.01, y, 0.0), (0.01, y, 0.0)]], width=0.02, colour=[base])
+        img = render(strand, None, s, 0)
+        diff, spec = kajiya_kay(t, direction, view, 400.0)
+        lobe = tinted_lobe(t, direction, view, 400.0, shift)
+        expected = base * (0.1 + diff) + 0.5 * spec + 0.4 * highlight_tint(base) * lobe
+        np.testing.assert_allclose(img[31, 32, :3], expected, rtol=1e-4)
+        if direction is to_tip:
+            assert lobe == pytest.approx(1.0) and spec < 0.01
+            peak = img[31, 32, :3]
+        else:
+            assert lobe < 0.05
+            assert img[31, 32, 0] < 0.7 * peak[0]
+    np.testing.assert_allclose(highlight_tint(base), base / 0.4)
+
+
+def test_the_heads_shadow_on_itself_has_a_soft_edge():
+    """GIVEN a coarse sphere (12 x 24 facets) above a floor, lit from above at an angle, seen
+    from straight above
+    WHEN the floor is rendered with shadows (head only, no hair)
+    THEN across the edge of the sphere's shadow the floor's brightness rises smoothly from
+    the umbra to full light over more than one pixel, with no pixel-to-pixel jump larger than
+    a third of the contrast (the facets of the sphere's outline do not step the edge), and
+    the umbra is dark."""
+    sphere = uv_sphere(radius=0.03, rings=12, sectors=24)
+    floor_v = np.array([[-0.2, -0.06, -0.2], [0.2, -0.06, -0.2], [0.2, -0.06, 0.2],
+                        [-0.2, -0.06, 0.2]]) + [0.0, CENTRE_Y, 0.0]  # fmt: skip
+    n = sphere.vertices.shape[0]
+    head = TriangleMesh(
+        vertices=np.concatenate([sphere.vertices + [0.0, CENTRE_Y, 0.0], floor_v]),
+        faces=np.concatenate([sphere.faces, np.array([[0, 2, 1], [0, 3, 2]]) + n]).astype(np.int32),
+    )
+    s = make_settings(
+        width=256, height=256, supersample=1, ambient=0.0, shadows=True,
+        shadow_resolution=1024, transparent=False,
+        camera=ir.Camera((0.0, CENTRE_Y + 0.4, 0.0001), (0.0, CENTRE_Y, 0.0), (0.0, 0.0, -1.0),
+                         math.radians(40.0), "custom"),
+        lights=(ir.Light((0.8, 0.6, 0.0), (1.0, 1.0, 1.0), 1.0),),
+    )  # fmt: skip
+    img = render(None, head, s, 0)[..., 0]
+    row = img[128, :]  # through the middle of the sphere and of its shadow, beside it
+    floor = float(np.median(row))  # the lit floor
+    dark = np.flatnonzero(row < 0.02 * floor)
+    assert dark.size > 20  # the umbra
+    edge = row[: dark[0] + 1][::-1]  # from the umbra out across the shadow's far edge
+    edge = edge[: np.argmax(edge > 0.98 * floor) + 1]
+    ramp = np.argmax(edge > 0.9 * floor) - np.argmax(edge > 0.1 * floor)
+    assert ramp >= 2, edge
+    assert np.abs(np.diff(edge)).max() < floor / 3, edge

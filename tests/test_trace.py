@@ -44,6 +44,7 @@ def make_style(
         hair_colour_variation=0.0, root_width=1e-4, tip_width=2e-5, specular=0.2,
         shininess=20.0, head_colour=(0.8, 0.7, 0.6), scalp_colour=(0.8, 0.7, 0.6),
         shadows=False, shadow_resolution=64,
+        coverage_hairs=0, tinted_specular=0.0, tinted_shift=0.0,
     )  # fmt: skip
     return ir.Style(
         name="test", source="test", seed=0, hairs=1, head=ir.BuiltinHead(),

@@ -43,6 +43,9 @@ def figure_settings() -> ir.Render:
         scalp_colour=(0.8, 0.6, 0.5),
         shadows=True,
         shadow_resolution=128,
+        coverage_hairs=0,
+        tinted_specular=0.0,
+        tinted_shift=0.0,
     )
 
 

@@ -2,8 +2,8 @@
 
 Rules:
 - Every default becomes explicit: no region declared means the default `scalp` region; no
-  domain means every region; no lights means the default key and fill lights; `curl = none` and
-  `cluster = none` are stages that are off (None).
+  domain means every region; no lights means the default key, fill and rim lights;
+  `curl = none` and `cluster = none` are stages that are off (None).
 - Falloffs and primitives become their registry types (`ir.FALLOFFS`, `ir.PRIMITIVES`), their
   parameters copied by name from the checked values.
 - Cross references are checked: domain names (E0504), the cluster's noise scale, shares.
@@ -45,9 +45,12 @@ DEFAULT_SCALP = (
     (320.0, 55.0),
 )
 
+# The three-point light set: a warm key above and to the character's left in front, a cool
+# fill low on the right, and a rim light from behind and above that outlines the hair.
 DEFAULT_LIGHTS = (
     ir.Light(direction=(0.45, 0.65, 0.62), colour=(1.0, 0.97, 0.92), intensity=1.0),
-    ir.Light(direction=(-0.6, 0.2, 0.3), colour=(0.75, 0.8, 1.0), intensity=0.35),
+    ir.Light(direction=(-0.6, 0.2, 0.3), colour=(0.85, 0.9, 1.0), intensity=0.3),
+    ir.Light(direction=(-0.25, 0.55, -0.8), colour=(1.0, 0.98, 0.95), intensity=0.7),
 )
 
 _FAILED = object()  # a part of the style whose diagnostics are reported

@@ -316,7 +316,7 @@ RENDER = Schema(
             "lights",
             ListT(ObjT(("light",)), 0, limits.MAX_LIGHTS),
             None,
-            "light(direction:, colour:, intensity:) list; none: a key and a fill light",
+            "light(direction:, colour:, intensity:) list; none: key, fill and rim lights",
         ),
         _p("ambient", Q(SCALAR, lo=0.0, hi=1.0), 0.25, "light from everywhere"),
         _p(
@@ -326,7 +326,12 @@ RENDER = Schema(
             "a colour, or transparent",
         ),
         _p("hair_colour", ColourT(), presets.HAIR_COLOUR, "the hair's base colour"),
-        _p("hair_colour_variation", FRACTION, 0.08, "per-strand relative jitter of the colour"),
+        _p(
+            "hair_colour_variation",
+            FRACTION,
+            0.12,
+            "per-strand relative jitter of brightness and tone",
+        ),
         _p("root_width", POS_LEN, presets.ROOT_WIDTH, "a strand's width at the root"),
         _p("tip_width", POS_LEN, presets.TIP_WIDTH, "its width at the tip (linear taper)"),
         _p("specular", Q(SCALAR, lo=0.0), 0.35, "Kajiya-Kay highlight strength"),
@@ -339,6 +344,25 @@ RENDER = Schema(
             Int(limits.MIN_SHADOW_RESOLUTION, limits.MAX_SHADOW_RESOLUTION),
             1024,
             "shadow map texels per side",
+        ),
+        _p(
+            "coverage_hairs",
+            Int(0, limits.MAX_HAIRS),
+            presets.COVERAGE_HAIRS,
+            "draw fewer hairs as densely as this many (widths x coverage_hairs / hairs); 0: "
+            "the strands' own widths",
+        ),
+        _p(
+            "tinted_specular",
+            Q(SCALAR, lo=0.0),
+            0.3,
+            "the second highlight: shifted towards the tips and hair-coloured (Marschner's TRT)",
+        ),
+        _p(
+            "tinted_shift",
+            Q(ANGLE, lo=0.0, hi=math.pi / 4),
+            math.radians(8.0),
+            "how far the second highlight sits from the first, towards the tips",
         ),
     ),
     "render settings (§5)",

@@ -13,6 +13,9 @@ HAIR_COLOUR = (0.23, 0.14, 0.08)
 HEAD_COLOUR = (0.85, 0.66, 0.55)
 ROOT_WIDTH = 80e-6
 TIP_WIDTH = 30e-6
+# A render draws a groom of fewer hairs as densely as this many (render.coverage_hairs): a
+# preview at 3,000 hairs has the coverage and colour of the final groom at 50,000.
+COVERAGE_HAIRS = 50_000
 
 # A head of about 25 cm with some hair below it: a 30 degree vertical field of view 0.75 m away
 # sees 0.40 m top to bottom.

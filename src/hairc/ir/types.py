@@ -318,6 +318,10 @@ class Render:
     shadow_resolution: Annotated[
         int, Int(limits.MIN_SHADOW_RESOLUTION, limits.MAX_SHADOW_RESOLUTION)
     ]
+    # widths are scaled by coverage_hairs / hairs when the groom has fewer (0: never)
+    coverage_hairs: Annotated[int, Int(0, limits.MAX_HAIRS)]
+    tinted_specular: Annotated[float, Q(SCALAR, lo=0.0)]  # the hair-coloured second lobe
+    tinted_shift: Annotated[float, Q(ANGLE, lo=0.0, hi=0.7853981633974483)]  # radians, towards tips
 
 
 # ---------------------------------------------------------------- the style

@@ -73,8 +73,12 @@ def strand_widths(strands: Strands, settings: ir.Render) -> np.ndarray:
 
 
 def strand_colours(strands: Strands, settings: ir.Render, rng: np.random.Generator) -> np.ndarray:
-    """float32 (N, 3) linear colour per strand: hair_colour (sRGB in the IR) with a seeded
-    per-strand relative brightness jitter of +-hair_colour_variation."""
+    """float32 (N, 3) linear colour per strand: hair_colour (sRGB in the IR) varied per strand
+    by a seeded relative brightness jitter of +-hair_colour_variation and a warmth jitter of
+    half that (red up and blue down, or the reverse), as neighbouring real hairs differ in
+    both lightness and tone."""
     base = srgb_to_linear(settings.hair_colour)
-    jitter = rng.uniform(-1.0, 1.0, size=strands.count) * settings.hair_colour_variation
-    return np.clip(base[None, :] * (1.0 + jitter[:, None]), 0.0, 1.0).astype(np.float32)
+    jitter = rng.uniform(-1.0, 1.0, size=(strands.count, 2)) * settings.hair_colour_variation
+    tone = np.array([1.0, 0.0, -1.0])
+    factor = (1.0 + jitter[:, :1]) * (1.0 + 0.5 * jitter[:, 1:] * tone[None, :])
+    return np.clip(base[None, :] * factor, 0.0, 1.0).astype(np.float32)

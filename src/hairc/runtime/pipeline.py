@@ -223,6 +223,7 @@ def render_groom(groom: Groom) -> np.ndarray:
         style.render,
         stage(style.seed, "render"),
         face_colours=scalp_face_colours(style, groom.head, groom.centroid),
+        hairs=style.hairs,
     )
 
 

@@ -10,7 +10,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from hairc.runtime.render.shadows import _transmittance
+from hairc.runtime.render.shadows import _surface_light
 
 FILTERS = ("box", "tent")
 
@@ -33,9 +33,12 @@ def _composite(
     sh_frame,
     sh_maps,
     background,
+    disc,
+    softness,
 ):
-    """Put the head (Lambert + ambient, shadowed by hair and head) or the background under the
-    hair (premultiplied `over`)."""
+    """Put the head (Lambert + ambient, shadowed by hair and head: `_surface_light`, the
+    head's own shadow filtered over `disc` taps `softness` metres wide) or the background
+    under the hair (premultiplied `over`)."""
     height = acc.shape[0]
     width = acc.shape[1]
     n_lights = lights.shape[0]
@@ -82,14 +85,19 @@ def _composite(
                 t = 1.0
                 if use_shadows:
                     off = 1.5 * sh_frame[li, 2]  # normal offset against self-shadow acne
-                    t = _transmittance(
+                    t = _surface_light(
                         px + off * nx,
                         py + off * ny,
                         pz + off * nz,
+                        nx,
+                        ny,
+                        nz,
                         li,
                         sh_basis,
                         sh_frame,
                         sh_maps,
+                        disc,
+                        softness,
                     )
                 r += t * ndl * lights[li, 3]
                 g += t * ndl * lights[li, 4]

@@ -31,6 +31,8 @@ from hairc.runtime.render.raster import (
 )
 from hairc.runtime.render.shading import _light_table, _shade_segments
 from hairc.runtime.render.shadows import (
+    _DISC,
+    HEAD_SHADOW_SOFTNESS,
     MAX_SHADOW_RESOLUTION,
     MIN_SHADOW_RESOLUTION,
     OPACITY_LAYERS,
@@ -79,6 +81,15 @@ def check_render_settings(settings: ir.Render) -> tuple[int, int, int]:
             hint=f"use a shadow resolution between {lo} and {hi}",
         )
     return ss, w, h
+
+
+def coverage_scale(settings: ir.Render, hairs: int) -> float:
+    """The factor on every width so that `hairs` hairs cover the picture like
+    settings.coverage_hairs of them: coverage_hairs / hairs when that is over 1, else 1 (and 1
+    when coverage_hairs is 0)."""
+    if settings.coverage_hairs <= 0 or hairs <= 0:
+        return 1.0
+    return max(1.0, settings.coverage_hairs / hairs)
 
 
 # ---------------------------------------------------------------- the pipeline
@@ -169,6 +180,8 @@ class _Frame:
             shadows.frame,
             shadows.maps,
             background,
+            _DISC,
+            HEAD_SHADOW_SOFTNESS,
         )
         return downsample(self.acc, self.ss, filter_kind)
 
@@ -182,13 +195,17 @@ def render(
     filter: str = "box",
     stats: dict[str, float] | None = None,
     face_colours: np.ndarray | None = None,
+    hairs: int | None = None,
 ) -> np.ndarray:
     """Render the groom and the head (§5): linear RGBA float32 (height, width, 4), alpha
     premultiplied; alpha 0 where nothing is drawn on a transparent background.
 
-    `seed` drives the per-strand colour jitter only. When `stats` is a dict it receives the
-    seconds spent in each stage. `face_colours` (F, 3), linear, colours the head per triangle
-    (default: settings.head_colour everywhere)."""
+    `hairs` is the groom's hair count (the style's `hairs`; default: the strands drawn): with
+    fewer than settings.coverage_hairs, every width is scaled by coverage_hairs / hairs
+    (`coverage_scale`), in the picture and in the shadows, so that a preview covers the head
+    like the final groom. `seed` drives the per-strand colour jitter only. When `stats` is a
+    dict it receives the seconds spent in each stage. `face_colours` (F, 3), linear, colours
+    the head per triangle (default: settings.head_colour everywhere)."""
     if filter not in FILTERS:
         raise ValueError(f"unknown filter {filter!r}; expected one of {', '.join(FILTERS)}")
     clock = _Clock(stats)
@@ -209,6 +226,9 @@ def render(
         points = np.ascontiguousarray(strands.points, dtype=np.float32)
         offsets = np.ascontiguousarray(strands.offsets, dtype=np.int64)
         widths = strand_widths(strands, settings)
+        scale = coverage_scale(settings, strands.count if hairs is None else hairs)
+        if scale != 1.0:
+            widths = widths * np.float32(scale)
         if strands.colour is not None:
             colours = np.ascontiguousarray(strands.colour, dtype=np.float32)
             per_vertex = True
@@ -237,7 +257,8 @@ def render(
                 box,
             )
         clock.lap("shadows")
-        shading = np.array([settings.ambient, settings.specular, settings.shininess])
+        shading = np.array([settings.ambient, settings.specular, settings.shininess,
+                            settings.tinted_specular, settings.tinted_shift])  # fmt: skip
         _shade_segments(points, offsets, order, colours, per_vertex, frame.view, lights,
                         shading, use_shadows, seg_buf, seg_key, seg_buf)  # fmt: skip
         clock.lap("shading")

@@ -156,18 +156,19 @@ def _project_segments(points, offsets, order, widths, view, image, tiles, proj, 
             x1 = proj[i + 1, 0]
             y0 = proj[i, 1]
             y1 = proj[i + 1, 1]
-            if max(x0, x1) < 0.0 or min(x0, x1) >= width:
+            pad = _pad(proj, i)
+            if max(x0, x1) + pad < 0.0 or min(x0, x1) - pad >= width:
                 continue
-            if max(y0, y1) < 0.0 or min(y0, y1) >= height:
+            if max(y0, y1) + pad < 0.0 or min(y0, y1) - pad >= height:
                 continue
             same_x = points[i, 0] == points[i + 1, 0]
             if same_x and points[i, 1] == points[i + 1, 1] and points[i, 2] == points[i + 1, 2]:
                 continue  # zero length: no tangent
             near = min(z0, z1) - HAIR_DEPTH_BIAS
-            c_lo = max(int(min(x0, x1)) // _TILE, 0)
-            c_hi = min(int(max(x0, x1)) // _TILE, tile_cols - 1)
-            r_lo = max(int(min(y0, y1)) // _TILE, 0)
-            r_hi = min(int(max(y0, y1)) // _TILE, tile_rows - 1)
+            c_lo = max(int(min(x0, x1) - pad) // _TILE, 0)
+            c_hi = min(int(max(x0, x1) + pad) // _TILE, tile_cols - 1)
+            r_lo = max(int(min(y0, y1) - pad) // _TILE, 0)
+            r_hi = min(int(max(y0, y1) + pad) // _TILE, tile_rows - 1)
             hidden = True
             for tr in range(r_lo, r_hi + 1):
                 for tc in range(c_lo, c_hi + 1):
@@ -181,12 +182,21 @@ def _project_segments(points, offsets, order, widths, view, image, tiles, proj, 
 
 # ---------------------------------------------------------------- binning to bands
 @njit(cache=True)
-def _band_range(y0, y1, height, band_rows):
-    r_lo = int(math.floor(min(y0, y1)))
-    r_hi = int(math.floor(max(y0, y1)))
+def _band_range(y0, y1, pad, height, band_rows):
+    """The bands a segment's rows touch, `pad` rows beyond its ends (a wide hair)."""
+    r_lo = int(math.floor(min(y0, y1) - pad))
+    r_hi = int(math.floor(max(y0, y1) + pad))
     r_lo = max(r_lo, 0)
     r_hi = min(r_hi, height - 1)
     return r_lo // band_rows, r_hi // band_rows
+
+
+@njit(cache=True)
+def _pad(proj, i):
+    """Pixels a segment may cover beyond its centre line: half its widest coverage across the
+    line (at most sqrt(2) x its width) plus one; 0 for the paper's one-pixel lines."""
+    w = max(proj[i, 3], proj[i + 1, 3]) * 1.4142136
+    return 0.0 if w <= 1.0 else 0.5 * w + 1.0
 
 
 @njit(parallel=True, cache=True)
@@ -198,7 +208,7 @@ def _bin_count(proj, seg_key, height, band_rows, nbuckets, counts):
             key = seg_key[i]
             if key < 0:
                 continue
-            b0, b1 = _band_range(proj[i, 1], proj[i + 1, 1], height, band_rows)
+            b0, b1 = _band_range(proj[i, 1], proj[i + 1, 1], _pad(proj, i), height, band_rows)
             for band in range(b0, b1 + 1):
                 counts[c, band * nbuckets + key] += 1
 
@@ -212,7 +222,7 @@ def _bin_fill(proj, seg_key, height, band_rows, nbuckets, cursor, entries):
             key = seg_key[i]
             if key < 0:
                 continue
-            b0, b1 = _band_range(proj[i, 1], proj[i + 1, 1], height, band_rows)
+            b0, b1 = _band_range(proj[i, 1], proj[i + 1, 1], _pad(proj, i), height, band_rows)
             for band in range(b0, b1 + 1):
                 slot = band * nbuckets + key
                 entries[cursor[c, slot]] = i
@@ -266,7 +276,13 @@ def _fragment(acc, head_depth, r, c, z, alpha, cr, cg, cb):
 def _draw_segment(acc, head_depth, r0, r1, x0, y0, z0, w0, x1, y1, z1, w1, cr, cg, cb):
     """DDA over the pixel centres the segment crosses along its major axis, half-open
     (t in [0, 1)) so consecutive segments of a strand never cover a pixel twice; only rows
-    r0 <= row < r1 (one band) are written."""
+    r0 <= row < r1 (one band) are written.
+
+    At each step the hair's opacity is its width times its length per step (w sqrt(1 +
+    slope^2), pixels): the paper's one-pixel line while that is at most 1; a hair wider
+    than a pixel (a close-up, or widths scaled up for coverage) is a band of that many
+    pixels across the line, centred on it, each pixel as opaque as the part of it the band
+    covers (so its coverage stays its width, and its inside is opaque)."""
     width = acc.shape[1]
     dx = x1 - x0
     dy = y1 - y0
@@ -285,11 +301,20 @@ def _draw_segment(acc, head_depth, r0, r1, x0, y0, z0, w0, x1, y1, z1, w1, cr, c
         inv = 1.0 / dx
         for c in range(c_lo, c_hi + 1):
             t = (c + 0.5 - x0) * inv
-            r = int(math.floor(y0 + t * dy))
-            if r < r0 or r >= r1:
+            y = y0 + t * dy
+            cover = (w0 + t * (w1 - w0)) * step
+            z = z0 + t * (z1 - z0)
+            if cover <= 1.0:
+                r = int(math.floor(y))
+                if r0 <= r < r1:
+                    _fragment(acc, head_depth, r, c, z, cover, cr, cg, cb)
                 continue
-            alpha = min(1.0, (w0 + t * (w1 - w0)) * step)
-            _fragment(acc, head_depth, r, c, z0 + t * (z1 - z0), alpha, cr, cg, cb)
+            lo = y - 0.5 * cover
+            hi = y + 0.5 * cover
+            for r in range(max(int(math.floor(lo)), r0), min(int(math.floor(hi)) + 1, r1)):
+                alpha = min(hi, r + 1.0) - max(lo, float(r))
+                if alpha > 0.0:
+                    _fragment(acc, head_depth, r, c, z, alpha, cr, cg, cb)
     else:
         step = math.sqrt(1.0 + (dx / dy) * (dx / dy))
         if dy > 0.0:
@@ -303,11 +328,20 @@ def _draw_segment(acc, head_depth, r0, r1, x0, y0, z0, w0, x1, y1, z1, w1, cr, c
         inv = 1.0 / dy
         for r in range(r_lo, r_hi + 1):
             t = (r + 0.5 - y0) * inv
-            c = int(math.floor(x0 + t * dx))
-            if c < 0 or c >= width:
+            x = x0 + t * dx
+            cover = (w0 + t * (w1 - w0)) * step
+            z = z0 + t * (z1 - z0)
+            if cover <= 1.0:
+                c = int(math.floor(x))
+                if 0 <= c < width:
+                    _fragment(acc, head_depth, r, c, z, cover, cr, cg, cb)
                 continue
-            alpha = min(1.0, (w0 + t * (w1 - w0)) * step)
-            _fragment(acc, head_depth, r, c, z0 + t * (z1 - z0), alpha, cr, cg, cb)
+            lo = x - 0.5 * cover
+            hi = x + 0.5 * cover
+            for c in range(max(int(math.floor(lo)), 0), min(int(math.floor(hi)) + 1, width)):
+                alpha = min(hi, c + 1.0) - max(lo, float(c))
+                if alpha > 0.0:
+                    _fragment(acc, head_depth, r, c, z, alpha, cr, cg, cb)
 
 
 @njit(cache=True)

@@ -1,8 +1,19 @@
-"""§5 shading: Kajiya-Kay [10] per strand segment and light, times the segment's shadow.
+"""§5 shading: Kajiya-Kay [10] per strand segment and light, times the segment's shadow, with
+a second, hair-coloured highlight shifted towards the tips.
 
-`kajiya_kay` is the model on arrays (the reference the tests hold the renderer to);
-`_shade_segments` is the kernel the pipeline runs on every drawn segment; `_light_table`
-turns the settings' lights into unit directions and linear radiances.
+Kajiya-Kay's highlight is cos(theta_i + theta_o)^p (theta the angles of the light and the eye
+with the plane normal to the tangent, positive towards the tip): a white highlight on the cone
+of mirror directions, theta_h = (theta_i + theta_o) / 2 = 0. Real hair shows two (Marschner et
+al. 2003): light reflected at the surface (R), white and shifted towards the root by the tilt
+of the cuticle scales, and light that enters, reflects off the back of the fibre and leaves
+again (TRT), coloured by the hair and shifted the other way. The paper's Kajiya-Kay lobe
+stands for R; the tinted lobe cos(2 theta_h - 2 shift)^(p / 4) stands for TRT: `tinted_shift`
+towards the tips, a quarter of the shininess (broader), coloured by the hair colour at full
+brightness (the base colour over its largest channel), `tinted_specular` strong.
+
+`kajiya_kay` and `tinted_lobe` are the models on arrays (the references the tests hold the
+renderer to); `_shade_segments` is the kernel the pipeline runs on every drawn segment;
+`_light_table` turns the settings' lights into unit directions and linear radiances.
 """
 
 from __future__ import annotations
@@ -35,6 +46,29 @@ def kajiya_kay(
     return sl, spec
 
 
+def tinted_lobe(
+    tangent: np.ndarray, light: np.ndarray, view: np.ndarray, shininess: float, shift: float
+) -> np.ndarray:
+    """The second highlight's strength for unit vectors (..., 3):
+    max(0, cos(theta_i + theta_o - 2 shift))^(shininess / 4), theta = asin(T . direction)."""
+    t = np.asarray(tangent, dtype=np.float64)
+    tl = np.sum(t * np.asarray(light, dtype=np.float64), axis=-1)
+    tv = np.sum(t * np.asarray(view, dtype=np.float64), axis=-1)
+    sl = np.sqrt(np.maximum(0.0, 1.0 - tl * tl))
+    sv = np.sqrt(np.maximum(0.0, 1.0 - tv * tv))
+    cos_sum = sl * sv - tl * tv
+    sin_sum = tl * sv + sl * tv
+    cone = cos_sum * math.cos(2.0 * shift) + sin_sum * math.sin(2.0 * shift)
+    return np.maximum(0.0, cone) ** max(1.0, shininess / 4.0)
+
+
+def highlight_tint(colour: np.ndarray) -> np.ndarray:
+    """The tinted highlight's colour: a linear base colour over its largest channel."""
+    c = np.asarray(colour, dtype=np.float64)
+    peak = np.max(c, axis=-1, keepdims=True)
+    return np.where(peak > 0.0, c / np.maximum(peak, 1e-12), 1.0)
+
+
 # ---------------------------------------------------------------- lights
 def _light_table(settings: ir.Render) -> np.ndarray:
     """float64 (L, 6): unit direction towards the light, linear radiance (colour x intensity)."""
@@ -64,17 +98,24 @@ def _shade_segments(
     seg_key,
     seg_rgb,
 ):
-    """Kajiya-Kay [10] per drawn segment and light: base x (ambient + sum of sin(T, L) x
-    light x shadow) + specular x (sin(T, L) sin(T, V) - T.L T.V)^shininess x light x shadow,
-    T the segment's tangent, V towards the eye from its midpoint; shadow[i, light] with
-    shadows (it may be seg_rgb itself: row i is read before it is written)."""
+    """Per drawn segment and light: base x (ambient + sum of sin(T, L) x light x shadow) +
+    (specular x KK + tinted_specular x tint x TRT) x light x shadow, KK = cos(theta_i +
+    theta_o)^shininess (Kajiya-Kay [10]) and TRT = cos(theta_i + theta_o - 2 shift)^(shininess
+    / 4), T the segment's tangent (root to tip), V towards the eye from its midpoint;
+    shading = (ambient, specular, shininess, tinted_specular, tinted_shift); shadow[i, light]
+    with shadows (it may be seg_rgb itself: row i is read before it is written)."""
     ex, ey, ez = view[0, 0], view[0, 1], view[0, 2]
     ambient = shading[0]
     specular = shading[1]
     shininess = shading[2]
+    tinted = shading[3]
+    cos2 = math.cos(2.0 * shading[4])
+    sin2 = math.sin(2.0 * shading[4])
+    shininess2 = max(1.0, shininess / 4.0)
     n_lights = lights.shape[0]
-    # below this the highlight is under 1e-5 of its peak: skip the pow
+    # below this a highlight is under 1e-5 of its peak: skip the pow
     spec_cutoff = math.exp(math.log(1e-5) / shininess) if shininess > 0.0 else -1.0
+    spec_cutoff2 = math.exp(math.log(1e-5) / shininess2)
     for k in prange(order.shape[0]):
         s = order[k]
         for i in range(offsets[s], offsets[s + 1] - 1):
@@ -101,6 +142,15 @@ def _shade_segments(
                 br = colours[s, 0]
                 bg = colours[s, 1]
                 bb = colours[s, 2]
+            peak = max(br, bg, bb)
+            if peak > 0.0:
+                hr = tinted * br / peak
+                hg = tinted * bg / peak
+                hb = tinted * bb / peak
+            else:
+                hr = tinted
+                hg = tinted
+                hb = tinted
             r = br * ambient
             g = bg * ambient
             bl = bb * ambient
@@ -109,10 +159,12 @@ def _shade_segments(
                 sl = math.sqrt(max(0.0, 1.0 - tl * tl))
                 cone = sl * sv - tl * tv  # cos of the angle to the cone of mirror directions
                 spec = cone**shininess if cone > spec_cutoff else 0.0
+                cone2 = cone * cos2 + (tl * sv + sl * tv) * sin2  # the cone turned by 2 shift
+                spec2 = cone2**shininess2 if cone2 > spec_cutoff2 else 0.0
                 t = shadow[i, li] if use_shadows else 1.0
-                r += t * lights[li, 3] * (br * sl + specular * spec)
-                g += t * lights[li, 4] * (bg * sl + specular * spec)
-                bl += t * lights[li, 5] * (bb * sl + specular * spec)
+                r += t * lights[li, 3] * (br * sl + specular * spec + hr * spec2)
+                g += t * lights[li, 4] * (bg * sl + specular * spec + hg * spec2)
+                bl += t * lights[li, 5] * (bb * sl + specular * spec + hb * spec2)
             seg_rgb[i, 0] = r
             seg_rgb[i, 1] = g
             seg_rgb[i, 2] = bl

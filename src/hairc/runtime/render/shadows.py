@@ -23,6 +23,20 @@ OPACITY_LAYERS = 16  # deep opacity map layers per texel
 SHADOW_CHUNKS = 2  # strand chunks splatting the deep opacity maps in parallel (fixed: determinism)
 SHADOW_DENSITY = 1.0  # transmittance = exp(-density * accumulated coverage) (Beer-Lambert)
 MAX_SHADOW_RESOLUTION = 4096
+# The head's shadow on the head is filtered over a disc of HEAD_SHADOW_SOFTNESS metres
+# (percentage-closer filtering, 16 taps, each bilinear): a soft edge a few millimetres wide, as
+# a key light of some size casts, instead of the mesh's facets stepping along the edge of the
+# nose's shadow. Each tap tests the depth of the receiver's tangent plane there, so a slope
+# does not shadow itself.
+HEAD_SHADOW_SOFTNESS = 0.0015
+# a Fibonacci spiral: 16 points spread evenly over the unit disc
+_DISC = np.array(
+    [
+        (math.sqrt((k + 0.5) / 16) * math.cos(k * 2.399963229728653),
+         math.sqrt((k + 0.5) / 16) * math.sin(k * 2.399963229728653))
+        for k in range(16)
+    ]
+)  # fmt: skip
 MIN_SHADOW_RESOLUTION = 8
 
 
@@ -248,24 +262,9 @@ def _head_shadow_depth(verts, faces, basis, u0, v0, texel, out):
 
 
 @njit(cache=True)
-def _transmittance(x, y, z, light, sh_basis, sh_frame, sh_maps):
-    """The fraction of `light` reaching (x, y, z): the head's shadow times exp(-density x
-    the hair coverage in front of the point), read from the (pre-filtered) deep opacity map
-    at the point's texel, interpolated linearly inside its layer. The maps keep an empty
-    margin, so indices are clamped."""
-    basis = sh_basis[light]
-    u0 = sh_frame[light, 0]
-    v0 = sh_frame[light, 1]
-    texel = sh_frame[light, 2]
-    inv_texel = sh_frame[light, 4]
-    inv_delta = sh_frame[light, 5]
-    res = sh_maps.shape[1]
-    layers = sh_maps.shape[3] - 3
-    u, v, d = _light_coords(x, y, z, basis)
-    tx = min(max(int((u - u0) * inv_texel), 0), res - 1)
-    ty = min(max(int((v - v0) * inv_texel), 0), res - 1)
-    rec = sh_maps[light, ty, tx]
-    lit = 1.0 if d <= rec[_HEAD] + texel else 0.0
+def _layer_light(rec, d, inv_delta, last_start, depth, layers):
+    """The light the hair leaves at depth `d` in one texel of the deep opacity map,
+    interpolated linearly inside its layer."""
     # layer k spans [k, k + 1) of sqrt(depth behind the first hair / delta); the last layer
     # takes everything deeper, interpolated linearly to the far side of the scene
     rel = max(d - rec[_FIRST], 0.0)
@@ -273,10 +272,131 @@ def _transmittance(x, y, z, light, sh_basis, sh_frame, sh_maps):
     layer = min(int(kf), layers - 1)
     frac = kf - layer
     if layer == layers - 1:
-        start = sh_frame[light, 3] * layer * layer
-        frac = min((rel - start) / max(sh_frame[light, 6] - start, 1e-12), 1.0)
+        frac = min((rel - last_start) / max(depth - last_start, 1e-12), 1.0)
     t0 = rec[_LAYERS + layer]
-    return lit * (t0 + frac * (rec[_LAYERS + 1 + layer] - t0))
+    return t0 + frac * (rec[_LAYERS + 1 + layer] - t0)
+
+
+@njit(cache=True)
+def _transmittance(x, y, z, light, sh_basis, sh_frame, sh_maps):
+    """The fraction of `light` reaching (x, y, z): the head's shadow times exp(-density x
+    the hair coverage in front of the point), read from the (pre-filtered) deep opacity map
+    and filtered bilinearly over the four texels about the point (percentage-closer
+    filtering: the head's shadow test is done per texel and then blended, so shadow edges
+    are smooth instead of stair-stepped texels). The maps keep an empty margin, so indices
+    are clamped."""
+    basis = sh_basis[light]
+    u0 = sh_frame[light, 0]
+    v0 = sh_frame[light, 1]
+    texel = sh_frame[light, 2]
+    inv_texel = sh_frame[light, 4]
+    inv_delta = sh_frame[light, 5]
+    last_start = sh_frame[light, 3] * (sh_maps.shape[3] - 4) ** 2
+    depth = sh_frame[light, 6]
+    res = sh_maps.shape[1]
+    layers = sh_maps.shape[3] - 3
+    u, v, d = _light_coords(x, y, z, basis)
+    fx = (u - u0) * inv_texel - 0.5
+    fy = (v - v0) * inv_texel - 0.5
+    ix = int(math.floor(fx))
+    iy = int(math.floor(fy))
+    wx = fx - ix
+    wy = fy - iy
+    total = 0.0
+    for dy in range(2):
+        ty = min(max(iy + dy, 0), res - 1)
+        wgt_y = wy if dy == 1 else 1.0 - wy
+        for dx in range(2):
+            tx = min(max(ix + dx, 0), res - 1)
+            wgt = wgt_y * (wx if dx == 1 else 1.0 - wx)
+            if wgt <= 0.0:
+                continue
+            rec = sh_maps[light, ty, tx]
+            if d <= rec[_HEAD] + texel:  # the head's hard shadow test
+                total += wgt * _layer_light(rec, d, inv_delta, last_start, depth, layers)
+    return total
+
+
+@njit(cache=True)
+def _head_lit(u, v, d, bias, light, sh_frame, sh_maps):
+    """The head's shadow test at light coordinates (u, v, d), bilinear over four texels:
+    the fraction of them whose head lies no nearer than d - bias."""
+    u0 = sh_frame[light, 0]
+    v0 = sh_frame[light, 1]
+    inv_texel = sh_frame[light, 4]
+    res = sh_maps.shape[1]
+    fx = (u - u0) * inv_texel - 0.5
+    fy = (v - v0) * inv_texel - 0.5
+    ix = int(math.floor(fx))
+    iy = int(math.floor(fy))
+    wx = fx - ix
+    wy = fy - iy
+    total = 0.0
+    for dy in range(2):
+        ty = min(max(iy + dy, 0), res - 1)
+        wgt_y = wy if dy == 1 else 1.0 - wy
+        for dx in range(2):
+            tx = min(max(ix + dx, 0), res - 1)
+            if d <= sh_maps[light, ty, tx, _HEAD] + bias:
+                total += wgt_y * (wx if dx == 1 else 1.0 - wx)
+    return total
+
+
+@njit(cache=True)
+def _surface_light(x, y, z, nx, ny, nz, light, sh_basis, sh_frame, sh_maps, disc, radius):
+    """The light reaching a point of the head with unit normal n: the head's own shadow
+    filtered over `disc` taps `radius` metres about the point (`_head_lit` at each, against
+    the depth the receiver's tangent plane has there, so a slope does not shadow itself; the
+    plane's rise is capped at 3 x the tap's distance, grazing light being dim anyway), times
+    the hair's transmittance (where any light is left)."""
+    texel = sh_frame[light, 2]
+    basis = sh_basis[light]
+    u, v, d = _light_coords(x, y, z, basis)
+    nu, nv, nw = _light_coords(nx, ny, nz, basis)
+    lit = 0.0
+    for k in range(disc.shape[0]):
+        du = radius * disc[k, 0]
+        dv = radius * disc[k, 1]
+        cap = 3.0 * math.sqrt(du * du + dv * dv)
+        rise = -(nu * du + nv * dv) / nw if nw < -1e-6 else cap
+        rise = min(max(rise, -cap), cap)
+        lit += _head_lit(u + du, v + dv, d + rise, texel, light, sh_frame, sh_maps)
+    lit /= disc.shape[0]
+    if lit <= 0.0:
+        return 0.0
+    return lit * _hair_transmittance(u, v, d, light, sh_frame, sh_maps)
+
+
+@njit(cache=True)
+def _hair_transmittance(u, v, d, light, sh_frame, sh_maps):
+    """The hair's transmittance alone at light coordinates (u, v, d), bilinear."""
+    u0 = sh_frame[light, 0]
+    v0 = sh_frame[light, 1]
+    inv_texel = sh_frame[light, 4]
+    inv_delta = sh_frame[light, 5]
+    last_start = sh_frame[light, 3] * (sh_maps.shape[3] - 4) ** 2
+    depth = sh_frame[light, 6]
+    res = sh_maps.shape[1]
+    layers = sh_maps.shape[3] - 3
+    fx = (u - u0) * inv_texel - 0.5
+    fy = (v - v0) * inv_texel - 0.5
+    ix = int(math.floor(fx))
+    iy = int(math.floor(fy))
+    wx = fx - ix
+    wy = fy - iy
+    total = 0.0
+    for dy in range(2):
+        ty = min(max(iy + dy, 0), res - 1)
+        wgt_y = wy if dy == 1 else 1.0 - wy
+        for dx in range(2):
+            tx = min(max(ix + dx, 0), res - 1)
+            rec = sh_maps[light, ty, tx]
+            total += (
+                wgt_y
+                * (wx if dx == 1 else 1.0 - wx)
+                * _layer_light(rec, d, inv_delta, last_start, depth, layers)
+            )
+    return total
 
 
 @njit(parallel=True, cache=True)
