@@ -486,3 +486,54 @@ def test_gather_lines_close_on_their_tube_exponentially_and_never_turn_back():
             assert rho[-1] < radius + 0.05 * (rho0[j] - radius) + 1e-4  # gathered
         else:
             assert np.max(np.abs(rho - rho0[j])) < 1e-6  # inside the tube: straight on
+
+
+# ---------------------------------------------------------------- exclusive primitives (§6)
+def test_exclusive_primitives_each_steer_only_their_nearest_strands():
+    """GIVEN five exclusive linear currents of one name at random places and orientations with
+    overlapping (unbounded) influence, plus a uniform field every strand feels
+    WHEN strands are traced from random roots
+    THEN each strand is exactly the strand traced with only its nearest current (by the
+    current's centre) and the uniform field: it feels one current and no other; and the
+    owners are the nearest centres."""
+    from hairc.runtime.fields import exclusive_owners, pack_field
+
+    rng = np.random.default_rng(7)
+    centres = rng.uniform(-0.1, 0.1, (5, 3))
+    currents = []
+    for c in centres:
+        axis = rng.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        p = prim("linear_current", {"length": 0.03, "twist": 0.3}, at=tuple(c),
+                 falloff=ir.InversePowerFalloff(s0=1e-4, r0=0.0, e=2.0))  # fmt: skip
+        m = np.array(p.transform).reshape(4, 4)
+        helper = np.array([1.0, 0, 0]) if abs(axis[0]) < 0.9 else np.array([0, 1.0, 0])
+        x = np.cross(helper, axis)
+        x /= np.linalg.norm(x)
+        m[:3, :3] = np.stack([x, np.cross(axis, x), axis], axis=1)
+        currents.append(dataclasses.replace(p, name="roller", exclusive=True,
+                                            transform=tuple(m.ravel())))  # fmt: skip
+    gravity = prim("uniform_field", {"direction": (0.0, -1.0, 0.0)}, strength=0.3)
+    roots, normals, _ = random_roots(60, radius=0.12, seed=3)
+    lengths = np.full(60, 0.06)
+    style = make_style([gravity, *currents])
+    together = trace_strands(roots, normals, lengths, np.zeros(60, int), style, np.zeros(3))
+    owners = exclusive_owners(pack_field(style.primitives, np.zeros(3), ["all"]), roots,
+                              np.zeros(60, int))[:, 0]  # fmt: skip
+    nearest = np.argmin(np.linalg.norm(roots[:, None] - centres[None], axis=2), axis=1) + 1
+    np.testing.assert_array_equal(owners, nearest)
+    assert len(set(owners)) >= 4
+    for k, current in enumerate(currents, start=1):
+        mine = np.flatnonzero(owners == k)
+        alone = make_style([gravity, dataclasses.replace(current, exclusive=False)])
+        res = trace_strands(roots[mine], normals[mine], lengths[mine], np.zeros(len(mine), int),
+                            alone, np.zeros(3))  # fmt: skip
+        for j, s in enumerate(mine):
+            got = together.strands.points[
+                together.strands.offsets[s] : together.strands.offsets[s + 1]
+            ]
+            want = res.strands.points[res.strands.offsets[j] : res.strands.offsets[j + 1]]
+            np.testing.assert_array_equal(got, want)
+    shared = make_style([gravity, *(dataclasses.replace(c, exclusive=False) for c in currents)])
+    mixed = trace_strands(roots, normals, lengths, np.zeros(60, int), shared, np.zeros(3))
+    assert not np.array_equal(mixed.strands.points, together.strands.points)

@@ -2,7 +2,10 @@
 
 A primitive instance is orientation(p) x strength x falloff(r), evaluated in its local frame
 (`transform` maps local to world) and rotated back to world; the field a strand rooted in region
-k feels is the sum over the primitives whose `domain` holds k (§3.1).
+k feels is the sum over the primitives whose `domain` holds k (§3.1). The primitives of one
+name that are `exclusive` are mutually exclusive (§6, the 273 currents of Fig. 6(d)): a strand
+feels only the one whose local origin is nearest its root, so each strand meets one of them
+however many there are, and the trace stays O(N).
 
 An entry is one class: its IR type (a frozen dataclass whose fields beyond the common ones are
 its parameters, declared with `spec.param`: the checker's schema, lowering, `from_json` and the
@@ -50,7 +53,7 @@ from typing import Any, ClassVar
 
 from .base import Mat4, Registry, Vec3
 from .falloffs import FALLOFF_TYPE, Falloff
-from .spec import ANG, NUM, POS_LEN, TWIST, Q, RegionRefs, TransformT, VecT, param
+from .spec import ANG, NUM, POS_LEN, TWIST, BoolT, Q, RegionRefs, TransformT, VecT, param
 from .units import ANGLE, SCALAR
 
 N_PACKED = 6  # numbers per primitive in the tracer's packed parameter rows
@@ -61,8 +64,9 @@ PRIMITIVES: Registry[type[Primitive]] = Registry("primitive")
 
 @dataclass(frozen=True, kw_only=True)
 class Primitive:
-    """What every primitive has: a name, a strength, a falloff, a local -> world rigid transform
-    and the regions whose strands feel it (all regions when the user gave none: listed)."""
+    """What every primitive has: a name, a strength, a falloff, a local -> world rigid transform,
+    the regions whose strands feel it (all regions when the user gave none: listed) and
+    whether it is exclusive among the primitives of its name."""
 
     kind: ClassVar[str] = ""
     code: ClassVar[int] = -1  # the tracer kernel's branch
@@ -77,6 +81,9 @@ class Primitive:
     transform: Mat4 = param(TransformT(), None, "local -> world rigid transform")
     domain: tuple[str, ...] = param(
         RegionRefs(), None, "the regions whose strands feel it (default: all)"
+    )
+    exclusive: bool = param(
+        BoolT(), False, "a strand feels only the nearest exclusive primitive of this name"
     )
 
     def packed(self) -> tuple[float, ...]:

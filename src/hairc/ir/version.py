@@ -8,7 +8,7 @@ gets its line in IR_KINDS. `codec.shape_fingerprint` recomputes both; a test fai
 differ from these, so a change of shape cannot land unnoticed. `from_json` refuses an IR of
 another version."""
 
-IR_VERSION = 3
+IR_VERSION = 4
 
 # the digest of every type reachable from Style, registry kinds aside
 IR_SHAPE = "6f1406ade1f730f5"
@@ -20,13 +20,13 @@ IR_KINDS = {
     "falloff:inverse_power": "f8aab21d15b86ed6",
     "falloff:product": "664efb0bb252c5e7",
     "falloff:smooth": "d5ac82599b86104c",
-    "primitive:arc_current": "3f03ad9a926f11b8",
-    "primitive:comb": "3b862d5d08b6f2db",
-    "primitive:ellipsoid_charge": "51b63b7f27a65873",
-    "primitive:gather": "fec7496ac799b2a4",
-    "primitive:line_charge": "b86095c099888ee1",
-    "primitive:linear_current": "8b6eb71e0bfbf183",
-    "primitive:point_charge": "fc2c1d15547f0727",
-    "primitive:uniform_field": "0921d7c9d6881719",
-    "primitive:volume_wave": "f3711ec2f986c401",
+    "primitive:arc_current": "26358b6858015136",
+    "primitive:comb": "5b8e0385594a3035",
+    "primitive:ellipsoid_charge": "d6f3f1b372dd324b",
+    "primitive:gather": "63e4603b4b412f17",
+    "primitive:line_charge": "9fbed9cf8ba95294",
+    "primitive:linear_current": "809929c90fa5120a",
+    "primitive:point_charge": "29c2eefb1acca07c",
+    "primitive:uniform_field": "3a6ffb34af16fa64",
+    "primitive:volume_wave": "b6a8d62588e42390",
 }

@@ -6,7 +6,8 @@ support reaches) is its registry entry in `ir.primitives`; the falloffs are `ir.
 `ir.Primitive` is evaluated in its local frame (the inverse of its 4x4 local -> world transform)
 and rotated back to world; a kind with `apex_at_centroid` (the volume wave) has its local origin
 at the scalp centroid. The field a strand rooted in region k feels is the sum over the
-primitives whose domain contains k (§3.1).
+primitives whose domain contains k (§3.1), and of the exclusive primitives of one name only the
+one whose origin is nearest its root (`exclusive_owners`, §6).
 
 `field_at` is the numpy reference (the entries' `local_field`); `pack_field` builds flat arrays
 for the numba tracer (whose scalar twin of the entries' fields is trace._local_vector, with
@@ -22,6 +23,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit, prange
 
 from hairc import ir
 from hairc.ir.falloffs import evaluate_falloff, factor_records, support_radius
@@ -70,19 +72,24 @@ def field_at(
     centroid: np.ndarray,
     strand_regions: np.ndarray | None = None,
     region_names: Sequence[str] = (),
+    owners: np.ndarray | None = None,
 ) -> np.ndarray:
     """float64 (N, 3): the superimposed field (§3) at world points.
 
     With `strand_regions` (N,) indices into `region_names`, point i feels only the primitives
-    whose domain contains its region (§3.1); without, every primitive applies everywhere."""
+    whose domain contains its region (§3.1); without, every primitive applies everywhere.
+    With `owners` (N,) primitive indices, point i feels an exclusive primitive only when it
+    is owners[i] (one exclusive group: `exclusive_owners`' column)."""
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     total = np.zeros_like(pts)
     names = list(region_names)
-    for prim in primitives:
+    for m, prim in enumerate(primitives):
         vec = primitive_field(prim, pts, centroid)
         if strand_regions is not None:
             member = np.array([name in prim.domain for name in names], dtype=bool)
             vec = vec * member[np.asarray(strand_regions, dtype=np.int64)][:, None]
+        if owners is not None and prim.exclusive:
+            vec = vec * (np.asarray(owners) == m)[:, None]
         total += vec
     return total
 
@@ -99,8 +106,9 @@ class PackedField:
     fo_code int64 (K,), fo_param float64 (K, 4); support spheres sphere_centre (M, 3) and
     sphere_radius (M,) (inf: unbounded); domain bool (M, R) over the style's regions; per
     region the CSR lists of its live primitives (region_offsets (R+1,), region_index) and of
-    its live unbounded ones (global_offsets, global_index); and `grid`, the bounded ones by
-    space."""
+    its live unbounded ones (global_offsets, global_index); `grid`, the bounded ones by
+    space; and group int64 (M,), the exclusive group of each primitive (one per name of
+    exclusive primitives, in order of first appearance; -1: not exclusive)."""
 
     kind: np.ndarray
     strength: np.ndarray
@@ -118,10 +126,15 @@ class PackedField:
     global_offsets: np.ndarray
     global_index: np.ndarray
     grid: SupportGrid
+    group: np.ndarray
 
     @property
     def count(self) -> int:
         return int(self.kind.shape[0])
+
+    @property
+    def groups(self) -> int:
+        return int(self.group.max()) + 1 if self.group.size else 0
 
 
 def pack_field(
@@ -146,8 +159,12 @@ def pack_field(
     sphere_centre = np.zeros((m, 3), dtype=np.float64)
     sphere_radius = np.zeros(m, dtype=np.float64)
     domain = np.zeros((m, len(names)), dtype=bool)
+    group = np.full(m, -1, dtype=np.int64)
+    group_of: dict[str, int] = {}
     centroid = np.asarray(centroid, dtype=np.float64).reshape(3)
     for i, prim in enumerate(primitives):
+        if prim.exclusive:
+            group[i] = group_of.setdefault(prim.name, len(group_of))
         kind[i] = prim.code
         strength[i] = float(prim.strength)
         params[i] = prim.packed_row()
@@ -184,7 +201,49 @@ def pack_field(
         global_offsets=global_offsets,
         global_index=global_index,
         grid=support_grid(sphere_centre, sphere_radius, bounded),
+        group=group,
     )
+
+
+# ---------------------------------------------------------------- exclusive primitives (§6)
+@njit(cache=True, parallel=True)
+def _nearest_members(roots, regions, origins, domain, member_start, members, out):
+    for i in prange(roots.shape[0]):
+        g = regions[i]
+        for k in range(member_start.shape[0] - 1):
+            best = -1
+            best_d = np.inf
+            for q in range(member_start[k], member_start[k + 1]):
+                m = members[q]
+                if not domain[m, g]:
+                    continue
+                dx = roots[i, 0] - origins[m, 0]
+                dy = roots[i, 1] - origins[m, 1]
+                dz = roots[i, 2] - origins[m, 2]
+                d = dx * dx + dy * dy + dz * dz
+                if d < best_d:  # ties: the first in primitive order
+                    best_d = d
+                    best = m
+            out[i, k] = best
+
+
+def exclusive_owners(packed: PackedField, roots: np.ndarray, regions: np.ndarray) -> np.ndarray:
+    """int64 (N, max(G, 1)): for each root and exclusive group, the one primitive of the group
+    the strand feels: the nearest by its local origin among those whose domain holds the
+    strand's region (-1: none does). Exact, O(N x members)."""
+    pts = np.ascontiguousarray(roots, dtype=np.float64).reshape(-1, 3)
+    g = packed.groups
+    out = np.full((pts.shape[0], max(g, 1)), -1, dtype=np.int64)
+    if g == 0 or pts.shape[0] == 0:
+        return out
+    order = np.argsort(packed.group, kind="stable")
+    order = order[packed.group[order] >= 0]
+    start = np.zeros(g + 1, dtype=np.int64)
+    np.cumsum(np.bincount(packed.group[order], minlength=g), out=start[1:])
+    origins = np.ascontiguousarray(packed.frame[:, 9:12])
+    _nearest_members(pts, np.ascontiguousarray(regions, dtype=np.int64), origins,
+                     packed.domain, start, order.astype(np.int64), out)  # fmt: skip
+    return out
 
 
 def _per_region(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -4,8 +4,9 @@ From each root the strand steps along its growth direction until it reaches its 
 
     dir = normalise(pliability * F + (1 - pliability) * T)
 
-F the summed field of the primitives whose domain holds the strand's region (not normalised: a
-weak field bends less), T the unit tangent of the strand's original sweep at the current arc
+F the summed field of the primitives whose domain holds the strand's region, of the exclusive
+primitives of one name only the strand's own (the nearest to its root, fields.exclusive_owners)
+(not normalised: a weak field bends less), T the unit tangent of the strand's original sweep at the current arc
 length (the root normal for the default straight sweep). A zero `dir` keeps the previous one.
 
 Steps are fixed, or adaptive: a trial step of size h is evaluated and h shrinks until the
@@ -27,7 +28,7 @@ Locality (§6): a step evaluates the unbounded primitives in the domain of the s
 and of the bounded ones (finite support, see ir.falloffs.support_radius) only those in the
 `SupportGrid` cell of the current vertex whose domain holds the region and whose support sphere
 contains the vertex. The test is exact (a skipped primitive is exactly 0 there), and a strand
-pays for the primitives near it only: 273 mutually exclusive rollers cost about what one does.
+pays for the primitives near it only: 273 exclusive rollers cost about what one does.
 """
 
 from __future__ import annotations
@@ -42,7 +43,7 @@ from hairc import ir
 from hairc.errors import BudgetError
 from hairc.ir.falloffs import IP_MAX_VALUE, IP_MIN_DISTANCE
 from hairc.runtime.collision import push_out_point
-from hairc.runtime.fields import PackedField, pack_field
+from hairc.runtime.fields import PackedField, exclusive_owners, pack_field
 from hairc.runtime.strands import Strands
 from hairc.runtime.sweeps import PackedSweep
 
@@ -375,6 +376,7 @@ def _trace_one(
     adaptive, h_fixed, tol, h_min, h_max, max_steps, pliability, midpoint,
     kind, strength, params, frame, fo_start, fo_count, fo_code, fo_param,
     sphere_centre, sphere_radius, domain, glo_off, glo_idx, g_lo, g_cell, g_dims, g_start, g_idx,
+    group, owner,
     collide, centre, depth, margin, outside,
     sweep_on, strand_curve, c_off, c_arc, c_tan, c_pts,
 ):  # fmt: skip
@@ -428,10 +430,14 @@ def _trace_one(
         for j in range(n_global + n_cell):
             if j < n_global:
                 m = glo_idx[glo_off[g] + j]
+                if group[m] >= 0 and owner[i, group[m]] != m:
+                    continue  # an exclusive primitive of another strand
             else:
                 m = g_idx[g_start[cell] + j - n_global]
                 if not domain[m, g]:
                     continue
+                if group[m] >= 0 and owner[i, group[m]] != m:
+                    continue  # an exclusive primitive of another strand
                 ex = qx - sphere_centre[m, 0]
                 ey = qy - sphere_centre[m, 1]
                 ez = qz - sphere_centre[m, 2]
@@ -541,6 +547,7 @@ def _trace_all(
     adaptive, h_fixed, tol, h_min, h_max, max_steps, pliability, midpoint,
     kind, strength, params, frame, fo_start, fo_count, fo_code, fo_param,
     sphere_centre, sphere_radius, domain, glo_off, glo_idx, g_lo, g_cell, g_dims, g_start, g_idx,
+    group, owner,
     collide, centre, depth, margin, outside,
     sweep_on, strand_curve, c_off, c_arc, c_tan, c_pts,
 ):  # fmt: skip
@@ -550,7 +557,7 @@ def _trace_all(
             adaptive, h_fixed, tol, h_min, h_max, max_steps, pliability, midpoint,
             kind, strength, params, frame, fo_start, fo_count, fo_code, fo_param,
             sphere_centre, sphere_radius, domain, glo_off, glo_idx, g_lo, g_cell, g_dims,
-            g_start, g_idx, collide, centre, depth, margin, outside,
+            g_start, g_idx, group, owner, collide, centre, depth, margin, outside,
             sweep_on, strand_curve, c_off, c_arc, c_tan, c_pts,
         )  # fmt: skip
 
@@ -647,6 +654,7 @@ def trace_strands(
         p.kind, p.strength, p.params, p.frame, p.fo_start, p.fo_count, p.fo_code, p.fo_param,
         p.sphere_centre, p.sphere_radius, p.domain, p.global_offsets, p.global_index,
         p.grid.lo, float(p.grid.cell), p.grid.dims, p.grid.start, p.grid.index,
+        p.group, exclusive_owners(p, roots, regs),
         collide, centre, depth, margin, outside, *sweep_arrays,
     )  # fmt: skip
     steps = np.zeros(n, dtype=np.int64)
