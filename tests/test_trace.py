@@ -511,7 +511,7 @@ def test_exclusive_primitives_each_steer_only_their_nearest_strands():
         x = np.cross(helper, axis)
         x /= np.linalg.norm(x)
         m[:3, :3] = np.stack([x, np.cross(axis, x), axis], axis=1)
-        currents.append(dataclasses.replace(p, name="roller", exclusive=True,
+        currents.append(dataclasses.replace(p, name=f"roller.{len(currents)}", exclusive=True,
                                             transform=tuple(m.ravel())))  # fmt: skip
     gravity = prim("uniform_field", {"direction": (0.0, -1.0, 0.0)}, strength=0.3)
     roots, normals, _ = random_roots(60, radius=0.12, seed=3)

@@ -344,6 +344,7 @@ class Lowerer:
             falloff=self.falloff(c["falloff"]),
             transform=c["transform"] or ir.IDENTITY,
             domain=domain,
+            exclusive=c["exclusive"],
             **{p.name: c[p.name] for p in own_params(cls, ir.Primitive)},
         )
 

@@ -163,8 +163,8 @@ def pack_field(
     group_of: dict[str, int] = {}
     centroid = np.asarray(centroid, dtype=np.float64).reshape(3)
     for i, prim in enumerate(primitives):
-        if prim.exclusive:
-            group[i] = group_of.setdefault(prim.name, len(group_of))
+        if prim.exclusive:  # one group per field name: roller.0, roller.1, ... are "roller"
+            group[i] = group_of.setdefault(prim.name.split(".")[0], len(group_of))
         kind[i] = prim.code
         strength[i] = float(prim.strength)
         params[i] = prim.packed_row()

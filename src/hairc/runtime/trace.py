@@ -5,9 +5,10 @@ From each root the strand steps along its growth direction until it reaches its 
     dir = normalise(pliability * F + (1 - pliability) * T)
 
 F the summed field of the primitives whose domain holds the strand's region, of the exclusive
-primitives of one name only the strand's own (the nearest to its root, fields.exclusive_owners)
-(not normalised: a weak field bends less), T the unit tangent of the strand's original sweep at the current arc
-length (the root normal for the default straight sweep). A zero `dir` keeps the previous one.
+primitives of one name only the strand's own (the nearest to its root,
+fields.exclusive_owners) (not normalised: a weak field bends less), T the unit tangent of the
+strand's original sweep at the current arc length (the root normal for the default straight
+sweep). A zero `dir` keeps the previous one.
 
 Steps are fixed, or adaptive: a trial step of size h is evaluated and h shrinks until the
 direction turns by at most `tolerance` radians across it (and grows again after easy steps),
