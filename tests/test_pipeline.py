@@ -86,12 +86,13 @@ def test_render_writes_a_picture_with_metadata(tmp_path: Path) -> None:
 
 
 def test_figures(tmp_path: Path) -> None:
-    """GIVEN the default style WHEN each figure is drawn THEN a picture is written."""
+    """GIVEN the default style WHEN each figure is drawn THEN a picture is written, its
+    panels the render's 160 pixels tall with legends beside them."""
     for what in ("field", "lengths", "regions"):
         out = tmp_path / f"{what}.png"
         assert main(["viz", what, "stdlib:default", "-o", str(out), *SMALL]) == 0
         rgba, _ = read_image(out)
-        assert rgba.shape[:2] == (160, 160)
+        assert rgba.shape[0] > 160 and rgba.shape[1] > 2 * 160
         assert rgba[..., :3].std() > 0.01  # not a blank image
 
 

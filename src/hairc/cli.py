@@ -57,6 +57,32 @@ def _count(lo: int, hi: int, what: str):
     return parse
 
 
+MAX_PLANES = 6  # slices in one field figure
+
+
+def _plane(text: str):
+    """An argparse type: a --plane value (`figures.field_slice.parse_plane`)."""
+    from .runtime.figures.field_slice import parse_plane
+
+    try:
+        return parse_plane(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _extent(text: str) -> float:
+    """An argparse type: a length from 1 cm to 10 m (metres)."""
+    from .runtime.figures.field_slice import parse_length
+
+    try:
+        value = parse_length(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    if not 0.01 <= value <= 10.0:
+        raise argparse.ArgumentTypeError(f"--extent must lie in 1cm..10m, not {text!r}")
+    return value
+
+
 def _add_compile_options(p: argparse.ArgumentParser) -> None:
     from .ir.limits import MAX_HAIRS
 
@@ -75,6 +101,7 @@ def _add_compile_options(p: argparse.ArgumentParser) -> None:
 
 def get_options(argv: Sequence[str]) -> argparse.Namespace:
     from .ir.formats import OUTPUT_FORMATS
+    from .runtime.figures import MAX_PANEL_SIZE, MIN_PANEL_SIZE
 
     parser = _Parser(prog="hairc", description="Compile .hair hairstyle scripts (Yu 2001).")
     parser.add_argument("--version", action="version", version=f"hairc {__version__}")
@@ -107,10 +134,49 @@ def get_options(argv: Sequence[str]) -> argparse.Namespace:
     p.add_argument("-o", "--output", required=True)
     _add_compile_options(p)
 
-    p = sub.add_parser("viz", help="the paper's figures: the vector field or the lengths")
+    p = sub.add_parser(
+        "viz",
+        help="the paper's Fig. 4: the scalp regions, the lengths, slices of the field",
+        description="Draw one of the paper's Fig. 4 figures as a picture with legends: "
+        "regions (Fig. 4(a): the head and its scalp regions, and the flattened scalp map), "
+        "lengths (Fig. 4(b): hair length on the head and the map, a colour bar in cm), "
+        "field (Fig. 4(c): slices of the vector field, hue = orientation in the plane, "
+        "brightness = strength, the head's outline).",
+    )
     p.add_argument("what", choices=["field", "lengths", "regions"])
     p.add_argument("file", metavar="FILE", help=script)
     p.add_argument("-o", "--output", required=True)
+    p.add_argument(
+        "--size",
+        type=_count(MIN_PANEL_SIZE, MAX_PANEL_SIZE, "--size"),
+        metavar="PX",
+        help="the height of each panel in pixels (default: the style's render height)",
+    )
+    field = p.add_argument_group("field only")
+    field.add_argument(
+        "--plane",
+        dest="planes",
+        action="append",
+        type=_plane,
+        metavar="AXIS[=OFFSET]",
+        help="a slice: x (sagittal), y (transverse) or z (coronal), through the scalp "
+        "centroid, or at a world coordinate such as y=-5cm; repeat for panels side by side "
+        f"(at most {MAX_PLANES}; default: x)",
+    )
+    field.add_argument(
+        "--lines", action="store_true", help="draw evenly spaced field lines over the slices"
+    )
+    field.add_argument(
+        "--extent",
+        type=_extent,
+        metavar="LENGTH",
+        help="the side of each slice, e.g. 40cm (default: 1.5 times the head)",
+    )
+    field.add_argument(
+        "--region",
+        metavar="NAME",
+        help="show the field felt by the strands of this region (default: every primitive)",
+    )
     _add_compile_options(p)
 
     p = sub.add_parser("demo", help="render the default style and export it (make demo)")
@@ -378,13 +444,44 @@ def cmd_render(opts: argparse.Namespace) -> int:
 
 
 def cmd_viz(opts: argparse.Namespace) -> int:
+    from .runtime.figures import FigureOptions
     from .runtime.image_io import check_image_path
     from .runtime.pipeline import visualize
 
     _binary_output(opts)
+    field_only = [name for name, given in (("--plane", opts.planes), ("--lines", opts.lines),
+                  ("--extent", opts.extent), ("--region", opts.region)) if given]  # fmt: skip
+    if field_only and opts.what != "field":
+        sys.stderr.write(
+            f"hairc: error: {', '.join(field_only)}: only `hairc viz field` takes "
+            f"{'this option' if len(field_only) == 1 else 'these options'}\n"
+        )
+        return EXIT_USAGE
+    if opts.planes and len(opts.planes) > MAX_PLANES:
+        sys.stderr.write(
+            f"hairc: error: --plane: at most {MAX_PLANES} slices, not {len(opts.planes)}\n"
+        )
+        return EXIT_USAGE
     style = _style(opts)
+    names = [r.name for r in style.regions]
+    if opts.region is not None and opts.region not in names:
+        from .diagnostics import did_you_mean
+
+        hint = did_you_mean(opts.region, names)
+        sys.stderr.write(
+            f"hairc: error: --region {opts.region}: the style has no such region "
+            f"(its regions: {', '.join(names) or 'none'})\n" + (f"  hint: {hint}\n" if hint else "")
+        )
+        return EXIT_USAGE
+    options = FigureOptions(
+        size=opts.size,
+        planes=tuple(opts.planes or FigureOptions().planes),
+        lines=opts.lines,
+        extent=opts.extent,
+        region=opts.region,
+    )
     _runtime(check_image_path, opts.output)
-    _runtime(visualize, style, opts.what, opts.output)
+    _runtime(visualize, style, opts.what, opts.output, options)
     return EXIT_OK
 
 

@@ -53,6 +53,13 @@ def _support_sphere(prim: ir.Primitive, a: np.ndarray, t: np.ndarray) -> tuple[n
     return t, prim.support(radius) * scale
 
 
+def primitive_support(prim: ir.Primitive, centroid: np.ndarray) -> tuple[np.ndarray, float]:
+    """(centre (3,), radius): a world sphere outside which the primitive is exactly 0 (radius
+    inf: unbounded; 0: identically 0), for callers that evaluate only where it can act."""
+    a, t = _local_frame(prim, np.asarray(centroid, dtype=np.float64))
+    return _support_sphere(prim, a, t)
+
+
 # ---------------------------------------------------------------- numpy reference
 def primitive_field(prim: ir.Primitive, points: np.ndarray, centroid: np.ndarray) -> np.ndarray:
     """float64 (N, 3): one primitive's vector at world points (numpy reference)."""

@@ -238,12 +238,14 @@ def render_to_file(style: ir.Style, output: str) -> Groom:
     return groom
 
 
-def visualize(style: ir.Style, what: str, output: str) -> None:
+def visualize(style: ir.Style, what: str, output: str, options=None) -> None:
+    """`hairc viz`: the figure `what` (visualize.FIGURES) with `options`
+    (figures.FigureOptions; None: the defaults) written to `output`."""
     from . import visualize as viz
     from .image_io import check_image_path, write_image
 
     check_image_path(output)
-    image = viz.figure(style, what)
+    image = viz.figure(style, what, options)
     write_image(output, image, image_metadata(style))
 
 

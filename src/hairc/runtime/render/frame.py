@@ -297,10 +297,12 @@ def render_points(
     radius: float = 2.0,
     *,
     depth_tolerance: float = 0.004,
+    face_colours: np.ndarray | None = None,
 ) -> np.ndarray:
     """The head (as in `render`, without hair) with opaque dots of `radius` output pixels at
     `points` (N, 3) coloured `colours` (N, 3) linear; a dot hidden by the head more than
-    `depth_tolerance` metres is not drawn. Linear premultiplied RGBA float32 (for figures)."""
+    `depth_tolerance` metres is not drawn; `face_colours` (F, 3) linear colour the head's
+    triangles (default: the head colour). Linear premultiplied RGBA float32 (for figures)."""
     frame = _Frame(settings, head)
     lights = _light_table(settings)
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
@@ -317,7 +319,7 @@ def render_points(
             frame.depth,
             frame.acc,
         )
-    return frame.finish(settings, lights, ShadowMaps.empty(), False, "box")
+    return frame.finish(settings, lights, ShadowMaps.empty(), False, "box", face_colours)
 
 
 class _Clock:
