@@ -56,21 +56,18 @@ def palette(index: np.ndarray) -> np.ndarray:
 
 
 def hsv_to_rgb(h: np.ndarray, s: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """(..., 3) RGB of hue h (turns, any real: taken mod 1), saturation s and value v in 0..1."""
-    h = np.mod(np.asarray(h, dtype=np.float64), 1.0) * 6.0
+    """(..., 3) RGB of hue h (turns, any real: taken mod 1), saturation s and value v in 0..1:
+    channel n (R: 5, G: 3, B: 1) is v - v s clip(min(k, 4 - k), 0, 1), k = (n + 6 h) mod 6."""
+    h6 = np.mod(np.asarray(h, dtype=np.float64), 1.0) * 6.0
     s = np.clip(np.asarray(s, dtype=np.float64), 0.0, 1.0)
     v = np.clip(np.asarray(v, dtype=np.float64), 0.0, 1.0)
-    h, s, v = np.broadcast_arrays(h, s, v)
-    sector = np.minimum(np.floor(h).astype(np.int64), 5)
-    f = h - sector
-    p = v * (1.0 - s)
-    q = v * (1.0 - s * f)
-    t = v * (1.0 - s * (1.0 - f))
-    table = np.stack([
-        np.stack([v, t, p], -1), np.stack([q, v, p], -1), np.stack([p, v, t], -1),
-        np.stack([p, q, v], -1), np.stack([t, p, v], -1), np.stack([v, p, q], -1),
-    ])  # fmt: skip
-    return np.take_along_axis(table, sector[None, ..., None], axis=0)[0]
+    h6, s, v = np.broadcast_arrays(h6, s, v)
+    out = np.empty(h6.shape + (3,))
+    vs = v * s
+    for channel, n in enumerate((5.0, 3.0, 1.0)):
+        k = np.mod(n + h6, 6.0)
+        out[..., channel] = v - vs * np.clip(np.minimum(k, 4.0 - k), 0.0, 1.0)
+    return out
 
 
 def rgb_hue(rgb: np.ndarray) -> np.ndarray:

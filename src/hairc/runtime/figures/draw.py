@@ -57,6 +57,19 @@ def text_box(text: str, scale: int) -> tuple[int, int]:
     return font.text_size(text, scale)
 
 
+def text_box_at(
+    text: str, x: float, y: float, scale: int, *, align: str = "left", valign: str = "top"
+) -> tuple[int, int, int, int]:
+    """The box (x0, y0, x1, y1) `draw_text` would draw `text` in, drawing nothing."""
+    w, h = font.text_size(text, scale)
+    dx = {"left": 0.0, "centre": 0.5, "right": 1.0}[align] * w
+    dy = {"top": 0.0, "middle": 0.5 * font.CAP_HEIGHT * scale,
+          "baseline": font.CAP_HEIGHT * scale, "bottom": h}[valign]  # fmt: skip
+    x0 = int(round(x - dx))
+    y0 = int(round(y - dy))
+    return x0, y0, x0 + w, y0 + h
+
+
 def draw_text(
     image: np.ndarray,
     text: str,
@@ -77,11 +90,7 @@ def draw_text(
     Returns the box drawn, (x0, y0, x1, y1), halo excluded."""
     cov = font.text_coverage(text, scale)
     h, w = cov.shape
-    dx = {"left": 0.0, "centre": 0.5, "right": 1.0}[align] * w
-    dy = {"top": 0.0, "middle": 0.5 * font.CAP_HEIGHT * scale,
-          "baseline": font.CAP_HEIGHT * scale, "bottom": h}[valign]  # fmt: skip
-    x0 = int(round(x - dx))
-    y0 = int(round(y - dy))
+    x0, y0, _, _ = text_box_at(text, x, y, scale, align=align, valign=valign)
     if halo is not None:
         r = scale if halo_width is None else int(halo_width)
         blend(image, dilate(cov, r), halo, x0 - r, y0 - r)
@@ -158,7 +167,20 @@ def draw_segments(
     image: np.ndarray, segments: np.ndarray, width: float, colour: Colour, alpha: float = 1.0
 ) -> None:
     """Draw line segments (S, 4) of (x0, y0, x1, y1), `width` pixels wide, antialiased."""
-    blend(image, segments_coverage(image.shape[:2], segments, width), colour, alpha=alpha)
+    seg = np.asarray(segments, dtype=np.float64).reshape(-1, 4)
+    seg = seg[np.all(np.isfinite(seg), axis=1)]
+    if not len(seg):
+        return
+    pad = 0.5 * width + 2.0  # the coverage's box: the segments' with the line's reach
+    ih, iw = image.shape[:2]
+    x0 = int(max(np.floor(min(seg[:, 0].min(), seg[:, 2].min()) - pad), 0))
+    y0 = int(max(np.floor(min(seg[:, 1].min(), seg[:, 3].min()) - pad), 0))
+    x1 = int(min(np.ceil(max(seg[:, 0].max(), seg[:, 2].max()) + pad), iw))
+    y1 = int(min(np.ceil(max(seg[:, 1].max(), seg[:, 3].max()) + pad), ih))
+    if x1 <= x0 or y1 <= y0:
+        return
+    local = seg - np.array([x0, y0, x0, y0], dtype=np.float64)
+    blend(image, segments_coverage((y1 - y0, x1 - x0), local, width), colour, x0, y0, alpha)
 
 
 def draw_polyline(

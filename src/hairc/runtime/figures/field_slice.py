@@ -74,6 +74,7 @@ LEGEND_TEXT = (
     "the 99th percentile",
     "no field in these planes",
 )
+ARROW_SPACING = 7.0  # field-line separations between the arrowheads along a line
 MAX_NAMED = 12  # primitives named on a slice; more are not marked at all
 FIT_MARGIN = 1.5  # a fitted slice is this many times the head's larger extent in the plane
 
@@ -478,13 +479,21 @@ def _slice_panel(
         width = max(1.0, 0.45 * s)
         segs = [draw.polyline_segments(p[:: max(1, s // 2)]) for p in lines]
         heads = []
-        for p in lines:
+        spacing = ARROW_SPACING * d_sep
+        for i, p in enumerate(lines):
             arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(p, axis=0).T))])
             if arc[-1] < 3 * d_sep:
                 continue
-            mid = int(np.searchsorted(arc, 0.5 * arc[-1]))
-            back = int(np.searchsorted(arc, arc[mid] - 2.0 * s))
-            heads.append(draw.arrow_segments(p[back], p[mid], 2.5 * s + 2))
+            # every `spacing` along the line, staggered from line to line (no rows of arrows)
+            phase = (i * 0.6180339887498949) % 1.0
+            at = (np.arange(int(arc[-1] / spacing) + 1) + phase) * spacing
+            at = at[(at > d_sep) & (at < arc[-1] - d_sep)]
+            if not len(at):
+                at = np.array([0.5 * arc[-1]])
+            for where in at:
+                tip = int(np.searchsorted(arc, where))
+                back = int(np.searchsorted(arc, arc[tip] - 2.0 * s))
+                heads.append(draw.arrow_segments(p[back], p[tip], 2.5 * s + 2))
         allsegs = np.concatenate(segs + heads) if segs else np.zeros((0, 4))
         draw.draw_segments(tile, allsegs, width, LINE_COLOUR, LINE_ALPHA)
     draw.draw_segments(tile, outline, max(1.5, 0.7 * s), HEAD_OUTLINE)
@@ -597,7 +606,11 @@ def _legend(
     marks = {"wheel": (cx, cy, radius), "ramp_ticks": ticks}
     if with_lines:
         ly = cy2 + line + gap
-        seg = np.array([[x, ly + 0.5 * line, x + 4 * line, ly + 0.5 * line]])
+        mid = (x + 2.5 * line, ly + 0.5 * line)
+        seg = np.concatenate([
+            [[x, ly + 0.5 * line, x + 4 * line, ly + 0.5 * line]],
+            draw.arrow_segments((mid[0] - 2.0 * s, mid[1]), mid, 2.5 * s + 2),
+        ])  # fmt: skip
         draw.fill_rect(image, x - s, ly - s, x + 4 * line + s, ly + line + s, (0.25, 0.25, 0.25))
         draw.draw_segments(image, seg, max(1.0, 0.45 * s), LINE_COLOUR, LINE_ALPHA)
         draw.draw_text(image, "field lines", x + 4 * line + 2 * gap, ly + 0.5 * line - 0.5 * s,

@@ -30,6 +30,7 @@ NO_SURFACE = (0.90, 0.90, 0.90)  # sRGB: map pixels where the ray misses the hea
 GRID_COLOUR = (0.15, 0.15, 0.15)
 GRID_ALPHA = 0.35
 CARDINAL = {0: "front", 90: "left", 180: "back", 270: "right"}
+RING_LABEL_SPOKES = (225.0, 135.0, 315.0, 45.0, 255.0, 105.0, 285.0, 75.0)  # degrees, in order
 
 
 @dataclass(frozen=True)
@@ -113,10 +114,14 @@ def base_tile(
 
 
 def draw_grid(
-    tile: np.ndarray, m: MapFrame, scale: int, avoid: Sequence[tuple[float, float]] = ()
+    tile: np.ndarray,
+    m: MapFrame,
+    scale: int,
+    avoid: Sequence[tuple[float, float, float, float]] = (),
 ) -> None:
-    """The rings, the spokes, the rim and their degree labels; the rings' labels go down the
-    diagonal spoke farthest from the points `avoid` (the regions' names)."""
+    """The rings, the spokes, the rim and their degree labels. The rings' labels go down the
+    spoke that keeps them clearest of the boxes `avoid` (x0, y0, x1, y1: the regions' names),
+    and a ring's label that would still come within a line's height of one is left out."""
     width = max(1.0, 0.4 * scale)
     segs = []
     rings = int(round(m.rim / GRID_STEP))
@@ -147,28 +152,51 @@ def draw_grid(
             wv = "bottom" if deg == 0 else "top"
             wx = {"left": box[0], "right": box[2], "centre": 0.5 * (box[0] + box[2])}[align]
             draw.draw_text(tile, word, wx, wy, scale, INK, align=align, valign=wv)
-    along = _ring_label_spoke(m, rings, avoid)
-    for k in range(1, rings + 1):
-        p = m.rim * k / rings
-        x, y = m.to_pixels(along, p)
-        label = f"{round(math.degrees(p))}\u00b0"
+    boxes = [tuple(b) for b in avoid]
+    labels = [f"{round(math.degrees(m.rim * k / rings))}\u00b0" for k in range(1, rings + 1)]
+    along = _ring_label_spoke(m, labels, scale, boxes)
+    for k, label in enumerate(labels, start=1):
+        x, y = m.to_pixels(along, m.rim * k / rings)
+        if any(_gap(_centred_box(label, x, y, scale), b) < line for b in boxes):
+            continue
         draw.draw_text(tile, label, x, y, scale, INK, align="centre", valign="middle",
                        halo=(1, 1, 1), halo_width=scale)  # fmt: skip
 
 
-def _ring_label_spoke(m: MapFrame, rings: int, avoid: Sequence[tuple[float, float]]) -> float:
-    """The azimuth (radians) of the diagonal spoke whose ring labels lie farthest from `avoid`
-    (the first of 225, 135, 315, 45 degrees on a tie)."""
-    best, best_d = math.radians(225.0), -1.0
-    points = np.asarray(avoid, dtype=np.float64).reshape(-1, 2)
-    if not len(points):
-        return best
-    for deg in (225.0, 135.0, 315.0, 45.0):
+def _centred_box(text: str, x: float, y: float, scale: int) -> tuple[float, float, float, float]:
+    w, _ = draw.text_box(text, scale)
+    h = font.CAP_HEIGHT * scale
+    return x - 0.5 * w - scale, y - 0.5 * h - scale, x + 0.5 * w + scale, y + 0.5 * h + scale
+
+
+def _gap(a: Sequence[float], b: Sequence[float]) -> float:
+    """The distance between two boxes (x0, y0, x1, y1); 0 where they overlap."""
+    dx = max(b[0] - a[2], a[0] - b[2], 0.0)
+    dy = max(b[1] - a[3], a[1] - b[3], 0.0)
+    return math.hypot(dx, dy)
+
+
+def _ring_label_spoke(
+    m: MapFrame, labels: Sequence[str], scale: int, avoid: Sequence[Sequence[float]]
+) -> float:
+    """The azimuth (radians) of the spoke between two labelled ones along which the most ring
+    labels keep a line's height from the boxes `avoid`, the farthest from them among those
+    (the first of RING_LABEL_SPOKES on a tie)."""
+    if not avoid:
+        return math.radians(RING_LABEL_SPOKES[0])
+    rings = len(labels)
+    line = font.LINE_HEIGHT * scale
+    best, best_key = math.radians(RING_LABEL_SPOKES[0]), (-1, -1.0)
+    for deg in RING_LABEL_SPOKES:
         a = math.radians(deg)
-        at = m.to_pixels(np.full(rings, a), m.rim * np.arange(1, rings + 1) / rings)
-        d = float(np.min(np.hypot(*(at[:, None, :] - points[None, :, :]).transpose(2, 0, 1))))
-        if d > best_d + 1e-9:
-            best, best_d = a, d
+        gaps = []
+        for k, label in enumerate(labels, start=1):
+            x, y = m.to_pixels(a, m.rim * k / rings)
+            box = _centred_box(label, x, y, scale)
+            gaps.append(min(_gap(box, b) for b in avoid))
+        key = (sum(g >= line for g in gaps), min(gaps))
+        if key[0] > best_key[0] or (key[0] == best_key[0] and key[1] > best_key[1] + 1e-9):
+            best, best_key = a, key
     return best
 
 

@@ -115,7 +115,12 @@ def regions_figure(style: ir.Style, options: FigureOptions, panel: int) -> Figur
         fill = FILL * palette(k) + (1 - FILL)
         draw.blend(tile, mask.astype(np.float32), fill)
     spots = [scalp_map.region_label_point(mask) for mask in masks]
-    scalp_map.draw_grid(tile, m, s, [p for p in spots if p is not None])
+    names = [
+        draw.text_box_at(reg.name, at[0], at[1], s, align="centre", valign="middle")
+        for reg, at in zip(regions, spots, strict=True)
+        if at is not None
+    ]
+    scalp_map.draw_grid(tile, m, s, names)
     for k, reg in enumerate(regions):
         outline = scalp_map.contour_pixels(reg, m)
         edge = tuple(0.6 * np.asarray(palette(k)))
