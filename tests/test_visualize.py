@@ -18,6 +18,7 @@ from hairc.runtime import camera as cam
 from hairc.runtime.colour import linear_to_srgb, srgb_to_linear
 from hairc.runtime.figures import (
     MAX_FIGURE_PIXELS,
+    MIN_PANEL_SIZE,
     FigureOptions,
     SlicePlane,
     draw,
@@ -277,9 +278,9 @@ def test_field_figure_slices_through_the_centroid_or_an_offset_and_names_the_pla
     field lines (polylines inside the panel and off the head)."""
     style = compiled("stdlib:default", "hairs=300")
     planes = (SlicePlane("x"), SlicePlane("y"), SlicePlane("z", 0.05))
-    fig = draw_figure(style, "field", FigureOptions(size=128, planes=planes, lines=True))
+    fig = draw_figure(style, "field", FigureOptions(size=160, planes=planes, lines=True))
     boxes = [p["box"] for p in fig.marks["panels"]]
-    assert all(b[2] - b[0] == 128 and b[3] - b[1] == 128 for b in boxes)
+    assert all(b[2] - b[0] == 160 and b[3] - b[1] == 160 for b in boxes)
     assert boxes[0][2] < boxes[1][0] < boxes[1][2] < boxes[2][0]
     grids = [p["grid"] for p in fig.marks["panels"]]
     from hairc.runtime.head import load_head
@@ -292,9 +293,9 @@ def test_field_figure_slices_through_the_centroid_or_an_offset_and_names_the_pla
     for p in fig.marks["panels"]:
         assert p["lines"]
         for line in p["lines"]:
-            assert np.all((line >= 0) & (line <= 128))
-            inside = p["inside"][line[:, 1].astype(int).clip(0, 127),
-                                 line[:, 0].astype(int).clip(0, 127)]  # fmt: skip
+            assert np.all((line >= 0) & (line <= 160))
+            inside = p["inside"][line[:, 1].astype(int).clip(0, 159),
+                                 line[:, 0].astype(int).clip(0, 159)]  # fmt: skip
             assert not inside.any()
 
 
@@ -520,7 +521,7 @@ def test_figures_of_a_compiled_style_are_deterministic_and_sized():
     style = compiled("stdlib:default", "hairs=300", "render.size=(48, 48)")
     for what in ("field", "lengths", "regions"):
         img = figure(style, what)
-        assert img.dtype == np.float32 and img.shape[0] > 96
+        assert img.dtype == np.float32 and img.shape[0] > MIN_PANEL_SIZE
         assert np.all(np.isfinite(img)) and img.min() >= 0.0
         assert figure(style, what).tobytes() == img.tobytes()
     regions = draw_figure(style, "regions")
@@ -564,19 +565,19 @@ def test_viz_command_line(tmp_path: Path, capsys):
     --extent, a field option on another figure, too many planes or an unknown region exit 2
     with a message saying what is wrong; a figure over the size limit exits 3."""
     out = tmp_path / "f.png"
-    argv = ["viz", "field", "stdlib:bob", "--hairs", "200", "--size", "120", "--plane", "x",
+    argv = ["viz", "field", "stdlib:bob", "--hairs", "200", "--size", "160", "--plane", "x",
             "--plane", "y=-5cm", "--lines", "--extent", "40cm", "--region", "fringe"]  # fmt: skip
     assert main([*argv, "-o", str(out)]) == 0
     first = out.read_bytes()
     assert main([*argv, "-o", str(out)]) == 0
     assert out.read_bytes() == first
     rgba, meta = read_image(out)
-    assert rgba.shape[0] > 120 and meta["hairc:seed"] == "11"
+    assert rgba.shape[0] > 160 and meta["hairc:seed"] == "11"
     capsys.readouterr()
     base = ["viz", "field", "stdlib:bob", "-o", str(tmp_path / "x.png")]
     for extra, says in (
         (["--plane", "q"], "x, y or z"),
-        (["--size", "10"], "--size must lie in"),
+        (["--size", "100"], "--size must lie in 160..4096"),
         (["--extent", "0"], "--extent must lie in"),
         (["--plane", "x"] * 7, "at most 6"),
         (["--region", "fringes"], "did you mean 'fringe'"),

@@ -24,7 +24,7 @@ import numpy as np
 from hairc.errors import BudgetError
 
 MAX_FIGURE_PIXELS = 4096 * 4096  # a figure's whole picture, legends included
-MIN_PANEL_SIZE = 96  # pixels: smaller panels leave no room for their labels
+MIN_PANEL_SIZE = 160  # pixels: smaller panels leave no room for their labels
 MAX_PANEL_SIZE = 4096
 
 
@@ -73,6 +73,13 @@ def check_figure_size(width: int, height: int, what: str) -> None:
             f"the figure limit of {MAX_FIGURE_PIXELS:,} pixels",
             hint="make its panels smaller with --size (or use fewer --plane)",
         )
+
+
+def fitting(titles: tuple[str, ...], width: int, scale: int) -> str:
+    """The first of `titles` (longest first) that fits in `width` pixels at `scale`, or ""."""
+    from hairc.runtime.figures.font import text_size
+
+    return next((t for t in titles if text_size(t, scale)[0] <= width), "")
 
 
 def paper(width: int, height: int) -> np.ndarray:

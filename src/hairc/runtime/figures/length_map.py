@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from hairc import ir
-from hairc.runtime.figures import Figure, FigureOptions, draw, legends, scalp_map
+from hairc.runtime.figures import Figure, FigureOptions, draw, fitting, legends, scalp_map
 from hairc.runtime.figures.colormaps import NO_HAIR_COLOUR, viridis
 from hairc.runtime.figures.layout import (
     face_centres,
@@ -117,7 +117,8 @@ def lengths_figure(style: ir.Style, options: FigureOptions, panel: int) -> Figur
     view = head_view(head, roots.positions, length_colours(lengths, lo, hi), settings, radius,
                      faces)  # fmt: skip
     image[hy : hy + hh, hx : hx + hw] = view
-    draw.draw_text(image, "on the head", hx, hy - gap // 2, s, legends.INK, valign="bottom")
+    title = fitting(("on the head", "head"), hw + gap, s)
+    draw.draw_text(image, title, hx, hy - gap // 2, s, legends.INK, valign="bottom")
 
     # ---- the map
     tile = scalp_map.base_tile(m, head, face, on_map, settings)
@@ -130,8 +131,9 @@ def lengths_figure(style: ir.Style, options: FigureOptions, panel: int) -> Figur
         draw.draw_polyline(tile, scalp_map.contour_pixels(reg, m), max(1.0, 0.5 * s),
                            legends.INK, closed=True, alpha=0.6)  # fmt: skip
     image[my : my + size, mx : mx + size] = tile
-    draw.draw_text(image, "the flattened scalp, seen from above", mx, my - gap // 2, s,
-                   legends.INK, valign="bottom")  # fmt: skip
+    title = fitting(("the flattened scalp, seen from above", "the flattened scalp", "scalp map"),
+                    size + 2 * gap, s)  # fmt: skip
+    draw.draw_text(image, title, mx, my - gap // 2, s, legends.INK, valign="bottom")
     cap = lay.caption_y
     draw.draw_text(image, "azimuth around the crown, 0\u00b0 at the front", mx, cap, s,
                    legends.INK)  # fmt: skip

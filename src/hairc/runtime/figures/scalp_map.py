@@ -30,6 +30,7 @@ NO_SURFACE = (0.90, 0.90, 0.90)  # sRGB: map pixels where the ray misses the hea
 GRID_COLOUR = (0.15, 0.15, 0.15)
 GRID_ALPHA = 0.35
 CARDINAL = {0: "front", 90: "left", 180: "back", 270: "right"}
+COMPACT_RADIUS = 8  # lines of text: a map with a smaller radius is compact
 RING_LABEL_SPOKES = (225.0, 135.0, 315.0, 45.0, 255.0, 105.0, 285.0, 75.0)  # degrees, in order
 
 
@@ -43,6 +44,7 @@ class MapFrame:
     cy: float
     radius: float
     rim: float
+    compact: bool = False  # a small map: azimuth labels every 90 degrees, no words
 
     def to_pixels(self, azimuth: np.ndarray, polar: np.ndarray) -> np.ndarray:
         """(..., 2) pixel coordinates (x right, y down) of map points."""
@@ -65,11 +67,14 @@ def map_frame(size: int, regions: tuple[ir.Region, ...], scale: int) -> MapFrame
     """The map for `regions` in a panel of `size` pixels, room left for the rim's labels."""
     top = max((p.polar for r in regions for p in r.contour), default=math.radians(90.0))
     rim = min(max(math.ceil(top / GRID_STEP - 1e-9), 3), 6) * GRID_STEP
-    side = draw.text_box("270\u00b0", scale)[0] + draw.text_box("right", scale)[0] // 2
-    side += 6 * scale
-    vertical = 2 * font.LINE_HEIGHT * scale + 6 * scale
-    radius = max(0.5 * size - max(side, vertical), 8.0)
-    return MapFrame(size, 0.5 * size, 0.5 * size, radius, rim)
+    line = font.LINE_HEIGHT * scale
+    degrees = draw.text_box("270\u00b0", scale)[0] + 6 * scale
+    words = draw.text_box("right", scale)[0] // 2
+    radius = 0.5 * size - max(degrees + words, 2 * line + 6 * scale)
+    compact = radius < COMPACT_RADIUS * line
+    if compact:  # no words: the margins of one line of degrees
+        radius = 0.5 * size - max(degrees, line + 6 * scale)
+    return MapFrame(size, 0.5 * size, 0.5 * size, max(radius, 8.0), rim, compact)
 
 
 def surface_on_map(
@@ -139,6 +144,8 @@ def draw_grid(
     line = font.LINE_HEIGHT * scale
     for k in range(12):
         deg = 30 * k
+        if m.compact and deg % 90:
+            continue
         a = math.radians(deg)
         x, y = m.to_pixels(a, m.rim + gap * m.rim / m.radius)
         label = f"{deg}\u00b0"
@@ -146,7 +153,7 @@ def draw_grid(
         align = "centre" if abs(sin) < 0.3 else ("left" if sin > 0 else "right")
         valign = "middle" if abs(cos) < 0.3 else ("top" if cos > 0 else "bottom")
         box = draw.draw_text(tile, label, x, y, scale, INK, align=align, valign=valign)
-        word = CARDINAL.get(deg)
+        word = None if m.compact else CARDINAL.get(deg)
         if word is not None:  # under the degrees, or above them at the top
             wy = box[1] - gap // 2 if deg == 0 else box[1] + line
             wv = "bottom" if deg == 0 else "top"
@@ -156,11 +163,20 @@ def draw_grid(
     labels = [f"{round(math.degrees(m.rim * k / rings))}\u00b0" for k in range(1, rings + 1)]
     along = _ring_label_spoke(m, labels, scale, boxes)
     for k, label in enumerate(labels, start=1):
-        x, y = m.to_pixels(along, m.rim * k / rings)
+        x, y = m.to_pixels(along, _ring_label_polar(m, k, rings, scale))
         if any(_gap(_centred_box(label, x, y, scale), b) < line for b in boxes):
             continue
         draw.draw_text(tile, label, x, y, scale, INK, align="centre", valign="middle",
                        halo=(1, 1, 1), halo_width=scale)  # fmt: skip
+
+
+def _ring_label_polar(m: MapFrame, k: int, rings: int, scale: int) -> float:
+    """Where ring k's label is centred: on the ring, the rim's just inside it (clear of the
+    azimuth labels outside)."""
+    polar = m.rim * k / rings
+    if k == rings:
+        polar -= 0.7 * font.LINE_HEIGHT * scale * m.rim / m.radius
+    return polar
 
 
 def _centred_box(text: str, x: float, y: float, scale: int) -> tuple[float, float, float, float]:
@@ -191,7 +207,7 @@ def _ring_label_spoke(
         a = math.radians(deg)
         gaps = []
         for k, label in enumerate(labels, start=1):
-            x, y = m.to_pixels(a, m.rim * k / rings)
+            x, y = m.to_pixels(a, _ring_label_polar(m, k, rings, scale))
             box = _centred_box(label, x, y, scale)
             gaps.append(min(_gap(box, b) for b in avoid))
         key = (sum(g >= line for g in gaps), min(gaps))

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from hairc import ir
-from hairc.runtime.figures import Figure, FigureOptions, draw, legends, scalp_map
+from hairc.runtime.figures import Figure, FigureOptions, draw, fitting, legends, scalp_map
 from hairc.runtime.figures.colormaps import palette
 from hairc.runtime.figures.layout import (
     face_centres,
@@ -86,8 +86,8 @@ def regions_figure(style: ir.Style, options: FigureOptions, panel: int) -> Figur
     radius = max(1.0, 1.6 * panel / 1024)
     view = head_view(head, roots.positions, palette(region), settings, radius, faces)
     image[hy : hy + hh, hx : hx + hw] = view
-    draw.draw_text(image, "the head and its regions", hx, hy - gap // 2, s, legends.INK,
-                   valign="bottom")  # fmt: skip
+    title = fitting(("the head and its regions", "the head"), hw + gap, s)
+    draw.draw_text(image, title, hx, hy - gap // 2, s, legends.INK, valign="bottom")
     marks["head"] = lay.head
     if roots.count:
         px, depth = project(roots.positions, settings.camera, settings.width, settings.height)
@@ -132,8 +132,9 @@ def regions_figure(style: ir.Style, options: FigureOptions, panel: int) -> Figur
                              valign="middle", halo=(1, 1, 1))  # fmt: skip
         marks["map_labels"][reg.name] = (box[0] + mx, box[1] + my, box[2] + mx, box[3] + my)
     image[my : my + size, mx : mx + size] = tile
-    draw.draw_text(image, "the flattened scalp, seen from above", mx, my - gap // 2, s,
-                   legends.INK, valign="bottom")  # fmt: skip
+    title = fitting(("the flattened scalp, seen from above", "the flattened scalp", "scalp map"),
+                    size + 2 * gap, s)  # fmt: skip
+    draw.draw_text(image, title, mx, my - gap // 2, s, legends.INK, valign="bottom")
     cap = lay.caption_y
     draw.draw_text(image, "azimuth around the crown, 0\u00b0 at the front", mx, cap, s,
                    legends.INK)  # fmt: skip
