@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 # The Khronos glTF validator (npm), which the export tests run on every .glb/.gltf they write.
 VALIDATOR := .cache/gltf-validator/node_modules/gltf-validator/package.json
 
-.PHONY: demo test lint fmt docs bench clean
+.PHONY: demo test lint fmt docs figures bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -36,6 +36,11 @@ fmt: $(STAMP)
 # the docs' reference tables and docs/ERRORS.md, from the registries (a test fails when stale)
 docs: $(STAMP)
 	$(BIN)/python -m hairc.reference
+
+# the paper's figures: every panel of tools/paper_figures.py (scripts in examples/paper/) into
+# docs/images/paper/*.png, and docs/PAPER.md from the same table (a test fails when stale)
+figures: $(STAMP)
+	$(BIN)/python tools/paper_figures.py
 
 bench: $(STAMP)
 	$(BIN)/python bench/compile.py
