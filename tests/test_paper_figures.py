@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import SHARED
 from hairc.cli import main
 from hairc.compiler.pipeline import compile_target
 from hairc.runtime.pipeline import grow
@@ -80,7 +81,7 @@ def test_every_script_checks_and_is_formatted() -> None:
 def test_every_caption_is_the_papers() -> None:
     """GIVEN the paper WHEN each figure's caption in the table is looked up in it THEN it is
     there verbatim, and each panel's caption is a part of its figure's."""
-    paper = REPO.parent / "shared" / "paper" / "yu2001-modeling-realistic-virtual-hairstyles.md"
+    paper = SHARED / "paper" / "yu2001-modeling-realistic-virtual-hairstyles.md"
     if not paper.is_file():
         pytest.skip(f"needs the paper beside this clone (absent here: {paper})")
     text = " ".join(paper.read_text(encoding="utf-8").split())

@@ -2,6 +2,7 @@
 
     .venv/bin/python tools/paper_figures.py               # render every panel, write the docs
     .venv/bin/python tools/paper_figures.py fig3b_roller  # only these panels (and the docs)
+    .venv/bin/python tools/paper_figures.py --docs        # only the docs and the sphere
     .venv/bin/python tools/paper_figures.py --check       # exit 1 when a written file is stale
 
 `make figures` runs the first. PANELS is the one list: the scripts in examples/paper/, the
@@ -344,7 +345,10 @@ def markdown() -> str:
         "Figs. 1 to 6. Each panel of Figs. 1, 3, 4 and 5 is a script in "
         f"[`{SCRIPTS}/`](../{SCRIPTS}/) and a picture here; `make figures` renders them "
         f"all into `{IMAGES}/` (the same script and seed give the same bytes). The scripts "
-        f"share the look of [`{SCRIPTS}/common.hair`](../{SCRIPTS}/common.hair).",
+        f"share the look of [`{SCRIPTS}/common.hair`](../{SCRIPTS}/common.hair); the "
+        "pictures of Fig. 4(a) to (c) are `hairc viz` figures, the others `hairc render`. "
+        "Fig. 2 is a diagram of the offset function's frame, and Fig. 6 shows finished "
+        "hairstyles (the standard library's `rollers` is Fig. 6(d)'s 273 linear currents).",
         "",
     ]
     for number, caption in CAPTIONS.items():
@@ -380,9 +384,11 @@ def main(argv: list[str]) -> int:
         return 2
     chosen = tuple(p for p in PANELS if not names or p.name in names)
     start = time.perf_counter()
-    (REPO / CHARGE_MESH).write_text(icosphere())
+    for path, text in written_files().items():
+        (REPO / path).write_text(text)
+    if "--docs" in argv:
+        return 0
     render(chosen)
-    (REPO / DOC).write_text(markdown())
     print(f"{len(chosen)} panels in {time.perf_counter() - start:.1f} s; wrote {DOC}")
     return 0
 
