@@ -181,8 +181,9 @@ def test_paper_md_shows_every_panel_with_its_caption_and_command() -> None:
 def test_make_figures_writes_every_image_the_docs_show(tmp_path: Path) -> None:
     """GIVEN the Makefile's `figures` target WHEN read THEN it runs tools/paper_figures.py;
     WHEN the tool's renderer runs every panel small into a folder THEN it writes exactly the
-    images docs/PAPER.md references, as PNGs of the size asked for, and a second run of a
-    panel gives the same bytes."""
+    images docs/PAPER.md references, the renders as PNGs of the size asked for (a `viz`
+    figure lays out its panels and legends from a panel height of at least 160 pixels), and
+    a second run of a panel gives the same bytes."""
     makefile = (REPO / "Makefile").read_text(encoding="utf-8")
     target = re.search(r"^figures:.*\n((?:\t.*\n)+)", makefile, re.M)
     assert target is not None and "tools/paper_figures.py" in target.group(1)
@@ -191,7 +192,11 @@ def test_make_figures_writes_every_image_the_docs_show(tmp_path: Path) -> None:
     doc = (REPO / figures.DOC).read_text(encoding="utf-8")
     assert sorted(p.stem for p in written) == sorted(IMAGE_REF.findall(doc))
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(p.name for p in written)
-    for path in written:
-        assert _png_size(path) == (48, 40)
+    for panel, path in zip(PANELS, written, strict=True):
+        width, height = _png_size(path)
+        if panel.command == ("render",):
+            assert (width, height) == (48, 40), panel.label
+        else:
+            assert height >= 160 and width >= height, panel.label
     again = figures.render(PANELS[:1], tmp_path / "again", small, verbose=False)
     assert again[0].read_bytes() == written[0].read_bytes()
