@@ -4,7 +4,7 @@
     .venv/bin/python tools/make_sweeps.py --check  # exit 1 when a file differs
 
 curly_tips.obj: 16 original sweeps for curly tips (Fig. 3(d), Fig. 6(f)): each falls
-straight down for 12 to 18 cm and then winds into a helix about a vertical axis, 1 to 1.6 cm
+straight down for 8 to 12 cm and then winds into a helix about a vertical axis, 1 to 1.6 cm
 in radius, 2.4 to 3.4 cm a turn, for 20 cm more; phases and hands vary. Roots sit on a
 sphere of 9.5 cm about the origin (over the crown, the sides and the back), so
 `match: nearest` gives neighbouring strands the same curl. Deterministic: a fixed seed and
@@ -40,7 +40,7 @@ def curly_tips() -> str:
                 math.sin(polar) * math.cos(azimuth),
             ]
         )
-        straight = rng.uniform(0.12, 0.18)
+        straight = rng.uniform(0.08, 0.12)
         radius = rng.uniform(0.010, 0.016)
         pitch = rng.uniform(0.024, 0.034)
         phase = rng.uniform(0.0, 2.0 * math.pi)
