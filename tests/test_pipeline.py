@@ -11,7 +11,7 @@ import pytest
 from conftest import PONYTAIL_SIDE, RUBY, third_party
 from hairc.cli import main
 from hairc.compiler.pipeline import compile_target
-from hairc.ir import ir_hash
+from hairc.ir import content_hash
 from hairc.runtime.collision import build_ray_grid, outermost_hits
 from hairc.runtime.formats.cyhair import read_cyhair
 from hairc.runtime.image_io import read_image
@@ -78,7 +78,7 @@ def test_render_writes_a_picture_with_metadata(tmp_path: Path) -> None:
     assert rgba.shape[:2] == (160, 160)
     style = compile_target("stdlib:default", settings=["hairs=1500", "render.size=(160, 160)",
                                                        "render.supersample=2"]).style  # fmt: skip
-    assert meta["hairc:script_hash"] == ir_hash(style)
+    assert meta["hairc:script_hash"] == content_hash(style)
     assert meta["hairc:seed"] == "7"
     background = np.array([0.94, 0.94, 0.94])
     differs = np.abs(rgba[..., :3] - background[None, None]).sum(axis=2) > 0.1

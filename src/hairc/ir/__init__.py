@@ -24,7 +24,15 @@ from typing import TYPE_CHECKING, Any
 _WHERE = {
     **dict.fromkeys(("IDENTITY", "Colour", "Mat4", "Registry", "Vec3"), "base"),
     **dict.fromkeys(
-        ("IRError", "format_float", "from_json", "ir_hash", "shape_fingerprint", "to_json"),
+        (
+            "IRError",
+            "content_hash",
+            "format_float",
+            "from_json",
+            "ir_hash",
+            "shape_fingerprint",
+            "to_json",
+        ),
         "codec",
     ),
     **dict.fromkeys(
@@ -114,6 +122,7 @@ if TYPE_CHECKING:
     from .base import IDENTITY, Colour, Mat4, Registry, Vec3  # noqa: F401
     from .codec import (  # noqa: F401
         IRError,
+        content_hash,
         format_float,
         from_json,
         ir_hash,

@@ -3,8 +3,8 @@ dataclasses, the hash that names an IR, and the fingerprint of the IR's shape.
 
 `to_json(ir)` is the one canonical printer (sorted keys, 2-space indent, every float as the
 shortest digits that read back as exactly that float, a union member's `kind` beside its
-fields): golden tests, `hairc ir` and
-`ir_hash` use it. `from_json(text, file)` reads it back: every field present and no other, of its
+fields): golden tests, `hairc ir`, `ir_hash` and `content_hash` use it. `from_json(text,
+file)` reads it back: every field present and no other, of its
 type (an int where an int belongs, finite numbers, known kinds, enumerations and ranges as the
 types declare them), names resolved (domains name regions of the style), the version this hairc
 reads. It raises `IRError` with a positioned diagnostic (file:line:col of the offending value).
@@ -109,8 +109,41 @@ def to_json(node: Any) -> str:
 
 
 def ir_hash(style: Style) -> str:
-    """sha256 of the canonical JSON: the name of a compiled style (in image metadata, caches)."""
+    """sha256 of the canonical JSON: the name of a compiled style (caches)."""
     return hashlib.sha256(to_json(style).encode()).hexdigest()
+
+
+def _file_identity(path: str) -> str:
+    """A file named by its base name and the sha256 of its bytes (its name if unreadable)."""
+    import os
+
+    name = os.path.basename(path)
+    try:
+        with open(path, "rb") as f:
+            return f"{name}:{hashlib.sha256(f.read()).hexdigest()}"
+    except OSError:
+        return name
+
+
+def content_hash(style: Style) -> str:
+    """sha256 of the canonical JSON with every absolute path replaced by what it names: the
+    script by its base name, a mesh or a sweep file by its base name and the hash of its bytes.
+    The same script and files give the same hash wherever the project is checked out (the
+    hash that outputs carry in their metadata, so that committed pictures reproduce from a
+    fresh clone), and a changed mesh gives another."""
+    import dataclasses
+    import os
+
+    changes: dict[str, object] = {}
+    if not style.source.startswith("stdlib:"):
+        changes["source"] = os.path.basename(style.source)
+    path = getattr(style.head, "path", None)
+    if isinstance(path, str):
+        changes["head"] = dataclasses.replace(style.head, path=_file_identity(path))
+    path = getattr(style.sweep, "path", None)
+    if isinstance(path, str):
+        changes["sweep"] = dataclasses.replace(style.sweep, path=_file_identity(path))
+    return ir_hash(dataclasses.replace(style, **changes))
 
 
 # ---------------------------------------------------------------- reading

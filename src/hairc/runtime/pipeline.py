@@ -184,7 +184,7 @@ def image_metadata(style: ir.Style) -> dict[str, str]:
     return {
         "Software": f"hairc {__version__}",
         "hairc:version": __version__,
-        "hairc:script_hash": ir.ir_hash(style),
+        "hairc:script_hash": ir.content_hash(style),
         "hairc:seed": str(style.seed),
         "hairc:style": style.name,
     }
