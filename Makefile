@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 # The Khronos glTF validator (npm), which the export tests run on every .glb/.gltf they write.
 VALIDATOR := .cache/gltf-validator/node_modules/gltf-validator/package.json
 
-.PHONY: demo test lint fmt docs figures bench clean
+.PHONY: demo test lint fmt docs figures gallery bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -41,6 +41,11 @@ docs: $(STAMP)
 # docs/images/paper/*.png, and docs/PAPER.md from the same table (a test fails when stale)
 figures: $(STAMP)
 	$(BIN)/python tools/paper_figures.py
+
+# the standard library's gallery: every stdlib style rendered as shipped into
+# docs/images/gallery/*.png, and the README's gallery table (a test fails when stale)
+gallery: $(STAMP)
+	$(BIN)/python tools/gallery.py
 
 bench: $(STAMP)
 	$(BIN)/python bench/compile.py
