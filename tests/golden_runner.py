@@ -1,11 +1,12 @@
 """Golden tests as data: `tests/golden/<case>.hair` beside `<case>.ir.json` (it compiles, and
 `hairc ir` prints exactly that) or `<case>.stderr` (it fails with exit 1, 2 for a wrong
-command line, 3 for the runtime, and exactly these diagnostics). A first line `// args: ...` gives extra command-line arguments;
-a first line `// run: COMMAND ...` runs that command instead of `hairc ir` (`{case}` is the
-case's file name, `{tmp}` a fresh empty folder, shown as `<tmp>`), for the errors of IR files
-and of the runtime. The runner works in the golden folder, so paths in diagnostics are
-relative; the IR holds absolute paths, and the runner writes the case's folder in them as
-`<golden>`, so expectations are the same on every machine."""
+command line, 3 for the runtime, and exactly these diagnostics). A first line `// args: ...`
+gives extra command-line arguments; a first line `// run: COMMAND ...` runs that command
+instead of `hairc ir` (`{case}` is the case's file name, `{tmp}` a fresh empty folder, shown
+as `<tmp>`), for the errors of IR files and of the runtime. The runner works in the golden
+folder, so paths in diagnostics are relative; the IR holds absolute paths, and the runner
+writes the case's folder in them as `<golden>`, so expectations are the same on every
+machine."""
 
 from __future__ import annotations
 

@@ -12,6 +12,8 @@ Rules:
 - File paths (meshes, sweeps) are resolved against the folder of the script that names them and
   stored absolute and normalised (E0510 when the file does not exist); their formats come from
   `ir.formats` (E0511 when hairc does not read it for that use).
+- A hair colour given as `melanin(...)` is held twice: the pigments (`Render.hair_melanin`)
+  and their sRGB colour (`Render.hair_colour`, `ir.melanin`), so every reader has a colour.
 - The style's `source` is "stdlib:NAME" or the script's absolute path, so the same script
   reached by any path compiles to the same IR."""
 
@@ -27,6 +29,7 @@ from ..codes import Code
 from ..diagnostics import Diagnostics, Span, did_you_mean
 from ..files import MAX_INPUT_BYTES, input_problem
 from ..ir import formats, limits
+from ..ir.melanin import melanin_colour
 from ..ir.presets import preset_camera
 from ..ir.spec import own_params
 from .check import Checked
@@ -443,6 +446,10 @@ class Lowerer:
             lights = tuple(
                 ir.Light(li["direction"], li["colour"], li["intensity"]) for li in c["lights"]
             )
+        hair_colour, melanin = c["hair_colour"], None
+        if isinstance(hair_colour, Checked):  # melanin(...): the IR holds its colour too
+            melanin = ir.Melanin(hair_colour["eumelanin"], hair_colour["pheomelanin"])
+            hair_colour = melanin_colour(melanin.eumelanin, melanin.pheomelanin)
         transparent = c["background"] == "transparent"
         background = (0.0, 0.0, 0.0) if transparent else c["background"]
         width, height = c["size"]
@@ -453,9 +460,11 @@ class Lowerer:
             lights=lights,
             background=background,
             transparent=transparent,
+            hair_colour=hair_colour,
+            hair_melanin=melanin,
             scalp_colour=c["scalp_colour"]
             or tuple(
-                0.35 * h + 0.65 * r for h, r in zip(c["head_colour"], c["hair_colour"], strict=True)
+                0.35 * h + 0.65 * r for h, r in zip(c["head_colour"], hair_colour, strict=True)
             ),
         )
         return ir.Render(**{**_same_named(ir.Render, c), **derived})

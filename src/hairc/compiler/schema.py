@@ -21,6 +21,7 @@ from ..ir.spec import (
     FRACTION,
     LEN,
     NONNEG_LEN,
+    NONNEG_NUM,
     NUM,
     POS_LEN,
     REQUIRED,
@@ -243,6 +244,15 @@ SCHEMAS: dict[str, Schema] = {
             ),
             "a directional light; `direction` points towards the light",
         ),
+        Schema(
+            "melanin",
+            (
+                _p("eumelanin", NONNEG_NUM, 0.0, "brown-black: 0.3 blonde, 1.3 brown, 8 black"),
+                _p("pheomelanin", NONNEG_NUM, 0.0, "red-yellow: reddens the hair"),
+            ),
+            "hair pigment concentrations, typically 0..8 (Chiang et al. 2016)",
+            positional=2,
+        ),
     ]
 }
 
@@ -325,7 +335,12 @@ RENDER = Schema(
             (0.94, 0.94, 0.94),
             "a colour, or transparent",
         ),
-        _p("hair_colour", ColourT(), presets.HAIR_COLOUR, "the hair's base colour"),
+        _p(
+            "hair_colour",
+            OneOf((ColourT(), ObjT(("melanin",)))),
+            presets.HAIR_COLOUR,
+            "the hair's base colour, or its pigments: melanin(eumelanin:, pheomelanin:)",
+        ),
         _p("hair_colour_variation", FRACTION, 0.08, "per-strand relative jitter of the colour"),
         _p("root_width", POS_LEN, presets.ROOT_WIDTH, "a strand's width at the root"),
         _p("tip_width", POS_LEN, presets.TIP_WIDTH, "its width at the tip (linear taper)"),

@@ -8,6 +8,7 @@ or the runtime.
     spec.py        parameter types (dimension, range, choices) that registry entries declare
     formats.py     the file formats read and written
     presets.py     camera and curliness presets
+    melanin.py     hair colour from melanin (Chiang et al. 2016)
     limits.py      the budgets
     codec.py       canonical JSON, the validating reader, the hash, the shape fingerprint
     version.py     the IR version
@@ -79,6 +80,7 @@ _WHERE = {
             "Head",
             "LengthModel",
             "Light",
+            "Melanin",
             "MeshHead",
             "NoiseScale",
             "Plane",

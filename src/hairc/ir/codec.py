@@ -27,6 +27,7 @@ from ..codes import Code
 from ..diagnostics import Diagnostic, Span
 from . import limits
 from .falloffs import FALLOFFS, Falloff
+from .melanin import melanin_colour
 from .primitives import PRIMITIVES, Primitive
 from .spec import Enum, Int, Q, VecT, params_of
 from .types import AdaptiveStep, Style
@@ -314,7 +315,8 @@ def _range(q: Q) -> str:
 
 
 def _check_style(style: Style) -> None:
-    """What the types alone do not say: names unique and resolved, shares, unit normals."""
+    """What the types alone do not say: names unique and resolved, shares, unit normals, the
+    hair colour that of its melanin."""
     names = [r.name for r in style.regions]
     if not names:
         _fail(("regions",), "a style has at least one region")
@@ -342,6 +344,12 @@ def _check_style(style: Style) -> None:
             _fail(path, "a plane's normal must have unit length")
     if isinstance(style.step, AdaptiveStep) and style.step.min_size > style.step.max_size:
         _fail(("step", "min_size"), "an adaptive step's min_size must not exceed its max_size")
+    melanin = style.render.hair_melanin
+    if melanin is not None:
+        expected = melanin_colour(melanin.eumelanin, melanin.pheomelanin)
+        if math.dist(style.render.hair_colour, expected) > 1e-5:
+            shown = ", ".join(f"{c:g}" for c in expected)
+            _fail(("render", "hair_colour"), f"is not the colour of hair_melanin ({shown})")
     camera = style.render.camera
     if math.dist(camera.eye, camera.target) < 1e-6:
         _fail(("render", "camera", "eye"), "the camera's eye and target coincide")

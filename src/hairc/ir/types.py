@@ -297,6 +297,16 @@ class Light:
 
 
 @dataclass(frozen=True)
+class Melanin:
+    """Hair pigment concentrations (Chiang et al. 2016, §4.2; `ir.melanin` maps them to an
+    absorption and a colour): eumelanin (brown-black; 0.3 blonde, 1.3 brown, 8 black) and
+    pheomelanin (red-yellow), each >= 0, typically 0..8."""
+
+    eumelanin: Annotated[float, Q(SCALAR, lo=0.0)]
+    pheomelanin: Annotated[float, Q(SCALAR, lo=0.0)]
+
+
+@dataclass(frozen=True)
 class Render:
     width: Annotated[int, Int(1, limits.MAX_IMAGE_SIZE)]
     height: Annotated[int, Int(1, limits.MAX_IMAGE_SIZE)]
@@ -318,6 +328,9 @@ class Render:
     shadow_resolution: Annotated[
         int, Int(limits.MIN_SHADOW_RESOLUTION, limits.MAX_SHADOW_RESOLUTION)
     ]
+    # the pigments the hair colour was given by (None: by #rrggbb); `hair_colour` then holds
+    # their colour (`ir.melanin.melanin_colour`), so a reader that knows no melanin is right
+    hair_melanin: Melanin | None = None
 
 
 # ---------------------------------------------------------------- the style
@@ -367,6 +380,7 @@ __all__ += [
     "Head",
     "LengthModel",
     "Light",
+    "Melanin",
     "MeshHead",
     "NoiseScale",
     "Plane",

@@ -8,10 +8,10 @@ gets its line in IR_KINDS. `codec.shape_fingerprint` recomputes both; a test fai
 differ from these, so a change of shape cannot land unnoticed. `from_json` refuses an IR of
 another version."""
 
-IR_VERSION = 2
+IR_VERSION = 3
 
 # the digest of every type reachable from Style, registry kinds aside
-IR_SHAPE = "5b76a9ab5a190901"
+IR_SHAPE = "9f063ae13f87b0ff"
 
 # the digest of each registry kind's fields (family:kind)
 IR_KINDS = {

@@ -15,6 +15,7 @@ import numpy as np
 from numba import njit, prange
 
 from hairc import ir
+from hairc.ir.melanin import colour_absorption, colour_exponent, melanin_absorption
 from hairc.runtime.strands import Strands
 
 
@@ -78,3 +79,28 @@ def strand_colours(strands: Strands, settings: ir.Render, rng: np.random.Generat
     base = srgb_to_linear(settings.hair_colour)
     jitter = rng.uniform(-1.0, 1.0, size=strands.count) * settings.hair_colour_variation
     return np.clip(base[None, :] * (1.0 + jitter[:, None]), 0.0, 1.0).astype(np.float32)
+
+
+# ---------------------------------------------------------------- melanin (Chiang et al. 2016)
+def hair_absorption(settings: ir.Render) -> np.ndarray:
+    """float64 (3,): the hair's absorption sigma_a per unit fibre radius (`ir.melanin`): its
+    melanin's where the style gives one, else the absorption that shows the (linear) hair
+    colour, Chiang et al. 2016's Eq. 9; `absorption_colours` inverts it."""
+    melanin = settings.hair_melanin
+    if melanin is not None:
+        return np.array(melanin_absorption(melanin.eumelanin, melanin.pheomelanin))
+    return np.array(colour_absorption(tuple(srgb_to_linear(settings.hair_colour))))
+
+
+def absorption_colours(sigma_a: Any) -> np.ndarray:
+    """Linear colours (..., 3) of hair with absorptions sigma_a (..., 3): exp(-D sqrt(sigma_a)),
+    `ir.melanin.absorption_colour` on arrays."""
+    sigma = np.maximum(np.asarray(sigma_a, dtype=np.float64), 0.0)
+    return np.exp(-colour_exponent() * np.sqrt(sigma))
+
+
+def colour_absorptions(linear: Any) -> np.ndarray:
+    """Absorptions (..., 3) that show the linear colours (..., 3): (ln c / D)^2, each channel
+    clamped to [1e-6, 1] first; `ir.melanin.colour_absorption` on arrays."""
+    c = np.clip(np.asarray(linear, dtype=np.float64), 1e-6, 1.0)
+    return (np.log(c) / colour_exponent()) ** 2
