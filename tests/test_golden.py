@@ -40,8 +40,9 @@ def test_there_are_enough_cases() -> None:
     assert sum(c.stem.startswith("err_") for c in CASES) >= 20
 
 
-# Codes whose triggers are impractical as a golden file are covered by unit tests instead.
-UNIT_TESTED_CODES = {"E0202", "E0207", "E0209"}
+# Codes whose triggers are impractical as a golden file are covered by unit tests instead:
+# E9004 (an optional extra missing) by test_mitsuba.py, which simulates the failed import.
+UNIT_TESTED_CODES = {"E0202", "E0207", "E0209", "E9004"}
 
 
 def test_every_error_code_has_a_golden_case() -> None:

@@ -73,8 +73,12 @@ def _add_compile_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=_count(0, 2**63 - 1, "--seed"), help="short for --set seed=S")
 
 
+ENGINES = ("builtin", "mitsuba")  # runtime.pipeline.ENGINES, without importing the runtime
+
+
 def get_options(argv: Sequence[str]) -> argparse.Namespace:
     from .ir.formats import OUTPUT_FORMATS
+    from .ir.limits import DEFAULT_SPP, MAX_SPP
 
     parser = _Parser(prog="hairc", description="Compile .hair hairstyle scripts (Yu 2001).")
     parser.add_argument("--version", action="version", version=f"hairc {__version__}")
@@ -105,6 +109,18 @@ def get_options(argv: Sequence[str]) -> argparse.Namespace:
     p = sub.add_parser("render", help="render a style to an image (.png .exr .tif)")
     p.add_argument("file", metavar="FILE", help=script)
     p.add_argument("-o", "--output", required=True)
+    p.add_argument(
+        "--engine",
+        choices=ENGINES,
+        default="builtin",
+        help="builtin: the fast rasteriser (default); mitsuba: a path-traced final render "
+        "through Mitsuba 3 (pip install 'hairc[mitsuba]')",
+    )
+    p.add_argument(
+        "--spp",
+        type=_count(1, MAX_SPP, "--spp"),
+        help=f"samples per pixel of --engine mitsuba (default {DEFAULT_SPP})",
+    )
     _add_compile_options(p)
 
     p = sub.add_parser("viz", help="the paper's figures: the vector field or the lengths")
@@ -371,9 +387,15 @@ def cmd_render(opts: argparse.Namespace) -> int:
     from .runtime.pipeline import render_to_file
 
     _binary_output(opts)
+    if opts.spp is not None and opts.engine != "mitsuba":
+        sys.stderr.write(
+            "hairc: error: --spp is for --engine mitsuba; the built-in renderer's samples "
+            "are render.supersample (--set render.supersample=N)\n"
+        )
+        return EXIT_USAGE
     style = _style(opts)
     _runtime(check_image_path, opts.output)
-    _runtime(render_to_file, style, opts.output)
+    _runtime(render_to_file, style, opts.output, opts.engine, opts.spp)
     return EXIT_OK
 
 

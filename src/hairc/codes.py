@@ -434,3 +434,12 @@ OUTPUT_FAILURE = _code(
     An output whose folder does not exist or cannot be written, or whose format hairc cannot
     tell.""",
 )
+MISSING_DEPENDENCY = _code(
+    "E9004",
+    "MISSING_DEPENDENCY",
+    "an optional part of hairc is not installed",
+    """
+    A command that needs an optional extra that is not installed or does not load here, such
+    as `hairc render --engine mitsuba` without Mitsuba 3; the message names the extra to
+    install (`pip install 'hairc[mitsuba]'`).""",
+)

@@ -43,3 +43,9 @@ class OutputError(HaircRuntimeError):
     """An output file that cannot be written."""
 
     code = codes.OUTPUT_FAILURE
+
+
+class DependencyError(HaircRuntimeError):
+    """An optional extra (the Mitsuba engine) that is not installed or does not load."""
+
+    code = codes.MISSING_DEPENDENCY

@@ -14,3 +14,5 @@ MAX_DEPTH_MAP_RESOLUTION = 2048
 MIN_DEPTH_MAP_RESOLUTION = 16
 MAX_LIGHTS = 8
 MAX_NOISE_SCALES = 8
+MAX_SPP = 65_536  # samples per pixel of `hairc render --engine mitsuba`
+DEFAULT_SPP = 32  # ... and the number it takes when `--spp` is not given

@@ -226,15 +226,51 @@ def render_groom(groom: Groom) -> np.ndarray:
     )
 
 
-def render_to_file(style: ir.Style, output: str) -> Groom:
+ENGINES = ("builtin", "mitsuba")  # `hairc render --engine`: the rasteriser, the path tracer
+
+
+def render_groom_mitsuba(groom: Groom, spp: int | None = None) -> np.ndarray:
+    """The groom path-traced through Mitsuba 3 (render/mitsuba.py), with the same seeded
+    colour jitter and head colours as `render_groom`."""
+    from .render import mitsuba
+
+    style = groom.style
+    return mitsuba.render(
+        groom.strands,
+        groom.head,
+        style.render,
+        stage(style.seed, "render"),
+        spp=mitsuba.DEFAULT_SPP if spp is None else spp,
+        face_colours=scalp_face_colours(style, groom.head, groom.centroid),
+    )
+
+
+def render_to_file(
+    style: ir.Style, output: str, engine: str = "builtin", spp: int | None = None
+) -> Groom:
+    """Grow the style and render it to `output` with `engine` (ENGINES); `spp` is the path
+    tracer's samples per pixel (None: its default). The budgets, and for the path tracer that
+    Mitsuba loads, are checked before any work."""
     from .image_io import check_image_path, write_image
-    from .render import check_render_settings
 
     check_image_path(output)
-    check_render_settings(style.render)  # the image budget, before any work
+    metadata = image_metadata(style)
+    if engine == "mitsuba":
+        from .render import mitsuba
+
+        mi = mitsuba.load()  # DependencyError when the extra is missing, before growing
+        spp = mitsuba.check_spp(mitsuba.DEFAULT_SPP if spp is None else spp)
+        metadata.update({"hairc:engine": engine, "hairc:spp": str(spp),
+                         "hairc:mitsuba": str(mi.__version__)})  # fmt: skip
+    elif engine == "builtin":
+        from .render import check_render_settings
+
+        check_render_settings(style.render)  # the image budget, before any work
+    else:
+        raise ValueError(f"unknown engine {engine!r}; expected one of {', '.join(ENGINES)}")
     groom = grow(style)
-    image = render_groom(groom)
-    write_image(output, image, image_metadata(style))
+    image = render_groom(groom) if engine == "builtin" else render_groom_mitsuba(groom, spp)
+    write_image(output, image, metadata)
     return groom
 
 
