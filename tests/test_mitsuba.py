@@ -43,7 +43,7 @@ SCRIPT = """style tiny {{
         size = (64, 64)
         supersample = 2
         hair_colour = {colour}
-        hair_colour_variation = 0
+        hair_colour_variation = {variation}
         root_width = 1.5mm
         tip_width = 1.5mm
         shadows = false
@@ -54,11 +54,17 @@ SCRIPT = """style tiny {{
 
 
 def _script(
-    folder: Path, *, hairs: int = 300, colour: str = "melanin(1.3, 0.2)", transparent: bool = True
+    folder: Path,
+    *,
+    hairs: int = 300,
+    colour: str = "melanin(1.3, 0.2)",
+    variation: float = 0.0,
+    transparent: bool = True,
 ) -> Path:
     path = folder / "tiny.hair"
     background = "transparent" if transparent else "#f0f0f0"
-    path.write_text(SCRIPT.format(hairs=hairs, colour=colour, background=background))
+    text = SCRIPT.format(hairs=hairs, colour=colour, variation=variation, background=background)
+    path.write_text(text)
     return path
 
 
@@ -221,17 +227,20 @@ def test_same_groom_same_seed_same_picture(groom) -> None:
 
 @needs_mitsuba
 def test_the_cli_writes_the_picture_atomically_with_its_engine(tmp_path, monkeypatch) -> None:
-    """GIVEN `hairc render --engine mitsuba --spp 4` on an opaque background WHEN it succeeds
-    THEN the PNG is opaque with the background's colour in its corner and names its engine
-    and spp in its metadata; WHEN the write fails THEN exit 3 and neither the picture nor a
-    temporary file is left behind."""
-    script = _script(tmp_path, hairs=60, transparent=False)
+    """GIVEN `hairc render --engine mitsuba --spp 4` of hair coloured #5a3a22 with a 10 %
+    jitter (absorptions from the colour, in brightness groups), on an opaque background
+    WHEN it succeeds THEN the PNG is opaque with the background's colour in its corner, has
+    hair darker than the background, and names its engine and spp in its metadata; WHEN the
+    write fails THEN exit 3 and neither the picture nor a temporary file is left behind."""
+    script = _script(tmp_path, hairs=60, colour="#5a3a22", variation=0.1, transparent=False)
     out = tmp_path / "p.png"
     args = ["render", str(script), "--engine", "mitsuba", "--spp", "4", "-o", str(out)]
     assert main(args) == 0
     rgba, meta = image_io.read_image(out)
     assert rgba.shape == (64, 64, 4) and np.all(rgba[..., 3] == 1.0)
-    np.testing.assert_allclose(rgba[0, 0, :3], srgb_to_linear((0xF0 / 255,) * 3), atol=2e-3)
+    background = srgb_to_linear((0xF0 / 255,) * 3)
+    np.testing.assert_allclose(rgba[0, 0, :3], background, atol=2e-3)
+    assert float(rgba[..., :3].min()) < 0.5 * float(background[0])
     assert meta["hairc:engine"] == "mitsuba" and meta["hairc:spp"] == "4"
 
     def broken(tmp, spec, data, ext, target):
