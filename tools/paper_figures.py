@@ -347,8 +347,9 @@ def markdown() -> str:
         f"all into `{IMAGES}/` (the same script and seed give the same bytes). The scripts "
         f"share the look of [`{SCRIPTS}/common.hair`](../{SCRIPTS}/common.hair); the "
         "pictures of Fig. 4(a) to (c) are `hairc viz` figures, the others `hairc render`. "
-        "Fig. 2 is a diagram of the offset function's frame, and Fig. 6 shows finished "
-        "hairstyles (the standard library's `rollers` is Fig. 6(d)'s 273 linear currents).",
+        "Fig. 2 is a diagram of the offset function's frame. Fig. 6 shows the paper's "
+        "finished hairstyles: they are six styles of the standard library, shown below from "
+        "the gallery (`make gallery`, tools/gallery.py) beside what §6 says of each.",
         "",
     ]
     for number, caption in CAPTIONS.items():
@@ -363,7 +364,50 @@ def markdown() -> str:
             )
             lines.append(f"| {picture} | {_cell(text)} |")
         lines.append("")
+    lines += fig6_markdown()
     return "\n".join(lines)
+
+
+# §6 on each hairstyle of Fig. 6 (the paper gives the figure no caption of its own)
+FIG6_TEXT = {
+    "6(a)": "13 instances of field primitives; the final hair waves have an average magnitude "
+    "of 5mm.",
+    "6(b)": "12 instances of field primitives.",
+    "6(c)": "12 instances; the hairs have an average magnitude of 1mm to give a smoother look.",
+    "6(d)": "273 instances of the field primitive induced by a linear current, randomly "
+    "generated and distributed over the scalp; mutually exclusive, with each hair influenced "
+    "by only one primitive, which drops the time complexity to O(N).",
+    "6(e)": "2 primitives; the same average magnitude as Fig. 6(a), 5mm, but the waves look "
+    "more random because they have a much shorter period and a much larger standard deviation "
+    "for the initial phases.",
+    "6(f)": "11 instances, and an imported curved hair sweep for the curly tips (Fig. 3(d)).",
+}
+
+
+def fig6_markdown() -> list[str]:
+    """The Fig. 6 section: the six stdlib styles' gallery pictures beside §6's words."""
+    sys.path.insert(0, str(REPO / "tools"))
+    import gallery
+
+    lines = [
+        "## Figure 6",
+        "",
+        '> **Figure 6.** The paper\'s results (§6): "about 50,000 hairs" each, "two levels '
+        'of scales to generate the random parameters".',
+        "",
+        "| picture | the paper (§6), and the style |",
+        "| --- | --- |",
+    ]
+    for e in (e for e in gallery.entries() if e.panel is not None):
+        picture = f'<img src="images/gallery/{e.name}.png" width="400" alt="Fig. {e.panel}">'
+        source = f"../src/hairc/stdlib_styles/{e.name}.hair"
+        text = (
+            f"**{e.panel[1:]}** {FIG6_TEXT[e.panel]}<br><br>"
+            f"[`stdlib:{e.name}`]({source}): {e.summary.split(': ', 1)[1]}<br><br>`{e.shell}`"
+        )
+        lines.append(f"| {picture} | {_cell(text)} |")
+    lines.append("")
+    return lines
 
 
 def written_files() -> dict[str, str]:
