@@ -46,6 +46,7 @@ SCRIPT = """style tiny {{
         hair_colour_variation = {variation}
         root_width = 1.5mm
         tip_width = 1.5mm
+        coverage_hairs = 0
         shadows = false
         background = {background}
     }}
@@ -137,7 +138,9 @@ def test_curve_file_holds_every_vertex_with_the_ends_doubled() -> None:
 def test_colour_groups_follow_the_builtin_jitter(groom) -> None:
     """GIVEN a groom whose colour has no jitter, then 20 % jitter WHEN grouped for the path
     tracer THEN no jitter is one group of exactly the hair's absorption; jitter gives 2..8
-    groups whose colours lie within +-20 % of the hair colour, every strand in one."""
+    groups whose colours lie within the jitter's reach of the hair colour (+-20 % brightness
+    and +-10 % warmth, which moves the mean of a brown colour by at most 10 % of its red-blue
+    spread), every strand in one."""
     settings = groom.style.render
     seeds = stage(groom.style.seed, "render")
     group, sigma = engine.colour_groups(groom.strands, settings, seeds)
@@ -148,9 +151,11 @@ def test_colour_groups_follow_the_builtin_jitter(groom) -> None:
     assert 2 <= sigma.shape[0] <= engine.COLOUR_GROUPS
     assert group.shape == (groom.strands.count,) and set(group) == set(range(sigma.shape[0]))
     base = np.array(absorption_colour(tuple(hair_absorption(settings))))
+    warmth = 0.1 * abs(base[0] - base[2]) / base.sum()
+    low, high = 0.8 * (1.0 - warmth), 1.2 * (1.0 + warmth)
     for row in sigma:
         ratio = np.array(absorption_colour(tuple(row))) / base
-        assert np.all(ratio > 0.79) and np.all(ratio < 1.21)
+        assert np.all(ratio > low - 1e-6) and np.all(ratio < high + 1e-6)
         np.testing.assert_allclose(ratio, ratio[0], rtol=1e-6)  # brightness only
 
 
