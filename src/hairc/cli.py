@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import textwrap
 from collections.abc import Sequence
 from typing import Any
 
@@ -126,6 +127,10 @@ def get_options(argv: Sequence[str]) -> argparse.Namespace:
     p.add_argument("--check", action="store_true", help="only report files that would change")
 
     sub.add_parser("styles", help="list the standard library's styles")
+    p = sub.add_parser("components", help="list the standard library's components")
+    p.add_argument("name", nargs="?", help="show this component's parameters and source")
+    p = sub.add_parser("explain", help="explain an error code, as E0211")
+    p.add_argument("code", metavar="CODE")
 
     p = sub.add_parser("build", help="grow the strands and write them (.hair .glb .gltf .usda ...)")
     p.add_argument("file", metavar="FILE", help=script)
@@ -437,6 +442,45 @@ def cmd_styles(opts: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_components(opts: argparse.Namespace) -> int:
+    from .compiler.components import stdlib_components
+    from .diagnostics import did_you_mean
+
+    found = stdlib_components()
+    if opts.name is None:
+        for c in found:
+            print(f"{c.name:<12} {c.summary}")
+        print("\nuse one in a style: `use NAME(param: value, ...) as ALIAS`; "
+              "`hairc components NAME` shows its parameters")  # fmt: skip
+        return EXIT_OK
+    chosen = [c for c in found if c.name == opts.name]
+    if not chosen:
+        hint = did_you_mean(opts.name, [c.name for c in found])
+        sys.stderr.write(f"hairc components: no component '{opts.name}' in the standard library"
+                         + (f" ({hint})" if hint else "") + "\n")  # fmt: skip
+        return EXIT_USAGE
+    print(chosen[0].source)
+    return EXIT_OK
+
+
+def cmd_explain(opts: argparse.Namespace) -> int:
+    from .codes import CODES
+    from .diagnostics import did_you_mean
+
+    code = opts.code.strip().upper()
+    if code.isdigit():
+        code = f"E{int(code):04d}"
+    entry = CODES.get(code)
+    if entry is None:
+        hint = did_you_mean(code, CODES)
+        more = f" ({hint})" if hint else "; `hairc explain` takes a code such as E0211"
+        sys.stderr.write(f"hairc explain: no error code '{opts.code}'{more}\n")
+        return EXIT_USAGE
+    print(f"{entry} {entry.name}: {entry.title}\n")
+    print(textwrap.fill(entry.explanation, width=88))
+    return EXIT_OK
+
+
 def cmd_build(opts: argparse.Namespace) -> int:
     from .runtime.export import output_format
     from .runtime.pipeline import build
@@ -530,6 +574,8 @@ COMMANDS = {
     "ir": cmd_ir,
     "fmt": cmd_fmt,
     "styles": cmd_styles,
+    "components": cmd_components,
+    "explain": cmd_explain,
     "build": cmd_build,
     "render": cmd_render,
     "viz": cmd_viz,

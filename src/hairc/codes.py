@@ -194,6 +194,32 @@ RANDOM_SEED = _code(
     `normal`.""",
 )
 
+UNKNOWN_COMPONENT = _code(
+    "E0213",
+    "UNKNOWN_COMPONENT",
+    "`use` names no component",
+    """
+    `use NAME(...)` needs `NAME` to be a component of this file (`component NAME(...) { ... }`),
+    `alias.NAME` a component of an import, or a component of the standard library
+    (`hairc explain components` lists them).""",
+)
+COMPONENT_CYCLE = _code(
+    "E0214",
+    "COMPONENT_CYCLE",
+    "components use each other in a cycle",
+    """
+    A component that uses itself, directly or through other components, would expand forever;
+    so would components nested deeper than the nesting limit.""",
+)
+UNKNOWN_TYPE = _code(
+    "E0215",
+    "UNKNOWN_TYPE",
+    "unknown parameter type",
+    """
+    A component parameter's type is one of: number, length, angle, point, direction, vector,
+    colour, string, bool, transform, falloff, field, list, name, any.""",
+)
+
 # ---------------------------------------------------------------- E03xx types and units
 MISMATCHED_UNITS = _code(
     "E0301",

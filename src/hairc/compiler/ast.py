@@ -141,7 +141,24 @@ class Let:
     name_span: Span
 
 
-Stmt = Assign | Block | RegionDecl | FieldDecl | Repeat | Let
+@dataclass(frozen=True)
+class Use:
+    """`use NAME(args) as ALIAS`: a component's statements, applied here."""
+
+    component: Name
+    args: tuple[Arg, ...]
+    alias: str | None
+    span: Span
+    alias_span: Span | None = None
+
+    @property
+    def prefix(self) -> str:
+        """What the component's fields and regions are named under: the alias, else the
+        component's own name."""
+        return self.alias or self.component.parts[-1]
+
+
+Stmt = Assign | Block | RegionDecl | FieldDecl | Repeat | Let | Use
 
 
 # ---------------------------------------------------------------- top level
@@ -161,7 +178,28 @@ class StyleDecl:
     name_span: Span
 
 
-Item = Import | Let | StyleDecl
+@dataclass(frozen=True)
+class Param:
+    """One parameter of a component: `name: type = default` (type and default optional, not
+    both absent)."""
+
+    name: str
+    type: str | None
+    default: Expr | None
+    span: Span
+    type_span: Span | None = None
+
+
+@dataclass(frozen=True)
+class ComponentDecl:
+    name: str
+    params: tuple[Param, ...]
+    body: tuple[Stmt, ...]
+    span: Span
+    name_span: Span
+
+
+Item = Import | Let | StyleDecl | ComponentDecl
 
 
 @dataclass(frozen=True)

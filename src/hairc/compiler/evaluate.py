@@ -10,10 +10,17 @@ Rules:
   not itself be random.
 - `repeat N as i { field f = ... }` makes the list `fields.f` of N primitives.
 - A setting assigned twice in one style body is an error (E0502); a derived style overrides.
+- `use NAME(args) as ALIAS` applies a component's body where it stands: its parameters bound to
+  the arguments (type-checked against each parameter's declared or default's type), its lets
+  local, its fields and regions named `ALIAS.NAME` (ALIAS defaults to the component's name; a
+  `use` inside `repeat` adds the indices, `ALIAS.3.NAME`), a domain naming the component's own
+  regions meaning those. Its settings are the component's suggestion: a setting the style
+  writes itself wins wherever it stands; of two components, the later use wins.
 Errors are collected; a failed statement is skipped and the next one evaluated."""
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import math
 import random
@@ -23,10 +30,12 @@ from .. import codes
 from ..diagnostics import Diagnostics, Span, did_you_mean
 from ..ir.falloffs import FALLOFFS
 from ..ir.limits import MAX_PRIMITIVES
+from ..ir.primitives import PRIMITIVES
+from ..ir.units import ANGLE, LENGTH
 from . import ast
 from .arguments import split_arguments
 from .builtins import FUNCTIONS, RANDOM_FUNCTIONS, CallContext, EvalError, mat_mul
-from .resolve import ModuleInfo, find_style
+from .resolve import ModuleInfo, find_component, find_style
 from .schema import MAX_REPEAT, SCHEMAS
 from .values import (
     SCALAR,
@@ -84,6 +93,25 @@ class _Scope:
 
 
 CONSTANTS = {"true": True, "false": False}
+MAX_COMPONENT_DEPTH = 16  # components inside components, at most this deep (E0214)
+# the types a component parameter may declare (E0215 for another)
+PARAMETER_TYPES = {
+    "number": "a plain number",
+    "length": "a length",
+    "angle": "an angle",
+    "point": "a point (a vector of three lengths)",
+    "direction": "a direction (a vector of three plain numbers)",
+    "vector": "a vector",
+    "colour": "a colour",
+    "string": "a string",
+    "bool": "a boolean",
+    "transform": "a transform",
+    "falloff": "a falloff",
+    "field": "a field primitive",
+    "list": "a list",
+    "name": "a name (a choice such as front)",
+    "any": "any value",
+}
 
 
 class _OverBudget(Exception):
@@ -101,6 +129,16 @@ class Evaluator:
         self._repeat_first: set[tuple[int, str]] = set()
         self._repeats = 1  # how many times the enclosing repeats run their bodies, together
         self._fields = 0  # field primitives made so far
+        self._prefix: tuple[str, ...] = ()  # the uses a statement is inside: field/region names
+        self._uses: list[tuple[int, str]] = []  # (module, component) being expanded
+        self._local_regions: list[dict[str, str]] = []  # per expansion: region -> full name
+        self._component_sets: list[set[tuple[int, str]]] = []  # per expansion: settings written
+        self._explicit: set[tuple[int, str]] = set()  # settings the style body wrote itself
+        self._soft: set[tuple[int, str]] = set()  # settings a component wrote
+        # (component definition, use) for every expansion: diagnostics inside a definition
+        # get a note at its uses (`use_notes`)
+        self.expansions: list[tuple[Span, Span]] = []
+        self._index_base: tuple[int, ...] = ()  # the repeat indices at the enclosing use
 
     # ------------------------------------------------------------ entry point
     def evaluate_style(
@@ -111,12 +149,13 @@ class Evaluator:
         tree = Record({}, decl.span)
         try:
             for mod, style in chain:
-                self._assigned = set()
+                self._assigned, self._explicit, self._soft = set(), set(), set()
                 self._apply(style.body, tree, _Scope(mod), style.name, (), ())
         except _OverBudget:
             return tree, self.seed
         self._assigned = set()
         for ov in overrides:
+            ov = _dotted_override(tree, ov)
             self._stream_key = f"--set/{'.'.join(ov.path)}"
             self._draws = 0
             try:
@@ -274,25 +313,26 @@ class Evaluator:
             self._apply(stmt.body, target, scope, style, prefix + stmt.path, indices)
         elif isinstance(stmt, ast.RegionDecl):
             regions = self._container_at(container, ("regions",), stmt.span)
-            key = (id(regions), stmt.name)
+            name = ".".join(self._prefix + (stmt.name,))
+            key = (id(regions), name)
             if key in self._assigned:
                 self.diags.error(
                     codes.DEFINED_TWICE,
-                    f"region '{stmt.name}' is declared twice in this style",
+                    f"region '{name}' is declared twice in this style",
                     stmt.name_span,
-                    "merge the two declarations",
+                    "merge the two declarations, or give the second `use` its own `as NAME`"
+                    if self._prefix
+                    else "merge the two declarations",
                 )
                 return
             self._assigned.add(key)
             assert isinstance(regions, Record)
-            if stmt.name not in regions.entries or not isinstance(
-                regions.entries[stmt.name], Record
-            ):
-                regions.entries[stmt.name] = Record({}, stmt.span)
-            regions.entry_spans[stmt.name] = stmt.name_span
-            target = regions.entries[stmt.name]
+            if name not in regions.entries or not isinstance(regions.entries[name], Record):
+                regions.entries[name] = Record({}, stmt.span)
+            regions.entry_spans[name] = stmt.name_span
+            target = regions.entries[name]
             assert isinstance(target, Record)
-            self._apply(stmt.body, target, scope, style, prefix + ("regions", stmt.name), indices)
+            self._apply(stmt.body, target, scope, style, prefix + ("regions", name), indices)
         elif isinstance(stmt, ast.FieldDecl):
             self._fields += 1
             if self._fields > MAX_PRIMITIVES:
@@ -303,31 +343,36 @@ class Evaluator:
                     "fewer fields, or fewer repeats of them",
                 )
                 raise _OverBudget  # stop the whole style: every later field is over too
+            name = ".".join(self._prefix + (stmt.name,))
             self._begin(style, prefix + ("fields", stmt.name), indices)
             value = self.expr(stmt.value, scope)
+            if self._local_regions:
+                value = _local_domain(value, self._local_regions[-1])
             fields = self._container_at(container, ("fields",), stmt.span)
             assert isinstance(fields, Record)
-            key = (id(fields), stmt.name)
-            if indices:
-                existing = fields.entries.get(stmt.name)
+            key = (id(fields), name)
+            if len(indices) > len(self._index_base):  # in a repeat (of this expansion)
+                existing = fields.entries.get(name)
                 if key not in self._repeat_first or not isinstance(existing, ListV):
                     self._repeat_first.add(key)
                     self._assigned.add(key)
-                    fields.entries[stmt.name] = ListV((value,), stmt.span)
+                    fields.entries[name] = ListV((value,), stmt.span)
                 else:
-                    fields.entries[stmt.name] = ListV(existing.items + (value,), existing.span)
+                    fields.entries[name] = ListV(existing.items + (value,), existing.span)
             else:
                 if key in self._assigned:
                     self.diags.error(
                         codes.DEFINED_TWICE,
-                        f"field '{stmt.name}' is declared twice in this style",
+                        f"field '{name}' is declared twice in this style",
                         stmt.name_span,
-                        "give each primitive its own name",
+                        "give the second `use` its own `as NAME`"
+                        if self._prefix
+                        else "give each primitive its own name",
                     )
                     return
                 self._assigned.add(key)
-                fields.entries[stmt.name] = value
-            fields.entry_spans[stmt.name] = stmt.name_span
+                fields.entries[name] = value
+            fields.entry_spans[name] = stmt.name_span
         elif isinstance(stmt, ast.Repeat):
             self._begin(style, prefix + ("repeat",), indices)
             count = self.expr(stmt.count, scope)
@@ -360,10 +405,10 @@ class Evaluator:
                 )
                 return
             for s in stmt.body:
-                if not isinstance(s, (ast.FieldDecl, ast.Let, ast.Repeat)):
+                if not isinstance(s, (ast.FieldDecl, ast.Let, ast.Repeat, ast.Use)):
                     self.diags.error(
                         codes.NOT_ALLOWED_IN_REPEAT,
-                        "only `field`, `let` and `repeat` may appear inside `repeat`",
+                        "only `field`, `let`, `use` and `repeat` may appear inside `repeat`",
                         s.span,
                         "move settings out of the repeat",
                     )
@@ -389,6 +434,165 @@ class Evaluator:
                     self._apply(stmt.body, container, inner, style, prefix, indices + (i,))
             finally:
                 self._repeats = outer
+
+        elif isinstance(stmt, ast.Use):
+            self._use(stmt, container, scope, style, indices)
+
+    # ------------------------------------------------------------ components
+    def _use(
+        self,
+        use: ast.Use,
+        container: Record | Obj,
+        scope: _Scope,
+        style: str,
+        indices: tuple[int, ...],
+    ) -> None:
+        found = find_component(scope.info, use.component)
+        if found is None:  # reported by resolve
+            raise EvalError(use.component.dotted)
+        mod, decl = found
+        key = (id(mod), decl.name)
+        if key in self._uses or len(self._uses) >= MAX_COMPONENT_DEPTH:
+            chain = " -> ".join(n for _, n in self._uses) + f" -> {decl.name}"
+            self._fail(
+                codes.COMPONENT_CYCLE,
+                f"components use each other in a cycle: {chain}"
+                if key in self._uses
+                else f"components nested more than {MAX_COMPONENT_DEPTH} deep: {chain}",
+                use.span,
+                "a component cannot use itself, directly or through other components",
+            )
+        names = self._bind(use, mod, decl, scope)
+        label = use.prefix + "".join(f".{i}" for i in indices[len(self._index_base) :])
+        inner = _Scope(mod, names)
+        self.expansions.append((decl.span, use.span))
+        self._uses.append(key)
+        saved = (self._prefix, self._index_base)
+        self._prefix = self._prefix + (label,)
+        self._index_base = indices
+        self._local_regions.append(
+            {
+                s.name: ".".join(self._prefix + (s.name,))
+                for s in decl.body
+                if isinstance(s, ast.RegionDecl)
+            }  # fmt: skip
+        )
+        self._component_sets.append(set())
+        try:
+            self._apply(decl.body, container, inner, f"{style}/{label}", (), indices)
+        finally:
+            self._uses.pop()
+            self._prefix, self._index_base = saved
+            self._local_regions.pop()
+            self._component_sets.pop()
+
+    def _bind(
+        self, use: ast.Use, mod: ModuleInfo, decl: ast.ComponentDecl, scope: _Scope
+    ) -> dict[str, Value]:
+        """The component's parameters bound to the use's arguments (evaluated here) or to their
+        defaults (evaluated in the definition, after the parameters before them)."""
+        where = f"{decl.name}()"
+        params = {p.name: p for p in decl.params}
+        defined = [(decl.name_span, f"{where} is defined here")]
+        given: dict[str, tuple[Value, ast.Arg]] = {}
+        order = list(params)
+        failed = False
+        for i, arg in enumerate(use.args):
+            if arg.name is None:
+                if given and any(a.name for _, a in given.values()):
+                    self._fail(codes.POSITIONAL_AFTER_NAMED,
+                               f"{where}: a positional argument after named ones", arg.span,
+                               "positional arguments come first")  # fmt: skip
+                if i >= len(order):
+                    self.diags.error(
+                        codes.TOO_MANY_POSITIONAL,
+                        f"{where} takes {len(order)} parameter(s), given {len(use.args)}",
+                        arg.span,
+                        f"its parameters: {', '.join(order) or 'none'}",
+                        notes=defined,
+                    )
+                    raise EvalError(where)
+                name = order[i]
+            else:
+                name = arg.name
+                if name not in params:
+                    self.diags.error(
+                        codes.UNKNOWN_ARGUMENT,
+                        f"{where} has no parameter '{name}'",
+                        arg.name_span or arg.span,
+                        did_you_mean(name, params) or f"its parameters: {', '.join(order)}",
+                        notes=defined,
+                    )
+                    failed = True
+                    continue
+            if name in given:
+                self.diags.error(codes.DUPLICATE_ARGUMENT,
+                                 f"{where}: parameter '{name}' is given twice", arg.span,
+                                 "give each parameter once")  # fmt: skip
+                failed = True
+                continue
+            try:
+                given[name] = (self.expr(arg.value, scope), arg)
+            except EvalError:
+                failed = True
+        if failed:
+            raise EvalError(where)
+        out: dict[str, Value] = {}
+        for p in decl.params:
+            if p.name in given:
+                value, arg = given[p.name]
+                kind = p.type
+                if kind is None and p.default is not None:  # typed by its default
+                    kind = _kind_of(self._default(mod, decl, p, out))
+                self._check_parameter(where, p, kind, value, arg.span)
+                out[p.name] = value
+                continue
+            if p.default is None:
+                self.diags.error(
+                    codes.MISSING_ARGUMENT,
+                    f"{where} needs '{p.name}' ({PARAMETER_TYPES.get(p.type or '', 'a value')})",
+                    use.span,
+                    f"e.g. use {use.component.dotted}({p.name}: ...)",
+                    notes=[(p.span, f"'{p.name}' has no default")],
+                )
+                failed = True
+                continue
+            value = self._default(mod, decl, p, out)
+            self._check_parameter(where, p, p.type, value, p.default.span)
+            out[p.name] = value
+        if failed:
+            raise EvalError(where)
+        return out
+
+    def _default(
+        self, mod: ModuleInfo, decl: ast.ComponentDecl, p: ast.Param, bound: dict[str, Value]
+    ) -> Value:
+        """A parameter's default, evaluated in the definition's module with the parameters
+        before it bound (its draws keyed by the component and the parameter)."""
+        assert p.default is not None
+        saved = (self._stream_key, self._draws)
+        self._stream_key, self._draws = f"component:{mod.name}:{decl.name}:{p.name}", 0
+        try:
+            return self.expr(p.default, _Scope(mod, dict(bound)))
+        finally:
+            self._stream_key, self._draws = saved
+
+    def _check_parameter(
+        self, where: str, p: ast.Param, kind: str | None, value: Value, span: Span
+    ) -> None:
+        if kind is None or kind not in PARAMETER_TYPES:
+            return  # untyped: any value (an unknown type is reported by resolve, E0215)
+        if not _is_type(kind, value):
+            both_numbers = isinstance(value, Num) and kind in ("number", "length", "angle")
+            self.diags.error(
+                codes.WRONG_UNIT if both_numbers else codes.WRONG_TYPE,
+                f"{where}: '{p.name}' is {PARAMETER_TYPES[kind]}, found {type_name(value)}",
+                span,
+                {"length": "e.g. 35cm", "angle": "e.g. 30deg", "point": "e.g. (0, 10cm, -8cm)"}
+                .get(kind),
+                notes=[(p.span, f"'{p.name}' is declared here")],
+            )  # fmt: skip
+            raise EvalError(where)
 
     # ------------------------------------------------------------ the settings tree
     def _container_at(self, root: Record | Obj, path: tuple[str, ...], span: Span) -> Record | Obj:
@@ -461,15 +665,32 @@ class Evaluator:
             )
         entries = node.entries if isinstance(node, Record) else node.args
         key = (id(node), last)
-        if key in self._assigned and not allow_dup:
-            self.diags.error(
-                codes.SETTING_TWICE,
-                f"'{'.'.join(path)}' is set twice in this style",
-                path_span,
-                "remove one of the two settings",
-            )
-            return
-        self._assigned.add(key)
+        if self._component_sets:  # a component's suggestion: the style's own setting wins
+            written = self._component_sets[-1]
+            if key in written:
+                self.diags.error(
+                    codes.SETTING_TWICE,
+                    f"'{'.'.join(path)}' is set twice in this component",
+                    path_span,
+                    "remove one of the two settings",
+                )
+                return
+            written.add(key)
+            if key in self._explicit:
+                return
+            self._soft.add(key)
+        else:
+            if key in self._assigned and not allow_dup and key not in self._soft:
+                self.diags.error(
+                    codes.SETTING_TWICE,
+                    f"'{'.'.join(path)}' is set twice in this style",
+                    path_span,
+                    "remove one of the two settings",
+                )
+                return
+            self._soft.discard(key)
+            self._explicit.add(key)
+            self._assigned.add(key)
         entries[last] = value
         if isinstance(node, Record):
             node.entry_spans[last] = path_span
@@ -772,6 +993,106 @@ def _let_references(info: ModuleInfo, name: str) -> list[tuple[ModuleInfo, str, 
         elif isinstance(e, ast.Paren):
             stack.append(e.inner)
     return out
+
+
+def _local_domain(value: Value, regions: dict[str, str]) -> Value:
+    """A field declared in a component: a `domain` naming the component's own regions names
+    them by their full names (`tail` in `use ponytail(...)` is `ponytail.tail`)."""
+    if not isinstance(value, Obj) or "domain" not in value.args:
+        return value
+
+    def rename(x: Value) -> Value:
+        if isinstance(x, Sym) and x.name in regions:
+            return Sym(regions[x.name], x.span)
+        if isinstance(x, Str) and x.value in regions:
+            return Str(regions[x.value], x.span)
+        return x
+
+    domain = value.args["domain"]
+    if isinstance(domain, ListV):
+        value.args["domain"] = ListV(tuple(rename(x) for x in domain.items), domain.span)
+    else:
+        value.args["domain"] = rename(domain)
+    return value
+
+
+def _dotted_override(tree: Record, ov: Override) -> Override:
+    """`--set fields.ponytail.pull.strength=2`: the field (or region) names of a component's
+    parts hold dots; the longest name the style has is taken as one path element."""
+    path = ov.path
+    if len(path) < 3 or path[0] not in ("fields", "regions"):
+        return ov
+    holder = tree.entries.get(path[0])
+    if not isinstance(holder, Record):
+        return ov
+    for k in range(len(path), 2, -1):
+        name = ".".join(path[1:k])
+        if name in holder.entries:
+            return Override((path[0], name) + path[k:], ov.value, ov.span)
+    return ov
+
+
+def _kind_of(v: Value) -> str:
+    """The parameter type a default value gives an untyped parameter (PARAMETER_TYPES)."""
+    if isinstance(v, Num):
+        return {SCALAR: "number", LENGTH: "length", ANGLE: "angle"}.get(v.dim, "any")
+    if isinstance(v, Vec) and len(v.items) == 3 and all(isinstance(x, Num) for x in v.items):
+        dims = {x.dim for x in v.items if not (isinstance(x, Num) and x.value == 0)}
+        return {frozenset(): "vector", frozenset({LENGTH}): "point",
+                frozenset({SCALAR}): "direction"}.get(frozenset(dims), "vector")  # fmt: skip
+    if isinstance(v, Obj):
+        if v.kind in FALLOFFS.kinds():
+            return "falloff"
+        return "field" if v.kind in PRIMITIVES.kinds() else "any"
+    kinds = {Vec: "vector", Colour: "colour", Str: "string", Bool: "bool",
+             Transform: "transform", ListV: "list", Sym: "name"}  # fmt: skip
+    return kinds.get(type(v), "any")
+
+
+def _is_type(kind: str, v: Value) -> bool:
+    """Whether `v` is a value of the component parameter type `kind` (PARAMETER_TYPES)."""
+
+    def quantity(x: Value, dim: Dim) -> bool:
+        return isinstance(x, Num) and (x.dim == dim or (x.value == 0 and x.dim == SCALAR))
+
+    if kind == "any":
+        return True
+    if kind in ("number", "length", "angle"):
+        dim = {"number": SCALAR, "length": LENGTH, "angle": ANGLE}[kind]
+        return isinstance(v, Num) and v.dim == dim
+    if kind in ("point", "direction"):
+        dim = LENGTH if kind == "point" else SCALAR
+        return isinstance(v, Vec) and len(v.items) == 3 and all(quantity(x, dim) for x in v.items)
+    if kind == "falloff":
+        return isinstance(v, Obj) and v.kind in FALLOFFS.kinds()
+    if kind == "field":
+        return isinstance(v, Obj) and v.kind in PRIMITIVES.kinds()
+    types = {"vector": Vec, "colour": Colour, "string": Str, "bool": Bool,
+             "transform": Transform, "list": ListV, "name": Sym}  # fmt: skip
+    return isinstance(v, types[kind])
+
+
+def use_notes(diags: Diagnostics, since: int, expansions: list[tuple[Span, Span]]) -> None:
+    """In place: each diagnostic from `since` on whose place lies inside a component's
+    definition gains notes at the uses that expanded it (at most three), so an error in a
+    component's body shows both where it is written and where it was used."""
+    if not expansions:
+        return
+    for i in range(since, len(diags.items)):
+        d = diags.items[i]
+        where = d.span
+        uses: list[Span] = []
+        for definition, use in expansions:
+            inside = where.file == definition.file and (
+                (definition.line, definition.col)
+                <= (where.line, where.col)
+                <= (definition.end_line, definition.end_col)
+            )
+            if inside and use not in uses and not (use.file == where.file and use == where):
+                uses.append(use)
+        if uses:
+            shown = [(u, "in this use of the component") for u in uses[:3]]
+            diags.items[i] = dataclasses.replace(d, notes=d.notes + tuple(shown))
 
 
 def _respan(v: Value, span: Span) -> Value:

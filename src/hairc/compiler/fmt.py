@@ -128,9 +128,10 @@ class _Formatter:
             lead = self._take_before(item.span.line)
             kind = type(item)
             first_line = lead[0].span.line if lead else item.span.line
+            blocks = (ast.StyleDecl, ast.ComponentDecl)
             if self.out and (
-                kind is ast.StyleDecl
-                or prev_kind is ast.StyleDecl
+                kind in blocks
+                or prev_kind in blocks
                 or kind is not prev_kind
                 or first_line - prev_end > 1
             ):
@@ -142,6 +143,13 @@ class _Formatter:
                 self.out.append(text + self._take_trailing(item.span.end_line))
             elif isinstance(item, ast.Let):
                 self._simple(f"let {item.name} = ", item.value, item.span, "")
+            elif isinstance(item, ast.ComponentDecl):
+                params = ", ".join(_param_text(p) for p in item.params)
+                header = f"component {item.name}({params})"
+                if len(header) + 2 > WIDTH:  # one parameter a line, with a trailing comma
+                    inner = "".join(f"\n{INDENT}{_param_text(p)}," for p in item.params)
+                    header = f"component {item.name}({inner}\n)"
+                self._block(header, item.body, item.span, "")
             else:
                 extends = f" extends {item.extends.dotted}" if item.extends else ""
                 self._block(f"style {item.name}{extends}", item.body, item.span, "")
@@ -211,6 +219,20 @@ class _Formatter:
         elif isinstance(s, ast.Repeat):
             var = f" as {s.var}" if s.var else ""
             self._block(f"repeat {expr_text(s.count)}{var}", s.body, s.span, indent)
+        elif isinstance(s, ast.Use):
+            inner = self._take_before(s.span.end_line, s.span.end_col)
+            self._emit_comments(inner, indent, 0)
+            call = ast.Call(s.component, s.args, s.span)
+            alias = f" as {s.alias}" if s.alias else ""
+            lines = _expr_lines(call, "use ", indent, alias)
+            lines[-1] += self._take_trailing(s.span.end_line)
+            self.out.extend(lines)
+
+
+def _param_text(p: ast.Param) -> str:
+    kind = f": {p.type}" if p.type else ""
+    default = f" = {expr_text(p.default)}" if p.default is not None else ""
+    return p.name + kind + default
 
 
 def _quote(text: str) -> str:

@@ -17,7 +17,9 @@ from .. import codes
 from ..diagnostics import Diagnostics, Span
 from . import ast
 
-KEYWORDS = frozenset({"import", "as", "let", "style", "extends", "region", "field", "repeat"})
+KEYWORDS = frozenset(
+    {"import", "as", "let", "style", "extends", "region", "field", "repeat", "component", "use"}
+)
 # ASCII digits only: a full-width "１" is no number (E0101)
 _NUMBER = re.compile(
     r"(([0-9]+\.[0-9]*|\.[0-9]+|[0-9]+)([eE][+-]?[0-9]+)?)([a-zA-Z_%][a-zA-Z_0-9%]*)?"
@@ -204,6 +206,37 @@ class _ToAst(Transformer):
     def style_decl(self, meta, children):
         name, extends, *body = children
         return ast.StyleDecl(str(name), extends, tuple(body), self._s(meta), self._s(name))
+
+    @v_args(meta=True)
+    def use_stmt(self, meta, children):
+        name, *rest = children
+        alias = rest[-1] if rest else None
+        args = tuple(a for a in rest[:-1] if a is not None)
+        return ast.Use(
+            name,
+            args,
+            str(alias) if alias is not None else None,
+            self._s(meta),
+            self._s(alias) if alias is not None else None,
+        )
+
+    @v_args(meta=True)
+    def param(self, meta, children):
+        name, kind, default = children
+        return ast.Param(
+            str(name),
+            str(kind) if kind is not None else None,
+            default,
+            self._s(meta),
+            self._s(kind) if kind is not None else None,
+        )
+
+    @v_args(meta=True)
+    def component_decl(self, meta, children):
+        name, *rest = children
+        params = tuple(p for p in rest if isinstance(p, ast.Param))
+        body = tuple(s for s in rest if s is not None and not isinstance(s, ast.Param))
+        return ast.ComponentDecl(str(name), params, body, self._s(meta), self._s(name))
 
     def start(self, children):
         return tuple(children)

@@ -18,7 +18,7 @@ from .. import codes, ir
 from ..diagnostics import Diagnostic, Diagnostics, SourceCache, Span
 from . import ast
 from .check import Context, check_style
-from .evaluate import Evaluator, Override
+from .evaluate import Evaluator, Override, use_notes
 from .lower import Lowerer
 from .parse import parse
 from .resolve import Loader, ModuleInfo
@@ -175,10 +175,13 @@ def _compile_style(
     evaluator = Evaluator(diags)
     tree, seed = evaluator.evaluate_style(info, decl, overrides)
     names = set(info.lets) | set(info.imports)
-    checked = check_style(tree, Context(diags, names))
-    if checked is None or len(diags.items) > before:
-        return None
-    lowerer = Lowerer(diags, folders, source)
-    style = lowerer.style(decl.name, checked, seed)
-    result.files.extend(FileRef(role, path, span) for role, path, span in lowerer.files)
-    return style
+    try:
+        checked = check_style(tree, Context(diags, names))
+        if checked is None or len(diags.items) > before:
+            return None
+        lowerer = Lowerer(diags, folders, source)
+        style = lowerer.style(decl.name, checked, seed)
+        result.files.extend(FileRef(role, path, span) for role, path, span in lowerer.files)
+        return style
+    finally:
+        use_notes(diags, before, evaluator.expansions)

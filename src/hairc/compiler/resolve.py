@@ -8,6 +8,9 @@ Rules:
 - `extends` must name a style: `NAME` in this module or `alias.NAME` of an import (E0205).
 - A call must name a built-in function or constructor (E0401, with did-you-mean).
 - A dotted name `alias.member` must name a `let` of that module (E0201).
+- `use NAME(...)` names a component of this module, `use alias.NAME(...)` one of an import; a
+  bare NAME that this module does not define is looked up in the standard library's components
+  (`stdlib:components`, loaded only then); none of them: E0213.
 Bare names that are no binding stay symbols (enumeration choices); `check` validates them."""
 
 from __future__ import annotations
@@ -35,20 +38,33 @@ class ModuleInfo:
     imports: dict[str, ModuleInfo] = field(default_factory=dict)
     lets: dict[str, ast.Let] = field(default_factory=dict)
     styles: dict[str, ast.StyleDecl] = field(default_factory=dict)
+    components: dict[str, ast.ComponentDecl] = field(default_factory=dict)
+    prelude: ModuleInfo | None = None  # the stdlib's components, when a `use` needs them
+
+
+COMPONENTS = "stdlib:components"  # the standard library's components (a module, no style)
 
 
 def stdlib_names() -> list[str]:
+    """The standard library's styles (`stdlib:components` is a module of components, not a
+    style, and is not among them)."""
     folder = resources.files("hairc.stdlib_styles")
     return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".hair"))
 
 
 def stdlib_text(name: str) -> str | None:
-    f = resources.files("hairc.stdlib_styles").joinpath(f"{name}.hair")
+    package = "hairc.stdlib_components" if name == "components" else "hairc.stdlib_styles"
+    leaf = "components.hair" if name == "components" else f"{name}.hair"
+    f = resources.files(package).joinpath(leaf)
     return f.read_text(encoding="utf-8") if f.is_file() else None
 
 
 def stdlib_folder() -> Path:
     return Path(__file__).resolve().parent.parent / "stdlib_styles"
+
+
+def components_folder() -> Path:
+    return Path(__file__).resolve().parent.parent / "stdlib_components"
 
 
 def read_source(
@@ -142,7 +158,8 @@ class Loader:
             if found is None:
                 return None
             name, text = found
-            return self._load(name, name, stdlib_folder(), text)
+            folder = components_folder() if target == COMPONENTS else stdlib_folder()
+            return self._load(name, name, folder, text)
         path = (base / target) if base is not None and not os.path.isabs(target) else Path(target)
         shown = _display_path(path)
         key = f"file:{os.path.normcase(os.path.abspath(path))}"
@@ -225,6 +242,14 @@ class Loader:
                     info.lets[item.name] = item
             elif isinstance(item, ast.StyleDecl) and declare(item.name, item.name_span):
                 info.styles[item.name] = item
+            elif isinstance(item, ast.ComponentDecl) and declare(item.name, item.name_span):
+                info.components[item.name] = item
+        needs_prelude = any(
+            len(u.component.parts) == 1 and u.component.parts[0] not in info.components
+            for u in _uses(info.module)
+        )
+        if needs_prelude and info.name != COMPONENTS:
+            info.prelude = self.load_target(COMPONENTS, None, None)
 
 
 def _default_alias(target: str) -> str:
@@ -245,6 +270,48 @@ def _key_name(key: str) -> str:
     if kind == "file":
         return _display_path(Path(rest))
     return rest if kind == "text" else key
+
+
+def _uses(module: ast.Module) -> list[ast.Use]:
+    """Every `use` statement of the module, in styles and components, at any depth."""
+    out: list[ast.Use] = []
+    stack: list[ast.Stmt] = []
+    for item in module.items:
+        if isinstance(item, (ast.StyleDecl, ast.ComponentDecl)):
+            stack.extend(item.body)
+    while stack:
+        s = stack.pop()
+        if isinstance(s, ast.Use):
+            out.append(s)
+        elif isinstance(s, (ast.Block, ast.RegionDecl, ast.Repeat)):
+            stack.extend(s.body)
+    return out
+
+
+def find_component(info: ModuleInfo, ref: ast.Name) -> tuple[ModuleInfo, ast.ComponentDecl] | None:
+    """The component `ref` names: this module's, an import's (`alias.NAME`), or the standard
+    library's (a bare NAME this module does not define)."""
+    if len(ref.parts) == 1:
+        decl = info.components.get(ref.parts[0])
+        if decl is not None:
+            return info, decl
+        if info.prelude is not None and ref.parts[0] in info.prelude.components:
+            return info.prelude, info.prelude.components[ref.parts[0]]
+        return None
+    if len(ref.parts) == 2 and ref.parts[0] in info.imports:
+        mod = info.imports[ref.parts[0]]
+        decl = mod.components.get(ref.parts[1])
+        return (mod, decl) if decl else None
+    return None
+
+
+def component_candidates(info: ModuleInfo) -> list[str]:
+    """The components a `use` in `info` may name (for did-you-mean)."""
+    out = list(info.components)
+    out += [f"{a}.{c}" for a, m in info.imports.items() for c in m.components]
+    if info.prelude is not None:
+        out += [c for c in info.prelude.components if c not in info.components]
+    return out
 
 
 def find_style(info: ModuleInfo, ref: ast.Name) -> tuple[ModuleInfo, ast.StyleDecl] | None:
@@ -309,6 +376,18 @@ def _check_references(info: ModuleInfo, diags: Diagnostics) -> None:
         for s in body:
             if isinstance(s, (ast.Assign, ast.FieldDecl, ast.Let)):
                 visit_expr(s.value)
+            elif isinstance(s, ast.Use):
+                for a in s.args:
+                    visit_expr(a.value)
+                if find_component(info, s.component) is None:
+                    names = component_candidates(info)
+                    diags.error(
+                        codes.UNKNOWN_COMPONENT,
+                        f"no component '{s.component.dotted}' in scope",
+                        s.component.span,
+                        did_you_mean(s.component.dotted, names)
+                        or "`hairc components` lists the standard library's components",
+                    )
             elif isinstance(s, ast.Repeat):
                 visit_expr(s.count)
                 visit_body(s.body)
@@ -318,6 +397,33 @@ def _check_references(info: ModuleInfo, diags: Diagnostics) -> None:
     for item in info.module.items:
         if isinstance(item, ast.Let):
             visit_expr(item.value)
+        elif isinstance(item, ast.ComponentDecl):
+            from .evaluate import PARAMETER_TYPES
+
+            seen: set[str] = set()
+            for p in item.params:
+                if p.default is not None:
+                    visit_expr(p.default)
+                if p.name in seen:
+                    diags.error(codes.DEFINED_TWICE, f"parameter '{p.name}' is declared twice",
+                                p.span, "rename one of them")  # fmt: skip
+                seen.add(p.name)
+                if p.type is not None and p.type not in PARAMETER_TYPES:
+                    diags.error(
+                        codes.UNKNOWN_TYPE,
+                        f"parameter '{p.name}' of {item.name}() has the unknown type '{p.type}'",
+                        p.type_span or p.span,
+                        did_you_mean(p.type, PARAMETER_TYPES)
+                        or "types: " + ", ".join(PARAMETER_TYPES),
+                    )
+                if p.type is None and p.default is None:
+                    diags.error(
+                        codes.UNKNOWN_TYPE,
+                        f"parameter '{p.name}' of {item.name}() has neither a type nor a default",
+                        p.span,
+                        f"e.g. {p.name}: length, or {p.name} = 10cm",
+                    )
+            visit_body(item.body)
         elif isinstance(item, ast.StyleDecl):
             if item.extends is not None and find_style(info, item.extends) is None:
                 candidates = list(info.styles) + [

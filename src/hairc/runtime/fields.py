@@ -171,7 +171,7 @@ def pack_field(
     centroid = np.asarray(centroid, dtype=np.float64).reshape(3)
     for i, prim in enumerate(primitives):
         if prim.exclusive:  # one group per field name: roller.0, roller.1, ... are "roller"
-            group[i] = group_of.setdefault(prim.name.split(".")[0], len(group_of))
+            group[i] = group_of.setdefault(exclusive_group(prim.name), len(group_of))
         kind[i] = prim.code
         strength[i] = float(prim.strength)
         params[i] = prim.packed_row()
@@ -232,6 +232,13 @@ def _nearest_members(roots, regions, origins, domain, member_start, members, out
                     best_d = d
                     best = m
             out[i, k] = best
+
+
+def exclusive_group(name: str) -> str:
+    """The exclusive group of a primitive: its name without the repeat indices, so the copies
+    of one field declaration compete (`roller.3` is `roller`; a component used in a repeat,
+    `set.4.coil`, is `set.coil`; `ponytail.pull` is itself)."""
+    return ".".join(part for part in name.split(".") if not part.isdigit())
 
 
 def exclusive_owners(packed: PackedField, roots: np.ndarray, regions: np.ndarray) -> np.ndarray:

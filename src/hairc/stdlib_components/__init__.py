@@ -1,0 +1,1 @@
+"""The standard library's components (components.hair): `use NAME(...)` finds them."""
