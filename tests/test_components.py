@@ -181,13 +181,18 @@ def test_every_stdlib_component_grows_hair_it_shapes(tmp_path) -> None:
     strands differ from those of the same style without it (it shapes the hair)."""
     found = stdlib_components()
     assert {c.name for c in found} >= {
-        "parting", "roller", "roller_set", "wave_zone", "ponytail", "fringe", "side_sweep", "bun"
+        "parting", "roller", "roller_set", "wave_zone", "ponytail", "fringe", "side_sweep", "bun",
+        "scalp", "drape",
     }  # fmt: skip
     base = "style s {\n    hairs = 60\n    length = 20cm\n    max_steps = 400\n    %s\n}\n"
-    plain = grow(_style(tmp_path, base % ""))
+    plain_style = _style(tmp_path, base % "")
+    plain = grow(plain_style)
+    default_regions = set(plain_style.regions)  # one scalp region when the style has none
     for c in found:
         style = _style(tmp_path, base % f"use {c.name}()")
-        assert style.primitives and all(p.name.startswith(c.name + ".") for p in style.primitives)
+        regions = [r.name for r in style.regions if r not in default_regions]
+        parts = [p.name for p in style.primitives] + regions
+        assert parts and all(n == c.name or n.startswith(c.name + ".") for n in parts), parts
         strands = grow(style).strands
         assert strands.count == plain.strands.count
         n = min(strands.points.shape[0], plain.strands.points.shape[0])
@@ -268,3 +273,26 @@ def test_hairc_explain_prints_a_codes_documentation(capsys) -> None:
         assert out.startswith("E0211 RECURSIVE_LET: ") and "refers to itself" in out
     assert main(["explain", "E0299"]) == 2
     assert "E0299" in capsys.readouterr().err
+
+
+NEWCOMER = ("long_straight", "pixie", "ringlets", "high_ponytail", "waves_side_fringe", "afro")
+EVERYDAY = NEWCOMER + ("side_part", "buzz_cut", "bob", "chin_bob", "beach_waves", "low_bun")
+
+
+def test_the_everyday_styles_are_short_and_built_from_components() -> None:
+    """GIVEN the six styles a newcomer asked for and the rest of the everyday library WHEN read
+    THEN each of the six is under 25 lines with at least one `use`, and every one compiles
+    with 50,000 hairs or fewer into primitives named after the components it uses."""
+    from hairc.compiler.resolve import stdlib_folder
+
+    for name in EVERYDAY:
+        text = (stdlib_folder() / f"{name}.hair").read_text(encoding="utf-8")
+        style = compile_target(f"stdlib:{name}").style
+        assert style is not None and style.hairs <= 50_000, name
+        if name in NEWCOMER:
+            assert len(text.splitlines()) < 25 and "    use " in text, name
+        if "    use " in text:
+            used = {line.split("use ")[1].split("(")[0] for line in text.splitlines()
+                    if line.startswith("    use ")}  # fmt: skip
+            named = {p.name.split(".")[0] for p in style.primitives}
+            assert named <= used | {p.name for p in style.primitives}, (name, named, used)

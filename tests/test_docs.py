@@ -53,3 +53,23 @@ def test_no_code_is_written_as_a_literal() -> None:
             if re.search(r"[\"']E\d{4}[\"']", line):
                 found.append(f"{path.relative_to(SRC)}:{n}: {line.strip()}")
     assert not found, "\n".join(found)
+
+
+def test_every_hair_example_in_the_docs_compiles(tmp_path) -> None:
+    """GIVEN every ```hair block of the docs and the README WHEN compiled THEN it has no
+    error (the examples cannot drift from the language)."""
+    import re
+
+    from hairc.compiler.pipeline import compile_target
+
+    blocks = []
+    for path in [reference.DOCS.parent / "README.md", *sorted(reference.DOCS.glob("*.md"))]:
+        text = path.read_text(encoding="utf-8")
+        blocks += [(path.name, b) for b in re.findall(r"```hair\n(.*?)```", text, re.S)]
+    assert len(blocks) >= 2
+    for name, block in blocks:
+        script = tmp_path / "example.hair"
+        script.write_text(block, encoding="utf-8")
+        result = compile_target(str(script), all_styles=True)
+        assert not result.diagnostics, (name, [d.message for d in result.diagnostics])
+        assert result.styles, name

@@ -139,6 +139,17 @@ def formats_table() -> str:
     return "\n".join(rows) + "\n"
 
 
+def components_table() -> str:
+    """The standard library's components: their parameters and what each does."""
+    from .compiler.components import stdlib_components
+
+    rows = ["| component | what it is | parameters (type = default) |", "| --- | --- | --- |"]
+    for c in stdlib_components():
+        params = "<br>".join(f"`{p}`" for p in c.params) or "none"
+        rows.append(f"| `{c.name}` | {c.summary.replace('|', chr(92) + '|')} | {params} |")
+    return "\n".join(rows) + "\n"
+
+
 def codes_table() -> str:
     rows = ["| code | what |", "| --- | --- |"]
     rows += [f"| [{c}](ERRORS.md#{c.lower()}) | {c.title} |" for c in codes.CODES.values()]
@@ -167,6 +178,7 @@ BLOCKS: dict[str, Callable[[], str]] = {
     "falloffs": falloffs_table,
     "formats": formats_table,
     "codes": codes_table,
+    "components": components_table,
 }
 _BLOCK = re.compile(r"(<!-- generated: (\w+) -->\n)(.*?)(<!-- end: \2 -->)", re.S)
 

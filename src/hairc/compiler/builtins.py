@@ -153,6 +153,25 @@ def _abs(ctx: CallContext, args: Args) -> Value:
     return Num(abs(x.value), x.dim, ctx.span, x.integral)
 
 
+def _norm(ctx: CallContext, args: Args) -> Value:
+    """The length of a vector whose components are one kind of quantity (a plain 0 fits any):
+    norm((3cm, 4cm, 0)) = 5cm."""
+    b = _bind(ctx, "norm", args, [("v", REQUIRED)])
+    v, span = b["v"]
+    if not isinstance(v, Vec) or not v.items:
+        ctx.fail(codes.WRONG_TYPE, f"norm() takes a vector, found {type_name(v)}", span)
+    assert isinstance(v, Vec)
+    nums = [_num(ctx, x, x.span) for x in v.items]
+    dims = {n.dim for n in nums if not (n.value == 0 and n.dim == SCALAR)}
+    if len(dims) > 1:
+        ctx.fail(codes.MISMATCHED_UNITS, "norm() of a vector that mixes kinds of quantity", span)
+    dim = dims.pop() if dims else SCALAR
+    value = math.sqrt(sum(n.value * n.value for n in nums))
+    if not math.isfinite(value):
+        ctx.fail(codes.OUT_OF_RANGE_RESULT, "the result is too large to represent", span)
+    return Num(value, dim, ctx.span)
+
+
 def _floor(ctx: CallContext, args: Args) -> Value:
     b = _bind(ctx, "floor", args, [("x", REQUIRED)])
     x = _num(ctx, *b["x"], dim=SCALAR)
@@ -322,6 +341,7 @@ FUNCTIONS: dict[str, Callable[[CallContext, Args], Value]] = {
     "sqrt": _sqrt,
     "abs": _abs,
     "floor": _floor,
+    "norm": _norm,
     "uniform": _uniform,
     "normal": _normal,
     "translate": _translate,

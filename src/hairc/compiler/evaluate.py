@@ -313,7 +313,7 @@ class Evaluator:
             self._apply(stmt.body, target, scope, style, prefix + stmt.path, indices)
         elif isinstance(stmt, ast.RegionDecl):
             regions = self._container_at(container, ("regions",), stmt.span)
-            name = ".".join(self._prefix + (stmt.name,))
+            name = self._part_name(stmt.name)
             key = (id(regions), name)
             if key in self._assigned:
                 self.diags.error(
@@ -343,7 +343,7 @@ class Evaluator:
                     "fewer fields, or fewer repeats of them",
                 )
                 raise _OverBudget  # stop the whole style: every later field is over too
-            name = ".".join(self._prefix + (stmt.name,))
+            name = self._part_name(stmt.name)
             self._begin(style, prefix + ("fields", stmt.name), indices)
             value = self.expr(stmt.value, scope)
             if self._local_regions:
@@ -439,6 +439,13 @@ class Evaluator:
             self._use(stmt, container, scope, style, indices)
 
     # ------------------------------------------------------------ components
+    def _part_name(self, name: str) -> str:
+        """A field's or region's full name: the uses it is inside, then its own name (a part
+        named like its use is the use's name alone: `use fringe()`'s region is `fringe`)."""
+        if self._prefix and self._prefix[-1].split(".")[0] == name:
+            return ".".join(self._prefix)
+        return ".".join(self._prefix + (name,))
+
     def _use(
         self,
         use: ast.Use,
@@ -471,11 +478,7 @@ class Evaluator:
         self._prefix = self._prefix + (label,)
         self._index_base = indices
         self._local_regions.append(
-            {
-                s.name: ".".join(self._prefix + (s.name,))
-                for s in decl.body
-                if isinstance(s, ast.RegionDecl)
-            }  # fmt: skip
+            {s.name: self._part_name(s.name) for s in decl.body if isinstance(s, ast.RegionDecl)}
         )
         self._component_sets.append(set())
         try:

@@ -360,11 +360,13 @@ class _RegionSampler:
         faces: np.ndarray,
         areas: np.ndarray,
         rng: np.random.Generator,
+        covered: tuple[tuple[np.ndarray, np.ndarray], ...] = (),
     ):
         self.mesh = mesh
         self.centroid = centroid
         self.grid = grid
         self.polygon = polygon
+        self.covered = covered  # the later regions' polygons: they take the overlap
         self.faces = faces
         self.cdf = np.cumsum(areas[faces])
         self.total = float(self.cdf[-1]) if faces.size else 0.0
@@ -387,7 +389,11 @@ class _RegionSampler:
         r = np.linalg.norm(d, axis=1)
         az = np.arctan2(d[:, 0], d[:, 2])
         polar = np.arccos(np.clip(d[:, 1] / np.maximum(r, 1e-300), -1.0, 1.0))
-        keep = _inside(self.polygon, polar * np.sin(az), polar * np.cos(az)) & (r > 0.0)
+        mx, my = polar * np.sin(az), polar * np.cos(az)
+        keep = _inside(self.polygon, mx, my) & (r > 0.0)
+        for later in self.covered:
+            if later[0].size:
+                keep &= ~_inside(later, mx, my)
         hit, _ = outermost_hits(self.grid, d[keep] / r[keep, None])
         visible = hit <= r[keep] * (1.0 + 1e-9) + _SAME_SURFACE
         idx = np.flatnonzero(keep)[visible]
@@ -572,9 +578,11 @@ def sample_roots(
     Roots lie on the scalp faces (`mesh.scalp`, or every face when it is None) inside their
     region's contour, only where the surface is the outermost one along the ray from the
     centroid (exact ray casting: no roots inside the mouth, behind the ears or under
-    overlapping geometry). Within a region they are uniform by area ("uniform") or blue noise
-    ("poisson": random sequential dart throwing over a pool of uniform candidates, the radius
-    shrinking until the count is met). Counts per region follow `allocate`. Each region draws
+    overlapping geometry). Where regions overlap, the one declared later holds the overlap (a
+    fringe declared after the scalp takes its part of it), so the density stays even. Within
+    a region they are uniform by area ("uniform") or blue noise ("poisson": random sequential
+    dart throwing over a pool of uniform candidates, the radius shrinking until the count is
+    met). Counts per region follow `allocate`. Each region draws
     from its own stream spawned from `rng`, so the output depends on `rng` alone."""
     if hairs < 0:
         raise ValueError("hairs must be >= 0")
@@ -596,8 +604,8 @@ def sample_roots(
     faces64 = np.ascontiguousarray(mesh.faces, dtype=np.int64)
     seeds = rng.integers(0, 2**63 - 1, size=(len(regions), 2), dtype=np.int64)
     samplers = []
-    for index, region in enumerate(regions):
-        polygon = region_polygon(region)
+    polygons = [region_polygon(region) for region in regions]
+    for index, polygon in enumerate(polygons):
         if polygon[0].size:
             near = _candidate_faces(vx, vy, faces64, polygon[0], polygon[1])
             near |= _inside(polygon, vx, vy)[faces64].any(axis=1)
@@ -606,7 +614,8 @@ def sample_roots(
         else:
             candidates = np.zeros(0, dtype=np.int64)
         stream = np.random.default_rng(np.random.SeedSequence([int(x) for x in seeds[index]]))
-        sampler = _RegionSampler(mesh, centroid, grid, polygon, candidates, areas, stream)
+        later = tuple(polygons[index + 1 :])
+        sampler = _RegionSampler(mesh, centroid, grid, polygon, candidates, areas, stream, later)
         sampler.draw(PILOT_SAMPLES)
         samplers.append(sampler)
     visible = np.array([s.visible_area for s in samplers])
