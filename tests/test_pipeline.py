@@ -136,8 +136,8 @@ def test_tressfx_ponytail_sweep_on_the_ruby_head(tmp_path: Path) -> None:
     ruby = third_party(*RUBY)
     script = tmp_path / "pony.hair"
     script.write_text(
-        f'style pony {{\n head = mesh("{ruby}", scale: 1cm)\n hairs = 2000\n length = 20cm\n'
-        f' pliability = 0\n sweep = curves("{side}", scale: 1cm, flip: [z])\n}}\n'
+        f'style pony {{\n head = mesh("{ruby}", scale: 1cm, fit: false)\n hairs = 2000\n'
+        f' length = 20cm\n pliability = 0\n sweep = curves("{side}", scale: 1cm, flip: [z])\n}}\n'
     )
     result = compile_target(str(script))
     assert result.ok, result.diagnostics

@@ -150,6 +150,20 @@ def components_table() -> str:
     return "\n".join(rows) + "\n"
 
 
+def landmarks_table() -> str:
+    """The head's landmarks: their scalp-map places and points on the built-in head."""
+    rows = [
+        "| landmark | map place (azimuth, polar) | on the built-in head (cm) | what it marks |",
+        "| --- | --- | --- | --- |",
+    ]
+    for name, (azimuth, polar, what) in ir.LANDMARKS.items():
+        point = ", ".join(f"{x * 100:.2f}" for x in ir.REFERENCE[name])
+        rows.append(f"| `head.{name}` | ({azimuth:g}deg, {polar:g}deg) | ({point}) | {what} |")
+    centre = ", ".join(f"{x * 100:.2f}" for x in ir.REFERENCE_CENTROID)
+    rows.append(f"| `head.centroid` | | ({centre}) | the scalp centroid, the map's centre |")
+    return "\n".join(rows) + "\n"
+
+
 def codes_table() -> str:
     rows = ["| code | what |", "| --- | --- |"]
     rows += [f"| [{c}](ERRORS.md#{c.lower()}) | {c.title} |" for c in codes.CODES.values()]
@@ -179,6 +193,7 @@ BLOCKS: dict[str, Callable[[], str]] = {
     "formats": formats_table,
     "codes": codes_table,
     "components": components_table,
+    "landmarks": landmarks_table,
 }
 _BLOCK = re.compile(r"(<!-- generated: (\w+) -->\n)(.*?)(<!-- end: \2 -->)", re.S)
 

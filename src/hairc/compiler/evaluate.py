@@ -29,13 +29,14 @@ from dataclasses import dataclass, field
 from .. import codes
 from ..diagnostics import Diagnostics, Span, did_you_mean
 from ..ir.falloffs import FALLOFFS
+from ..ir.landmarks import map_position
 from ..ir.limits import MAX_PRIMITIVES
 from ..ir.primitives import PRIMITIVES
 from ..ir.units import ANGLE, LENGTH
 from . import ast
 from .arguments import split_arguments
 from .builtins import FUNCTIONS, RANDOM_FUNCTIONS, CallContext, EvalError, mat_mul
-from .resolve import ModuleInfo, find_component, find_style
+from .resolve import LANDMARK_POINTS, ModuleInfo, find_component, find_style
 from .schema import MAX_REPEAT, SCHEMAS
 from .values import (
     SCALAR,
@@ -333,6 +334,11 @@ class Evaluator:
             target = regions.entries[name]
             assert isinstance(target, Record)
             self._apply(stmt.body, target, scope, style, prefix + ("regions", name), indices)
+            contour = target.entries.get("contour")
+            if isinstance(contour, ListV):
+                target.entries["contour"] = ListV(
+                    tuple(_on_map(x) for x in contour.items), contour.span
+                )
         elif isinstance(stmt, ast.FieldDecl):
             self._fields += 1
             if self._fields > MAX_PRIMITIVES:
@@ -760,6 +766,10 @@ class Evaluator:
                 self._fail(codes.WRONG_TYPE, f"'{name}' is {what}, not a value", e.span)
             return Sym(name, e.span)
         head, member = e.parts[0], e.parts[1]
+        if head == "head" and head not in scope.info.imports:
+            if len(e.parts) != 2 or member not in LANDMARK_POINTS:
+                raise EvalError(e.dotted)  # reported by resolve
+            return Vec(tuple(Num(x, LENGTH, e.span) for x in LANDMARK_POINTS[member]), e.span)
         mod = scope.info.imports.get(head)
         if mod is None or member not in mod.lets or len(e.parts) != 2:
             raise EvalError(e.dotted)  # reported by resolve
@@ -996,6 +1006,22 @@ def _let_references(info: ModuleInfo, name: str) -> list[tuple[ModuleInfo, str, 
         elif isinstance(e, ast.Paren):
             stack.append(e.inner)
     return out
+
+
+def _on_map(v: Value) -> Value:
+    """A point of the head's frame in a contour (three lengths, e.g. `head.forehead`) stands for
+    its place on the scalp map: (azimuth, polar) about the reference head's scalp centroid."""
+    if not (isinstance(v, Vec) and len(v.items) == 3):
+        return v
+    items = v.items
+    if not all(isinstance(x, Num) and (x.dim == LENGTH or x.value == 0) for x in items):
+        return v
+    point = tuple(x.value for x in items if isinstance(x, Num))
+    try:
+        azimuth, polar = map_position(point)  # type: ignore[arg-type]
+    except ValueError:
+        return v  # the centroid itself: the checker reports a vector of the wrong size
+    return Vec((Num(azimuth, ANGLE, v.span), Num(polar, ANGLE, v.span)), v.span)
 
 
 def _local_domain(value: Value, regions: dict[str, str]) -> Value:

@@ -194,7 +194,7 @@ class Lowerer:
     def head(self, c: Checked) -> ir.Head:
         transform = c["transform"] or ir.IDENTITY
         if c.kind == "builtin":
-            return ir.BuiltinHead(transform=transform)
+            return ir.BuiltinHead(transform=transform, fit=c["fit"])
         pspan = c.spans.get("path", c.span)
         path = self.path(c["path"], pspan, "the head mesh", "mesh")
         if formats.by_extension(path, "mesh") is None:
@@ -205,7 +205,15 @@ class Lowerer:
                 pspan,
                 "convert it to .obj or .glb",
             )
-        return ir.MeshHead(path=path, scale=c["scale"], transform=transform)
+        given = c["landmarks"]
+        marks = tuple(
+            ir.Landmark(name, tuple(given[name]))
+            for name in ir.LANDMARKS
+            if given is not None and given[name] is not None
+        )
+        return ir.MeshHead(
+            path=path, scale=c["scale"], transform=transform, fit=c["fit"], landmarks=marks
+        )
 
     def regions(self, regions: dict[str, Checked] | None, span: Span) -> tuple[ir.Region, ...]:
         if not regions:

@@ -7,7 +7,8 @@ Rules:
 - Within a module, `let`, `style` and import aliases share one namespace (duplicates: E0204).
 - `extends` must name a style: `NAME` in this module or `alias.NAME` of an import (E0205).
 - A call must name a built-in function or constructor (E0401, with did-you-mean).
-- A dotted name `alias.member` must name a `let` of that module (E0201).
+- A dotted name `alias.member` must name a `let` of that module (E0201); `head.NAME` names a
+  landmark of the reference head (`ir.landmarks`), unless a module is imported as `head`.
 - `use NAME(...)` names a component of this module, `use alias.NAME(...)` one of an import; a
   bare NAME that this module does not define is looked up in the standard library's components
   (`stdlib:components`, loaded only then); none of them: E0213.
@@ -23,10 +24,13 @@ from pathlib import Path
 from .. import codes
 from ..diagnostics import Diagnostics, SourceCache, Span, did_you_mean
 from ..files import input_problem
+from ..ir.landmarks import REFERENCE, REFERENCE_CENTROID
 from . import ast
 from .parse import parse
 
 MAX_IMPORTS = 256
+# `head.NAME` in an expression: a landmark of the reference head, or its scalp centroid
+LANDMARK_POINTS = {**REFERENCE, "centroid": REFERENCE_CENTROID}
 MAX_SOURCE_BYTES = 4 * 1024 * 1024
 
 
@@ -343,7 +347,16 @@ def _check_references(info: ModuleInfo, diags: Diagnostics) -> None:
                 visit_expr(a.value)
         elif isinstance(e, ast.Name) and len(e.parts) > 1:
             head, member = e.parts[0], e.parts[1]
-            if head in info.imports:
+            if head == "head" and head not in info.imports:
+                if len(e.parts) != 2 or member not in LANDMARK_POINTS:
+                    diags.error(
+                        codes.UNKNOWN_NAME,
+                        f"'{e.dotted}': the head has no landmark '{'.'.join(e.parts[1:])}'",
+                        e.span,
+                        did_you_mean(member, LANDMARK_POINTS)
+                        or "landmarks: " + ", ".join(LANDMARK_POINTS),
+                    )
+            elif head in info.imports:
                 mod = info.imports[head]
                 if len(e.parts) != 2 or member not in mod.lets:
                     kind = "a style, not a value" if member in mod.styles else "not defined there"

@@ -14,6 +14,7 @@ from typing import Any
 
 from ..ir import formats, limits, presets
 from ..ir.falloffs import FALLOFFS
+from ..ir.landmarks import LANDMARKS
 from ..ir.presets import CAMERA_PRESETS
 from ..ir.primitives import PRIMITIVES, Primitive
 from ..ir.spec import (
@@ -98,7 +99,10 @@ SCHEMAS: dict[str, Schema] = {
         # ---------------------------------------------------------- head
         Schema(
             "builtin",
-            (_p("transform", TransformT(), None),),
+            (
+                _p("transform", TransformT(), None),
+                _p("fit", BoolT(), True, "the groom follows the transform"),
+            ),
             "the head mesh hairc builds itself",
         ),
         Schema(
@@ -107,9 +111,18 @@ SCHEMAS: dict[str, Schema] = {
                 _p("path", StrT()),
                 _p("scale", POS_LEN, 1.0, "the length of one file unit, e.g. 1cm"),
                 _p("transform", TransformT(), None),
+                _p("fit", BoolT(), True, "fit the built-in head onto it by the landmarks"),
+                _p("landmarks", Optional(ObjT(("landmarks",))), None, "landmarks(NAME: point)"),
             ),
             "a head mesh file: OBJ, glTF or GLB",
             positional=1,
+        ),
+        Schema(
+            "landmarks",
+            tuple(
+                _p(name, Optional(VEC3_LEN), None, what) for name, (_, _, what) in LANDMARKS.items()
+            ),
+            "a mesh head's landmarks where measuring them would miss (metres, world frame)",
         ),
         # ---------------------------------------------------------- shearing (§2)
         Schema(

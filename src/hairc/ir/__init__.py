@@ -65,6 +65,7 @@ _WHERE = {
         "primitives",
     ),  # fmt: skip
     **dict.fromkeys(("IR_KINDS", "IR_SHAPE", "IR_VERSION"), "version"),
+    **dict.fromkeys(("LANDMARKS", "REFERENCE", "REFERENCE_CENTROID", "map_position"), "landmarks"),
     **dict.fromkeys(
         (
             "CAMERA_PRESETS",
@@ -86,6 +87,7 @@ _WHERE = {
             "FixedLength",
             "FixedStep",
             "Head",
+            "Landmark",
             "LengthModel",
             "Light",
             "Melanin",

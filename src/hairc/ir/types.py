@@ -25,6 +25,7 @@ from typing import Annotated, ClassVar
 from . import limits
 from .base import IDENTITY, Colour, Mat4, Vec3
 from .formats import STRAND_FORMATS
+from .landmarks import LANDMARKS
 from .primitives import Primitive
 from .spec import FRACTION, Enum, Int, Q
 from .units import ANGLE, SCALAR
@@ -36,21 +37,35 @@ __all__ = ["IDENTITY", "Colour", "Mat4", "Vec3"]  # extended below
 # ---------------------------------------------------------------- head (§1.1 input)
 @dataclass(frozen=True)
 class BuiltinHead:
-    """The head mesh that hairc builds itself (runtime/head.py)."""
+    """The head mesh that hairc builds itself (runtime/head.py). With `fit`, the groom follows
+    the head's transform (a style is written for the untransformed head)."""
 
     kind: ClassVar[str] = "builtin"
     transform: Mat4 = IDENTITY
+    fit: bool = True
+
+
+@dataclass(frozen=True)
+class Landmark:
+    """A landmark's point on a mesh head, given in the script (metres, world frame)."""
+
+    name: Annotated[str, Enum(tuple(LANDMARKS))]
+    point: Vec3
 
 
 @dataclass(frozen=True)
 class MeshHead:
     """A user mesh: OBJ, glTF or GLB (`formats.MESH_FORMATS`). `scale` is metres per file unit
-    (1cm -> 0.01)."""
+    (1cm -> 0.01). With `fit`, the runtime fits the reference (built-in) head onto this one by
+    their landmarks (`ir.landmarks`; those in `landmarks` as given, the others measured) and
+    grows the style there, so a style written for the built-in head follows this one."""
 
     kind: ClassVar[str] = "mesh"
     path: str  # absolute
     scale: float = 1.0
     transform: Mat4 = IDENTITY
+    fit: bool = True
+    landmarks: tuple[Landmark, ...] = ()
 
 
 Head = BuiltinHead | MeshHead

@@ -8,10 +8,10 @@ gets its line in IR_KINDS. `codec.shape_fingerprint` recomputes both; a test fai
 differ from these, so a change of shape cannot land unnoticed. `from_json` refuses an IR of
 another version."""
 
-IR_VERSION = 5
+IR_VERSION = 6
 
 # the digest of every type reachable from Style, registry kinds aside
-IR_SHAPE = "110c8cbd2c172066"
+IR_SHAPE = "8a1ffa421db72cb3"
 
 # the digest of each registry kind's fields (family:kind)
 IR_KINDS = {

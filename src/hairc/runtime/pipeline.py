@@ -1,6 +1,8 @@
 """The runtime, in order: a pure function of the IR.
 
-    head      (head.py)       the head mesh, built in or loaded
+    head      (head.py)       the head mesh, built in or loaded; the reference head fitted
+              (landmarks.py)  onto it, and the style grown on the head mapped back onto
+                              the reference (the strands mapped forth at the end)
     scalp     (scalp.py)      §2  scalp centroid, best-fit sphere, roots inside the regions
     collision (collision.py)  §3.2 the spherical depth map of scalp and face
     shearing  (shearing.py)   §2  a length per root (BSP or diamond)
@@ -16,6 +18,7 @@ bound."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -25,6 +28,7 @@ import numpy as np
 
 from .. import __version__, ir
 from ..errors import BudgetError, InputError
+from . import landmarks
 from .mesh import TriangleMesh
 from .strands import Strands
 from .streams import stage
@@ -39,6 +43,8 @@ class Groom:
     centroid: np.ndarray
     strands: Strands
     timings: dict[str, float] = field(default_factory=dict)
+    # the reference head's fit onto this head (4x4, `landmarks.fit`); None: grown as written
+    fit: np.ndarray | None = None
 
 
 def grow(style: ir.Style, *, verbose: bool = False) -> Groom:
@@ -58,7 +64,9 @@ def grow(style: ir.Style, *, verbose: bool = False) -> Groom:
         timings[name] = now - clock
         clock = now
 
-    head = load_head(style.head)
+    world_head = load_head(style.head)
+    fitted = _fit(style, world_head)
+    head = world_head if fitted is None else fitted[1]  # the style grows on the reference head
     lap("head")
     frame = scalp_frame(head)
     roots = sample_roots(
@@ -95,7 +103,38 @@ def grow(style: ir.Style, *, verbose: bool = False) -> Groom:
     if depth is not None and moved:
         strands = collide_after_offsets(strands, depth, style.collision.margin)
     lap("offset+cluster")
-    return Groom(style, head, frame.centroid, strands, timings)
+    if fitted is None:
+        return Groom(style, head, frame.centroid, strands, timings)
+    m = fitted[0]
+    normal = strands.root_normal.astype(np.float64) @ np.linalg.inv(m[:3, :3])
+    normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-30)
+    strands = dataclasses.replace(
+        strands,
+        points=landmarks.apply(m, strands.points).astype(np.float32),
+        root_normal=normal.astype(np.float32),
+    )
+    centroid = landmarks.apply(m, frame.centroid[None, :])[0]
+    timings["fit"] = time.perf_counter() - clock
+    return Groom(style, world_head, centroid, strands, timings, m)
+
+
+def _fit(style: ir.Style, world_head: TriangleMesh) -> tuple[np.ndarray, TriangleMesh] | None:
+    """(T, the head mapped by T^-1) when the style is fitted onto its head (`landmarks.fit`):
+    the reference head's frame, where the style's positions were written, carrying the world
+    head's scalp; None when the style grows as written."""
+    from .scalp import infer_scalp, scalp_frame
+
+    if not style.head.fit:
+        return None
+    if isinstance(style.head, ir.BuiltinHead):
+        m = landmarks.fit(style.head, world_head, np.zeros(3))
+    else:
+        if world_head.scalp is None:  # inferred where the head is Y up: in the world
+            world_head = dataclasses.replace(world_head, scalp=infer_scalp(world_head))
+        m = landmarks.fit(style.head, world_head, scalp_frame(world_head).centroid)
+    if m is None:
+        return None
+    return m, landmarks.mapped_mesh(world_head, np.linalg.inv(m))
 
 
 def check_inputs(style: ir.Style) -> None:
@@ -213,6 +252,33 @@ def scalp_face_colours(style: ir.Style, head: TriangleMesh, centroid: np.ndarray
     )
 
 
+def render_settings(groom: Groom) -> ir.Render:
+    """The style's render settings for its groom: where the style was fitted onto its head, the
+    camera and the lights follow the head as the hair does (they were written for the
+    reference head too)."""
+    settings = groom.style.render
+    if groom.fit is None:
+        return settings
+    m = groom.fit
+
+    def turned(v: tuple[float, float, float]) -> tuple[float, float, float]:
+        d = m[:3, :3] @ np.asarray(v, dtype=np.float64)
+        n = float(np.linalg.norm(d))
+        return tuple(float(x) for x in d / n) if n > 0 else v  # type: ignore[return-value]
+
+    def moved(p: tuple[float, float, float]) -> tuple[float, float, float]:
+        return tuple(float(x) for x in landmarks.apply(m, np.asarray(p)[None, :])[0])  # type: ignore[return-value]
+
+    camera = dataclasses.replace(
+        settings.camera,
+        eye=moved(settings.camera.eye),
+        target=moved(settings.camera.target),
+        up=turned(settings.camera.up),
+    )
+    lights = tuple(dataclasses.replace(x, direction=turned(x.direction)) for x in settings.lights)
+    return dataclasses.replace(settings, camera=camera, lights=lights)
+
+
 def render_groom(groom: Groom) -> np.ndarray:
     from .render import render
 
@@ -220,7 +286,7 @@ def render_groom(groom: Groom) -> np.ndarray:
     return render(
         groom.strands,
         groom.head,
-        style.render,
+        render_settings(groom),
         stage(style.seed, "render"),
         face_colours=scalp_face_colours(style, groom.head, groom.centroid),
         hairs=style.hairs,
@@ -239,7 +305,7 @@ def render_groom_mitsuba(groom: Groom, spp: int | None = None) -> np.ndarray:
     return mitsuba.render(
         groom.strands,
         groom.head,
-        style.render,
+        render_settings(groom),
         stage(style.seed, "render"),
         spp=mitsuba.DEFAULT_SPP if spp is None else spp,
         face_colours=scalp_face_colours(style, groom.head, groom.centroid),
