@@ -162,9 +162,12 @@ def get_options(argv: Sequence[str]) -> argparse.Namespace:
         "regions (Fig. 4(a): the head and its scalp regions, and the flattened scalp map), "
         "lengths (Fig. 4(b): hair length on the head and the map, a colour bar in cm), "
         "field (Fig. 4(c): slices of the vector field, hue = orientation in the plane, "
-        "brightness = strength, the head's outline).",
+        "brightness = strength, the head's outline); "
+        "scalpmap (the flattened scalp map with its grid, the regions and the head's "
+        "landmarks: a template to paint lengths, density or masks over, read back by "
+        'map("file.png")).',
     )
-    p.add_argument("what", choices=["field", "lengths", "regions"])
+    p.add_argument("what", choices=["field", "lengths", "regions", "scalpmap"])
     p.add_argument("file", metavar="FILE", help=script)
     p.add_argument("-o", "--output", required=True)
     p.add_argument(

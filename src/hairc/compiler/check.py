@@ -42,6 +42,7 @@ from .values import (
     SCALAR,
     Bool,
     Colour,
+    Dim,
     ListV,
     Num,
     Obj,
@@ -68,6 +69,7 @@ class Checked:
     span: Span
     spans: dict[str, Span] = field(default_factory=dict)
     preset: str = ""
+    dims: dict[str, Dim] = field(default_factory=dict)  # the unit kind of each number given
 
     def __getitem__(self, key: str) -> Any:
         return self.values[key]
@@ -136,10 +138,11 @@ def _check_values(
     failed = False
     for p in schema.params:
         if p.name in entries:
+            given = entries[p.name]
+            if isinstance(given, Num):
+                out.dims[p.name] = given.dim
             try:
-                out.values[p.name] = _convert(
-                    entries[p.name], p.type, ctx, p.name, spans.get(p.name, span)
-                )
+                out.values[p.name] = _convert(given, p.type, ctx, p.name, spans.get(p.name, span))
             except CheckFail:
                 failed = True
         elif p.default is not REQUIRED:
@@ -248,6 +251,10 @@ def _convert(v: Value, t: Any, ctx: Context, name: str, span: Span) -> Any:
             return None
         return _convert(v, t.inner, ctx, name, span)
     if isinstance(t, OneOf):
+        if isinstance(v, Num):  # a quantity of one option's own unit kind picks that option
+            for option in t.options:
+                if isinstance(option, Q) and option.dim == v.dim:
+                    return _convert(v, option, ctx, name, span)
         for option in t.options:
             if _matches(v, option):
                 return _convert(v, option, ctx, name, span)

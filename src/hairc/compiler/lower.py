@@ -32,7 +32,11 @@ from ..ir import formats, limits
 from ..ir.melanin import melanin_colour
 from ..ir.presets import preset_camera
 from ..ir.spec import own_params
+from ..ir.units import LENGTH, SCALAR, Dim, describe_dim
 from .check import Checked
+
+# the images a painted map may be (OpenImageIO reads them all)
+PAINTED_MAP_EXTENSIONS = (".png", ".exr", ".tif", ".tiff", ".jpg", ".jpeg", ".hdr")
 
 DEFAULT_SCALP = (
     # (azimuth, polar) in degrees: a hairline above the forehead, over the ears, to the nape
@@ -129,6 +133,7 @@ class Lowerer:
             ("sweep", lambda: self.sweep(c["sweep"])),
             ("collision", lambda: self.collision(c["collision"])),
             ("curl", lambda: self.curl(c["curl"])),
+            ("density", lambda: self.optional_map(c["density"], "density")),
             ("render", lambda: self.render(c["render"])),
         ]
         for key, fn in steps:
@@ -226,7 +231,25 @@ class Lowerer:
         all_explicit = True
         failed = False
         for name, r in regions.items():
-            points = [ir.ContourPoint(azimuth, polar) for azimuth, polar in r["contour"]]
+            mask = None
+            try:
+                mask = self.optional_map(r["mask"], "mask")
+            except _Fail:
+                failed = True
+            if r["contour"] is not None:
+                points = [ir.ContourPoint(azimuth, polar) for azimuth, polar in r["contour"]]
+            elif r["mask"] is not None:  # the whole map: the mask alone shapes the region
+                rim = math.radians(ir.MAP_RIM_DEGREES)
+                points = [ir.ContourPoint(math.radians(a), rim) for a in range(0, 360, 15)]
+            else:
+                self.diags.error(
+                    codes.MISSING_ARGUMENT,
+                    f"region '{name}' needs a contour, or a mask",
+                    r.spans.get("__name__", r.span),
+                    'contour = [(azimuth, polar), ...], or mask = map("mask.png")',
+                )
+                failed = True
+                continue
             length = None
             if r["length"] is not None:
                 try:
@@ -238,7 +261,7 @@ class Lowerer:
                 all_explicit = False
             else:
                 explicit += share
-            out.append(ir.Region(name, tuple(points), share, length, r["sampling"]))
+            out.append(ir.Region(name, tuple(points), share, length, r["sampling"], mask))
         if failed:
             raise _Fail("regions")
         if explicit > 1.0 + 1e-9 or (all_explicit and abs(explicit - 1.0) > 1e-6):
@@ -270,8 +293,44 @@ class Lowerer:
             return ir.FixedLength(c)
         if c.kind == "bsp":
             return ir.BspLength(self.bsp_node(c["root"]))
+        if c.kind == "map":
+            return ir.MapLength(self.painted(c, LENGTH, "length"))
         values = {k: c[k] for k in ("top", "bottom", "front", "back", "left", "right")}
         return ir.DiamondLength(**values)
+
+    def painted(self, c: Checked, dim: Dim, what: str) -> ir.ScalarMap:
+        """A `map(...)`: its image (relative to the script, one OpenImageIO reads), and `low`
+        and `high` of `dim` (a length for a length map; plain numbers otherwise)."""
+        pspan = c.spans.get("path", c.span)
+        path = self.path(c["path"], pspan, "the painted map", "map")
+        if Path(path).suffix.lower() not in PAINTED_MAP_EXTENSIONS:
+            self.fail(
+                codes.UNSUPPORTED_FORMAT,
+                f"'{c['path']}' is not an image hairc reads as a map "
+                f"({' '.join(PAINTED_MAP_EXTENSIONS)})",
+                pspan,
+                "paint the map as a PNG, TIFF or OpenEXR image",
+            )
+        for key in ("low", "high"):
+            given = c.dims.get(key)
+            if given is None and key == "high" and dim != SCALAR:
+                self.fail(
+                    codes.MISSING_ARGUMENT,
+                    f"a {what} map needs 'high': what white reads as",
+                    c.span,
+                    'e.g. map("lengths.png", low: 5cm, high: 40cm)',
+                )
+            if given is not None and given != dim and c[key] != 0:
+                self.fail(
+                    codes.WRONG_UNIT,
+                    f"a {what} map's '{key}' must be {describe_dim(dim)}, found "
+                    f"{describe_dim(given)}",
+                    c.spans.get(key, c.span),
+                    'e.g. map("lengths.png", low: 5cm, high: 40cm)'
+                    if dim == LENGTH
+                    else 'plain numbers: map("density.png", low: 0, high: 1)',
+                )
+        return ir.ScalarMap(path=path, low=c["low"], high=c["high"], channel=c["channel"])
 
     def step(self, c: Any) -> ir.Step:
         if isinstance(c, float):
@@ -287,6 +346,8 @@ class Lowerer:
             elif isinstance(model, ir.DiamondLength):
                 longest = max(longest, model.top, model.back, model.left, model.right,
                               model.front, model.bottom)  # fmt: skip
+            elif isinstance(model, ir.MapLength):
+                longest = max(longest, model.map.low, model.map.high)
         step = parts["step"]
         smallest = step.size if isinstance(step, ir.FixedStep) else step.min_size
         ratio = longest / smallest if longest > 0 else 0.0  # inf for a huge length: no ceil
@@ -415,7 +476,11 @@ class Lowerer:
             y=ir.Wave(**c["y"].values),
             noise=tuple(scales),
             preset=c.preset or "custom",
+            amount=self.optional_map(c["amount"], "curl amount"),
         )
+
+    def optional_map(self, c: Checked | None, what: str) -> ir.ScalarMap | None:
+        return None if c is None else self.painted(c, SCALAR, what)
 
     def cluster(self, c: Checked, curl: ir.Curl | None) -> ir.Cluster | None:
         if c.kind == "none":

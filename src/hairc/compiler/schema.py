@@ -67,7 +67,8 @@ def _p(name: str, type_: object, default: object = REQUIRED, doc: str = "") -> P
 
 
 BSP_NODE = ObjT(("split", "cut"))
-LENGTH_MODEL = OneOf((POS_LEN, ObjT(("bsp", "diamond"))))
+LENGTH_MODEL = OneOf((POS_LEN, ObjT(("bsp", "diamond", "map"))))
+PAINTED = Optional(ObjT(("map",)))  # a map painted over the scalp, or none
 PRIMITIVE_TYPE = ObjT(PRIMITIVES)
 
 # Offset-function parameters (§4.1, Eq. 4 and 5) and their dimensions.
@@ -197,11 +198,23 @@ SCHEMAS: dict[str, Schema] = {
             "Eq. (4)/(5) parameters for one axis",
         ),
         Schema(
+            "map",
+            (
+                _p("path", StrT()),
+                _p("low", OneOf((NUM, LEN)), 0.0, "what black (0) reads as"),
+                _p("high", OneOf((NUM, LEN)), 1.0, "what white (1) reads as"),
+                _p("channel", Int(0, 3), 0, "the image channel read (0: red or grey)"),
+            ),
+            "a map painted over the flattened scalp (`hairc viz scalpmap` draws a template)",
+            positional=1,
+        ),
+        Schema(
             "offset",
             (
                 _p("x", ObjT(("wave",)), "wave"),
                 _p("y", ObjT(("wave",)), "wave"),
                 _p("noise", ListT(ObjT(("scale",)), 0, limits.MAX_NOISE_SCALES), ()),
+                _p("amount", PAINTED, None, "map(...): multiplies each strand's curl"),
             ),
             "the offset function (§4.1) and its multi-scale noise (§4.3)",
         ),
@@ -279,9 +292,12 @@ REGION = Schema(
     (
         _p(
             "contour",
-            ListT(VecT(2, (ANG, Q(ANGLE, lo=0.0, hi=math.pi))), 3, 256),
-            doc="(azimuth, polar) points of the flattened scalp map, joined in order and closed",
+            Optional(ListT(VecT(2, (ANG, Q(ANGLE, lo=0.0, hi=math.pi))), 3, 256)),
+            None,
+            "(azimuth, polar) points of the flattened scalp map, joined in order and closed; "
+            "none: the whole map (with a mask)",
         ),
+        _p("mask", PAINTED, None, "map(...): only where the painted map is over 0.5"),
         _p(
             "share",
             Optional(FRACTION),
@@ -422,7 +438,8 @@ STYLE = Schema(
             "euler",
             "euler (the paper's), or midpoint: tight curls keep their radius, at twice the cost",
         ),
-        _p("length", LENGTH_MODEL, 0.2, "a length, bsp(...) or diamond(...) (§2)"),
+        _p("length", LENGTH_MODEL, 0.2, "a length, bsp(...), diamond(...) (§2) or map(...)"),
+        _p("density", PAINTED, None, "map(...): roots spread as the painted map reads"),
         _p("pliability", FRACTION, 1.0, "1 follows the field, 0 the original sweep (§3.4)"),
         _p(
             "sweep",

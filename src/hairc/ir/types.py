@@ -132,7 +132,32 @@ class DiamondLength:
     right: float
 
 
-LengthModel = FixedLength | BspLength | DiamondLength
+MAP_RIM_DEGREES = 135.0  # a painted map's rim: the polar angle at the edge of its disc
+
+
+@dataclass(frozen=True)
+class ScalarMap:
+    """A map painted over the flattened scalp (§2), such as `hairc viz scalpmap` draws a
+    template for: a square image whose inscribed disc is the polar map, the crown at its
+    centre, the front at the top, the character's left on the left, polar MAP_RIM_DEGREES at
+    the rim. Channel `channel` of a pixel, v in 0..1 (integer files scaled to 0..1, float
+    files as stored), reads as low + v (high - low), bilinearly at each root's map place."""
+
+    path: str  # absolute
+    low: float = 0.0
+    high: float = 1.0
+    channel: Annotated[int, Int(0, 3)] = 0
+
+
+@dataclass(frozen=True)
+class MapLength:
+    """Lengths painted over the scalp: each strand as long as its map reads at its root."""
+
+    kind: ClassVar[str] = "map"
+    map: ScalarMap
+
+
+LengthModel = FixedLength | BspLength | DiamondLength | MapLength
 
 
 # ---------------------------------------------------------------- scalp regions (§2)
@@ -158,6 +183,7 @@ class Region:
     share: Annotated[float, FRACTION] | None
     length: LengthModel | None
     sampling: Annotated[str, Enum(("uniform", "poisson"))] = "uniform"
+    mask: ScalarMap | None = None  # painted: only where it reads over 0.5, inside the contour
 
 
 # ---------------------------------------------------------------- tracing (§3.2), pliability (§3.4)
@@ -273,6 +299,7 @@ class Curl:
     y: Wave
     noise: tuple[NoiseScale, ...]
     preset: Annotated[str, Enum((*CURL_PRESETS, "custom"))] = "custom"
+    amount: ScalarMap | None = None  # painted: multiplies each strand's curl magnitudes
 
 
 @dataclass(frozen=True)
@@ -374,10 +401,15 @@ class Style:
     # "euler" (the paper's steps) or "midpoint" (second order: tight curls keep their radius,
     # at two field evaluations a step)
     integrator: Annotated[str, Enum(("euler", "midpoint"))] = "euler"
+    # painted root density: roots are spread in proportion to what the map reads (0 there: none)
+    density: ScalarMap | None = None
     version: int = IR_VERSION
 
 
 __all__ += [
+    "MAP_RIM_DEGREES",
+    "MapLength",
+    "ScalarMap",
     "CAMERA_PRESETS",
     "CURL_PRESETS",
     "OFFSET_PARAMS",

@@ -11,7 +11,7 @@ another version."""
 IR_VERSION = 6
 
 # the digest of every type reachable from Style, registry kinds aside
-IR_SHAPE = "8a1ffa421db72cb3"
+IR_SHAPE = "09e335dbf5ee9bff"
 
 # the digest of each registry kind's fields (family:kind)
 IR_KINDS = {

@@ -511,4 +511,18 @@ def offset_strands(
     if curl is None:
         return strands
     x_params, y_params = curl_parameters(curl, strands.root_map, seed)
+    if curl.amount is not None:  # painted: each strand's magnitudes times the map at its root
+        from .maps import sample
+
+        k = sample(curl.amount, strands.root_map[:, 0], strands.root_map[:, 1])[:, None]
+        x_params, y_params = (_scaled_magnitudes(q, k) for q in (x_params, y_params))
     return apply_offsets(strands, x_params, y_params, centroid)
+
+
+def _scaled_magnitudes(params: np.ndarray, k: np.ndarray) -> np.ndarray:
+    """Per-strand parameter rows (N, 12) with the magnitude terms (A B C D and bias) times k."""
+    out = np.array(params, dtype=np.float64, copy=True)
+    for name in ("A", "B", "C", "D", "bias"):
+        j = ir.OFFSET_PARAMS.index(name)
+        out[:, j] = out[:, j] * k[:, 0]
+    return out

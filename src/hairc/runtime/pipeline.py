@@ -70,8 +70,9 @@ def grow(style: ir.Style, *, verbose: bool = False) -> Groom:
     lap("head")
     frame = scalp_frame(head)
     roots = sample_roots(
-        head, frame, style.regions, style.hairs, np.random.default_rng(stage(style.seed, "roots"))
-    )
+        head, frame, style.regions, style.hairs,
+        np.random.default_rng(stage(style.seed, "roots")), style.density,
+    )  # fmt: skip
     lap("scalp")
     depth = (
         build_depth_map(head, frame.centroid, style.collision.resolution)
@@ -118,6 +119,13 @@ def grow(style: ir.Style, *, verbose: bool = False) -> Groom:
     return Groom(style, world_head, centroid, strands, timings, m)
 
 
+def fitted_head(style: ir.Style, world_head: TriangleMesh) -> TriangleMesh:
+    """The head the style grows on: `world_head` mapped back onto the reference head when the
+    style is fitted to it (`_fit`), else `world_head` itself."""
+    fitted = _fit(style, world_head)
+    return world_head if fitted is None else fitted[1]
+
+
 def _fit(style: ir.Style, world_head: TriangleMesh) -> tuple[np.ndarray, TriangleMesh] | None:
     """(T, the head mapped by T^-1) when the style is fitted onto its head (`landmarks.fit`):
     the reference head's frame, where the style's positions were written, carrying the world
@@ -139,8 +147,8 @@ def _fit(style: ir.Style, world_head: TriangleMesh) -> tuple[np.ndarray, Triangl
 
 def check_inputs(style: ir.Style) -> None:
     """Read the files a style names as `grow` would (the head mesh with its scalp, the sweep's
-    strands), raising the InputError `grow` would, with `path` set; `hairc check` runs it so
-    that it does not pass what `build` then rejects."""
+    strands, the painted maps), raising the InputError `grow` would, with `path` set; `hairc
+    check` runs it so that it does not pass what `build` then rejects."""
     from .head import load_head
     from .scalp import scalp_frame
     from .sweeps import load_sweep_curves
@@ -157,6 +165,10 @@ def check_inputs(style: ir.Style) -> None:
         except InputError as exc:
             exc.path = style.sweep.path
             raise
+    from .maps import check, maps_of
+
+    for painted in maps_of(style):
+        check(painted)
 
 
 def curl_and_cluster(strands: Strands, style: ir.Style, centroid: np.ndarray) -> Strands:

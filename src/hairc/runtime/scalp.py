@@ -25,6 +25,7 @@ from hairc.runtime.collision import RayGrid, build_ray_grid, outermost_hits
 from hairc.runtime.mesh import TriangleMesh
 
 EDGE_SAMPLES = 32  # points per contour edge of the densified region polygon
+MASK_THRESHOLD = 0.5  # a painted mask holds a region where it reads over this
 VISIBILITY_RESOLUTION = 256  # cells along the polar angle of the ray grid for visibility
 PILOT_SAMPLES = 32_768  # candidate roots per region that measure its visible area
 POISSON_POOL = 4  # candidates per root for blue-noise sampling
@@ -262,10 +263,21 @@ def _inside(polygon: tuple[np.ndarray, np.ndarray], x: np.ndarray, y: np.ndarray
 
 
 def region_mask(region: ir.Region, azimuth: np.ndarray, polar: np.ndarray) -> np.ndarray:
-    """bool array: which (azimuth, polar) map points lie inside the region's contour (§2)."""
+    """bool array: which (azimuth, polar) map points lie inside the region's contour (§2), and
+    where its painted mask reads over 0.5 (`painted`)."""
     azimuth = np.asarray(azimuth, dtype=np.float64)
     polar = np.asarray(polar, dtype=np.float64)
-    return _inside(region_polygon(region), polar * np.sin(azimuth), polar * np.cos(azimuth))
+    inside = _inside(region_polygon(region), polar * np.sin(azimuth), polar * np.cos(azimuth))
+    return inside & painted(region.mask, azimuth, polar)
+
+
+def painted(mask: ir.ScalarMap | None, azimuth: np.ndarray, polar: np.ndarray) -> np.ndarray:
+    """bool array: where a painted mask reads over 0.5 (everywhere when there is none)."""
+    if mask is None:
+        return np.ones(np.shape(azimuth), dtype=bool)
+    from .maps import sample
+
+    return sample(mask, azimuth, polar) > MASK_THRESHOLD
 
 
 # ---------------------------------------------------------------- roots
@@ -361,12 +373,17 @@ class _RegionSampler:
         areas: np.ndarray,
         rng: np.random.Generator,
         covered: tuple[tuple[np.ndarray, np.ndarray], ...] = (),
+        mask: ir.ScalarMap | None = None,
+        density: ir.ScalarMap | None = None,
     ):
         self.mesh = mesh
         self.centroid = centroid
         self.grid = grid
         self.polygon = polygon
         self.covered = covered  # the later regions' polygons: they take the overlap
+        self.mask = mask  # the region's painted mask
+        self.density = density  # the style's painted density: roots kept in proportion to it
+        self.peak = _peak(density) if density is not None else 1.0
         self.faces = faces
         self.cdf = np.cumsum(areas[faces])
         self.total = float(self.cdf[-1]) if faces.size else 0.0
@@ -394,6 +411,13 @@ class _RegionSampler:
         for later in self.covered:
             if later[0].size:
                 keep &= ~_inside(later, mx, my)
+        if self.mask is not None:
+            keep &= painted(self.mask, az, polar)
+        if self.density is not None:  # rejection: kept with probability density / its peak
+            from .maps import sample
+
+            chance = np.clip(sample(self.density, az, polar) / self.peak, 0.0, 1.0)
+            keep &= self.rng.random(n) < chance
         hit, _ = outermost_hits(self.grid, d[keep] / r[keep, None])
         visible = hit <= r[keep] * (1.0 + 1e-9) + _SAME_SURFACE
         idx = np.flatnonzero(keep)[visible]
@@ -416,6 +440,22 @@ class _RegionSampler:
         face = np.concatenate(self.pool.face) if self.pool.face else np.zeros(0, np.int64)
         bary = np.concatenate(self.pool.bary) if self.pool.bary else np.zeros((0, 3))
         return face[:n], bary[:n]
+
+
+def _peak(density: ir.ScalarMap) -> float:
+    """The largest density a painted map reads (over every pixel), > 0."""
+    from .maps import pixels
+
+    v = pixels(density)
+    top = max(density.low + float(v.max()) * (density.high - density.low),
+              density.low + float(v.min()) * (density.high - density.low))  # fmt: skip
+    if not top > 0.0:
+        raise InputError(
+            "the painted density map reads 0 or less everywhere: no root can grow",
+            hint="paint where the hair grows white (or give low and high)",
+            path=density.path,
+        )
+    return top
 
 
 def allocate(hairs: int, regions: tuple[ir.Region, ...], areas: np.ndarray) -> np.ndarray:
@@ -572,6 +612,7 @@ def sample_roots(
     regions: tuple[ir.Region, ...],
     hairs: int,
     rng: np.random.Generator,
+    density: ir.ScalarMap | None = None,
 ) -> Roots:
     """`hairs` roots spread over the regions (§2, §3.2).
 
@@ -582,8 +623,11 @@ def sample_roots(
     fringe declared after the scalp takes its part of it), so the density stays even. Within
     a region they are uniform by area ("uniform") or blue noise ("poisson": random sequential
     dart throwing over a pool of uniform candidates, the radius shrinking until the count is
-    met). Counts per region follow `allocate`. Each region draws
-    from its own stream spawned from `rng`, so the output depends on `rng` alone."""
+    met). A region's painted mask keeps only the roots where it reads over 0.5; the style's
+    painted `density` keeps each candidate with the probability density / its peak, so roots
+    spread in proportion to it (and the regions' shares follow their density-weighted areas).
+    Counts per region follow `allocate`. Each region draws from its own stream spawned from
+    `rng`, so the output depends on `rng` alone."""
     if hairs < 0:
         raise ValueError("hairs must be >= 0")
     if hairs == 0 or not regions:
@@ -615,7 +659,10 @@ def sample_roots(
             candidates = np.zeros(0, dtype=np.int64)
         stream = np.random.default_rng(np.random.SeedSequence([int(x) for x in seeds[index]]))
         later = tuple(polygons[index + 1 :])
-        sampler = _RegionSampler(mesh, centroid, grid, polygon, candidates, areas, stream, later)
+        sampler = _RegionSampler(
+            mesh, centroid, grid, polygon, candidates, areas, stream, later,
+            regions[index].mask, density,
+        )  # fmt: skip
         sampler.draw(PILOT_SAMPLES)
         samplers.append(sampler)
     visible = np.array([s.visible_area for s in samplers])

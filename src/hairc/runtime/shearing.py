@@ -116,6 +116,12 @@ def lengths_of(model: ir.LengthModel, positions: np.ndarray, frame: ScalpFrame) 
         return bsp_lengths(model, p, frame)
     if isinstance(model, ir.DiamondLength):
         return diamond_lengths(model, p, frame.centroid, frame.reach)
+    if isinstance(model, ir.MapLength):  # painted: read at each root's map place
+        from .maps import sample
+        from .scalp import flatten
+
+        azimuth, polar = flatten(p, frame.centroid)
+        return sample(model.map, azimuth, polar)
     raise TypeError(f"not a length model: {model!r}")
 
 

@@ -5,6 +5,8 @@
     lengths  Fig. 4(b)  figures/length_map.py     hair length on the head and the map, colour bar
     field    Fig. 4(c)  figures/field_slice.py    slices of the field: hue = orientation,
                                                   brightness = strength, the head's outline
+    scalpmap (§2)       figures/scalp_template.py the flattened scalp map as a template to
+                                                  paint maps over (`map(...)` reads them)
 
 `figure` draws one as linear RGB float32 (H, W, 3), ready for `image_io.write_image` (which
 sRGB-encodes it): pseudo-colours are chosen in display space and decoded to linear, so the file
@@ -32,7 +34,7 @@ from hairc.runtime.figures.field_slice import field_slice_image
 from hairc.runtime.mesh import TriangleMesh
 from hairc.runtime.render import render_points
 
-FIGURES = ("field", "lengths", "regions")
+FIGURES = ("field", "lengths", "regions", "scalpmap")
 
 __all__ = [
     "FIGURES",
@@ -108,9 +110,9 @@ def panel_size(style: ir.Style, options: FigureOptions) -> int:
 
 
 def draw_figure(style: ir.Style, what: str, options: FigureOptions | None = None) -> Figure:
-    """`hairc viz WHAT` for "field", "lengths" or "regions" (the module's docstring), with its
-    marks. Raises ValueError for an unknown figure or region, BudgetError for a figure over
-    the size limit (before any work)."""
+    """`hairc viz WHAT` for "field", "lengths", "regions" or "scalpmap" (the module's
+    docstring), with its marks. Raises ValueError for an unknown figure or region,
+    BudgetError for a figure over the size limit (before any work)."""
     options = options or FigureOptions()
     if what not in FIGURES:
         raise ValueError(f"unknown figure {what!r}; expected one of {', '.join(FIGURES)}")
@@ -123,6 +125,10 @@ def draw_figure(style: ir.Style, what: str, options: FigureOptions | None = None
         from hairc.runtime.figures.length_map import lengths_figure
 
         return lengths_figure(style, options, panel)
+    if what == "scalpmap":
+        from hairc.runtime.figures.scalp_template import template_figure
+
+        return template_figure(style, options, panel)
     from hairc.runtime.figures.scalp_regions import regions_figure
 
     return regions_figure(style, options, panel)

@@ -70,7 +70,8 @@ def regions_figure(style: ir.Style, options: FigureOptions, panel: int) -> Figur
     frame = scalp_frame(head)
     centroid = np.asarray(frame.centroid, dtype=np.float64)
     roots = sample_roots(head, frame, regions, style.hairs,
-                         np.random.default_rng(stage(style.seed, "roots")))  # fmt: skip
+                         np.random.default_rng(stage(style.seed, "roots")),
+                         style.density)  # fmt: skip
     region = np.asarray(roots.region, dtype=np.int64)
 
     image = np.ones((lay.height, lay.width, 3), dtype=np.float32)
