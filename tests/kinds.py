@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from hairc import ir
-from hairc.ir.spec import Q, VecT, own_params
+from hairc.ir.spec import Int, Q, VecT, own_params
 from hairc.ir.units import ANGLE, LENGTH
 
 
@@ -16,6 +16,8 @@ def example_value(t: object, rng: np.random.Generator, size: float) -> object:
     if isinstance(t, VecT):
         v = rng.normal(size=t.n)
         return tuple(float(x) for x in v / np.linalg.norm(v))
+    if isinstance(t, Int):  # a whole number in its range
+        return int(rng.integers(t.lo, (t.hi if t.hi is not None else t.lo + 3) + 1))
     assert isinstance(t, Q), t
     if t.dim == LENGTH:
         lo, hi = 0.3 * size, size

@@ -276,7 +276,15 @@ def test_hairc_explain_prints_a_codes_documentation(capsys) -> None:
 
 
 NEWCOMER = ("long_straight", "pixie", "ringlets", "high_ponytail", "waves_side_fringe", "afro")
-EVERYDAY = NEWCOMER + ("side_part", "buzz_cut", "bob", "chin_bob", "beach_waves", "low_bun")
+EVERYDAY = NEWCOMER + (
+    "side_part",
+    "buzz_cut",
+    "bob",
+    "chin_bob",
+    "beach_waves",
+    "low_bun",
+    "braid",
+)
 
 
 def test_the_everyday_styles_are_short_and_built_from_components() -> None:
@@ -296,3 +304,73 @@ def test_the_everyday_styles_are_short_and_built_from_components() -> None:
                     if line.startswith("    use ")}  # fmt: skip
             named = {p.name.split(".")[0] for p in style.primitives}
             assert named <= used | {p.name for p in style.primitives}, (name, named, used)
+
+
+def test_three_plaits_are_a_plait() -> None:
+    """GIVEN the three strands of a plait (the same axis, strands 0, 1, 2) WHEN a field line of
+    each is traced from the tie THEN past the first half period each runs within its strand's
+    width of its centre curve, the three never come within a width of each other, and their
+    order across the plait changes: each crosses over the others in turn."""
+    from hairc import ir
+
+    def line(strand: int) -> np.ndarray:
+        p = ir.PRIMITIVES["plait"](
+            name="p", strength=1.0, falloff=ir.ConstantFalloff(), transform=ir.IDENTITY,
+            domain=("all",), strand=strand, amplitude=0.012, period=0.05, width=0.003,
+            reach=0.004,
+        )  # fmt: skip
+        x = np.array([[0.004 * (strand - 1), 0.002, -0.01]])
+        out = [x[0].copy()]
+        for _ in range(3000):  # 0.1 mm steps: 30 cm along the plait
+            o, _r = p.local_field(x)
+            x = x + 1e-4 * o
+            out.append(x[0].copy())
+        return np.array(out)
+
+    lines = [line(k) for k in range(3)]
+    order = []
+    for z in np.linspace(0.05, 0.25, 41):
+        at = [ln[np.argmin(np.abs(ln[:, 2] - z))] for ln in lines]
+        for k, q in enumerate(at):
+            t = 2 * np.pi * q[2] / 0.05 + 2 * np.pi * k / 3
+            centre = np.array([0.012 * np.sin(t), 0.006 * np.sin(2 * t)])
+            assert np.linalg.norm(q[:2] - centre) < 0.0035, (k, z)
+        gaps = [np.linalg.norm(at[a] - at[b]) for a, b in ((0, 1), (1, 2), (0, 2))]
+        assert min(gaps) > 0.003
+        order.append(tuple(np.argsort([q[0] for q in at])))
+    assert len(set(order)) >= 3  # the strands take turns across the plait
+
+
+def test_the_braid_style_is_three_interleaved_strands() -> None:
+    """GIVEN stdlib:braid WHEN grown THEN below the tie its hair runs in three bundles, one per
+    part of the scalp: at each depth the three bundles' centres are apart, each bundle is
+    tight (a strand, not a curtain), and their side-to-side order changes down the braid."""
+    style = compile_target("stdlib:braid", settings=["hairs=900"]).style
+    assert style is not None
+    s = grow(style).strands
+    names = [r.name for r in style.regions]
+    parts = [names.index(f"braid.{n}") for n in ("left", "middle", "right")]
+    tie = np.array([0.0, 0.01, -0.11])
+    axis = np.array([0.0, -1.0, -0.35]) / np.linalg.norm([0.0, -1.0, -0.35])
+    orders = []
+    for depth in np.linspace(0.06, 0.16, 11):
+        centres, spreads = [], []
+        for part in parts:
+            pts = []
+            for i in np.flatnonzero(s.region == part):
+                p = s.points[s.offsets[i] : s.offsets[i + 1]].astype(np.float64) - tie
+                along = p @ axis
+                j = np.flatnonzero(np.abs(along - depth) < 0.002)
+                if j.size:
+                    pts.append(p[j[0]])
+            pts = np.array(pts)
+            assert len(pts) > 50, (part, depth)
+            centres.append(np.median(pts, axis=0))
+            spreads.append(np.median(np.linalg.norm(pts - centres[-1], axis=1)))
+        assert max(spreads) < 0.01
+        assert (
+            min(np.linalg.norm(centres[a] - centres[b]) for a, b in ((0, 1), (1, 2), (0, 2)))
+            > 0.003
+        )
+        orders.append(tuple(np.argsort([c[0] for c in centres])))
+    assert len(set(orders)) >= 2

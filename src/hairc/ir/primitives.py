@@ -40,6 +40,17 @@ Local conventions (segments lie on the local z axis, centred on the origin):
                     the tube as rho - radius = (rho0 - radius) exp(-dz / reach), never stops and
                     never turns back (a ponytail's tie, where an attracting charge would trap
                     the hair); r = |p|.
+- plait:            one strand of a three-strand plait along local +z: the strand's centre
+                    is c(z) = a(z) (sin t, sin(2 t) / 2), t = 2 pi z / period + 2 pi strand / 3,
+                    its amplitude a(z) ramping from 0 at z <= 0 to `amplitude` at z = period / 2;
+                    the orientation is (-(d - width) e_d + reach c'(z), reach) normalised, d the
+                    distance from c(z) in the local xy plane (inside `width`: the strand's own
+                    tangent), so hair closes on its strand as on a gather's tube and then
+                    follows it. Before the plait (z < 0) hair heads for the point `reach` past
+                    its origin, (-x, -y, reach - z) normalised: it comes to the tie along the
+                    head instead of rising to the axis's line behind it. The three strands
+                    (0, 1, 2) never meet and cross over and under each other in turn: a
+                    plait, each strand fed by the regions in its domain; r = |p|.
 Zero-length orientations (a point charge at its own centre, a point on a current's axis) give a
 zero vector.
 """
@@ -53,7 +64,7 @@ from typing import Any, ClassVar
 
 from .base import Mat4, Registry, Vec3
 from .falloffs import FALLOFF_TYPE, Falloff
-from .spec import ANG, NUM, POS_LEN, TWIST, BoolT, Q, RegionRefs, TransformT, VecT, param
+from .spec import ANG, NUM, POS_LEN, TWIST, BoolT, Int, Q, RegionRefs, TransformT, VecT, param
 from .units import ANGLE, SCALAR
 
 N_PACKED = 6  # numbers per primitive in the tracer's packed parameter rows
@@ -346,4 +357,44 @@ class Gather(Primitive):
         rho = np.hypot(pl[:, 0], pl[:, 1])
         pull = np.maximum(rho - radius, 0.0) / np.where(rho > 0.0, rho, 1.0)
         o = np.stack([-pl[:, 0] * pull, -pl[:, 1] * pull, np.full(len(pl), reach)], axis=1)
+        return _unit(o)[0], np.linalg.norm(pl, axis=1)
+
+
+@PRIMITIVES.register
+@dataclass(frozen=True, kw_only=True)
+class Plait(Primitive):
+    kind = "plait"
+    code = 9
+    summary = "one strand of a three-strand plait along local +z (a braid: three of them)"
+    strand: int = param(Int(0, 2), 0, "which of the plait's three strands: 0, 1 or 2")
+    amplitude: float = param(POS_LEN, 0.012, "how far the strands swing from the plait's axis")
+    period: float = param(POS_LEN, 0.05, "the length along the plait of one full turn")
+    width: float = param(POS_LEN, 0.004, "the strand's radius: its hair's thickness")
+    reach: float = param(POS_LEN, 0.02, "the distance over which hair closes on its strand")
+
+    def packed(self) -> tuple[float, ...]:
+        omega = _TWO_PI / float(self.period)
+        return (float(self.width), float(self.reach), float(self.amplitude), omega,
+                _TWO_PI * int(self.strand) / 3.0)  # fmt: skip
+
+    def local_field(self, pl: Any) -> tuple[Any, Any]:
+        import numpy as np
+
+        width, reach, amplitude, omega, phase = self.packed_row()[:5]
+        z = pl[:, 2]
+        before = z < 0.0  # on the way to the tie: towards the point `reach` past it
+        ramp = np.pi / omega  # half a period
+        s = np.clip(z / ramp, 0.0, 1.0)
+        ds = np.where((z > 0.0) & (z < ramp), 1.0 / ramp, 0.0)
+        t = omega * z + phase
+        cx, cy = amplitude * s * np.sin(t), 0.5 * amplitude * s * np.sin(2.0 * t)
+        tx = amplitude * (ds * np.sin(t) + s * omega * np.cos(t))
+        ty = 0.5 * amplitude * (ds * np.sin(2.0 * t) + 2.0 * s * omega * np.cos(2.0 * t))
+        dx, dy = pl[:, 0] - cx, pl[:, 1] - cy
+        d = np.hypot(dx, dy)
+        pull = np.maximum(d - width, 0.0) / np.where(d > 0.0, d, 1.0)
+        o = np.stack([-dx * pull + reach * tx, -dy * pull + reach * ty, np.full(len(pl), reach)],
+                     axis=1)  # fmt: skip
+        towards = np.stack([-pl[:, 0], -pl[:, 1], reach - z], axis=1)
+        o = np.where(before[:, None], towards, o)
         return _unit(o)[0], np.linalg.norm(pl, axis=1)

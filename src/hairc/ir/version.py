@@ -26,6 +26,7 @@ IR_KINDS = {
     "primitive:gather": "63e4603b4b412f17",
     "primitive:line_charge": "9fbed9cf8ba95294",
     "primitive:linear_current": "809929c90fa5120a",
+    "primitive:plait": "f6a3c4aaf7f1ff5f",
     "primitive:point_charge": "29c2eefb1acca07c",
     "primitive:uniform_field": "3a6ffb34af16fa64",
     "primitive:volume_wave": "b6a8d62588e42390",

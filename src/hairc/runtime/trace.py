@@ -68,6 +68,7 @@ _ARC_CURRENT = ir.PRIMITIVES["arc_current"].code
 _COMB = ir.PRIMITIVES["comb"].code
 _WAVE = ir.PRIMITIVES["volume_wave"].code
 _GATHER = ir.PRIMITIVES["gather"].code
+_PLAIT = ir.PRIMITIVES["plait"].code
 _FO_CONSTANT = ir.FALLOFFS["constant"].code
 _FO_INVERSE_POWER = ir.FALLOFFS["inverse_power"].code
 _FO_SMOOTH = ir.FALLOFFS["smooth"].code
@@ -172,6 +173,25 @@ def _local_vector(
             return x / r, y / r, ez / r, r
         ox, oy, oz = _circulation(x, y, 0.0, 0.0, 0.0, 1.0, p1, p2)
         return ox, oy, oz, r
+    if k == _PLAIT:  # width p0, reach p1, amplitude p2, angular frequency p3, phase p4
+        if z < 0.0:  # on the way to the tie: towards the point `reach` past it
+            ox, oy, oz = -x, -y, p1 - z
+            n = math.sqrt(ox * ox + oy * oy + oz * oz)
+            return ox / n, oy / n, oz / n, math.sqrt(x * x + y * y + z * z)
+        ramp = math.pi / p3
+        s = min(max(z / ramp, 0.0), 1.0)
+        ds = 1.0 / ramp if 0.0 < z < ramp else 0.0
+        t = p3 * z + p4
+        st, ct, s2, c2 = math.sin(t), math.cos(t), math.sin(2.0 * t), math.cos(2.0 * t)
+        dx = x - p2 * s * st
+        dy = y - 0.5 * p2 * s * s2
+        tx = p2 * (ds * st + s * p3 * ct)
+        ty = 0.5 * p2 * (ds * s2 + 2.0 * s * p3 * c2)
+        d = math.sqrt(dx * dx + dy * dy)
+        pull = (d - p0) / d if d > p0 else 0.0
+        ox, oy, oz = -dx * pull + p1 * tx, -dy * pull + p1 * ty, p1
+        n = math.sqrt(ox * ox + oy * oy + oz * oz)
+        return ox / n, oy / n, oz / n, math.sqrt(x * x + y * y + z * z)
     if k == _GATHER:  # radius p0, reach p1
         rho = math.sqrt(x * x + y * y)
         pull = (rho - p0) / rho if rho > p0 else 0.0
