@@ -38,9 +38,11 @@ docs: $(STAMP)
 	$(BIN)/python -m hairc.reference
 
 # the paper's figures: every panel of tools/paper_figures.py (scripts in examples/paper/) into
-# docs/images/paper/*.png, and docs/PAPER.md from the same table (a test fails when stale)
+# docs/images/paper/*.png, and docs/PAPER.md from the same table (a test fails when stale);
+# one picture per primitive (tools/primitive_figures.py) into docs/images/primitives/
 figures: $(STAMP)
 	$(BIN)/python tools/paper_figures.py
+	$(BIN)/python tools/primitive_figures.py
 
 # the standard library's gallery: every stdlib style rendered as shipped into
 # docs/images/gallery/*.png, and the README's gallery table (a test fails when stale)

@@ -73,3 +73,34 @@ def test_every_hair_example_in_the_docs_compiles(tmp_path) -> None:
         result = compile_target(str(script), all_styles=True)
         assert not result.diagnostics, (name, [d.message for d in result.diagnostics])
         assert result.styles, name
+
+
+def test_every_primitive_has_its_picture(tmp_path) -> None:
+    """GIVEN the registry of primitives WHEN tools/primitive_figures.py is checked THEN every
+    kind has an example script and a picture, LANGUAGE.md shows them all, and a picture
+    drawn again from its script is byte-identical to the committed one."""
+    import importlib.util
+    import os
+
+    from hairc import ir
+    from hairc.cli import main
+
+    tool = reference.DOCS.parent / "tools" / "primitive_figures.py"
+    spec = importlib.util.spec_from_file_location("primitive_figures", tool)
+    assert spec is not None and spec.loader is not None
+    figures = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(figures)
+    assert figures.main(["--check"]) == 0
+    page = (reference.DOCS / "LANGUAGE.md").read_text(encoding="utf-8")
+    for cls in ir.PRIMITIVES:
+        assert (reference.DOCS / "images" / "primitives" / f"{cls.kind}.png").is_file()
+        assert f"images/primitives/{cls.kind}.png" in page
+    again = tmp_path / "again.png"
+    here = os.getcwd()
+    os.chdir(reference.DOCS.parent)
+    try:
+        assert main(figures.argv("plait", str(again))) == 0
+    finally:
+        os.chdir(here)
+    committed = reference.DOCS / "images" / "primitives" / "plait.png"
+    assert again.read_bytes() == committed.read_bytes()

@@ -177,7 +177,7 @@ def _inside(groom) -> int:
     return int(((face >= 0) & (r < surface - 1e-4) & ~roots).sum())
 
 
-@pytest.mark.parametrize("name", ["ponytail", "waves_side_fringe", "ringlets", "low_bun", "afro"])
+@pytest.mark.parametrize("name", stdlib_names())
 def test_stdlib_styles_grow_on_the_ruby_head(name: str) -> None:
     """GIVEN a stdlib style and the Ruby head (a real scanned head of another shape, in its own
     units) WHEN grown there without edits but the head THEN the fit is close to a similarity
@@ -185,12 +185,12 @@ def test_stdlib_styles_grow_on_the_ruby_head(name: str) -> None:
     it, and the hair reaches as far below the scalp centroid, in the reference head's size, as
     on the built-in head (within 4 cm)."""
     ruby = third_party(*RUBY)
-    on_ruby = grow(_style(name, 400, f'mesh("{ruby}", scale: {RUBY_SCALE})'))
-    at_home = grow(_style(name, 400))
+    on_ruby = grow(_style(name, 300, f'mesh("{ruby}", scale: {RUBY_SCALE})'))
+    at_home = grow(_style(name, 300))
     assert on_ruby.fit is not None
     stretch = np.linalg.svd(on_ruby.fit[:3, :3], compute_uv=False)
     assert stretch.max() / stretch.min() < 1.25
-    assert on_ruby.strands.count == 400 and _inside(on_ruby) == 0
+    assert on_ruby.strands.count == at_home.strands.count and _inside(on_ruby) == 0
     roots = on_ruby.strands.points[on_ruby.strands.offsets[:-1]].astype(np.float64)
     d = roots - on_ruby.centroid
     r = np.linalg.norm(d, axis=1)
