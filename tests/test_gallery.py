@@ -50,6 +50,10 @@ def test_the_gallery_shows_every_stdlib_style_and_the_six_of_fig_6() -> None:
     assert len(shown) >= 6 and sorted(shown) == sorted(e.image for e in entries)
     for image in shown:
         assert _png_size(REPO / image) == gallery.SIZE, f"{image}: run make gallery"
+    styles = (REPO / gallery.STYLES_DOC).read_text(encoding="utf-8")
+    assert styles == gallery.styles_page(), "run tools/gallery.py --docs"
+    for name in gallery.NEWCOMER:  # each of the six newcomer styles whole, with its picture
+        assert f"images/gallery/{name}.png" in styles and f"style {name} {{" in styles
 
 
 def test_make_gallery_runs_the_tool_and_a_picture_reproduces(tmp_path: Path) -> None:

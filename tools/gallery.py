@@ -3,7 +3,7 @@ the three-quarter view) into docs/images/gallery/, and the README's gallery tabl
 
     .venv/bin/python tools/gallery.py              # render every style, write the README table
     .venv/bin/python tools/gallery.py waves bob    # only these styles (and the table)
-    .venv/bin/python tools/gallery.py --docs       # only the README table
+    .venv/bin/python tools/gallery.py --docs       # only the README table and docs/STYLES.md
     .venv/bin/python tools/gallery.py --check      # exit 1 when the README table is stale
 
 `make gallery` runs the first. The list of styles is the standard library itself (every
@@ -30,6 +30,9 @@ SIZE = (560, 560)
 BEGIN = "<!-- gallery: written by tools/gallery.py (make gallery) -->"
 END = "<!-- end: gallery -->"
 COLUMNS = 3
+STYLES_DOC = "docs/STYLES.md"
+# the six styles a newcomer asked for (issue 11), each under 25 lines, built from components
+NEWCOMER = ("long_straight", "pixie", "ringlets", "high_ponytail", "waves_side_fringe", "afro")
 
 
 @dataclass(frozen=True)
@@ -100,6 +103,36 @@ def readme_table() -> str:
     return "\n".join(rows)
 
 
+def styles_page() -> str:
+    """docs/STYLES.md: the styles a newcomer asked for, each whole beside its picture."""
+    out = [
+        "# Six everyday styles, from components",
+        "",
+        "Six styles a new user asked for, each written from the standard library's components",
+        "(`hairc components`; [LANGUAGE.md](LANGUAGE.md#components)) in under 25 lines. They",
+        "ship in the standard library (`hairc render stdlib:NAME`); the pictures are the",
+        "gallery's (`make gallery`, 50,000 hairs). This page is written by tools/gallery.py.",
+        "",
+    ]
+    for name in NEWCOMER:
+        entry = next(e for e in entries() if e.name == name)
+        text = (STYLES_DIR / f"{name}.hair").read_text(encoding="utf-8").rstrip("\n")
+        lines = len(text.splitlines())
+        out += [
+            f"## `stdlib:{name}`",
+            "",
+            f"{entry.summary} ({lines} lines)",
+            "",
+            f'<img src="{entry.image.removeprefix("docs/")}" width="360" alt="stdlib:{name}">',
+            "",
+            "```hair",
+            text,
+            "```",
+            "",
+        ]
+    return "\n".join(out)
+
+
 def updated_readme(text: str) -> str:
     """The README with its gallery section replaced (ValueError when the markers are gone)."""
     begin, end = text.find(BEGIN), text.find(END)
@@ -110,10 +143,13 @@ def updated_readme(text: str) -> str:
 
 def main(argv: list[str]) -> int:
     readme = REPO / README
+    page = REPO / STYLES_DOC
     if "--check" in argv:
         text = readme.read_text(encoding="utf-8")
-        if updated_readme(text) != text:
-            print(f"{README}'s gallery is stale: run tools/gallery.py --docs", file=sys.stderr)
+        stale = not page.is_file() or page.read_text(encoding="utf-8") != styles_page()
+        if updated_readme(text) != text or stale:
+            print(f"{README}'s gallery or {STYLES_DOC} is stale: run tools/gallery.py --docs",
+                  file=sys.stderr)  # fmt: skip
             return 1
         return 0
     names = [a for a in argv if not a.startswith("-")]
@@ -123,6 +159,7 @@ def main(argv: list[str]) -> int:
         print(f"unknown style(s): {', '.join(unknown)}", file=sys.stderr)
         return 2
     readme.write_text(updated_readme(readme.read_text(encoding="utf-8")), encoding="utf-8")
+    page.write_text(styles_page(), encoding="utf-8")
     if "--docs" in argv:
         return 0
     chosen = tuple(known[n] for n in names) if names else entries()
