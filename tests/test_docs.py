@@ -92,6 +92,8 @@ def test_every_primitive_has_its_picture(tmp_path) -> None:
     spec.loader.exec_module(figures)
     assert figures.main(["--check"]) == 0
     page = (reference.DOCS / "LANGUAGE.md").read_text(encoding="utf-8")
+    assert (reference.DOCS.parent / figures.GRID_IMAGE).is_file()
+    assert "images/scalp-grid.png" in page
     for cls in ir.PRIMITIVES:
         assert (reference.DOCS / "images" / "primitives" / f"{cls.kind}.png").is_file()
         assert f"images/primitives/{cls.kind}.png" in page

@@ -71,6 +71,53 @@ EXAMPLES: dict[str, tuple[str, str, str]] = {
 }
 
 FALLOFF = "smooth(s0: 1, s1: 0, r0: 10cm, r1: 20cm)"
+GRID_IMAGE = "docs/images/scalp-grid.png"  # the scalp map's grid drawn on the built-in head
+
+
+def head_grid(path: Path, size: int = 420) -> None:
+    """The built-in head from the three-quarter view and from behind, the scalp map's grid on
+    it: rings of polar angle every 15 deg (blue, 90 deg thicker), spokes of azimuth every
+    30 deg (red, 0 deg at the front), where the ray from the scalp centroid leaves the head."""
+    import dataclasses
+    import math
+
+    import numpy as np
+
+    from hairc import ir
+    from hairc.runtime.figures.layout import head_view
+    from hairc.runtime.figures.scalp_map import surface_on_map
+    from hairc.runtime.head import builtin_head
+    from hairc.runtime.image_io import write_image
+    from hairc.runtime.scalp import scalp_frame
+
+    head = builtin_head()
+    centroid = scalp_frame(head).centroid
+    a_ring = np.radians(np.arange(0.0, 360.0, 0.2))
+    azimuth, polar, colour = [], [], []
+    for deg in range(15, 136, 15):
+        azimuth.append(a_ring)
+        polar.append(np.full(a_ring.shape, math.radians(deg)))
+        colour.append(np.tile((0.05, 0.2, 0.9) if deg != 90 else (0.0, 0.1, 0.6), (a_ring.size, 1)))
+    p_spoke = np.radians(np.arange(0.0, 135.0, 0.2))
+    for deg in range(0, 360, 30):
+        azimuth.append(np.full(p_spoke.shape, math.radians(deg)))
+        polar.append(p_spoke)
+        colour.append(np.tile((0.85, 0.1, 0.1), (p_spoke.size, 1)))
+    points, face = surface_on_map(head, centroid, np.concatenate(azimuth), np.concatenate(polar))
+    colours = np.concatenate(colour)[face >= 0]
+    points = points[face >= 0]
+    from hairc.compiler.pipeline import compile_target
+
+    style = compile_target("stdlib:default").style
+    assert style is not None
+    panels = []
+    for view in ("three_quarter", "back"):
+        camera = ir.presets.preset_camera(view)
+        settings = dataclasses.replace(
+            style.render, width=size, height=size, supersample=2, camera=camera, shadows=False
+        )
+        panels.append(head_view(head, points, colours, settings, 1.2))
+    write_image(str(path), np.concatenate(panels, axis=1))
 
 
 def script(kind: str) -> str:
@@ -167,7 +214,9 @@ def main(args: list[str]) -> int:
                 raise RuntimeError(f"`hairc {' '.join(argv(kind))}` failed")
     finally:
         os.chdir(here)
-    print(f"{len(EXAMPLES)} primitive pictures in {time.perf_counter() - start:.1f} s")
+    head_grid(REPO / GRID_IMAGE)
+    print(f"{len(EXAMPLES)} primitive pictures and the head's grid in "
+          f"{time.perf_counter() - start:.1f} s")  # fmt: skip
     return 0
 
 
