@@ -191,10 +191,12 @@ def test_noise_varies_smoothly_over_the_scalp() -> None:
     assert across < 0.2 * random_pairs
 
 
-def test_strands_of_a_finest_cell_share_their_parameters() -> None:
+def test_each_strand_reads_the_noise_at_its_own_root() -> None:
     """GIVEN strands, several per cell of the finest grid, and variations at two scales
     WHEN curl_parameters runs
-    THEN strands of one finest cell have identical parameters and other cells differ."""
+    THEN each strand's parameters are the noise read at its own root (`point_noise`), so
+    strands of one cell differ a little, near roots nearly agree (no seams at the cells'
+    edges: the noise is continuous), and distant ones differ."""
     roots = grid_roots(16, 32, 4)
     curl = curl_with(
         ir.NoiseScale(4, 8, (ir.Variation("x", "A", 0.0, 0.001),)),
@@ -202,8 +204,13 @@ def test_strands_of_a_finest_cell_share_their_parameters() -> None:
     )
     xp, _ = noise.curl_parameters(curl, roots, 3)
     per_cell = xp.reshape(16 * 32, 4, 12)
-    assert np.all(per_cell == per_cell[:, :1, :])
+    assert not np.all(per_cell[:, :, 10] == per_cell[:, :1, 10])  # within a cell: not one value
     assert len(np.unique(per_cell[:, 0, 10])) == 16 * 32
+    # continuity: a root moved by 1e-4 rad changes its phase by far less than the spread
+    nudged = roots + np.array([1e-4, 1e-4])
+    xn, _ = noise.curl_parameters(curl, nudged, 3)
+    step = np.abs(xn[:, 10] - xp[:, 10])
+    assert step.max() < 0.02 * xp[:, 10].std()
 
 
 def test_seeds_and_independent_streams() -> None:

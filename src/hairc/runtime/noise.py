@@ -175,6 +175,22 @@ def scale_noise(
     return raw / noise_std(scale.rings, scale.sectors, fine_rings, fine_sectors, seed)
 
 
+def point_noise(
+    scale: ir.NoiseScale,
+    fine_rings: int,
+    fine_sectors: int,
+    azimuth: np.ndarray,
+    polar: np.ndarray,
+    seed: Seed,
+) -> np.ndarray:
+    """float64: the noise of `scale` read at each root's own map place, in the unit spread of
+    `scale_noise` (the same field; normalised over the finest grid's cell centres). Read per
+    root, neighbouring strands differ a little and cells leave no seams: read per cell, every
+    strand of a cell had one phase and the cells showed as a plaid of highlights."""
+    raw = perlin3(_lattice_points(azimuth, polar, scale.rings, scale.sectors, seed), seed)
+    return raw / noise_std(scale.rings, scale.sectors, fine_rings, fine_sectors, seed)
+
+
 def finest_scale(curl: ir.Curl) -> ir.NoiseScale | None:
     """The scale with the most cells (the first of equals); None without noise."""
     if not curl.noise:
@@ -188,7 +204,7 @@ def curl_parameters(
 ) -> tuple[np.ndarray, np.ndarray]:
     """§4.3: float64 (N, 12) offset parameters for x and y (ir.OFFSET_PARAMS order): the
     base values curl.x / curl.y plus, for every scale and variation, mean + std * noise read
-    at the centre of the strand's finest-grid cell."""
+    at the strand's root (`point_noise`)."""
     root_map = np.asarray(root_map, dtype=np.float64).reshape(-1, 2)
     n = root_map.shape[0]
     rows = [np.array([getattr(w, k) for k in ir.OFFSET_PARAMS]) for w in (curl.x, curl.y)]
@@ -196,7 +212,6 @@ def curl_parameters(
     fine = finest_scale(curl)
     if fine is None or n == 0:
         return params[0], params[1]
-    cells, inverse = np.unique(cell_index(root_map, fine.rings, fine.sectors), return_inverse=True)
     root = seed_sequence(seed)  # once: a Generator is drawn from only here
     seen: dict[tuple[int, int, int, int], int] = {}
     for scale in curl.noise:
@@ -213,6 +228,7 @@ def curl_parameters(
                 params[axis][:, k] += var.mean
                 continue
             seed_k = substream(root, *key, repeat)
-            noise = scale_noise(scale, fine.rings, fine.sectors, cells, seed_k)
-            params[axis][:, k] += (var.mean + var.std * noise)[inverse]
+            noise = point_noise(scale, fine.rings, fine.sectors, root_map[:, 0], root_map[:, 1],
+                                seed_k)  # fmt: skip
+            params[axis][:, k] += var.mean + var.std * noise
     return params[0], params[1]
