@@ -50,3 +50,18 @@ def winding_numbers(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray)
             total += np.arctan2(det, la * lb * lc + ab * lc + bc * la + ca * lb)
         out[k] = total / (2.0 * np.pi)
     return out
+
+
+def vertices_inside(groom) -> int:
+    """Vertices (roots excepted) closer to the scalp centroid than the exact outermost surface
+    of the head along their ray."""
+    from hairc.runtime.collision import build_ray_grid, outermost_hits
+
+    pts = groom.strands.points.astype(np.float64)
+    d = pts - groom.centroid
+    r = np.linalg.norm(d, axis=1)
+    grid = build_ray_grid(groom.head, groom.centroid, 256)
+    surface, face = outermost_hits(grid, d / r[:, None])
+    roots = np.zeros(len(pts), bool)
+    roots[groom.strands.offsets[:-1]] = True
+    return int(((face >= 0) & (r < surface - 1e-4) & ~roots).sum())

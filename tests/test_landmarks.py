@@ -20,6 +20,7 @@ from hairc.runtime.collision import build_ray_grid, outermost_hits
 from hairc.runtime.head import builtin_head, load_head
 from hairc.runtime.pipeline import grow, render_groom
 from hairc.runtime.scalp import scalp_frame
+from meshes import vertices_inside
 
 RUBY = ("heads", "tressfx_ruby_head.obj")
 RUBY_SCALE = "3mm"  # a file unit: the Ruby head at about the built-in head's size
@@ -165,18 +166,6 @@ def test_a_mesh_fit_recovers_a_known_transform(tmp_path) -> None:
     assert "fit: false" in (caught.value.hint or "")
 
 
-def _inside(groom) -> int:
-    """Vertices (other than roots) strictly inside the head along their ray from the centroid."""
-    pts = groom.strands.points.astype(np.float64)
-    d = pts - groom.centroid
-    r = np.linalg.norm(d, axis=1)
-    grid = build_ray_grid(groom.head, groom.centroid, 256)
-    surface, face = outermost_hits(grid, d / r[:, None])
-    roots = np.zeros(len(pts), bool)
-    roots[groom.strands.offsets[:-1]] = True
-    return int(((face >= 0) & (r < surface - 1e-4) & ~roots).sum())
-
-
 @pytest.mark.parametrize("name", stdlib_names())
 def test_stdlib_styles_grow_on_the_ruby_head(name: str) -> None:
     """GIVEN a stdlib style and the Ruby head (a real scanned head of another shape, in its own
@@ -190,7 +179,7 @@ def test_stdlib_styles_grow_on_the_ruby_head(name: str) -> None:
     assert on_ruby.fit is not None
     stretch = np.linalg.svd(on_ruby.fit[:3, :3], compute_uv=False)
     assert stretch.max() / stretch.min() < 1.25
-    assert on_ruby.strands.count == at_home.strands.count and _inside(on_ruby) == 0
+    assert on_ruby.strands.count == at_home.strands.count and vertices_inside(on_ruby) == 0
     roots = on_ruby.strands.points[on_ruby.strands.offsets[:-1]].astype(np.float64)
     d = roots - on_ruby.centroid
     r = np.linalg.norm(d, axis=1)

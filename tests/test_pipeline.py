@@ -12,10 +12,10 @@ from conftest import PONYTAIL_SIDE, RUBY, third_party
 from hairc.cli import main
 from hairc.compiler.pipeline import compile_target
 from hairc.ir import content_hash
-from hairc.runtime.collision import build_ray_grid, outermost_hits
 from hairc.runtime.formats.cyhair import read_cyhair
 from hairc.runtime.image_io import read_image
 from hairc.runtime.pipeline import grow
+from meshes import vertices_inside
 
 SMALL = ["--hairs", "1500", "--set", "render.size=(160, 160)", "--set", "render.supersample=2"]
 
@@ -96,19 +96,6 @@ def test_figures(tmp_path: Path) -> None:
         assert rgba[..., :3].std() > 0.01  # not a blank image
 
 
-def _vertices_inside(groom) -> int:
-    """Vertices (roots excepted) closer to the scalp centroid than the exact outermost surface
-    of the head along their ray."""
-    pts = groom.strands.points.astype(np.float64)
-    d = pts - groom.centroid
-    r = np.linalg.norm(d, axis=1)
-    grid = build_ray_grid(groom.head, groom.centroid, 256)
-    surface, face = outermost_hits(grid, d / r[:, None])
-    roots = np.zeros(len(pts), bool)
-    roots[groom.strands.offsets[:-1]] = True
-    return int(((face >= 0) & (r < surface - 1e-4) & ~roots).sum())
-
-
 def test_groom_on_a_real_head_stays_outside_it(tmp_path: Path) -> None:
     """GIVEN hair grown with gravity, curl and clustering on the Ruby head (a real, open,
     quad mesh in centimetres) WHEN every vertex is compared with the exact outermost surface
@@ -124,7 +111,7 @@ def test_groom_on_a_real_head_stays_outside_it(tmp_path: Path) -> None:
     assert result.ok, result.diagnostics
     groom = grow(result.style)
     assert groom.strands.count > 2500
-    assert _vertices_inside(groom) == 0
+    assert vertices_inside(groom) == 0
 
 
 def test_tressfx_ponytail_sweep_on_the_ruby_head(tmp_path: Path) -> None:
@@ -159,7 +146,7 @@ def test_tressfx_ponytail_sweep_on_the_ruby_head(tmp_path: Path) -> None:
     expect /= np.linalg.norm(expect, axis=1, keepdims=True)
     cos = np.sum(chord * expect, axis=1)
     assert np.median(cos) > 0.9
-    assert _vertices_inside(groom) == 0
+    assert vertices_inside(groom) == 0
 
 
 def test_runtime_failures_exit_3_without_a_traceback(

@@ -1,0 +1,92 @@
+"""Benchmark what a user feels: every stdlib style at 50,000 hairs, end to end, as a process.
+
+    .venv/bin/python bench/styles.py [--hairs 50000] [STYLE ...]
+
+For each style (default: the whole standard library, `hairc styles`) it runs
+
+    hairc build stdlib:STYLE --hairs 50000 -o OUT.hair
+
+as a subprocess (kernels from the warm cache; one warm-up build first), and reports its wall
+time and peak RSS, then grows the style once more in this process for the time of each stage
+(compile, head, scalp, depth map, lengths, sweeps, trace, offsets + clustering, and the fit
+onto the head where there is one) and the output's size. The last columns set the cost per
+output point against Blender 4.5's hair node groups on this machine (Generate, Curl, Clump and
+Noise: about 19 s for 50,000 strands of 300 points, 1.27 us a point, issue 12) and the target
+(at most 2 s a style, 3 s for the 273-current Fig. 6(d)). Prints a Markdown table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+BLENDER_US_PER_POINT = 19.0 / (50_000 * 300) * 1e6  # issue 12's measurement
+TARGET_S = {"rollers": 3.0}  # the others: 2 s
+HAIRC = Path(sys.executable).with_name("hairc")
+
+
+def _process(style: str, hairs: int, out: Path) -> tuple[float, float]:
+    """(wall seconds, peak RSS MiB) of one `hairc build` process (os.wait4: its own rusage)."""
+    argv = [str(HAIRC), "build", f"stdlib:{style}", "--hairs", str(hairs), "-o", str(out)]
+    start = time.perf_counter()
+    child = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    _, status, usage = os.wait4(child.pid, 0)
+    wall = time.perf_counter() - start
+    child.returncode = os.waitstatus_to_exitcode(status)
+    err = child.stderr.read().decode() if child.stderr else ""
+    if child.returncode != 0:
+        raise RuntimeError(f"{' '.join(argv)} failed:\n{err}")
+    return wall, usage.ru_maxrss / 1024.0
+
+
+def _stages(style: str, hairs: int) -> tuple[dict[str, float], int]:
+    """Seconds per stage of compiling and growing the style in this process, and its points."""
+    from hairc.compiler.pipeline import compile_target
+    from hairc.runtime.pipeline import grow
+
+    start = time.perf_counter()
+    compiled = compile_target(f"stdlib:{style}", settings=[f"hairs={hairs}"]).style
+    compile_s = time.perf_counter() - start
+    assert compiled is not None, style
+    groom = grow(compiled)
+    stages = {"compile": compile_s, **groom.timings}
+    return stages, int(groom.strands.points.shape[0])
+
+
+def main(argv: list[str]) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("styles", nargs="*")
+    parser.add_argument("--hairs", type=int, default=50_000)
+    opts = parser.parse_args(argv)
+    from hairc.compiler.resolve import stdlib_names
+
+    styles = opts.styles or stdlib_names()
+    columns = ("compile", "head", "scalp", "collision", "shearing", "sweeps", "trace",
+               "offset+cluster")  # fmt: skip
+    print(f"# hairc build stdlib:STYLE --hairs {opts.hairs} -o x.hair, whole process "
+          f"({os.cpu_count()} cores)")  # fmt: skip
+    print("| style | points | process | peak RSS | " + " | ".join(columns)
+          + " | us/point | Blender / hairc | target |")  # fmt: skip
+    print("|---" * (len(columns) + 7) + "|")
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "x.hair"
+        _process(styles[0], 1000, out)  # warm the kernel cache and the file system
+        for style in styles:
+            wall, rss = _process(style, opts.hairs, out)
+            stages, points = _stages(style, opts.hairs)
+            us = wall / points * 1e6
+            target = TARGET_S.get(style, 2.0)
+            cells = " | ".join(f"{stages.get(c, 0.0):.2f}" for c in columns)
+            print(f"| {style} | {points / 1e6:.2f} M | {wall:.2f} s | {rss:.0f} MiB | {cells} "
+                  f"| {us:.3f} | {BLENDER_US_PER_POINT / us:.1f}x | "
+                  f"{'met' if wall <= target else f'{target:g} s'} |", flush=True)  # fmt: skip
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
