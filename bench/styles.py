@@ -9,10 +9,12 @@ For each style (default: the whole standard library, `hairc styles`) it runs
 as a subprocess (kernels from the warm cache; one warm-up build first), and reports its wall
 time and peak RSS, then grows the style once more in this process for the time of each stage
 (compile, head, scalp, depth map, lengths, sweeps, trace, offsets + clustering, and the fit
-onto the head where there is one) and the output's size. The last columns set the cost per
-output point against Blender 4.5's hair node groups on this machine (Generate, Curl, Clump and
-Noise: about 19 s for 50,000 strands of 300 points, 1.27 us a point, issue 12) and the target
-(at most 2 s a style, 3 s for the 273-current Fig. 6(d)). Prints a Markdown table.
+onto the head where there is one) in a second child process, and the output's size. This
+process stays small: a child's peak RSS counts the pages of the process it was forked from.
+The last columns set the cost per output point against Blender 4.5's hair node groups on
+this machine (Generate, Curl, Clump and Noise: about 19 s for 50,000 strands of 300 points,
+1.27 us a point, issue 12) and the target (at most 2 s a style, 3 s for the 273-current
+Fig. 6(d)). Prints a Markdown table.
 """
 
 from __future__ import annotations
@@ -45,7 +47,24 @@ def _process(style: str, hairs: int, out: Path) -> tuple[float, float]:
 
 
 def _stages(style: str, hairs: int) -> tuple[dict[str, float], int]:
-    """Seconds per stage of compiling and growing the style in this process, and its points."""
+    """Seconds per stage of compiling and growing the style, and its points: in a child
+    process, so that this one stays small (a child forked from a large process would count
+    the parent's pages in its peak RSS)."""
+    import json
+
+    code = (
+        "import json, sys; sys.path.insert(0, sys.argv[1]); import styles; "
+        "print(json.dumps(styles._stages_here(sys.argv[2], int(sys.argv[3]))))"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code, str(Path(__file__).parent), style, str(hairs)],
+        capture_output=True, text=True, check=True,
+    )  # fmt: skip
+    stages, points = json.loads(done.stdout.strip().splitlines()[-1])
+    return stages, points
+
+
+def _stages_here(style: str, hairs: int) -> tuple[dict[str, float], int]:
     from hairc.compiler.pipeline import compile_target
     from hairc.runtime.pipeline import grow
 
