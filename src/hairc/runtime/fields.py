@@ -113,7 +113,8 @@ class PackedField:
     fo_code int64 (K,), fo_param float64 (K, 4); support spheres sphere_centre (M, 3) and
     sphere_radius (M,) (inf: unbounded); domain bool (M, R) over the style's regions; per
     region the CSR lists of its live primitives (region_offsets (R+1,), region_index) and of
-    its live unbounded ones (global_offsets, global_index); `grid`, the bounded ones by
+    its live unbounded ones that are not exclusive (global_offsets, global_index: the tracer
+    adds a strand's exclusive owners on their own); `grid`, the bounded ones by
     space; and group int64 (M,), the exclusive group of each primitive (one per name of
     exclusive primitives, in order of first appearance; -1: not exclusive)."""
 
@@ -189,7 +190,10 @@ def pack_field(
         if sphere_radius[i] > 0.0:
             domain[i] = True if implicit else [name in prim.domain for name in names]
     region_offsets, region_index = _per_region(domain)
-    global_offsets, global_index = _per_region(domain & np.isinf(sphere_radius)[:, None])
+    # the tracer's per-region lists of unbounded primitives leave the exclusive ones out: it
+    # adds each strand's owner of each exclusive group on its own (`exclusive_owners`)
+    free = np.isinf(sphere_radius) & (group < 0)
+    global_offsets, global_index = _per_region(domain & free[:, None])
     bounded = domain.any(axis=1) & np.isfinite(sphere_radius)
     return PackedField(
         kind=kind,

@@ -409,7 +409,8 @@ def _trace_one(
     nx, ny, nz = normals[i, 0], normals[i, 1], normals[i, 2]
     length = lengths[i]
     g = regions[i]
-    n_global = glo_off[g + 1] - glo_off[g]
+    n_global = glo_off[g + 1] - glo_off[g]  # the region's unbounded, non-exclusive ones
+    n_groups = owner.shape[1]
     ca = 0
     cb = 0
     if sweep_on:
@@ -448,22 +449,37 @@ def _trace_one(
         fx = 0.0
         fy = 0.0
         fz = 0.0
+        # the exclusive primitives are not in these lists' loop: each strand feels one of each
+        # group, its owner, added after them (so 273 rollers cost what one does, §6)
         for j in range(n_global + n_cell):
             if j < n_global:
                 m = glo_idx[glo_off[g] + j]
-                if group[m] >= 0 and owner[i, group[m]] != m:
-                    continue  # an exclusive primitive of another strand
             else:
                 m = g_idx[g_start[cell] + j - n_global]
-                if not domain[m, g]:
+                if group[m] >= 0 or not domain[m, g]:
                     continue
-                if group[m] >= 0 and owner[i, group[m]] != m:
-                    continue  # an exclusive primitive of another strand
                 ex = qx - sphere_centre[m, 0]
                 ey = qy - sphere_centre[m, 1]
                 ez = qz - sphere_centre[m, 2]
                 if ex * ex + ey * ey + ez * ez >= sphere_radius[m] * sphere_radius[m]:
                     continue  # outside its support sphere the primitive is exactly 0
+            vx, vy, vz = _primitive_at(
+                m, qx, qy, qz, kind, strength, params, frame, fo_start, fo_count, fo_code,
+                fo_param,
+            )  # fmt: skip
+            fx += vx
+            fy += vy
+            fz += vz
+        for q in range(n_groups):
+            m = owner[i, q]
+            if m < 0:
+                continue
+            ex = qx - sphere_centre[m, 0]
+            ey = qy - sphere_centre[m, 1]
+            ez = qz - sphere_centre[m, 2]
+            rad = sphere_radius[m]
+            if not math.isinf(rad) and ex * ex + ey * ey + ez * ez >= rad * rad:
+                continue  # outside its support sphere the primitive is exactly 0
             vx, vy, vz = _primitive_at(
                 m, qx, qy, qz, kind, strength, params, frame, fo_start, fo_count, fo_code,
                 fo_param,
