@@ -366,3 +366,30 @@ def test_triangle_budget_is_a_budget_error(tmp_path, monkeypatch):
             load_head(ir.MeshHead(path=str(tmp_path / name)))
     monkeypatch.setattr(head_module, "MAX_TRIANGLES", 12)
     assert load_head(ir.MeshHead(path=str(tmp_path / "cube.glb"))).faces.shape == (12, 3)
+
+
+def test_the_built_in_head_is_cached_on_disk(tmp_path, monkeypatch) -> None:
+    """GIVEN an empty cache folder WHEN the built-in head is stored and read back THEN it is
+    the built head exactly (vertices, faces, scalp; read-only), named by a digest of the code
+    that builds it; a torn or foreign file in its place is ignored (None), not trusted."""
+    import numpy as np
+
+    from hairc.runtime import head as head_module
+
+    monkeypatch.setenv("HAIRC_CACHE_DIR", str(tmp_path))
+    assert head_module._read_cached_head() is None
+    built = head_module.build_builtin_head()
+    head_module._write_cached_head(built)
+    path = head_module._head_cache()
+    assert path.parent == tmp_path and path.name.startswith("builtin-head-")
+    back = head_module._read_cached_head()
+    assert back is not None
+    for a, b in ((back.vertices, built.vertices), (back.faces, built.faces),
+                 (back.scalp, built.scalp)):  # fmt: skip
+        np.testing.assert_array_equal(a, b)
+        assert a.dtype == b.dtype and not a.flags.writeable
+    path.write_bytes(path.read_bytes()[:1000])  # torn
+    assert head_module._read_cached_head() is None
+    np.savez(path, vertices=np.zeros((3, 3)), faces=np.array([[0, 1, 5]], np.int32),
+             scalp=np.ones(1, bool))  # fmt: skip
+    assert head_module._read_cached_head() is None  # an index past the vertices

@@ -13,8 +13,10 @@ consistently outward-wound by construction.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import math
+import zipfile
 from array import array
 from pathlib import Path
 
@@ -382,7 +384,76 @@ def builtin_head() -> TriangleMesh:
     forehead, brow ridge, eye sockets with eyes, nose, lips, cheekbones, jaw and chin, ears
     and a neck; closed and outward-wound, 49,152 triangles. `scalp` marks the faces above the
     hairline: above the forehead and temples, above and behind the ears, down to the nape.
-    Pure and deterministic, so cached; the arrays are read-only."""
+    Pure and deterministic, so cached: in the process, and on disk (`_head_cache`, keyed by
+    this module's source: building it takes about 0.6 s, reading it back a few ms); the
+    arrays are read-only."""
+    cached = _read_cached_head()
+    if cached is not None:
+        return cached
+    mesh = build_builtin_head()
+    _write_cached_head(mesh)
+    return mesh
+
+
+def _head_cache() -> Path:
+    """The built-in head's file in the kernel cache's folder, named by a digest of the code
+    that builds it (this module and the mesh type): a change to either builds it anew."""
+    import hashlib
+
+    from hairc.runtime.jit import cache_root
+    from hairc.runtime.mesh import __file__ as mesh_file
+
+    digest = hashlib.sha256()
+    for source in (__file__, mesh_file):
+        digest.update(Path(source).read_bytes())
+    digest.update(np.__version__.encode())
+    return cache_root() / f"builtin-head-{digest.hexdigest()[:20]}.npz"
+
+
+def _read_cached_head() -> TriangleMesh | None:
+    """The cached built-in head, or None when there is none or it is not whole (a torn or
+    foreign file is ignored, and written again)."""
+    try:
+        with np.load(_head_cache(), allow_pickle=False) as data:
+            vertices, faces, scalp = data["vertices"], data["faces"], data["scalp"]
+    except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile):
+        return None
+    whole = (
+        vertices.ndim == 2 and vertices.shape[1] == 3 and vertices.dtype == np.float64
+        and faces.ndim == 2 and faces.shape[1] == 3 and faces.dtype == np.int32
+        and scalp.shape == (faces.shape[0],) and scalp.dtype == np.bool_
+        and faces.size > 0 and int(faces.min()) >= 0 and int(faces.max()) < vertices.shape[0]
+        and bool(np.all(np.isfinite(vertices)))
+    )  # fmt: skip
+    if not whole:
+        return None
+    for part in (vertices, faces, scalp):
+        part.flags.writeable = False
+    return TriangleMesh(vertices=vertices, faces=faces, scalp=scalp)
+
+
+def _write_cached_head(mesh: TriangleMesh) -> None:
+    """Store the head for the next process (atomically; a cache that cannot be written is
+    only slower)."""
+    import os
+    import tempfile
+
+    target = _head_cache()
+    try:
+        fd, tmp = tempfile.mkstemp(dir=target.parent, suffix=".npz.tmp")
+    except OSError:
+        return
+    try:
+        with os.fdopen(fd, "wb") as f:
+            np.savez(f, vertices=mesh.vertices, faces=mesh.faces, scalp=mesh.scalp)
+        os.replace(tmp, target)
+    except OSError:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+
+
+def build_builtin_head() -> TriangleMesh:
+    """The built-in head built from its definition (`builtin_head` caches it)."""
     directions, faces = _cube_sphere(_GRID, _FACE_ZOOM)
     c = _RAY_CENTRE
     radius = _radial_hull(directions, c[0], c[1], c[2], _BOUNDS, _MARCH_STEP)
