@@ -81,3 +81,35 @@ def test_a_build_runs_for_an_account_without_a_home(tmp_path) -> None:
     )  # fmt: skip
     assert done.returncode == 0, done.stderr
     assert "Traceback" not in done.stderr and out.stat().st_size > 0
+
+
+def test_a_compiling_kernel_is_announced_once() -> None:
+    """GIVEN the compile announcer on a stream WHEN numba reports compiles of a hairc kernel
+    twice, and of a kernel outside hairc THEN one line says the kernels are compiling and
+    where they are cached; a foreign kernel says nothing; stderr that is no terminal gets no
+    announcer at all."""
+    import io
+
+    from numba import njit
+    from numba.core import event
+
+    from hairc.runtime import jit
+    from hairc.runtime.collision import depth_lookup
+
+    out = io.StringIO()
+    listener = jit.CompileAnnouncer(out)
+
+    @njit
+    def foreign(x):
+        return x + 1
+
+    listener.on_start(event.Event("numba:compile", event.EventStatus.START,
+                                  data={"dispatcher": foreign}))  # fmt: skip
+    assert out.getvalue() == ""
+    for _ in range(2):
+        listener.on_start(event.Event("numba:compile", event.EventStatus.START,
+                                      data={"dispatcher": depth_lookup}))  # fmt: skip
+    text = out.getvalue()
+    assert text.count("\n") == 1 and "compiling" in text and "numba" in text
+    assert jit.announce_compiles(io.StringIO()) is not None  # an explicit stream: installed
+    assert jit.announce_compiles() is None or __import__("sys").stderr.isatty()

@@ -10,7 +10,10 @@ $HAIRC_CACHE_DIR, $NUMBA_CACHE_DIR, $XDG_CACHE_HOME/hairc (~/.cache/hairc), or a
 system's temporary directory (a service account with no home, a read-only container), so a
 runtime command never fails for want of a writable cache.
 
-`install()` runs once, when `hairc.runtime` is imported, before any kernel is defined.
+`install()` runs once, when `hairc.runtime` is imported, before any kernel is defined; so does
+`announce_compiles()`, which says once on a terminal's stderr that the kernels are compiling
+(a first run, or the first after an update, spends tens of seconds there; loading them from
+the cache is quiet).
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ import os
 import tempfile
 from pathlib import Path
 
-from numba.core import caching, config
+from numba.core import caching, config, event
 
 PACKAGE = Path(__file__).resolve().parents[1]  # src/hairc
 
@@ -147,3 +150,45 @@ def install() -> None:
             config.CACHE_LOCATOR_CLASSES = f"{ours}, {current}"
     elif KernelCacheLocator not in caching._CacheImpl._locator_classes:
         caching._CacheImpl._locator_classes.insert(0, KernelCacheLocator)
+
+
+class CompileAnnouncer(event.Listener):
+    """Writes one line to `stream` when the first hairc kernel of the process starts
+    compiling (numba's "numba:compile" event; a kernel loaded from the cache sends none)."""
+
+    def __init__(self, stream) -> None:
+        self.stream = stream
+        self.said = False
+
+    def on_start(self, ev: event.Event) -> None:
+        if self.said:
+            return
+        dispatcher = (ev.data or {}).get("dispatcher")
+        code = getattr(getattr(dispatcher, "py_func", None), "__code__", None)
+        path = Path(getattr(code, "co_filename", "") or ".").resolve()
+        if PACKAGE not in path.parents:
+            return
+        self.said = True
+        root = KernelCacheLocator.root or cache_root()
+        self.stream.write(
+            "hairc: compiling its kernels for this machine (a first run, or the first after an "
+            f"update: about a minute, once; then cached in {root / 'numba'})\n"
+        )
+        self.stream.flush()
+
+    def on_end(self, ev: event.Event) -> None:
+        pass
+
+
+def announce_compiles(stream=None) -> CompileAnnouncer | None:
+    """Install a `CompileAnnouncer` on `stream` (default: stderr, and only when it is a
+    terminal: scripts and tests that read stderr see no extra line). Returns it, or None."""
+    import sys
+
+    if stream is None:
+        stream = sys.stderr
+        if not (hasattr(stream, "isatty") and stream.isatty()):
+            return None
+    listener = CompileAnnouncer(stream)
+    event.register("numba:compile", listener)
+    return listener
