@@ -371,15 +371,18 @@ def test_triangle_budget_is_a_budget_error(tmp_path, monkeypatch):
 def test_the_built_in_head_is_cached_on_disk(tmp_path, monkeypatch) -> None:
     """GIVEN an empty cache folder WHEN the built-in head is stored and read back THEN it is
     the built head exactly (vertices, faces, scalp; read-only), named by a digest of the code
-    that builds it; a torn or foreign file in its place is ignored (None), not trusted."""
+    that builds it, an older version's file removed; a torn or foreign file in its place is
+    ignored (None), not trusted."""
     import numpy as np
 
     from hairc.runtime import head as head_module
 
     monkeypatch.setenv("HAIRC_CACHE_DIR", str(tmp_path))
     assert head_module._read_cached_head() is None
+    (tmp_path / "builtin-head-0123456789abcdef0123.npz").write_bytes(b"an older version's")
     built = head_module.build_builtin_head()
     head_module._write_cached_head(built)
+    assert [p.name for p in tmp_path.glob("builtin-head-*")] == [head_module._head_cache().name]
     path = head_module._head_cache()
     assert path.parent == tmp_path and path.name.startswith("builtin-head-")
     back = head_module._read_cached_head()

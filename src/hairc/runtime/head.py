@@ -434,7 +434,7 @@ def _read_cached_head() -> TriangleMesh | None:
 
 def _write_cached_head(mesh: TriangleMesh) -> None:
     """Store the head for the next process (atomically; a cache that cannot be written is
-    only slower)."""
+    only slower), and remove the heads earlier versions of this code stored."""
     import os
     import tempfile
 
@@ -450,6 +450,11 @@ def _write_cached_head(mesh: TriangleMesh) -> None:
     except OSError:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
+        return
+    for stale in target.parent.glob("builtin-head-*.npz"):  # earlier versions' heads
+        if stale != target:
+            with contextlib.suppress(OSError):
+                stale.unlink()
 
 
 def build_builtin_head() -> TriangleMesh:
