@@ -67,6 +67,7 @@ def test_every_hair_example_in_the_docs_compiles(tmp_path) -> None:
         text = path.read_text(encoding="utf-8")
         blocks += [(path.name, b) for b in re.findall(r"```hair\n(.*?)```", text, re.S)]
     assert len(blocks) >= 2
+    (tmp_path / "common.hair").write_text("let parting = 12deg\n")  # what an example imports
     for name, block in blocks:
         script = tmp_path / "example.hair"
         script.write_text(block, encoding="utf-8")
