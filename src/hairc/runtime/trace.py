@@ -437,7 +437,6 @@ def _trace_one(
     phase = 0
     while True:
         # ---- the growth direction at q (arc length s_q), §3.4 ----------------------
-        # the unbounded primitives of the region, then the bounded ones listed in q's cell
         n_cell = 0
         cell = 0
         ix = math.floor((qx - g_lo[0]) / g_cell)
@@ -449,37 +448,27 @@ def _trace_one(
         fx = 0.0
         fy = 0.0
         fz = 0.0
-        # the exclusive primitives are not in these lists' loop: each strand feels one of each
-        # group, its owner, added after them (so 273 rollers cost what one does, §6)
-        for j in range(n_global + n_cell):
+        # the region's unbounded primitives, the bounded ones of q's cell, then the strand's
+        # owner of each exclusive group: the exclusive ones are in neither list, so 273
+        # rollers cost what one does (§6)
+        for j in range(n_global + n_cell + n_groups):
             if j < n_global:
                 m = glo_idx[glo_off[g] + j]
             else:
-                m = g_idx[g_start[cell] + j - n_global]
-                if group[m] >= 0 or not domain[m, g]:
-                    continue
+                if j < n_global + n_cell:
+                    m = g_idx[g_start[cell] + j - n_global]
+                    if group[m] >= 0 or not domain[m, g]:
+                        continue
+                else:
+                    m = owner[i, j - n_global - n_cell]
+                    if m < 0:
+                        continue
+                rad = sphere_radius[m]
                 ex = qx - sphere_centre[m, 0]
                 ey = qy - sphere_centre[m, 1]
                 ez = qz - sphere_centre[m, 2]
-                if ex * ex + ey * ey + ez * ez >= sphere_radius[m] * sphere_radius[m]:
+                if not math.isinf(rad) and ex * ex + ey * ey + ez * ez >= rad * rad:
                     continue  # outside its support sphere the primitive is exactly 0
-            vx, vy, vz = _primitive_at(
-                m, qx, qy, qz, kind, strength, params, frame, fo_start, fo_count, fo_code,
-                fo_param,
-            )  # fmt: skip
-            fx += vx
-            fy += vy
-            fz += vz
-        for q in range(n_groups):
-            m = owner[i, q]
-            if m < 0:
-                continue
-            ex = qx - sphere_centre[m, 0]
-            ey = qy - sphere_centre[m, 1]
-            ez = qz - sphere_centre[m, 2]
-            rad = sphere_radius[m]
-            if not math.isinf(rad) and ex * ex + ey * ey + ez * ez >= rad * rad:
-                continue  # outside its support sphere the primitive is exactly 0
             vx, vy, vz = _primitive_at(
                 m, qx, qy, qz, kind, strength, params, frame, fo_start, fo_count, fo_code,
                 fo_param,
