@@ -387,7 +387,7 @@ RENDER = Schema(
             "shadow_resolution",
             Int(limits.MIN_SHADOW_RESOLUTION, limits.MAX_SHADOW_RESOLUTION),
             1024,
-            "shadow map texels per side",
+            "shadow map texels per side, at most: never finer than the picture's larger side",
         ),
         _p(
             "coverage_hairs",

@@ -47,13 +47,22 @@ MEMORY_BUDGET = 12 * 1024**3  # bytes the renderer's buffers may take
 
 
 # ---------------------------------------------------------------- budgets
+def shadow_texels(settings: ir.Render) -> int:
+    """Texels per side of each light's shadow maps: `shadow_resolution`, but no finer than the
+    picture's larger side (a 512 x 512 preview needs no 1024-texel map: the maps cover about
+    the framed scene, so a texel is then about a pixel; their clearing, filling and blurring
+    cost does not depend on the hair, and dominated a preview's render)."""
+    side = max(int(settings.width), int(settings.height), 64)
+    return min(int(settings.shadow_resolution), side)
+
+
 def render_memory(settings: ir.Render, vertices: int) -> int:
     """Bytes the renderer's buffers take for `vertices` hair vertices (an estimate that
     `render` checks against MEMORY_BUDGET before allocating)."""
     ss = int(settings.supersample)
     pixels = int(settings.width) * int(settings.height) * ss * ss
     lights = len(settings.lights)
-    res = int(settings.shadow_resolution) if settings.shadows else 0
+    res = shadow_texels(settings) if settings.shadows else 0
     shadow = lights * res * res * (OPACITY_LAYERS + 3) * 4 + SHADOW_CHUNKS * res * res * 68
     per_vertex = 4 + 16 + 12 + 4 + 5 + 4 * lights  # width, proj, colour, key, entries, shadow
     return pixels * 32 + shadow + vertices * per_vertex
@@ -250,7 +259,7 @@ def render(
                 widths,
                 head,
                 lights[:, :3],
-                settings.shadow_resolution,
+                shadow_texels(settings),
                 order,
                 seg_buf,
                 seg_key,
@@ -274,7 +283,7 @@ def render(
             np.zeros(0, np.float32),
             head,
             lights[:, :3],
-            settings.shadow_resolution,
+            shadow_texels(settings),
         )
         clock.lap("shadows")
     image = frame.finish(settings, lights, shadows, use_shadows, filter, face_colours)
