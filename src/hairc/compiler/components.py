@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 from ..diagnostics import Diagnostics
 from . import ast
-from .fmt import expr_text
+from .fmt import param_text
 from .parse import parse
 from .resolve import COMPONENTS, stdlib_text
 
@@ -45,13 +45,7 @@ def stdlib_components() -> list[ComponentInfo]:
         while first - 1 in comments:
             first -= 1
             summary.insert(0, comments[first].removeprefix("//").strip())
-        params = tuple(_param(p) for p in item.params)
+        params = tuple(param_text(p) for p in item.params)
         source = "\n".join(lines[first - 1 : item.span.end_line])
         out.append(ComponentInfo(item.name, params, " ".join(summary), source))
     return out
-
-
-def _param(p: ast.Param) -> str:
-    kind = f": {p.type}" if p.type else ""
-    default = f" = {expr_text(p.default)}" if p.default is not None else ""
-    return p.name + kind + default

@@ -39,6 +39,7 @@ from .builtins import FUNCTIONS, RANDOM_FUNCTIONS, CallContext, EvalError, mat_m
 from .resolve import LANDMARK_POINTS, ModuleInfo, find_component, find_style
 from .schema import MAX_REPEAT, SCHEMAS
 from .values import (
+    PARAMETER_TYPES,
     SCALAR,
     UNITS,
     Bool,
@@ -95,24 +96,6 @@ class _Scope:
 
 CONSTANTS = {"true": True, "false": False}
 MAX_COMPONENT_DEPTH = 16  # components inside components, at most this deep (E0214)
-# the types a component parameter may declare (E0215 for another)
-PARAMETER_TYPES = {
-    "number": "a plain number",
-    "length": "a length",
-    "angle": "an angle",
-    "point": "a point (a vector of three lengths)",
-    "direction": "a direction (a vector of three plain numbers)",
-    "vector": "a vector",
-    "colour": "a colour",
-    "string": "a string",
-    "bool": "a boolean",
-    "transform": "a transform",
-    "falloff": "a falloff",
-    "field": "a field primitive",
-    "list": "a list",
-    "name": "a name (a choice such as front)",
-    "any": "any value",
-}
 
 
 class _OverBudget(Exception):

@@ -144,10 +144,10 @@ class _Formatter:
             elif isinstance(item, ast.Let):
                 self._simple(f"let {item.name} = ", item.value, item.span, "")
             elif isinstance(item, ast.ComponentDecl):
-                params = ", ".join(_param_text(p) for p in item.params)
+                params = ", ".join(param_text(p) for p in item.params)
                 header = f"component {item.name}({params})"
                 if len(header) + 2 > WIDTH:  # one parameter a line, with a trailing comma
-                    inner = "".join(f"\n{INDENT}{_param_text(p)}," for p in item.params)
+                    inner = "".join(f"\n{INDENT}{param_text(p)}," for p in item.params)
                     header = f"component {item.name}({inner}\n)"
                 self._block(header, item.body, item.span, "")
             else:
@@ -229,7 +229,8 @@ class _Formatter:
             self.out.extend(lines)
 
 
-def _param_text(p: ast.Param) -> str:
+def param_text(p: ast.Param) -> str:
+    """A component parameter as written canonically: `name: type = default`."""
     kind = f": {p.type}" if p.type else ""
     default = f" = {expr_text(p.default)}" if p.default is not None else ""
     return p.name + kind + default

@@ -27,6 +27,7 @@ from ..files import input_problem
 from ..ir.landmarks import REFERENCE, REFERENCE_CENTROID
 from . import ast
 from .parse import parse
+from .values import PARAMETER_TYPES
 
 MAX_IMPORTS = 256
 # `head.NAME` in an expression: a landmark of the reference head, or its scalp centroid
@@ -411,8 +412,6 @@ def _check_references(info: ModuleInfo, diags: Diagnostics) -> None:
         if isinstance(item, ast.Let):
             visit_expr(item.value)
         elif isinstance(item, ast.ComponentDecl):
-            from .evaluate import PARAMETER_TYPES
-
             seen: set[str] = set()
             for p in item.params:
                 if p.default is not None:

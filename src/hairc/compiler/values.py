@@ -111,6 +111,26 @@ class Record:
 Value = Num | Str | Colour | Bool | Sym | Vec | ListV | Transform | Obj | Record
 
 
+# the types a component parameter may declare (E0215 for another)
+PARAMETER_TYPES = {
+    "number": "a plain number",
+    "length": "a length",
+    "angle": "an angle",
+    "point": "a point (a vector of three lengths)",
+    "direction": "a direction (a vector of three plain numbers)",
+    "vector": "a vector",
+    "colour": "a colour",
+    "string": "a string",
+    "bool": "a boolean",
+    "transform": "a transform",
+    "falloff": "a falloff",
+    "field": "a field primitive",
+    "list": "a list",
+    "name": "a name (a choice such as front)",
+    "any": "any value",
+}
+
+
 def type_name(v: Value) -> str:
     if isinstance(v, Num):
         return describe_dim(v.dim)
