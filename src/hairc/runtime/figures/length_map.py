@@ -130,15 +130,7 @@ def lengths_figure(style: ir.Style, options: FigureOptions, panel: int) -> Figur
     for reg in style.regions:
         draw.draw_polyline(tile, scalp_map.contour_pixels(reg, m), max(1.0, 0.5 * s),
                            legends.INK, closed=True, alpha=0.6)  # fmt: skip
-    image[my : my + size, mx : mx + size] = tile
-    title = fitting(("the flattened scalp, seen from above", "the flattened scalp", "scalp map"),
-                    size + 2 * gap, s)  # fmt: skip
-    draw.draw_text(image, title, mx, my - gap // 2, s, legends.INK, valign="bottom")
-    cap = lay.caption_y
-    draw.draw_text(image, "azimuth around the crown, 0\u00b0 at the front", mx, cap, s,
-                   legends.INK)  # fmt: skip
-    draw.draw_text(image, "polar angle out from the crown (centre)", mx, cap + line, s,
-                   legends.INK)  # fmt: skip
+    scalp_map.place_map(image, tile, mx, my, gap, line, lay.caption_y, s)
 
     # ---- the colour bar
     lx, ly, _ = lay.legend

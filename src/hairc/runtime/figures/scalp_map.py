@@ -21,7 +21,7 @@ import numpy as np
 
 from hairc import ir
 from hairc.runtime.colour import srgb_to_linear
-from hairc.runtime.figures import draw, font
+from hairc.runtime.figures import draw, fitting, font
 from hairc.runtime.figures.legends import INK
 from hairc.runtime.mesh import TriangleMesh
 
@@ -247,3 +247,20 @@ def contour_pixels(region: ir.Region, m: MapFrame) -> np.ndarray:
         return np.zeros((0, 2))
     k = m.radius / m.rim
     return np.stack([m.cx - k * x, m.cy - k * y], axis=1)
+
+
+def place_map(
+    image: np.ndarray, tile: np.ndarray, mx: int, my: int, gap: int, line: int, caption_y: int,
+    scale: int,
+) -> None:  # fmt: skip
+    """The map's tile into a figure at (mx, my), with its title above it (the longest that
+    fits) and, from `caption_y` on, the two lines that say how to read it."""
+    size = tile.shape[0]
+    image[my : my + size, mx : mx + size] = tile
+    title = fitting(("the flattened scalp, seen from above", "the flattened scalp", "scalp map"),
+                    size + 2 * gap, scale)  # fmt: skip
+    draw.draw_text(image, title, mx, my - gap // 2, scale, INK, valign="bottom")
+    draw.draw_text(image, "azimuth around the crown, 0\u00b0 at the front", mx, caption_y, scale,
+                   INK)  # fmt: skip
+    draw.draw_text(image, "polar angle out from the crown (centre)", mx, caption_y + line,
+                   scale, INK)  # fmt: skip

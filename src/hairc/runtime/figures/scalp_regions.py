@@ -132,15 +132,7 @@ def regions_figure(style: ir.Style, options: FigureOptions, panel: int) -> Figur
         box = draw.draw_text(tile, reg.name, at[0], at[1], s, legends.INK, align="centre",
                              valign="middle", halo=(1, 1, 1))  # fmt: skip
         marks["map_labels"][reg.name] = (box[0] + mx, box[1] + my, box[2] + mx, box[3] + my)
-    image[my : my + size, mx : mx + size] = tile
-    title = fitting(("the flattened scalp, seen from above", "the flattened scalp", "scalp map"),
-                    size + 2 * gap, s)  # fmt: skip
-    draw.draw_text(image, title, mx, my - gap // 2, s, legends.INK, valign="bottom")
-    cap = lay.caption_y
-    draw.draw_text(image, "azimuth around the crown, 0\u00b0 at the front", mx, cap, s,
-                   legends.INK)  # fmt: skip
-    draw.draw_text(image, "polar angle out from the crown (centre)", mx, cap + line, s,
-                   legends.INK)  # fmt: skip
+    scalp_map.place_map(image, tile, mx, my, gap, line, lay.caption_y, s)
     marks["map"] = (mx, my, m)
     marks["masks"] = masks
 
