@@ -277,6 +277,18 @@ def _layer_light(rec, d, inv_delta, last_start, depth, layers):
     return t0 + frac * (rec[_LAYERS + 1 + layer] - t0)
 
 
+@njit(cache=True, inline="always")
+def _bilinear_cell(u, v, light, sh_frame):
+    """(ix, iy, wx, wy): the texel at or before light coordinates (u, v) in both axes, and the
+    weights of the texels after it, for a bilinear read of `light`'s maps (the caller clamps
+    the indices: the maps keep an empty margin)."""
+    fx = (u - sh_frame[light, 0]) * sh_frame[light, 4] - 0.5
+    fy = (v - sh_frame[light, 1]) * sh_frame[light, 4] - 0.5
+    ix = int(math.floor(fx))
+    iy = int(math.floor(fy))
+    return ix, iy, fx - ix, fy - iy
+
+
 @njit(cache=True)
 def _transmittance(x, y, z, light, sh_basis, sh_frame, sh_maps):
     """The fraction of `light` reaching (x, y, z): the head's shadow times exp(-density x
@@ -286,22 +298,14 @@ def _transmittance(x, y, z, light, sh_basis, sh_frame, sh_maps):
     are smooth instead of stair-stepped texels). The maps keep an empty margin, so indices
     are clamped."""
     basis = sh_basis[light]
-    u0 = sh_frame[light, 0]
-    v0 = sh_frame[light, 1]
     texel = sh_frame[light, 2]
-    inv_texel = sh_frame[light, 4]
     inv_delta = sh_frame[light, 5]
     last_start = sh_frame[light, 3] * (sh_maps.shape[3] - 4) ** 2
     depth = sh_frame[light, 6]
     res = sh_maps.shape[1]
     layers = sh_maps.shape[3] - 3
     u, v, d = _light_coords(x, y, z, basis)
-    fx = (u - u0) * inv_texel - 0.5
-    fy = (v - v0) * inv_texel - 0.5
-    ix = int(math.floor(fx))
-    iy = int(math.floor(fy))
-    wx = fx - ix
-    wy = fy - iy
+    ix, iy, wx, wy = _bilinear_cell(u, v, light, sh_frame)
     total = 0.0
     for dy in range(2):
         ty = min(max(iy + dy, 0), res - 1)
@@ -321,16 +325,8 @@ def _transmittance(x, y, z, light, sh_basis, sh_frame, sh_maps):
 def _head_lit(u, v, d, bias, light, sh_frame, sh_maps):
     """The head's shadow test at light coordinates (u, v, d), bilinear over four texels:
     the fraction of them whose head lies no nearer than d - bias."""
-    u0 = sh_frame[light, 0]
-    v0 = sh_frame[light, 1]
-    inv_texel = sh_frame[light, 4]
     res = sh_maps.shape[1]
-    fx = (u - u0) * inv_texel - 0.5
-    fy = (v - v0) * inv_texel - 0.5
-    ix = int(math.floor(fx))
-    iy = int(math.floor(fy))
-    wx = fx - ix
-    wy = fy - iy
+    ix, iy, wx, wy = _bilinear_cell(u, v, light, sh_frame)
     total = 0.0
     for dy in range(2):
         ty = min(max(iy + dy, 0), res - 1)
@@ -370,20 +366,12 @@ def _surface_light(x, y, z, nx, ny, nz, light, sh_basis, sh_frame, sh_maps, disc
 @njit(cache=True)
 def _hair_transmittance(u, v, d, light, sh_frame, sh_maps):
     """The hair's transmittance alone at light coordinates (u, v, d), bilinear."""
-    u0 = sh_frame[light, 0]
-    v0 = sh_frame[light, 1]
-    inv_texel = sh_frame[light, 4]
     inv_delta = sh_frame[light, 5]
     last_start = sh_frame[light, 3] * (sh_maps.shape[3] - 4) ** 2
     depth = sh_frame[light, 6]
     res = sh_maps.shape[1]
     layers = sh_maps.shape[3] - 3
-    fx = (u - u0) * inv_texel - 0.5
-    fy = (v - v0) * inv_texel - 0.5
-    ix = int(math.floor(fx))
-    iy = int(math.floor(fy))
-    wx = fx - ix
-    wy = fy - iy
+    ix, iy, wx, wy = _bilinear_cell(u, v, light, sh_frame)
     total = 0.0
     for dy in range(2):
         ty = min(max(iy + dy, 0), res - 1)
