@@ -205,7 +205,21 @@ def get_options(argv: Sequence[str]) -> argparse.Namespace:
 
     p = sub.add_parser("demo", help="render the default style and export it (make demo)")
     p.add_argument("-o", "--output-dir", default="out")
+    for name in COMMAND_MODULES:
+        _command_module(name).add_parser(sub, _add_compile_options)
     return parser.parse_args(list(argv))
+
+
+# Commands that live in modules of their own (the author's loop, the batch runner): each module
+# has `add_parser(sub, add_compile_options)`, adding one sub-parser named as its key here, and
+# `run(opts) -> int`. Their heavy imports happen inside `run`, so `hairc --version` stays fast.
+COMMAND_MODULES: dict[str, str] = {}
+
+
+def _command_module(name: str):
+    import importlib
+
+    return importlib.import_module(COMMAND_MODULES[name])
 
 
 # ---------------------------------------------------------------- scripts and IR files
@@ -592,6 +606,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:
         return int(exc.code) if isinstance(exc.code, int) else EXIT_USAGE
     try:
+        if opts.command in COMMAND_MODULES:
+            return _command_module(opts.command).run(opts)
         return COMMANDS[opts.command](opts)
     except _Exit as stop:
         return stop.code
