@@ -28,8 +28,9 @@ import numpy as np
 
 from .. import __version__, ir
 from ..errors import BudgetError, InputError
-from . import landmarks
+from . import landmarks, stage_cache
 from .mesh import TriangleMesh
+from .stage_cache import StageCache
 from .strands import Strands
 from .streams import stage
 
@@ -47,9 +48,10 @@ class Groom:
     fit: np.ndarray | None = None
 
 
-def grow(style: ir.Style, *, verbose: bool = False) -> Groom:
+def grow(style: ir.Style, *, verbose: bool = False, cache: StageCache | None = None) -> Groom:
+    """The groom of `style`; with a `cache` (stage_cache.py) the stages whose inputs it has
+    seen are taken from it (the same bytes: `hairc watch`)."""
     from .collision import build_depth_map
-    from .head import load_head
     from .scalp import sample_roots, scalp_frame
     from .shearing import strand_lengths
     from .sweeps import build_sweep
@@ -64,29 +66,31 @@ def grow(style: ir.Style, *, verbose: bool = False) -> Groom:
         timings[name] = now - clock
         clock = now
 
-    world_head = load_head(style.head)
-    fitted = _fit(style, world_head)
+    run = stage_cache.runner(style, cache)  # run(stage, fn): fn(), or its output kept
+    world_head, fitted = run("head", lambda: _head_and_fit(style))
     head = world_head if fitted is None else fitted[1]  # the style grows on the reference head
     lap("head")
-    frame = scalp_frame(head)
-    roots = sample_roots(
-        head, frame, style.regions, style.hairs,
-        np.random.default_rng(stage(style.seed, "roots")), style.density,
-    )  # fmt: skip
+    frame, roots = run("scalp", lambda: (
+        f := scalp_frame(head),
+        sample_roots(
+            head, f, style.regions, style.hairs,
+            np.random.default_rng(stage(style.seed, "roots")), style.density,
+        ),
+    ))  # fmt: skip
     lap("scalp")
-    depth = (
+    depth = run("collision", lambda: (
         build_depth_map(head, frame.centroid, style.collision.resolution)
         if style.collision.enabled
         else None
-    )
+    ))  # fmt: skip
     lap("collision")
-    lengths = strand_lengths(roots, style.regions, style.length, frame)
+    lengths = run("shearing", lambda: strand_lengths(roots, style.regions, style.length, frame))
     check_step_budget(style, lengths)
     lap("shearing")
-    sweep = build_sweep(style.sweep, roots.positions)
+    sweep = run("sweeps", lambda: build_sweep(style.sweep, roots.positions))
     lap("sweeps")
     root_map = np.stack([roots.azimuth, roots.polar], axis=1)
-    traced = trace_strands(
+    traced = run("trace", lambda: trace_strands(
         roots.positions,
         roots.normals,
         lengths,
@@ -96,13 +100,10 @@ def grow(style: ir.Style, *, verbose: bool = False) -> Groom:
         depth,
         sweep,
         root_map,
-    )
+    ))  # fmt: skip
     strands = traced.strands
     lap("trace")
-    strands = curl_and_cluster(strands, style, frame.centroid)
-    moved = style.curl is not None or (style.cluster is not None and style.cluster.amount > 0)
-    if depth is not None and moved:
-        strands = collide_after_offsets(strands, depth, style.collision.margin)
+    strands = run("offset+cluster", lambda: _offsets(traced.strands, style, frame, depth))
     lap("offset+cluster")
     if fitted is None:
         return Groom(style, head, frame.centroid, strands, timings)
@@ -117,6 +118,23 @@ def grow(style: ir.Style, *, verbose: bool = False) -> Groom:
     centroid = landmarks.apply(m, frame.centroid[None, :])[0]
     timings["fit"] = time.perf_counter() - clock
     return Groom(style, world_head, centroid, strands, timings, m)
+
+
+def _head_and_fit(style: ir.Style) -> tuple[TriangleMesh, tuple | None]:
+    """The head stage: the style's head mesh, and its fit (`_fit`)."""
+    from .head import load_head
+
+    world_head = load_head(style.head)
+    return world_head, _fit(style, world_head)
+
+
+def _offsets(strands: Strands, style: ir.Style, frame, depth) -> Strands:
+    """§4: curls and clustering, and the vertices they moved into the head pushed out."""
+    strands = curl_and_cluster(strands, style, frame.centroid)
+    moved = style.curl is not None or (style.cluster is not None and style.cluster.amount > 0)
+    if depth is not None and moved:
+        strands = collide_after_offsets(strands, depth, style.collision.margin)
+    return strands
 
 
 def fitted_head(style: ir.Style, world_head: TriangleMesh) -> TriangleMesh:
@@ -291,18 +309,19 @@ def render_settings(groom: Groom) -> ir.Render:
     return dataclasses.replace(settings, camera=camera, lights=lights)
 
 
-def render_groom(groom: Groom) -> np.ndarray:
+def render_groom(groom: Groom, cache: StageCache | None = None) -> np.ndarray:
+    """The groom's picture; with a `cache`, the groom is `grow(groom.style, cache=cache)`'s."""
     from .render import render
 
     style = groom.style
-    return render(
+    return stage_cache.runner(style, cache)("render", lambda: render(
         groom.strands,
         groom.head,
         render_settings(groom),
         stage(style.seed, "render"),
         face_colours=scalp_face_colours(style, groom.head, groom.centroid),
         hairs=style.hairs,
-    )
+    ))  # fmt: skip
 
 
 ENGINES = ("builtin", "mitsuba")  # `hairc render --engine`: the rasteriser, the path tracer
