@@ -213,7 +213,12 @@ def get_options(argv: Sequence[str]) -> argparse.Namespace:
 # Commands that live in modules of their own (the author's loop, the batch runner): each module
 # has `add_parser(sub, add_compile_options)`, adding one sub-parser named as its key here, and
 # `run(opts) -> int`. Their heavy imports happen inside `run`, so `hairc --version` stays fast.
-COMMAND_MODULES: dict[str, str] = {}
+COMMAND_MODULES: dict[str, str] = {
+    "lsp": "hairc.author.lsp",
+    "diff": "hairc.author.diff",
+    "snapshot": "hairc.author.snapshot",
+    "watch": "hairc.author.watch",
+}
 
 
 def _command_module(name: str):

@@ -1,0 +1,9 @@
+"""placeholder"""
+
+
+def add_parser(sub, add_compile_options) -> None:
+    sub.add_parser("snapshot", help="(in progress)")
+
+
+def run(opts) -> int:
+    return 2
