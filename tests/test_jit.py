@@ -113,3 +113,25 @@ def test_a_compiling_kernel_is_announced_once() -> None:
     assert text.count("\n") == 1 and "compiling" in text and "numba" in text
     assert jit.announce_compiles(io.StringIO()) is not None  # an explicit stream: installed
     assert jit.announce_compiles() is None or __import__("sys").stderr.isatty()
+
+
+def test_the_remembered_imports_follow_the_sources(tmp_path, monkeypatch) -> None:
+    """GIVEN the imports file that spares a process parsing hairc's sources WHEN it is torn,
+    or holds a foreign answer for a file whose size or time has changed THEN the imports are
+    parsed again and equal the parser's own answer."""
+    monkeypatch.setattr(jit.KernelCacheLocator, "root", tmp_path)
+    path = Path(trace.__file__).resolve()
+    truth = jit._parse_imports(path)
+    (tmp_path / "numba").mkdir()
+    (tmp_path / "numba" / "imports.json").write_text("{torn")
+    fresh = jit._ImportsFile()
+    monkeypatch.setattr(jit, "_IMPORTS", fresh)
+    jit._imports.cache_clear()
+    assert jit._imports(path) == truth  # parsed, and written back whole
+    assert jit._ImportsFile().get(path, path.stat()) == truth
+    st = path.stat()
+    wrong = [st.st_mtime_ns - 1, st.st_size, [str(path)]]  # an older version's answer
+    fresh.entries = {str(path): wrong}
+    jit._imports.cache_clear()
+    assert jit._imports(path) == truth
+    jit._imports.cache_clear()

@@ -264,6 +264,50 @@ def _push_many(depth, centre, points, margin, outside, out):
         out[k, 2] = z
 
 
+@njit(cache=True, parallel=True)
+def _push_strands(depth, centre, points, offsets, margin, outside, out):
+    """`_push_many` over float32 strands, their roots kept, written as float32 into `out`: the
+    arithmetic is push_out's (float64 per point), without its float64 copies of the groom."""
+    outside2 = outside * outside
+    for s in prange(offsets.shape[0] - 1):
+        a = offsets[s]
+        out[a, 0] = points[a, 0]
+        out[a, 1] = points[a, 1]
+        out[a, 2] = points[a, 2]
+        for k in range(a + 1, offsets[s + 1]):
+            px = np.float64(points[k, 0])
+            py = np.float64(points[k, 1])
+            pz = np.float64(points[k, 2])
+            dx = px - centre[0]
+            dy = py - centre[1]
+            dz = pz - centre[2]
+            if dx * dx + dy * dy + dz * dz > outside2:
+                out[k, 0] = points[k, 0]
+                out[k, 1] = points[k, 1]
+                out[k, 2] = points[k, 2]
+                continue
+            x, y, z = push_out_point(px, py, pz, centre, depth, margin, outside)
+            out[k, 0] = np.float32(x)
+            out[k, 1] = np.float32(y)
+            out[k, 2] = np.float32(z)
+
+
+def push_out_strands(
+    depth_map: SphericalDepthMap, points: np.ndarray, offsets: np.ndarray, margin: float
+) -> np.ndarray:
+    """float32 (V, 3): `push_out` of every vertex but each strand's root (offsets: int64
+    (N + 1,)), equal to it rounded to float32 (the points are float32 strands)."""
+    p = np.ascontiguousarray(points, dtype=np.float32).reshape(-1, 3)
+    out = np.empty_like(p)
+    depth = _depth64(depth_map)
+    outside = float(depth.max()) + float(margin) if depth.size else 0.0
+    _push_strands(
+        depth, _centre(depth_map), p, np.ascontiguousarray(offsets, dtype=np.int64),
+        float(margin), outside, out,
+    )  # fmt: skip
+    return out
+
+
 def depth_at(depth_map: SphericalDepthMap, points: np.ndarray) -> np.ndarray:
     """float32 (N,): the bilinearly interpolated depth in each point's direction from the
     centre (the point at the centre itself looks up +Y)."""

@@ -21,6 +21,7 @@ from __future__ import annotations
 import ast
 import functools
 import hashlib
+import json
 import os
 import tempfile
 from pathlib import Path
@@ -54,7 +55,19 @@ def _writable(folder: Path) -> bool:
 
 @functools.cache
 def _imports(path: Path) -> tuple[Path, ...]:
-    """The files of the hairc modules that `path` imports (absolute and relative imports)."""
+    """The files of the hairc modules that `path` imports (absolute and relative imports),
+    remembered on disk by the file's size and modification time (`_ImportsFile`): parsing
+    hairc's sources costs a process a few tenths of a second, reading the answers a few ms."""
+    st = path.stat()
+    known = _IMPORTS.get(path, st)
+    if known is not None:
+        return known
+    found = _parse_imports(path)
+    _IMPORTS.put(path, st, found)
+    return found
+
+
+def _parse_imports(path: Path) -> tuple[Path, ...]:
     tree = ast.parse(path.read_text(encoding="utf-8"))
     package = path.relative_to(PACKAGE.parent).with_suffix("").parts[:-1]
     if path.name == "__init__.py":
@@ -80,6 +93,53 @@ def _imports(path: Path) -> tuple[Path, ...]:
     return tuple(sorted(set(out)))
 
 
+class _ImportsFile:
+    """`_parse_imports`'s answers, by file, in `cache_root()/numba/imports.json`: {path:
+    [mtime_ns, size, [imported paths]]}. A torn, foreign or unwritable file is only slower
+    (the answer is parsed again); writes are atomic, so processes may share it."""
+
+    def __init__(self) -> None:
+        self.entries: dict[str, list] | None = None
+
+    def _file(self) -> Path:
+        return (KernelCacheLocator.root or cache_root()) / "numba" / "imports.json"
+
+    def _load(self) -> dict[str, list]:
+        if self.entries is None:
+            try:
+                data = json.loads(self._file().read_text(encoding="utf-8"))
+                self.entries = data if isinstance(data, dict) else {}
+            except (OSError, ValueError):
+                self.entries = {}
+        return self.entries
+
+    def get(self, path: Path, st: os.stat_result) -> tuple[Path, ...] | None:
+        entry = self._load().get(str(path))
+        if (
+            isinstance(entry, list) and len(entry) == 3 and entry[0] == st.st_mtime_ns
+            and entry[1] == st.st_size and isinstance(entry[2], list)
+            and all(isinstance(x, str) for x in entry[2])
+        ):  # fmt: skip
+            return tuple(Path(x) for x in entry[2])
+        return None
+
+    def put(self, path: Path, st: os.stat_result, found: tuple[Path, ...]) -> None:
+        entries = self._load()
+        entries[str(path)] = [st.st_mtime_ns, st.st_size, [str(x) for x in found]]
+        target = self._file()
+        try:
+            target.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(dir=target.parent, suffix=".json.tmp")
+            with os.fdopen(fd, "w", encoding="utf-8") as f:
+                json.dump(entries, f, sort_keys=True)
+            os.replace(tmp, target)
+        except OSError:
+            pass
+
+
+_IMPORTS = _ImportsFile()
+
+
 def dependencies(path: Path) -> tuple[Path, ...]:
     """`path` and every hairc source file it imports, transitively."""
     seen: set[Path] = set()
@@ -93,12 +153,16 @@ def dependencies(path: Path) -> tuple[Path, ...]:
 
 
 def _stamp(path: Path) -> str:
+    """The digest of `path`'s dependencies' sources (their paths, sizes and times)."""
     digest = hashlib.sha256()
     for dep in dependencies(path):
         st = dep.stat()
         digest.update(str(dep.relative_to(PACKAGE)).encode())
         digest.update(caching._hash_source_file(str(dep), st.st_mtime, st.st_size))
     return digest.hexdigest()
+
+
+_STAMPS: dict[Path, str] = {}
 
 
 class KernelCacheLocator(caching._CacheLocator):
@@ -117,7 +181,11 @@ class KernelCacheLocator(caching._CacheLocator):
         return self._cache_path
 
     def get_source_stamp(self) -> str:
-        return _stamp(self._py_file)
+        # once a file a process: numba asks for every kernel, and the running code is what
+        # was imported, so the stamp it was compiled or loaded under holds all along
+        if self._py_file not in _STAMPS:
+            _STAMPS[self._py_file] = _stamp(self._py_file)
+        return _STAMPS[self._py_file]
 
     def get_disambiguator(self) -> str:
         return str(self._lineno)

@@ -588,6 +588,29 @@ def _trace_all(
         )  # fmt: skip
 
 
+@njit(cache=True, parallel=True)
+def _copy_rows(points, offsets, new_offsets, out):
+    for i in prange(offsets.shape[0] - 1):
+        a = offsets[i]
+        b = new_offsets[i]
+        for k in range(new_offsets[i + 1] - b):
+            out[b + k, 0] = points[a + k, 0]
+            out[b + k, 1] = points[a + k, 1]
+            out[b + k, 2] = points[a + k, 2]
+
+
+def _keep_written(
+    points: np.ndarray, offsets: np.ndarray, written: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The first written[i] + 1 rows of each strand i (points float32 (V, 3) by offsets), and
+    their offsets: the rows a strand that ended early did not write are dropped."""
+    new_offsets = np.zeros(offsets.shape[0], dtype=np.int64)
+    np.cumsum(written + 1, out=new_offsets[1:])
+    out = np.empty((int(new_offsets[-1]), 3), dtype=np.float32)
+    _copy_rows(points, offsets, new_offsets, out)
+    return out, new_offsets
+
+
 # ---------------------------------------------------------------- driver
 def _step_parameters(step: ir.Step) -> tuple[bool, float, float, float, float]:
     """(adaptive, fixed size, tolerance, min size, max size)."""
@@ -701,10 +724,7 @@ def trace_strands(
         # in fewer steps, or one pressed onto the head ended early: drop the rows it did not
         # write
         assert np.all(written <= steps)
-        keep_rows = np.arange(points.shape[0]) - np.repeat(offsets[:-1], steps + 1)
-        points = points[keep_rows <= np.repeat(written, steps + 1)]
-        offsets = np.zeros(n + 1, dtype=np.int64)
-        np.cumsum(written + 1, out=offsets[1:])
+        points, offsets = _keep_written(points, offsets, written)
 
     if root_map is None:
         rmap = np.zeros((n, 2), dtype=np.float32)
@@ -712,8 +732,7 @@ def trace_strands(
         rmap = np.asarray(root_map, dtype=np.float32).reshape(n_in, 2)[kept]
     if np.any(written == 0):  # pressed onto the head at its root: no strand grows there
         grew = written > 0
-        rows = np.repeat(grew, written + 1)
-        points = points[rows]
+        points = points[np.repeat(grew, written + 1)]
         written, kept, regs = written[grew], kept[grew], regs[grew]
         unit_normals, rmap = unit_normals[grew], rmap[grew]
         offsets = np.zeros(len(written) + 1, dtype=np.int64)
