@@ -410,3 +410,8 @@ def _dims(cls: type) -> dict[str, Dim]:
 
 def _dim_of(cls: type, name: str) -> Dim | None:
     return _dims(cls).get(name)
+
+
+def quantity(x: object, dim: Dim | None, other: object = None) -> str:
+    """`x` as a person writes it (in the unit of the larger of x and `other`)."""
+    return _value(x, dim, other)
