@@ -67,13 +67,29 @@ def _imports(path: Path) -> tuple[Path, ...]:
     return found
 
 
+def _module_level(tree: ast.Module):
+    """The statements a module runs when imported: not the bodies of its functions (a kernel
+    sees only the module's globals, so what a function imports when called cannot reach it:
+    `hairc/__init__.py` loads the whole API that way) nor `if TYPE_CHECKING:` blocks."""
+    stack: list[ast.AST] = list(tree.body)
+    while stack:
+        node = stack.pop()
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.Lambda):
+            continue
+        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+            stack.extend(node.orelse)
+            continue
+        yield node
+        stack.extend(ast.iter_child_nodes(node))
+
+
 def _parse_imports(path: Path) -> tuple[Path, ...]:
     tree = ast.parse(path.read_text(encoding="utf-8"))
     package = path.relative_to(PACKAGE.parent).with_suffix("").parts[:-1]
     if path.name == "__init__.py":
         package = path.relative_to(PACKAGE.parent).parts[:-1]
     names: list[tuple[str, ...]] = []
-    for node in ast.walk(tree):
+    for node in _module_level(tree):
         if isinstance(node, ast.Import):
             names += [tuple(a.name.split(".")) for a in node.names]
         elif isinstance(node, ast.ImportFrom):
@@ -94,7 +110,7 @@ def _parse_imports(path: Path) -> tuple[Path, ...]:
 
 
 class _ImportsFile:
-    """`_parse_imports`'s answers, by file, in `cache_root()/numba/imports.json`: {path:
+    """`_parse_imports`'s answers, by file, in `cache_root()/numba/imports-*.json`: {path:
     [mtime_ns, size, [imported paths]]}. A torn, foreign or unwritable file is only slower
     (the answer is parsed again); writes are atomic, so processes may share it."""
 
@@ -102,7 +118,9 @@ class _ImportsFile:
         self.entries: dict[str, list] | None = None
 
     def _file(self) -> Path:
-        return (KernelCacheLocator.root or cache_root()) / "numba" / "imports.json"
+        # named by this module's source: another version of the scan keeps its own answers
+        scan = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()[:16]
+        return (KernelCacheLocator.root or cache_root()) / "numba" / f"imports-{scan}.json"
 
     def _load(self) -> dict[str, list]:
         if self.entries is None:
@@ -133,6 +151,9 @@ class _ImportsFile:
             with os.fdopen(fd, "w", encoding="utf-8") as f:
                 json.dump(entries, f, sort_keys=True)
             os.replace(tmp, target)
+            for stale in target.parent.glob("imports-*.json"):  # other versions' answers
+                if stale != target:
+                    stale.unlink(missing_ok=True)
         except OSError:
             pass
 
