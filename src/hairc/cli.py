@@ -214,6 +214,7 @@ def get_options(argv: Sequence[str]) -> argparse.Namespace:
 # has `add_parser(sub, add_compile_options)`, adding one sub-parser named as its key here, and
 # `run(opts) -> int`. Their heavy imports happen inside `run`, so `hairc --version` stays fast.
 COMMAND_MODULES: dict[str, str] = {
+    "batch": "hairc.batch.command",
     "lsp": "hairc.author.lsp",
     "diff": "hairc.author.diff",
     "snapshot": "hairc.author.snapshot",

@@ -3,9 +3,9 @@ title, and an explanation (the docs and `hairc explain` print it). A code never 
 retired codes are not reused. The passes use these constants, never the literal strings.
 
 E01xx syntax, E02xx names and modules, E03xx types and units, E04xx calls and arguments,
-E05xx settings and values, E06xx the command line's --set, E07xx IR files, E9xxx failures of
-the runtime (input files, budgets, output files). Retired: E9000 (a generic runtime failure that
-nothing raised)."""
+E05xx settings and values, E06xx the command line's --set, E07xx IR files, E08xx batch specs,
+E9xxx failures of the runtime (input files, budgets, output files). Retired: E9000 (a generic
+runtime failure that nothing raised)."""
 
 from __future__ import annotations
 
@@ -433,6 +433,54 @@ INVALID_IR = _code(
     """
     An IR file with a missing, unknown or ill-typed field, an unknown kind, or a value outside
     its range; the message gives the path of the value in the JSON.""",
+)
+
+# ---------------------------------------------------------------- E08xx batch specs
+BATCH_SYNTAX = _code(
+    "E0801",
+    "BATCH_SYNTAX",
+    "malformed line in a batch spec",
+    """
+    A line of a `hairc batch` spec that is none of `KEY = VALUE`, `set PATH = VALUE` and
+    `PATH ~ DISTRIBUTION(ARGUMENTS)`, or whose brackets or quotes do not close
+    (docs/BATCH.md).""",
+)
+BATCH_ENTRY = _code(
+    "E0802",
+    "BATCH_ENTRY",
+    "unknown, repeated or missing entry in a batch spec",
+    """
+    A batch spec takes `style`, `count`, `seed`, `strands`, `renders`, `thumbnail`, `set`
+    lines and drawn settings, each once; `style` and `count` are required; a setting is set or
+    drawn once, and an item's `seed` is derived from the spec's, never drawn.""",
+)
+BATCH_DISTRIBUTION = _code(
+    "E0803",
+    "BATCH_DISTRIBUTION",
+    "invalid distribution in a batch spec",
+    """
+    A drawn setting takes `uniform(LO, HI)`, `normal(MEAN, SD)`, `randint(LO, HI)` (whole
+    numbers, both included) or `choice(A, B, ...)`; numbers carry one unit of the language
+    (mm, cm, m, um, deg, rad, %) or none, the same in both arguments, with LO <= HI and
+    SD >= 0.""",
+)
+BATCH_VALUE = _code(
+    "E0804",
+    "BATCH_VALUE",
+    "invalid value in a batch spec",
+    """
+    A count or seed that is not a whole number in its range, a strand format or camera that
+    hairc does not know, a thumbnail size outside its range, a base style that cannot be read,
+    or more entries than a spec's limits allow; the message names the limit.""",
+)
+BATCH_FOLDER = _code(
+    "E0805",
+    "BATCH_FOLDER",
+    "the output folder holds another dataset",
+    """
+    `hairc batch SPEC -o DIR` resumes a dataset only from the spec that made it: DIR holds a
+    dataset of another spec (or of base styles that changed since), or files that are not a
+    hairc dataset. Use another folder, or `--force` to rebuild the items that differ.""",
 )
 
 # ---------------------------------------------------------------- E9xxx runtime

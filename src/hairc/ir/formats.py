@@ -36,6 +36,7 @@ FORMATS: tuple[FileFormat, ...] = (
     _row("gltf", (".gltf",), "glTF 2.0 JSON: hair as LINES, the head", _STRANDS, _MESH, _OUTPUT),
     _row("usd", (".usda", ".usdc", ".usd"), "USD: BasisCurves hair, the head", _STRANDS, _OUTPUT),
     _row("obj", (".obj",), "Wavefront OBJ: `l` polylines, the head", _STRANDS, _MESH, _OUTPUT),
+    _row("npz", (".npz",), "NumPy arrays: points, offsets, roots, per strand", _OUTPUT),
     _row("png", (".png",), "PNG: 8-bit sRGB, alpha where not opaque", _IMAGE),
     _row("exr", (".exr",), "OpenEXR: half float, linear, alpha", _IMAGE),
     _row("tiff", (".tif", ".tiff"), "TIFF: 16-bit sRGB", _IMAGE),

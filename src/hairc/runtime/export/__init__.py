@@ -152,6 +152,14 @@ def _usc(groom: Any, path: str, seed: Any) -> None:
     write_usc(path, groom.strands.points, groom.strands.offsets)
 
 
+def _npz(groom: Any, path: str, seed: Any) -> None:
+    """NumPy .npz: the strands' arrays (points, offsets, roots, lengths, regions), as the
+    Python API's groom holds them (export/npz.py)."""
+    from hairc.runtime.export.npz import write_npz
+
+    write_npz(path, groom.strands, tuple(r.name for r in groom.style.regions))
+
+
 TFX_VERTICES = 32  # vertices per strand in a TressFX file (a power of two its simulation takes)
 
 
@@ -203,6 +211,7 @@ WRITERS: dict[str, Callable[[Any, str, Any], None]] = {
     "cyhair": _cyhair,
     "usc": _usc,
     "tfx": _tfx,
+    "npz": _npz,
 }
 
 
