@@ -209,7 +209,8 @@ def _grow(style):
 
 
 def statistics(groom) -> dict:
-    """The groom's strand statistics: counts, length and curliness quantiles (metres)."""
+    """The groom's strand statistics: counts, length quantiles (metres) and curliness quantiles,
+    rounded to 6 decimals (1 um: the strands are float32)."""
     import numpy as np
 
     from ..runtime.metrics import curliness
@@ -229,7 +230,7 @@ def statistics(groom) -> dict:
     def q(values, qs) -> dict[str, float | None]:
         if values.size == 0:
             return {f"p{p}": None for p in qs}
-        return {f"p{p}": round(float(np.percentile(values, p)), 9) for p in qs}
+        return {f"p{p}": round(float(np.percentile(values, p)), 6) for p in qs}
 
     return {
         "strands": strands.count,
