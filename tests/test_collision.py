@@ -211,3 +211,35 @@ def test_push_out_kernel_matches_push_out_inside_numba():
     got = _kernel_many(points, CENTRE, d64, 0.001, float(d64.max()) + 0.001)
     assert np.array_equal(got, push_out(depth_map, points, 0.001))
     assert got[0, 0] == CENTRE[0] and got[0, 2] == CENTRE[2] and got[0, 1] > CENTRE[1] + 0.05
+
+
+def test_a_heads_depth_map_and_ray_grid_are_kept_by_their_inputs(tmp_path, monkeypatch) -> None:
+    """GIVEN the store that keeps a head's depth map and ray grid (runtime/memo.py) WHEN they
+    are asked for again, in the process, from its file, from a torn file, or for a moved head
+    THEN each equals a fresh build byte for byte (the moved head's its own), read-only."""
+    from hairc.runtime import collision, jit, memo
+
+    monkeypatch.setattr(jit.KernelCacheLocator, "root", tmp_path)
+    memo.clear()
+    mesh = builtin_head()
+    centre = np.array([0.0, 0.02, -0.01])
+    v = np.ascontiguousarray(mesh.vertices, np.float64)
+    f = np.ascontiguousarray(mesh.faces, np.int64)
+    fresh = collision._depth_map(v, f, centre, 64).depth
+    first = build_depth_map(mesh, centre, 64)
+    assert first.depth.tobytes() == fresh.tobytes() and not first.depth.flags.writeable
+    memo.clear()  # from the file
+    assert build_depth_map(mesh, centre, 64).depth.tobytes() == fresh.tobytes()
+    files = sorted((tmp_path / "heads").glob("depth-*.npz"))
+    assert len(files) == 1
+    files[0].write_bytes(files[0].read_bytes()[:100])  # torn
+    memo.clear()
+    assert build_depth_map(mesh, centre, 64).depth.tobytes() == fresh.tobytes()
+    moved = TriangleMesh(mesh.vertices + [0.0, 0.01, 0.0], mesh.faces, mesh.scalp)
+    other = collision._depth_map(v + [0.0, 0.01, 0.0], f, centre, 64).depth
+    assert build_depth_map(moved, centre, 64).depth.tobytes() == other.tobytes()
+    grid = collision.build_ray_grid(mesh, centre, 32)
+    box = collision._face_boxes(v, f, centre, 32)
+    start, items = collision._bin(box, 32)
+    assert np.array_equal(grid.cell_start, start) and np.array_equal(grid.cell_faces, items)
+    memo.clear()

@@ -159,11 +159,21 @@ def build_depth_map(mesh: TriangleMesh, centre: np.ndarray, resolution: int) -> 
     sample within 0.3 delta of its neighbourhood. So `depth_at` never under-estimates the
     outermost distance; it over-estimates by the surface's rise over about one cell (more at
     silhouettes such as the ears and the nose, and near the poles)."""
+    from hairc.runtime import memo
+
     if resolution < 2:
         raise ValueError("the depth map needs a resolution of at least 2")
     c = np.ascontiguousarray(centre, dtype=np.float64).reshape(3)
     faces = np.ascontiguousarray(mesh.faces, dtype=np.int64)
     vertices = np.ascontiguousarray(mesh.vertices, dtype=np.float64)
+    key = (vertices, faces, c, int(resolution))  # the same head gives the same map (memo.py)
+    build = lambda: {"depth": _depth_map(vertices, faces, c, resolution).depth}  # noqa: E731
+    return SphericalDepthMap(centre=c, depth=memo.arrays("depth", key, build, __file__)["depth"])
+
+
+def _depth_map(
+    vertices: np.ndarray, faces: np.ndarray, c: np.ndarray, resolution: int
+) -> SphericalDepthMap:
     if faces.shape[0] == 0:
         return SphericalDepthMap(centre=c, depth=np.zeros((resolution, 2 * resolution), np.float32))
     chunks = max(1, min(numba.get_num_threads(), 16))
@@ -489,12 +499,18 @@ def _bin(box, res):
 
 def build_ray_grid(mesh: TriangleMesh, centre: np.ndarray, resolution: int = 256) -> RayGrid:
     """Bin the mesh's triangles for exact rays from `centre` (see `outermost_distance`)."""
+    from hairc.runtime import memo
+
     c = np.ascontiguousarray(centre, dtype=np.float64).reshape(3)
     vertices = np.ascontiguousarray(mesh.vertices, dtype=np.float64)
     faces = np.ascontiguousarray(mesh.faces, dtype=np.int64)
-    box = _face_boxes(vertices, faces, c, resolution)
-    start, items = _bin(box, resolution)
-    return RayGrid(c, resolution, vertices, faces, start, items)
+
+    def build() -> dict[str, np.ndarray]:
+        start, items = _bin(_face_boxes(vertices, faces, c, resolution), resolution)
+        return {"start": start, "items": items}
+
+    found = memo.arrays("raygrid", (vertices, faces, c, int(resolution)), build, __file__)
+    return RayGrid(c, resolution, vertices, faces, found["start"], found["items"])
 
 
 @njit(cache=True, parallel=True)

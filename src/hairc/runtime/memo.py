@@ -1,0 +1,115 @@
+"""What a head gives whatever the style: kept by a digest of its inputs, in the process and on
+disk beside the kernels.
+
+The spherical depth map (§3.2) and the ray grid the root sampling casts against depend only on
+the head mesh, a centre and a resolution; the same head gives the same ones in every process
+(and in every frame of `hairc watch`). `arrays(kind, key, build)` returns `build()`'s arrays
+from a small store in the process, else from `cache_root()/heads/KIND-DIGEST.npz`, else builds
+them and stores them in both. The digest covers the key's arrays and numbers and the source of
+the module that builds them (`code`), so a change to that code builds them anew. A torn,
+foreign or unwritable file is only slower; the arrays returned are read-only, and every caller
+gets the same values as from `build()` itself, byte for byte."""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import os
+import tempfile
+import zipfile
+from collections import OrderedDict
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+LIVE_ENTRIES = 24  # results kept in the process (a few heads' depth maps and grids)
+DISK_ENTRIES = 64  # files kept on disk for each kind; the least recently used go first
+
+_LIVE: OrderedDict[str, dict[str, np.ndarray]] = OrderedDict()
+
+
+def digest(*parts: object) -> str:
+    """A digest of arrays (their dtype, shape and bytes), numbers, strings and None."""
+    h = hashlib.sha256()
+    for part in parts:
+        if isinstance(part, np.ndarray):
+            a = np.ascontiguousarray(part)
+            h.update(f"a{a.dtype.str}{a.shape}".encode())
+            h.update(a.tobytes())
+        else:
+            h.update(f"{type(part).__name__}:{part!r};".encode())
+    return h.hexdigest()[:32]
+
+
+_CODE: dict[str, str] = {}
+
+
+def _code_digest(code: str) -> str:
+    if code not in _CODE:
+        _CODE[code] = hashlib.sha256(Path(code).read_bytes()).hexdigest()[:16]
+    return _CODE[code]
+
+
+def arrays(
+    kind: str, key: tuple, build: Callable[[], dict[str, np.ndarray]], code: str
+) -> dict[str, np.ndarray]:
+    """`build()`'s named arrays for `key` (see the module doc); `code` is the path of the
+    module whose code `build` runs."""
+    name = f"{kind}-{digest(_code_digest(code), *key)}"
+    found = _LIVE.get(name)
+    if found is None:
+        found = _read(name)
+        if found is None:
+            found = {k: np.ascontiguousarray(v) for k, v in build().items()}
+            _write(name, kind, found)
+        for part in found.values():
+            part.flags.writeable = False
+        _LIVE[name] = found
+        while len(_LIVE) > LIVE_ENTRIES:
+            _LIVE.popitem(last=False)
+    _LIVE.move_to_end(name)
+    return found
+
+
+def clear() -> None:
+    """Forget what the process keeps (the files stay)."""
+    _LIVE.clear()
+
+
+def _folder() -> Path:
+    from .jit import KernelCacheLocator, cache_root
+
+    return (KernelCacheLocator.root or cache_root()) / "heads"
+
+
+def _read(name: str) -> dict[str, np.ndarray] | None:
+    path = _folder() / f"{name}.npz"
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            found = {k: data[k] for k in data.files}
+        os.utime(path)  # recently used
+    except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile):
+        return None
+    return found
+
+
+def _write(name: str, kind: str, found: dict[str, np.ndarray]) -> None:
+    folder = _folder()
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=folder, suffix=".npz.tmp")
+    except OSError:
+        return
+    try:
+        with os.fdopen(fd, "wb") as f:
+            np.savez(f, **found)
+        os.replace(tmp, folder / f"{name}.npz")
+    except OSError:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        return
+    with contextlib.suppress(OSError):
+        mine = sorted(folder.glob(f"{kind}-*.npz"), key=lambda p: p.stat().st_mtime)
+        for stale in mine[:-DISK_ENTRIES]:
+            stale.unlink(missing_ok=True)
