@@ -37,7 +37,16 @@ def add_parser(sub, add_compile_options) -> None:
 
 
 def run(opts: argparse.Namespace) -> int:
-    server = make_server()
+    try:
+        server = make_server()
+    except ImportError as exc:
+        from ..codes import MISSING_DEPENDENCY
+
+        sys.stderr.write(
+            f"error: hairc lsp needs pygls and lsprotocol ({exc}): pip install pygls  "
+            f"[{MISSING_DEPENDENCY}]\n"
+        )
+        return 3
     logging.basicConfig(level=logging.WARNING, stream=sys.stderr)
     server.start_io()
     return EXIT_OK
@@ -102,7 +111,8 @@ def make_server():
         doc, text, path = doc_of(uri)
         try:
             found = language.diagnostics(text, path)
-        except RecursionError:
+        except Exception:  # noqa: BLE001 - a compiler bug must not stop the server
+            logging.getLogger("hairc.lsp").exception("compiling %s failed", path)
             found = []
         found_by_uri[uri] = found
         here = os.path.abspath(path)

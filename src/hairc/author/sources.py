@@ -86,7 +86,12 @@ def _compile(
     if result.style is None:
         wrong_set = any(d.span.file.startswith("<--set") for d in result.diagnostics)
         raise SourceError("", 2 if wrong_set else 1)
-    root = os.path.dirname(os.path.abspath(target)) if not target.startswith("stdlib:") else ""
+    if target.startswith("stdlib:"):
+        from ..compiler.resolve import stdlib_folder
+
+        root = str(stdlib_folder())
+    else:
+        root = os.path.dirname(os.path.abspath(target))
     return Loaded(result.style, root, label, result.inputs)
 
 
