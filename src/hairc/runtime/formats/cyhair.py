@@ -112,12 +112,14 @@ def write_cyhair(
     v = len(pts)
     uniform = len(counts) > 0 and bool(np.all(counts == counts[0]))
     flags = HAS_POINTS
-    chunks: list[bytes] = []
+    chunks: list[
+        bytes | np.ndarray
+    ] = []  # the arrays themselves (uint8 views): no copy of the groom
     default_seg = int(counts[0] - 1) if uniform else 0
     if not uniform:
         flags |= HAS_SEGMENTS
         chunks.append((counts - 1).astype("<u2").tobytes())
-    chunks.append(pts.tobytes())
+    chunks.append(np.ascontiguousarray(pts, dtype="<f4").reshape(-1).view(np.uint8))
     for bit, arr, width in (
         (HAS_THICKNESS, thickness, 1),
         (HAS_TRANSPARENCY, transparency, 1),
@@ -129,7 +131,7 @@ def write_cyhair(
         if a.size != v * width:
             raise ValueError(f"per-point array of {a.size} values for {v} points x {width}")
         flags |= bit
-        chunks.append(a.tobytes())
+        chunks.append(a.reshape(-1).view(np.uint8))
     header = HEADER.pack(
         SIGNATURE, len(counts), v, flags, default_seg, 1.0, 0.0, 1.0, 1.0, 1.0, info
     )

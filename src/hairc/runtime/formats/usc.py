@@ -78,4 +78,4 @@ def write_usc(path: str | os.PathLike[str], points: np.ndarray, offsets: np.ndar
     is_float[0] = False
     is_float[head] = False
     out.view("<f4")[is_float] = pts.reshape(-1)
-    write_atomic(path, [out.tobytes()])
+    write_atomic(path, [out.view(np.uint8)])
