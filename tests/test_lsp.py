@@ -254,3 +254,25 @@ def test_hover_completion_definition_and_formatting(client, tmp_path):
     assert len(edits) == 1 and edits[0]["newText"] == formatted
     assert edits[0]["range"]["start"] == {"line": 0, "character": 0}
     assert c.close() == 0
+
+
+def test_an_error_in_an_import_is_shown_at_the_import(client, tmp_path):
+    """GIVEN a buffer whose imported module has a syntax error
+    WHEN the client opens it
+    THEN the server publishes the module's diagnostic (its code, and its file:line:col in the
+    message) on the buffer's import line, as `hairc check` reports it for the buffer."""
+    c, folder = client
+    (folder / "broken.hair").write_text("let x = (1cm\n")
+    text = 'let a = 1\nimport "broken.hair" as broken\nstyle s { hairs = 10 }\n'
+    path = folder / "uses.hair"
+    path.write_text(text)
+    uri = _open(c, path, text)
+    got = c.diagnostics(uri)
+    expected = compile_target(str(path), all_styles=True).diagnostics
+    assert [d["code"] for d in got] == [str(d.code) for d in expected]
+    assert got and all(d["range"]["start"]["line"] == 1 for d in got)
+    span = expected[0].span
+    assert Path(span.file).resolve() == folder / "broken.hair"
+    # named relative to the buffer's folder, as its import names it
+    assert got[0]["message"].startswith(f"broken.hair:{span.line}:{span.col}: ")
+    assert c.close() == 0

@@ -125,7 +125,12 @@ def make_server():
             else:
                 where = rng(text, import_range(text, path))
                 s = d.span
-                message = f"{s.file}:{s.line}:{s.col}: {message}"
+                shown = (
+                    os.path.relpath(f.file, os.path.dirname(here))
+                    if os.path.isabs(f.file)
+                    else f.file
+                )
+                message = f"{shown}:{s.line}:{s.col}: {message}"
             related = []
             for span, note in d.notes:
                 note_file = language._file_of(span.file)  # noqa: SLF001 - the same mapping
