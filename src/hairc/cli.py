@@ -100,6 +100,13 @@ def _add_compile_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=_count(0, 2**63 - 1, "--seed"), help="short for --set seed=S")
 
 
+def _add_feedback_options(p: argparse.ArgumentParser) -> None:
+    """--quiet and --verbose: a progress bar over the stages is drawn on a terminal only."""
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    g.add_argument("-v", "--verbose", action="store_true", help="print the seconds of each stage")
+
+
 ENGINES = ("builtin", "mitsuba")  # runtime.pipeline.ENGINES, without importing the runtime
 
 
@@ -137,6 +144,7 @@ def get_options(argv: Sequence[str]) -> argparse.Namespace:
     p.add_argument("-o", "--output", required=True)
     p.add_argument("--format", choices=OUTPUT_FORMATS, help="output format (default: by extension)")
     _add_compile_options(p)
+    _add_feedback_options(p)
 
     p = sub.add_parser("render", help="render a style to an image (.png .exr .tif)")
     p.add_argument("file", metavar="FILE", help=script)
@@ -154,6 +162,7 @@ def get_options(argv: Sequence[str]) -> argparse.Namespace:
         help=f"samples per pixel of --engine mitsuba (default {DEFAULT_SPP})",
     )
     _add_compile_options(p)
+    _add_feedback_options(p)
 
     p = sub.add_parser(
         "viz",
@@ -504,20 +513,40 @@ def cmd_explain(opts: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _stages(opts: argparse.Namespace, title: str, last: str):
+    """The progress bar over a runtime command's stages (progress.py) and its compile time."""
+    import time
+
+    from .progress import GROW_STAGES, Stages, wanted
+
+    start = time.perf_counter()
+    style = _style(opts)  # compiled, and not written over (exit 2)
+    stages = Stages(title, (*GROW_STAGES, last), wanted(opts.quiet))
+    stages.timings["compile"] = time.perf_counter() - start
+    return style, stages
+
+
+def _timings(opts: argparse.Namespace, stages) -> None:
+    if opts.verbose:
+        sys.stderr.write(f"hairc {opts.command}: seconds per stage\n" + stages.report())
+
+
 def cmd_build(opts: argparse.Namespace) -> int:
-    from .runtime.export import output_format
-    from .runtime.pipeline import build
+    from . import api
 
     _binary_output(opts)
-    style = _style(opts)  # compiled, and not written over (exit 2)
-    _runtime(output_format, opts.output, opts.format)  # a wrong output fails before any work
-    _runtime(build, style, opts.output, opts.format)
+    style, stages = _stages(opts, "build", "write")
+    fmt = _runtime(api.check_export, opts.output, opts.format)  # before any work
+    with stages:
+        groom = _runtime(lambda: api.grow(style, on_stage=stages.done))
+        with stages.timed("write"):
+            _runtime(api.export, groom, opts.output, fmt)
+    _timings(opts, stages)
     return EXIT_OK
 
 
 def cmd_render(opts: argparse.Namespace) -> int:
-    from .runtime.image_io import check_image_path
-    from .runtime.pipeline import render_to_file
+    from . import api
 
     _binary_output(opts)
     if opts.spp is not None and opts.engine != "mitsuba":
@@ -526,9 +555,14 @@ def cmd_render(opts: argparse.Namespace) -> int:
             "are render.supersample (--set render.supersample=N)\n"
         )
         return EXIT_USAGE
-    style = _style(opts)
-    _runtime(check_image_path, opts.output)
-    _runtime(render_to_file, style, opts.output, opts.engine, opts.spp)
+    style, stages = _stages(opts, "render", "render")
+    # the picture's path, the image budget, Mitsuba and its samples: before any work
+    spp = _runtime(api.check_render, style, opts.output, opts.engine, opts.spp)
+    with stages:
+        groom = _runtime(lambda: api.grow(style, on_stage=stages.done))
+        with stages.timed("render"):
+            _runtime(lambda: api.render(groom, opts.output, engine=opts.engine, spp=spp))
+    _timings(opts, stages)
     return EXIT_OK
 
 

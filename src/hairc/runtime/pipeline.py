@@ -21,6 +21,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -48,9 +49,16 @@ class Groom:
     fit: np.ndarray | None = None
 
 
-def grow(style: ir.Style, *, verbose: bool = False, cache: StageCache | None = None) -> Groom:
+def grow(
+    style: ir.Style,
+    *,
+    verbose: bool = False,
+    cache: StageCache | None = None,
+    on_stage: Callable[[str, float], None] | None = None,
+) -> Groom:
     """The groom of `style`; with a `cache` (stage_cache.py) the stages whose inputs it has
-    seen are taken from it (the same bytes: `hairc watch`)."""
+    seen are taken from it (the same bytes: `hairc watch`). `on_stage(name, seconds)` is
+    called as each stage ends (the command line's progress bar)."""
     from .collision import build_depth_map
     from .scalp import sample_roots, scalp_frame
     from .shearing import strand_lengths
@@ -65,6 +73,8 @@ def grow(style: ir.Style, *, verbose: bool = False, cache: StageCache | None = N
         now = time.perf_counter()
         timings[name] = now - clock
         clock = now
+        if on_stage is not None:
+            on_stage(name, timings[name])
 
     run = stage_cache.runner(style, cache)  # run(stage, fn): fn(), or its output kept
     world_head, fitted = run("head", lambda: _head_and_fit(style))
