@@ -104,7 +104,7 @@ COMMON = "let pull = 1.5\nlet len = 12cm\n"
 BAD = """\
 import "common.hair" as common
 style mine {
-    step = 2cm + 3deg
+    /* é𝔥 */ step = 2cm + 3deg
     hairs = 1000
 }
 """
@@ -123,10 +123,11 @@ style mine {
 
 
 def _pos(text: str, needle: str, after: int = 0) -> dict:
-    """The LSP position of the `after`-th character of the first `needle` in text."""
+    """The LSP position (UTF-16 columns) of the `after`-th character of the first `needle`."""
     i = text.index(needle) + after
     line = text.count("\n", 0, i)
-    return {"line": line, "character": i - (text.rfind("\n", 0, i) + 1)}
+    before = text[text.rfind("\n", 0, i) + 1 : i]
+    return {"line": line, "character": len(before.encode("utf-16-le")) // 2}
 
 
 @pytest.fixture
@@ -152,7 +153,9 @@ def test_the_diagnostics_are_hairc_checks(client, tmp_path):
     """GIVEN an unsaved buffer with a unit error (the file on disk is empty)
     WHEN the client opens it, then fixes it
     THEN the server publishes E0301 with exactly the range and hint that `hairc check` reports
-    for that text, then no diagnostics; hovering the error shows the code's explanation."""
+    for that text (its columns in UTF-16 units: the line has a character outside the BMP
+    before the error), then no diagnostics; hovering the error shows the code's
+    explanation."""
     c, folder = client
     path = folder / "bad.hair"
     path.write_text("")
@@ -162,9 +165,15 @@ def test_the_diagnostics_are_hairc_checks(client, tmp_path):
     expected = compile_target(str(path), all_styles=True).diagnostics
     assert [d["code"] for d in got] == [str(d.code) for d in expected] == ["E0301"]
     span = expected[0].span
+    row = BAD.splitlines()[span.line - 1]
+
+    def utf16(col: int) -> int:  # a 1-based Python column as 0-based UTF-16 code units
+        return len(row[: col - 1].encode("utf-16-le")) // 2
+
+    assert utf16(span.col) == span.col  # the comment: one unit more than its characters
     assert got[0]["range"] == {
-        "start": {"line": span.line - 1, "character": span.col - 1},
-        "end": {"line": span.end_line - 1, "character": span.end_col - 1},
+        "start": {"line": span.line - 1, "character": utf16(span.col)},
+        "end": {"line": span.end_line - 1, "character": utf16(span.end_col)},
     }
     assert got[0]["message"] == f"{expected[0].message}\nhint: {expected[0].hint}"
     assert got[0]["source"] == "hairc"

@@ -47,18 +47,27 @@ FUNCTION_DOCS = {
 
 
 # ---------------------------------------------------------------- positions
-def utf16_col(line: str, col: int) -> int:
-    """The UTF-16 column of Python column `col` (0-based) of `line`."""
-    return len(line[:col].encode("utf-16-le")) // 2
+def _units(ch: str, encoding: str) -> int:
+    if encoding == "utf-8":
+        return len(ch.encode("utf-8"))
+    if encoding == "utf-32":
+        return 1
+    return 2 if ord(ch) > 0xFFFF else 1
 
 
-def python_col(line: str, units: int) -> int:
-    """The Python column of UTF-16 column `units` of `line`."""
+def utf16_col(line: str, col: int, encoding: str = "utf-16") -> int:
+    """The client's column (UTF-16 code units unless the client chose another encoding) of
+    Python column `col` (0-based) of `line`."""
+    return sum(_units(ch, encoding) for ch in line[:col])
+
+
+def python_col(line: str, units: int, encoding: str = "utf-16") -> int:
+    """The Python column of the client's column `units` of `line`."""
     count = 0
     for i, ch in enumerate(line):
         if count >= units:
             return i
-        count += 2 if ord(ch) > 0xFFFF else 1
+        count += _units(ch, encoding)
     return len(line)
 
 

@@ -75,10 +75,15 @@ def make_server():
     def lines_of(text: str) -> list[str]:
         return text.split("\n")
 
+    def encoding() -> str:
+        """The position encoding agreed with the client (UTF-16 unless it chose another)."""
+        chosen = getattr(server.workspace, "position_encoding", None) or "utf-16"
+        return str(getattr(chosen, "value", chosen))
+
     def position(text: str, line: int, col: int) -> lsp.Position:
         lines = lines_of(text)
         row = lines[line] if 0 <= line < len(lines) else ""
-        return lsp.Position(line=line, character=language.utf16_col(row, col))
+        return lsp.Position(line=line, character=language.utf16_col(row, col, encoding()))
 
     def rng(text: str, r: tuple[int, int, int, int]) -> lsp.Range:
         return lsp.Range(start=position(text, r[0], r[1]), end=position(text, r[2], r[3]))
@@ -86,7 +91,7 @@ def make_server():
     def from_client(text: str, pos: lsp.Position) -> tuple[int, int]:
         lines = lines_of(text)
         row = lines[pos.line] if 0 <= pos.line < len(lines) else ""
-        return pos.line, language.python_col(row, pos.character)
+        return pos.line, language.python_col(row, pos.character, encoding())
 
     def file_text(path: str) -> str:
         try:
