@@ -5,6 +5,9 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 # The Khronos glTF validator (npm), which the export tests run on every .glb/.gltf they write.
 VALIDATOR := .cache/gltf-validator/node_modules/gltf-validator/package.json
+# A headless Chromium for the viewer's tests (tests/test_view.py): Debian's package, installed
+# when missing and make runs as root; elsewhere those tests skip, saying what they need.
+CHROMIUM := .cache/chromium.stamp
 
 .PHONY: demo test lint fmt docs figures gallery bench clean
 
@@ -22,7 +25,14 @@ $(VALIDATOR):
 	mkdir -p .cache/gltf-validator
 	npm install --prefix .cache/gltf-validator --no-audit --no-fund gltf-validator
 
-test: $(STAMP) $(VALIDATOR)
+$(CHROMIUM):
+	mkdir -p .cache
+	command -v chromium >/dev/null || [ "$$(id -u)" != 0 ] || \
+		{ apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium; }
+	command -v chromium >/dev/null || echo "no chromium: the viewer's browser tests will skip"
+	touch $(CHROMIUM)
+
+test: $(STAMP) $(VALIDATOR) $(CHROMIUM)
 	$(BIN)/python -m pytest
 
 lint: $(STAMP)

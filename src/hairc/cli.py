@@ -228,6 +228,7 @@ COMMAND_MODULES: dict[str, str] = {
     "diff": "hairc.author.diff",
     "snapshot": "hairc.author.snapshot",
     "watch": "hairc.author.watch",
+    "view": "hairc.author.view",
 }
 
 

@@ -125,6 +125,7 @@ class Build:
     inputs: set[str] = field(default_factory=set)
     stamps: dict[str, tuple[int, int] | None] = field(default_factory=dict)
     seconds: float = 0.0
+    report: str = ""  # the diagnostics, as printed
 
     def stale(self) -> bool:
         """Did an input change after the build began reading it?"""
@@ -135,32 +136,34 @@ def compile_script(opts: argparse.Namespace, settings: list[str], known: set[str
     """Compile FILE, printing its diagnostics as `hairc check` does. `known`: the files of the
     last build, kept watched while the script does not compile (an import may be what broke)."""
     from ..compiler.pipeline import compile_target
+    from ..diagnostics import render_all
 
     script = os.path.abspath(opts.file)
     stamps = {p: _stamp(p) for p in {script, *known}}
     result = compile_target(opts.file, style=opts.style, settings=settings)
-    cli._report(result.diagnostics, result.sources)
+    report = render_all(result.diagnostics, result.sources) if result.diagnostics else ""
+    sys.stderr.write(report)
     inputs = {os.path.abspath(p) for p in result.inputs} | {script}
     for p in inputs - stamps.keys():
         stamps[p] = _stamp(p)
     if result.style is None:
-        return Build(cli._failure(result), None, inputs | known, stamps)
-    build = Build(cli.EXIT_OK, result.style, inputs, stamps)
+        return Build(cli._failure(result), None, inputs | known, stamps, report=report)
+    build = Build(cli.EXIT_OK, result.style, inputs, stamps, report=report)
     build.files = result.files  # type: ignore[attr-defined]
     build.sources = result.sources  # type: ignore[attr-defined]
     return build
 
 
-def report_input_error(build: Build, exc: Any) -> None:
+def input_error_text(build: Build, exc: Any) -> str:
     """A mesh, sweep or map that cannot be read, at the string that names it (as `check`)."""
-    from ..diagnostics import Diagnostic
+    from ..diagnostics import Diagnostic, render_all
 
     spans = {f.path: f.span for f in getattr(build, "files", [])}
     span = spans.get(exc.path or "")
     if span is None:
-        sys.stderr.write(exc.render() + "\n")
-        return
-    cli._report([Diagnostic(exc.code, exc.message, span, exc.hint)], build.sources)  # type: ignore[attr-defined]
+        return exc.render() + "\n"
+    diagnostic = Diagnostic(exc.code, exc.message, span, exc.hint)
+    return render_all([diagnostic], build.sources)  # type: ignore[attr-defined]
 
 
 class Session:
@@ -209,11 +212,13 @@ class Session:
             t3 = time.perf_counter()
             write_image(out, image, image_metadata(style))
         except InputError as exc:
-            report_input_error(build, exc)
+            build.report = input_error_text(build, exc)
+            sys.stderr.write(build.report)
             build.status = cli.EXIT_SCRIPT
             return build
         except HaircRuntimeError as exc:
-            sys.stderr.write(exc.render() + "\n")
+            build.report = exc.render() + "\n"
+            sys.stderr.write(build.report)
             build.status = cli.EXIT_IO
             return build
         t4 = time.perf_counter()
@@ -249,6 +254,25 @@ class Bounds:
         return over_time or (self.max_events is not None and self.events >= self.max_events)
 
 
+def follow(session: Any, bounds: Bounds) -> None:
+    """Build `session` again (`session.build()`) each time one of its last build's inputs
+    (`session.last`) changes, until `bounds` says stop (or Ctrl-C)."""
+    said = False
+    for changed in changes(lambda: session.last.inputs, bounds.done):
+        if changed is None:  # watching now: was anything saved before?
+            if not said:
+                _say(f"watching {len(session.last.inputs)} file(s) for changes; Ctrl-C stops")
+                said = True
+            if not session.last.stale():
+                continue
+        elif not changed:
+            continue
+        build = session.build()
+        while build.stale():  # saved again while it built
+            build = session.build()
+        bounds.events += 1
+
+
 def run(opts: argparse.Namespace) -> int:
     from ..runtime.image_io import check_image_path
 
@@ -265,20 +289,7 @@ def run(opts: argparse.Namespace) -> int:
             build = session.build()
         if build.status == cli.EXIT_USAGE:
             return build.status
-        said = False
-        for changed in changes(lambda: session.last.inputs, bounds.done):
-            if changed is None:  # watching now: was anything saved before?
-                if not said:
-                    _say(f"watching {len(session.last.inputs)} file(s) for changes; Ctrl-C stops")
-                    said = True
-                if not session.last.stale():
-                    continue
-            elif not changed:
-                continue
-            build = session.build()
-            while build.stale():  # saved again while it built
-                build = session.build()
-            bounds.events += 1
+        follow(session, bounds)
         return session.last.status
     except KeyboardInterrupt:
         _say("stopped watching")
