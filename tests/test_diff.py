@@ -54,8 +54,8 @@ def test_the_diff_names_each_changed_value_with_both_values(tmp_path):
     contour changed
     WHEN `hairc diff` compares them
     THEN it prints exactly those changes, with both values in the units a person writes, the
-    repeated primitive by its name (roller.1), and nothing else; identical styles print that
-    nothing changed."""
+    repeated primitive by its name (roller.1), and nothing else, also from the old side's
+    compiled IR; identical styles print that nothing changed."""
     _write(tmp_path)
     new = tmp_path / "new.hair"
     new.write_text(
@@ -75,6 +75,11 @@ def test_the_diff_names_each_changed_value_with_both_values(tmp_path):
         "curl.x.A: 5 mm -> 3 mm",
         "curl.y.A: 5 mm -> 3 mm",
     ]
+    # a compiled IR (in another folder) is a side too
+    (tmp_path / "out").mkdir()
+    assert hairc("ir", "style.hair", "-o", "out/style.ir.json", cwd=tmp_path).returncode == 0
+    from_ir = hairc("diff", "out/style.ir.json", "new.hair", cwd=tmp_path)
+    assert _changes(from_ir.stdout) == _changes(done.stdout)
     same = hairc("diff", "style.hair", "style.hair", cwd=tmp_path)
     assert _changes(same.stdout) == ["no change to the groom"]
     assert hairc("diff", "--exit-code", "style.hair", "new.hair", cwd=tmp_path).returncode == 1

@@ -116,7 +116,12 @@ def _load_ir(path: str, style: str | None, settings: list[str] | None) -> Loaded
         sources.add(shown, exc.text)
         sys.stderr.write(render_all([exc.diagnostic], sources))
         raise SourceError("", 1) from None
-    return Loaded(style_ir, os.path.dirname(os.path.abspath(path)), path, [path])
+    # the IR's paths are the script's folder joined with what it wrote: relative to that
+    source = style_ir.source
+    root = (
+        os.path.dirname(source) if os.path.isabs(source) else os.path.dirname(os.path.abspath(path))
+    )
+    return Loaded(style_ir, root, path, [path])
 
 
 # ---------------------------------------------------------------- git:REV:PATH
