@@ -117,6 +117,8 @@ style mine {
     length = common.len
     field pull = gather(radius: reach, strength: common.pull)
     use fringe(length: 9cm)
+    let lift = 0.5
+    repeat 2 as i { field up = uniform_field(direction: (0, 1, 0), strength: lift * i) }
     render { camera = front }
 }
 """
@@ -204,7 +206,8 @@ def test_hover_completion_definition_and_formatting(client, tmp_path):
     WHEN the client asks for hover, completion, definition and formatting
     THEN hover documents the primitive (its parameters from the registry), the parameter, the
     setting and the let; completion offers the primitive's parameters inside its call and the
-    render block's settings inside `render {}`; definition goes to the let, to the imported
+    render block's settings inside `render {}`; definition goes to the lets (the module's and
+    the style's own), to the repeat's variable, to the imported
     module's let, to the import's file and to the stdlib component; formatting gives `hairc
     fmt`'s text."""
     c, folder = client
@@ -251,6 +254,9 @@ def test_hover_completion_definition_and_formatting(client, tmp_path):
     assert got["uri"] == (folder / "common.hair").as_uri()
     assert got["range"]["start"] == {"line": 0, "character": 4}
     assert define('"common.hair"', 2)["uri"] == (folder / "common.hair").as_uri()
+    got = define("lift * i")  # a let of the style's own body
+    assert got["uri"] == uri and got["range"]["start"] == {"line": 7, "character": 8}
+    assert define("lift * i", 7)["range"]["start"] == {"line": 8, "character": 4}  # repeat's i
     got = define("fringe(")
     assert got["uri"].endswith("stdlib_components/components.hair")
 

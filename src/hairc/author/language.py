@@ -620,11 +620,44 @@ def definition(text: str, path: str, line: int, col: int) -> tuple[str, Span] | 
         if part == 0:
             return module_path(mod), Span("", 1, 1, 1, 1)
         return _member(mod, parts[1])
+    local = _local_binding(info.module, parts[0], line + 1, col + 1)
+    if local is not None:
+        return path, local
     hit = _member(info, parts[0])
     if hit is not None:
         return path, hit[1]
     if parts[0] in info.imports:
         return module_path(info.imports[parts[0]]), Span("", 1, 1, 1, 1)
+    return None
+
+
+def _local_binding(module: ast.Module, name: str, line: int, col: int) -> Span | None:
+    """The span of the nearest binding of `name` in the style or component around (line,
+    col) (1-based): a `let` written before it in an enclosing body, a `repeat` variable, a
+    component's parameter."""
+
+    def contains(span: Span) -> bool:
+        return (span.line, span.col) <= (line, col) <= (span.end_line, span.end_col)
+
+    def search(body: tuple) -> Span | None:
+        found = None
+        for stmt in body:
+            if isinstance(stmt, ast.Let) and stmt.name == name and stmt.span.line <= line:
+                found = stmt.name_span
+            inner = getattr(stmt, "body", None)
+            if inner is not None and contains(stmt.span):
+                if isinstance(stmt, ast.Repeat) and stmt.var == name:
+                    found = stmt.span
+                deeper = search(inner)
+                found = deeper or found
+        return found
+
+    for item in module.items:
+        if isinstance(item, ast.StyleDecl | ast.ComponentDecl) and contains(item.span):
+            hit = search(item.body)
+            if hit is None and isinstance(item, ast.ComponentDecl):
+                hit = next((p.span for p in item.params if p.name == name), None)
+            return hit
     return None
 
 
