@@ -64,7 +64,11 @@ def run(opts: argparse.Namespace) -> int:
             return _usage("--image does not go with --git-external")
     elif len(files) != 2:
         return _usage(f"diff takes two files, OLD and NEW (got {len(files)})")
-    workdir = tempfile.mkdtemp(prefix="hairc-diff-")
+    try:
+        workdir = tempfile.mkdtemp(prefix="hairc-diff-")
+    except OSError as exc:
+        sys.stderr.write(f"error: cannot make a temporary folder: {exc.strerror or exc}\n")
+        return EXIT_IO
     try:
         if opts.git_external:
             return _git_external(opts, files)

@@ -93,6 +93,9 @@ def run(opts: argparse.Namespace) -> int:
             outcome, status = Outcome(f, "error"), max(status, EXIT_IO)
         except _Failed as exc:
             outcome, status = Outcome(f, "error"), max(status, exc.code)
+        except OSError as exc:  # the snapshot folder cannot be made or read
+            sys.stderr.write(f"error: {f}: {exc.strerror or exc}: {exc.filename or ''}\n")
+            outcome, status = Outcome(f, "error"), max(status, EXIT_IO)
         outcomes.append(outcome)
         _report(outcome)
     if opts.check:
