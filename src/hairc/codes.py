@@ -25,10 +25,15 @@ class Code(str):
         return obj
 
     def __reduce__(self) -> tuple:  # pickles as the table's entry (Dask workers, pools)
-        return (CODES.__getitem__, (str(self),))
+        return (by_code, (str(self),))
 
 
 CODES: dict[str, Code] = {}
+
+
+def by_code(code: str) -> Code:
+    """The table's entry for "E0201" (what a pickled Code reads back as)."""
+    return CODES[code]
 
 
 def _code(code: str, name: str, title: str, explanation: str) -> Code:
