@@ -252,3 +252,32 @@ def test_the_page_draws_hair_over_the_head_and_reloads_on_save(tmp_path):
             browser.close()
         server.terminate()
         server.wait(timeout=20)
+
+
+def test_ctrl_c_stops_the_server_cleanly(tmp_path):
+    """GIVEN a running `hairc view`
+    WHEN it gets Ctrl-C (SIGINT)
+    THEN it closes its port, says so and exits 0 without a traceback."""
+    import signal
+
+    (tmp_path / "v.hair").write_text(SCRIPT)
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1] / "src"))
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "hairc.cli", "view", "v.hair", "--port", "0", "--no-browser",
+         "--exit-after", "120"],
+        cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+    )  # fmt: skip
+    try:
+        assert proc.stdout is not None
+        port = int(re.search(r":(\d+)/", proc.stdout.readline()).group(1))
+        while "watching" not in proc.stdout.readline():
+            assert proc.poll() is None
+        proc.send_signal(signal.SIGINT)
+        rest = proc.stdout.read()
+        assert proc.wait(timeout=20) == 0
+        assert "stopped serving" in rest and "Traceback" not in rest
+        with pytest.raises(OSError):
+            socket.create_connection(("127.0.0.1", port), timeout=2).close()
+    finally:
+        if proc.poll() is None:
+            proc.kill()

@@ -175,3 +175,23 @@ def test_an_output_that_is_an_input_is_refused(tmp_path, capsys, monkeypatch):
     )
     assert main(["watch", "style.hair", "-o", "out.obj", "--exit-after", "5"]) in (2, 3)
     assert "Traceback" not in capsys.readouterr().err
+
+
+def test_ctrl_c_stops_the_watch_cleanly(tmp_path):
+    """GIVEN a running `hairc watch`
+    WHEN it gets Ctrl-C (SIGINT)
+    THEN it says it stopped and exits with the last build's status (0), without a traceback."""
+    import signal
+
+    (tmp_path / "common.hair").write_text("")
+    (tmp_path / "style.hair").write_text(SCRIPT)
+    w = Watch(tmp_path, "--exit-after", "120")
+    try:
+        w.until("watching", 120)
+        w.proc.send_signal(signal.SIGINT)
+        w.until("stopped watching", 20)
+        assert w.close() == 0
+        assert not any("Traceback" in line for line in w.seen)
+    finally:
+        if w.proc.poll() is None:
+            w.proc.kill()
