@@ -107,7 +107,7 @@ def run(opts: argparse.Namespace) -> int:
     s = done.summary
     if not opts.quiet:
         print(
-            f"{spec.count} items in {opts.output}: {s['done']} built, {s['failed']} failed "
+            f"{spec.count} items in {opts.output}: {s['done']} done, {s['failed']} failed "
             f"({done.kept} kept from an earlier run); this run {done.built + done.failed} "
             f"items in {done.seconds:.1f} s, {done.rate:.2f} items/s"
         )

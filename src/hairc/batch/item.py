@@ -96,7 +96,9 @@ def run_item(item: Item, folder: str) -> dict[str, Any]:
             api.render(groom, Path(folder) / outputs[name], style=picture)
         if pictures:
             timings["render"] = time.perf_counter() - clock
+        clock = time.perf_counter()
         row["stats"] = strand_stats(groom)
+        timings["stats"] = time.perf_counter() - clock
     except HaircRuntimeError as exc:
         kind = STYLE if isinstance(exc, (InputError, BudgetError)) else IO
         return failed(row, exc.code, exc.render(), kind)
@@ -105,6 +107,7 @@ def run_item(item: Item, folder: str) -> dict[str, Any]:
     except Exception as exc:  # a bug: the row says where, and the batch goes on
         tail = "".join(traceback.format_exception(exc)[-6:])
         return failed(row, "", f"internal error: {type(exc).__name__}: {exc}\n{tail}", INTERNAL)
+    clock = time.perf_counter()
     row["outputs"] = {
         name: {
             "path": rel,
@@ -113,6 +116,7 @@ def run_item(item: Item, folder: str) -> dict[str, Any]:
         }
         for name, rel in outputs.items()
     }
+    timings["hash"] = time.perf_counter() - clock
     timings["total"] = time.perf_counter() - start
     row["status"] = "done"
     return row

@@ -47,10 +47,12 @@ class Folder:
         self._journal = None
 
     # ---------------------------------------------------------------- the spec's record
-    def prepare(self, spec: BatchSpec, inputs: dict[str, str], force: bool) -> None:
+    def prepare(self, spec: BatchSpec, inputs: dict[str, str], force: bool) -> bool:
         """Check that DIR is new, empty, or this spec's dataset (FolderError otherwise,
-        unless `force`), and write the spec's record."""
+        unless `force`), and write the spec's record. True when the rows there are stale
+        whatever their keys say: the base styles' files changed (forced)."""
         record = self.root / RECORD
+        stale = False
         if record.is_file():
             try:
                 old = json.loads(record.read_text(encoding="utf-8"))
@@ -64,6 +66,7 @@ class Folder:
                 )
                 if not same
             ]
+            stale = old.get("inputs") != inputs
             if changed and not force:
                 raise FolderError(
                     f"{self.root} holds a dataset made from another spec: "
@@ -77,6 +80,7 @@ class Folder:
             )
         self.root.mkdir(parents=True, exist_ok=True)
         write_atomic(record, json.dumps(self.record(spec, inputs), indent=2, sort_keys=True))
+        return stale
 
     @staticmethod
     def record(spec: BatchSpec, inputs: dict[str, str]) -> dict[str, Any]:

@@ -72,10 +72,10 @@ def local_cluster(workers: int):
     )
 
 
-def _todo(spec: BatchSpec, folder: Folder, counts: list[int]) -> Iterator[Item]:
-    """The items a run must do: every item but those a rerun keeps (`Folder.reusable`);
-    counts[0] counts the kept ones."""
-    refs = folder.rows()
+def _todo(spec: BatchSpec, folder: Folder, counts: list[int], stale: bool) -> Iterator[Item]:
+    """The items a run must do: every item but those a rerun keeps (`Folder.reusable`; none
+    when the rows are `stale`); counts[0] counts the kept ones."""
+    refs = {} if stale else folder.rows()
     for index in range(spec.count):
         item = spec.item(index)
         ref = refs.get(index)
@@ -113,10 +113,10 @@ def run_batch(
     from ..progress import Items
 
     folder = Folder(out)
-    folder.prepare(spec, base_inputs(spec), force)
+    stale = folder.prepare(spec, base_inputs(spec), force)
     folder.clean_temporaries()
     counts = [0]
-    todo = _todo(spec, folder, counts)
+    todo = _todo(spec, folder, counts, stale)
     first = next(todo, None)  # the scan of kept items runs up to the first item to do
     start = time.perf_counter()
     timings: dict[str, float] = {}

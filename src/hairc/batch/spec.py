@@ -6,7 +6,7 @@
     seed = 1
     set render.supersample = 2            // the same for every item
     hairs ~ choice(10000, 20000)          // drawn per item
-    curl.magnitude ~ uniform(1mm, 6mm)
+    curl.x.A ~ uniform(1mm, 6mm)
     strands = usc, npz                    // `hairc build` formats
     renders = front, three_quarter        // a picture from each named camera
     thumbnail = 128                       // a small picture, the style's own camera
@@ -361,7 +361,7 @@ class _Parser:
                 codes.BATCH_SYNTAX,
                 "expected `KEY = VALUE`, `set PATH = VALUE` or `PATH ~ DISTRIBUTION(...)`",
                 whole,
-                "such as `count = 200` or `curl.magnitude ~ uniform(1mm, 6mm)`",
+                "such as `count = 200` or `curl.x.A ~ uniform(1mm, 6mm)`",
             )
             return
         key, op, rest = m.group(2), m.group(3), m.group(4)

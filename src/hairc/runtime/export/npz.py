@@ -30,7 +30,8 @@ def strand_lengths(points: np.ndarray, offsets: np.ndarray) -> np.ndarray:
     offs = np.asarray(offsets, dtype=np.int64)
     if offs.shape[0] < 2:
         return np.zeros(0)
-    seg = np.linalg.norm(np.diff(np.asarray(points, dtype=np.float64), axis=0), axis=1)
+    d = np.diff(np.asarray(points), axis=0)
+    seg = np.sqrt(np.einsum("ij,ij->i", d, d, dtype=np.float64))  # no float64 copy of the points
     cum = np.concatenate([[0.0], np.cumsum(seg)])
     return cum[offs[1:] - 1] - cum[offs[:-1]]
 
