@@ -4,9 +4,10 @@
 
 Copies the style's script into a temporary folder, runs `hairc watch style.hair --preview -o
 preview.png` on it (3,000 hairs, 512x512), waits for the first picture, then edits the script as
-an author would, one setting at a time, each edit `--repeats` times: a render setting (the hair
-colour), a curl setting (the curl's magnitude) and a field setting (the gravity's strength), a
-new value each time (so that no edit finds its groom in the stage cache already). It times each
+an author would, one setting at a time, each kind `--repeats` times, the kinds in turn: a render
+setting (the hair colour), a curl setting (the curl's magnitude) and a field setting (the
+gravity's strength), a new value each time (so that no edit finds its groom in the stage cache
+already). It times each
 from the moment the file is written to the moment the new picture has replaced the old one (its
 inode changes: the picture is written atomically), and prints those times and the watcher's
 own breakdown of the last edit of each kind (compile, the stages that ran, render, write)."""
@@ -108,26 +109,29 @@ def main() -> None:
         print(f"| edit | save to new picture, s (min / median / max of {args.repeats}) "
               "| the watch's breakdown of the last, s |")  # fmt: skip
         print("| --- | --- | --- |")
-        for what, old, new in EDITS:
-            times, breakdown = [], ""
-            current = old
-            for i in range(args.repeats):
+        times: dict[str, list[float]] = {what: [] for what, _, _ in EDITS}
+        last: dict[str, str] = {}
+        current = {what: old for what, old, _ in EDITS}
+        for i in range(args.repeats):  # the kinds in turn, so that the machine's noise is shared
+            for what, _, new in EDITS:
                 before = _picture(picture)
-                text = text.replace(current, new(i))
-                current = new(i)
+                text = text.replace(current[what], new(i))
+                current[what] = new(i)
                 t0 = time.perf_counter()
                 script.write_text(text)
                 while _picture(picture) == before:
                     if time.perf_counter() - t0 > 60:
                         raise SystemExit("no new picture within 60 s")
                     time.sleep(0.002)
-                times.append(time.perf_counter() - t0)
-                breakdown = next_build(30)
+                times[what].append(time.perf_counter() - t0)
+                last[what] = next_build(30)
                 time.sleep(0.3)
-            found = re.search(r"in [\d.]+ s \((.*)\); ran: (.*)", breakdown)
-            detail = f"{found.group(1)}; ran: {found.group(2)}" if found else breakdown
-            print(f"| {what} | {min(times):.2f} / {statistics.median(times):.2f} / "
-                  f"{max(times):.2f} | {detail} |")  # fmt: skip
+        for what, _, _ in EDITS:
+            found = re.search(r"in [\d.]+ s \((.*)\); ran: (.*)", last[what])
+            detail = f"{found.group(1)}; ran: {found.group(2)}" if found else last[what]
+            t = times[what]
+            print(f"| {what} | {min(t):.2f} / {statistics.median(t):.2f} / {max(t):.2f} "
+                  f"| {detail} |")  # fmt: skip
     finally:
         proc.terminate()
         proc.wait(timeout=20)
