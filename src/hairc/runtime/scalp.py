@@ -146,6 +146,28 @@ def scalp_frame(mesh: TriangleMesh) -> ScalpFrame:
     tilt polar angles, while from the sphere's centre polar angle 0 is the crown. Where the fit
     is degenerate or farther from the scalp than the scalp is wide, the area-weighted mean of
     the scalp is used for both centres."""
+    from hairc.runtime import memo
+
+    scalp = np.zeros(0, bool) if mesh.scalp is None else np.asarray(mesh.scalp)
+    key = (np.asarray(mesh.vertices), np.asarray(mesh.faces), scalp, mesh.scalp is None)
+    found = memo.arrays("scalpframe", key, lambda: _frame_arrays(mesh), __file__)
+    return ScalpFrame(
+        found["centroid"].copy(), sphere_centre=found["sphere_centre"].copy(),
+        sphere_radius=float(found["sphere_radius"][0]), reach=found["reach"].copy(),
+    )  # fmt: skip
+
+
+def _frame_arrays(mesh: TriangleMesh) -> dict[str, np.ndarray]:
+    frame = _scalp_frame(mesh)
+    return {
+        "centroid": np.asarray(frame.centroid, np.float64),
+        "sphere_centre": np.asarray(frame.sphere_centre, np.float64),
+        "sphere_radius": np.array([frame.sphere_radius], np.float64),
+        "reach": np.asarray(frame.reach, np.float64),
+    }
+
+
+def _scalp_frame(mesh: TriangleMesh) -> ScalpFrame:
     mask = mesh.scalp if mesh.scalp is not None else infer_scalp(mesh)
     mask = np.asarray(mask, dtype=bool)
     if mask.shape != (mesh.faces.shape[0],):
@@ -329,7 +351,18 @@ def _candidate_faces(vx, vy, faces, px, py):
 
 def _vertex_normals(mesh: TriangleMesh, centre: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Face normals and area-weighted vertex normals. A mesh whose winding is not consistent
-    (a directed edge used twice) has each face turned to look away from `centre` first."""
+    (a directed edge used twice) has each face turned to look away from `centre` first. Kept
+    by the head and centre (memo.py): the same head gives the same normals."""
+    from hairc.runtime import memo
+
+    c = np.asarray(centre, dtype=np.float64).reshape(3)
+    key = (np.asarray(mesh.vertices), np.asarray(mesh.faces), c)
+    build = lambda: dict(zip(("fn", "vn"), _normals(mesh, c), strict=True))  # noqa: E731
+    found = memo.arrays("normals", key, build, __file__)
+    return found["fn"], found["vn"]
+
+
+def _normals(mesh: TriangleMesh, centre: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     f = mesh.faces.astype(np.int64)
     v = mesh.vertices
     fn = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])  # length = 2 area
