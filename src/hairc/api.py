@@ -25,7 +25,7 @@ if TYPE_CHECKING:
     import numpy as np
 
     from .diagnostics import Diagnostic
-    from .ir import Style
+    from .ir.types import Style
 
 __all__ = ["CompileError", "Groom", "check_render", "compile", "export", "grow", "render"]
 

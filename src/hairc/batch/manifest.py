@@ -20,7 +20,7 @@ import json
 import os
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import Any, TextIO
 
 from .. import __version__, codes
 from ..errors import HaircRuntimeError
@@ -44,7 +44,7 @@ def _dump(row: dict[str, Any]) -> str:
 class Folder:
     def __init__(self, root: str | os.PathLike[str]):
         self.root = Path(root)
-        self._journal = None
+        self._journal: TextIO | None = None
 
     # ---------------------------------------------------------------- the spec's record
     def prepare(self, spec: BatchSpec, inputs: dict[str, str], force: bool) -> bool:

@@ -54,7 +54,7 @@ def write_npz(path: str | os.PathLike[str], strands, region_names: tuple[str, ..
     offsets = np.asarray(strands.offsets, dtype=np.int64)
     points = np.asarray(strands.points, dtype=np.float32)
     names = np.asarray(region_names, dtype=str) if region_names else np.zeros(0, dtype="<U1")
-    arrays = {
+    arrays: dict[str, np.ndarray] = {
         "points": points,
         "offsets": offsets,
         "roots": points[offsets[:-1]],
