@@ -192,9 +192,10 @@ def _colour_masks(rgb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def test_the_page_draws_hair_over_the_head_and_reloads_on_save(tmp_path):
     """GIVEN `hairc view` serving a short blue-haired style, opened in headless Chromium
     WHEN the page has loaded the groom, the strand control is set to 120, and the script is
-    then saved with another hair count
+    then saved with another hair count, then with an error, then fixed
     THEN the screenshot shows blue hair on top of a skin-coloured head, the console has no
-    error, the control draws 120 strands, and the page reloads the new groom by itself."""
+    error, the control draws 120 strands, and the page reloads the new groom by itself; a save
+    with a mistake shows `hairc check`'s report over the groom, and the fix takes it away."""
     script = tmp_path / "v.hair"
     script.write_text(SCRIPT)
     env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1] / "src"))
@@ -240,6 +241,22 @@ def test_the_page_draws_hair_over_the_head_and_reloads_on_save(tmp_path):
         )
         assert browser.evaluate("document.body.dataset.strands") == "120"  # the reader's choice
         assert browser.errors == [], browser.errors
+
+        script.write_text(SCRIPT.replace("length = 4cm", "length = 4cm cm"))
+        shown = browser.wait_for(
+            "getComputedStyle(document.getElementById('errors')).display === 'block' && "
+            "document.getElementById('errors').textContent", 30
+        )  # fmt: skip
+        checked = subprocess.run(
+            [sys.executable, "-m", "hairc.cli", "check", "v.hair"], cwd=tmp_path, env=env,
+            capture_output=True, text=True,
+        )  # fmt: skip
+        assert checked.returncode == 1 and shown.strip() == checked.stderr.strip()
+        script.write_text(SCRIPT.replace("hairs = 600", "hairs = 900"))
+        browser.wait_for(
+            "getComputedStyle(document.getElementById('errors')).display === 'none'", 30
+        )
+        assert browser.evaluate("document.body.dataset.hash") == second  # the same groom again
         path = os.environ.get("HAIRC_VIEW_SHOT")
         if path:  # to look at: HAIRC_VIEW_SHOT=/tmp/view.png pytest tests/test_view.py
             Path(path).write_bytes(
