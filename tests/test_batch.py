@@ -254,3 +254,35 @@ def test_progress_is_drawn_only_on_a_terminal(tmp_path, monkeypatch) -> None:
     assert "failed" in tty.getvalue() and "items/s" in tty.getvalue()
     monkeypatch.setattr("sys.stderr", io.StringIO())
     assert not progress.wanted(quiet=False)
+
+
+def test_an_existing_scheduler_builds_the_same_items(built, client, tmp_path) -> None:
+    """GIVEN the cluster's scheduler address WHEN a spec of the first 4 items (the same spec
+    with a smaller count) runs on it THEN its files are those items' files of the full build,
+    and its identity is the full spec's (a count is no change)."""
+    spec, out, _ = built
+    small = _spec(tmp_path, SPEC.replace("count = 20", "count = 4"))
+    assert small.identity() == spec.identity()
+    run_batch(small, tmp_path / "ds", scheduler=client.scheduler.address)
+    mine = _files(tmp_path / "ds")
+    assert mine and mine == {k: v for k, v in _files(out).items() if int(Path(k).stem) < 4}
+
+
+def test_an_interrupted_run_resumes_from_its_journal(built, client, tmp_path) -> None:
+    """GIVEN a run interrupted (Ctrl-C) after 5 rows WHEN it stops THEN the manifest holds
+    those rows; WHEN run again THEN only the other 15 items are built, to the same bytes."""
+    spec, out, _ = built
+    first: list[int] = []
+
+    def stop_after_five(row: dict) -> None:
+        first.append(row["index"])
+        if len(first) == 5:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_batch(spec, tmp_path / "ds", client=client, on_row=stop_after_five)
+    assert sorted(r["index"] for r in _rows(tmp_path / "ds")) == sorted(first)
+    again: list[int] = []
+    run_batch(spec, tmp_path / "ds", client=client, on_row=lambda r: again.append(r["index"]))
+    assert sorted(first + again) == list(range(20))
+    assert _files(tmp_path / "ds") == _files(out)

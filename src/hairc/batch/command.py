@@ -104,6 +104,12 @@ def run(opts: argparse.Namespace) -> int:
     except HaircRuntimeError as exc:
         sys.stderr.write(exc.render() + "\n")
         return EXIT_IO
+    except OSError as exc:  # the folder, a subfolder or the journal cannot be made or written
+        from ..codes import OUTPUT_FAILURE
+
+        where = f"{exc.filename}: " if exc.filename else ""
+        sys.stderr.write(f"{where}error: {exc.strerror or exc}  [{OUTPUT_FAILURE}]\n")
+        return EXIT_IO
     s = done.summary
     if not opts.quiet:
         print(
