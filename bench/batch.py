@@ -99,7 +99,7 @@ def main(argv: list[str] | None = None) -> int:
           f"the one-worker rate per core, {40_000 / (64 * per_core * efficiency) / 60:.1f} min "
           f"at the measured {best['workers']}-worker efficiency ({efficiency:.0%})")  # fmt: skip
     print("\nseconds per item (mean of the rows' timings):\n")
-    names = list(one["stages"])
+    names = [n for n in one["stages"] if one["stages"][n] >= 0.0005]
     print("| workers | " + " | ".join(names) + " |")
     print("|---|" + "---|" * len(names))
     for r in results:

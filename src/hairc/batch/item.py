@@ -65,7 +65,7 @@ def run_item(item: Item, folder: str) -> dict[str, Any]:
     from .. import api, codes, ir
     from ..errors import BudgetError, HaircRuntimeError, InputError
 
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     row = base_row(item)
     row["host"] = f"{socket.gethostname()}:{os.getpid()}"
     timings: dict[str, float] = {}
@@ -118,6 +118,7 @@ def run_item(item: Item, folder: str) -> dict[str, Any]:
     }
     timings["hash"] = time.perf_counter() - clock
     timings["total"] = time.perf_counter() - start
+    timings["cpu"] = time.process_time() - cpu  # the worker's CPU seconds: < total when it waited
     row["status"] = "done"
     return row
 
