@@ -22,7 +22,7 @@ from typing import Any
 
 from .. import codes
 from ..errors import OutputError
-from .item import LOST, base_row, failed, run_item
+from .item import INTERNAL, LOST, base_row, failed, run_item
 from .manifest import Folder, write_card
 from .spec import BatchSpec, Item
 
@@ -88,6 +88,9 @@ def _todo(spec: BatchSpec, folder: Folder, counts: list[int], stale: bool) -> It
 
 def lost_row(item: Item, exc: BaseException) -> dict[str, Any]:
     """The row of an item whose worker died (Dask's KilledWorker) or whose task failed."""
+    if type(exc).__name__ != "KilledWorker":  # run_item returns rows: a bug, or a broken worker
+        return failed(base_row(item), "", f"internal error: {type(exc).__name__}: {exc}",
+                      INTERNAL)  # fmt: skip
     return failed(
         base_row(item),
         codes.RESOURCE_LIMIT,
