@@ -286,3 +286,61 @@ def test_an_interrupted_run_resumes_from_its_journal(built, client, tmp_path) ->
     run_batch(spec, tmp_path / "ds", client=client, on_row=lambda r: again.append(r["index"]))
     assert sorted(first + again) == list(range(20))
     assert _files(tmp_path / "ds") == _files(out)
+
+
+def test_a_spec_reads_every_entry(tmp_path) -> None:
+    """GIVEN a spec with every kind of entry (a drawn style of stdlib and a relative path,
+    quoted, comments, `//` inside a string, colours, units) WHEN read THEN each is what it
+    says, and an item's --set texts are the fixed settings then the drawn ones in order."""
+    from hairc.compiler.resolve import stdlib_text
+
+    (tmp_path / "styles").mkdir()
+    (tmp_path / "styles" / "mine.hair").write_text(stdlib_text("buzz_cut"))
+    text = """\
+// every entry
+style ~ choice(stdlib:bob, "styles/mine.hair")   // two base styles
+count = 7
+seed = 3
+set render.background = "//not a comment"
+hairs ~ randint(100, 200)
+curl.x.A ~ uniform(1mm, 6mm)
+pliability ~ normal(0.6, 0.1)
+render.hair_colour ~ choice(#2b1a10, #a0703c)
+strands = usc, npz, glb
+renders = front, left
+thumbnail = 48
+"""
+    spec = _spec(tmp_path, text)
+    assert spec.styles == ("stdlib:bob", str((tmp_path / "styles" / "mine.hair").resolve()))
+    assert (spec.count, spec.seed, spec.thumbnail) == (7, 3, 48)
+    assert [s.value for s in spec.settings] == ['"//not a comment"']
+    assert [(d.path, d.kind, d.unit) for d in spec.draws] == [
+        ("hairs", "randint", ""), ("curl.x.A", "uniform", "mm"),
+        ("pliability", "normal", ""), ("render.hair_colour", "choice", ""),
+    ]  # fmt: skip
+    assert spec.strands == ("usc", "npz", "glb") and spec.renders == ("front", "left")
+    item = spec.item(4)
+    assert [s.split("=", 1)[0] for s in item.settings] == [
+        "render.background", "hairs", "curl.x.A", "pliability", "render.hair_colour",
+    ]  # fmt: skip
+    assert 100 <= int(item.values["hairs"]) <= 200
+    assert item.values["curl.x.A"].endswith("mm") and 1 <= float(item.values["curl.x.A"][:-2]) <= 6
+    assert item.values["render.hair_colour"] in ("#2b1a10", "#a0703c")
+    assert set(item.outputs()) == {"usc", "npz", "glb", "render:front", "render:left", "thumbnail"}
+
+
+def test_a_specs_limits_are_named(tmp_path) -> None:
+    """GIVEN specs past a limit (the set and drawn settings, the file's size) WHEN read THEN
+    each is refused with E0804 naming the limit."""
+    from hairc.batch import spec as specs
+
+    many = "style = stdlib:bob\ncount = 1\n" + "".join(
+        f"set regions.{k}.density = 1\n" for k in range(specs.MAX_SETTINGS + 1)
+    )
+    (tmp_path / "many.batch").write_text(many)
+    (tmp_path / "big.batch").write_bytes(b"// " + b"x" * specs.MAX_SPEC_BYTES)
+    spec, diags, _ = read_spec(str(tmp_path / "many.batch"))
+    assert spec is None and [d.code for d in diags] == ["E0804"]
+    assert f"more than {specs.MAX_SETTINGS}" in diags[0].message and "limit" in diags[0].message
+    spec, diags, _ = read_spec(str(tmp_path / "big.batch"))
+    assert spec is None and diags[0].code == "E0804" and "limit" in diags[0].message
