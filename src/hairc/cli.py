@@ -112,8 +112,7 @@ ENGINES = ("builtin", "mitsuba")  # runtime.pipeline.ENGINES, without importing 
 
 def get_options(argv: Sequence[str]) -> argparse.Namespace:
     from .ir.formats import OUTPUT_FORMATS
-    from .ir.limits import DEFAULT_SPP, MAX_SPP
-    from .runtime.figures import MAX_PANEL_SIZE, MIN_PANEL_SIZE
+    from .ir.limits import DEFAULT_SPP, MAX_PANEL_SIZE, MAX_SPP, MIN_PANEL_SIZE
 
     parser = _Parser(prog="hairc", description="Compile .hair hairstyle scripts (Yu 2001).")
     parser.add_argument("--version", action="version", version=f"hairc {__version__}")

@@ -16,3 +16,5 @@ MAX_LIGHTS = 8
 MAX_NOISE_SCALES = 8
 MAX_SPP = 65_536  # samples per pixel of `hairc render --engine mitsuba`
 DEFAULT_SPP = 32  # ... and the number it takes when `--spp` is not given
+MIN_PANEL_SIZE = 160  # pixels of a `hairc viz` panel: smaller ones leave no room for labels
+MAX_PANEL_SIZE = 4096

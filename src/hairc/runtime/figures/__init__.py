@@ -24,8 +24,7 @@ import numpy as np
 from hairc.errors import BudgetError
 
 MAX_FIGURE_PIXELS = 4096 * 4096  # a figure's whole picture, legends included
-MIN_PANEL_SIZE = 160  # pixels: smaller panels leave no room for their labels
-MAX_PANEL_SIZE = 4096
+from hairc.ir.limits import MAX_PANEL_SIZE, MIN_PANEL_SIZE  # noqa: E402, F401  (the CLI's range)
 
 
 @dataclass(frozen=True)
