@@ -15,8 +15,8 @@ $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
 	$(BIN)/python -m pip install -q -e '.[test]'
-	# the kernels, compiled once ahead of the first command, saying so (runtime/warmup.py)
-	$(BIN)/python -m hairc.runtime.warmup
+	# the kernels, compiled once ahead of the first command, saying so (src/hairc/warmup.py)
+	$(BIN)/python -m hairc.warmup
 	touch $(STAMP)
 
 demo: $(STAMP)

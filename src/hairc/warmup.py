@@ -1,6 +1,6 @@
 """Compile hairc's kernels before the first run: `make` runs this once after installing.
 
-    python -m hairc.runtime.warmup
+    python -m hairc.warmup
 
 A fresh machine has an empty kernel cache, and numba compiles each kernel the first time a
 command calls it: about a minute of a first `hairc render` on 2 cores (bench/kernels.py lists
@@ -103,7 +103,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     start = time.perf_counter()
     children = [
-        subprocess.Popen([sys.executable, "-m", "hairc.runtime.warmup", "--part", part])
+        subprocess.Popen([sys.executable, "-m", "hairc.warmup", "--part", part])
         for part in PARTS
     ]
     codes = [child.wait() for child in children]
