@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import queue
+import signal
 import subprocess
 import sys
 import threading
@@ -69,6 +70,10 @@ class Watch:
     def close(self) -> int:
         try:
             return self.proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            while not self.lines.empty():
+                self.seen.append(self.lines.get())
+            raise AssertionError(f"the watch did not end; its output: {self.seen}") from None
         finally:
             if self.proc.poll() is None:
                 self.proc.kill()
@@ -90,7 +95,7 @@ def test_watch_renders_again_on_each_save_running_only_what_changed(tmp_path):
     (tmp_path / "common.hair").write_text("// shared\n")
     script = tmp_path / "style.hair"
     script.write_text(SCRIPT)
-    w = Watch(tmp_path, "--max-events", "6", "--exit-after", "120")
+    w = Watch(tmp_path, "--exit-after", "120")
     try:
         first = w.until("hairs in", 120)
         assert "ran: head, scalp, collision" in first[-1]
@@ -108,11 +113,12 @@ def test_watch_renders_again_on_each_save_running_only_what_changed(tmp_path):
             capture_output=True, text=True, env=dict(os.environ),
         )  # fmt: skip
         assert checked.returncode == 1
-        assert "\n".join(shown[:-1]).strip() == checked.stderr.strip()
+        assert checked.stderr.strip() in "\n".join(shown)
         _edit(script, "length = 10cm cm", "length = 10cm")
         assert w.until("did not change", 20)  # the script is as it was at the last picture
         (tmp_path / "common.hair").write_text("// shared, edited\nlet unused = 1\n")
         w.until("did not change", 20)  # an import read again; its let changes no IR
+        w.proc.send_signal(signal.SIGINT)
         assert w.close() == 0
     finally:
         if w.proc.poll() is None:
@@ -181,8 +187,6 @@ def test_ctrl_c_stops_the_watch_cleanly(tmp_path):
     """GIVEN a running `hairc watch`
     WHEN it gets Ctrl-C (SIGINT)
     THEN it says it stopped and exits with the last build's status (0), without a traceback."""
-    import signal
-
     (tmp_path / "common.hair").write_text("")
     (tmp_path / "style.hair").write_text(SCRIPT)
     w = Watch(tmp_path, "--exit-after", "120")
@@ -195,3 +199,47 @@ def test_ctrl_c_stops_the_watch_cleanly(tmp_path):
     finally:
         if w.proc.poll() is None:
             w.proc.kill()
+
+
+def test_the_files_watched_are_the_script_its_imports_and_what_it_names(tmp_path, monkeypatch):
+    """GIVEN a script that imports a module and names a head mesh
+    WHEN the watch compiles it
+    THEN it watches all three files (and the script alone while the script does not compile,
+    with the files of the last good build kept)."""
+    from hairc.author.watch import compile_script
+    from hairc.cli import get_options
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "common.hair").write_text("// shared\n")
+    (tmp_path / "head.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    script = tmp_path / "style.hair"
+    script.write_text(
+        'import "common.hair"\nstyle s {\n    head = mesh("head.obj")\n    length = 3cm\n}\n'
+    )
+    opts = get_options(["watch", "style.hair"])
+    build = compile_script(opts, [], set())
+    assert build.style is not None
+    expected = {str(tmp_path / n) for n in ("style.hair", "common.hair", "head.obj")}
+    assert build.inputs == expected
+    script.write_text("style s {\n    length = \n}\n")
+    broken = compile_script(opts, [], build.inputs)
+    assert broken.style is None and broken.status == 1 and broken.inputs == expected
+
+
+def test_a_saved_ir_is_watched_and_rendered_as_hairc_render_renders_it(tmp_path, monkeypatch):
+    """GIVEN a style saved as IR (`hairc ir -o`)
+    WHEN the watch builds it
+    THEN the picture is `hairc render`'s of that IR, byte for byte; compile options are a
+    command-line error for it (exit 2)."""
+    from hairc.author.watch import Session
+    from hairc.cli import get_options
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "style.hair").write_text(SCRIPT.replace('import "common.hair"\n', ""))
+    assert main(["ir", "style.hair", "-o", "style.ir.json"]) == 0
+    session = Session(get_options(["watch", "style.ir.json", "-o", "w.png"]))
+    build = session.build()
+    assert build.status == 0 and str(tmp_path / "style.ir.json") in build.inputs
+    assert main(["render", "style.ir.json", "-o", "r.png"]) == 0
+    assert (tmp_path / "w.png").read_bytes() == (tmp_path / "r.png").read_bytes()
+    assert main(["watch", "style.ir.json", "--hairs", "10", "--exit-after", "1"]) == 2

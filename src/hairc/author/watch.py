@@ -39,7 +39,7 @@ def add_parser(sub: Any, add_compile_options: Callable[[argparse.ArgumentParser]
         "run again (a render setting does not re-grow the hair). Errors are printed as "
         "`hairc check` prints them and the watch goes on; Ctrl-C stops it.",
     )
-    p.add_argument("file", metavar="FILE", help="a .hair script")
+    p.add_argument("file", metavar="FILE", help="a .hair script or a saved NAME.ir.json")
     p.add_argument(
         "-o", "--output", default="preview.png", help="the picture (default: %(default)s)"
     )
@@ -126,6 +126,8 @@ class Build:
     stamps: dict[str, tuple[int, int] | None] = field(default_factory=dict)
     seconds: float = 0.0
     report: str = ""  # the diagnostics, as printed
+    files: list[Any] = field(default_factory=list)  # compiler.pipeline.FileRef: where named
+    sources: Any = None  # the SourceCache the diagnostics point into
 
     def stale(self) -> bool:
         """Did an input change after the build began reading it?"""
@@ -133,37 +135,60 @@ class Build:
 
 
 def compile_script(opts: argparse.Namespace, settings: list[str], known: set[str]) -> Build:
-    """Compile FILE, printing its diagnostics as `hairc check` does. `known`: the files of the
-    last build, kept watched while the script does not compile (an import may be what broke)."""
+    """Compile FILE; its diagnostics, as `hairc check` prints them, in `report` (printed by the
+    caller once it knows the file did not change meanwhile). `known`: the files of the last
+    build, kept watched while the script does not compile (an import may be what broke)."""
     from ..compiler.pipeline import compile_target
     from ..diagnostics import render_all
 
     script = os.path.abspath(opts.file)
     stamps = {p: _stamp(p) for p in {script, *known}}
+    if cli.is_ir_file(opts.file):
+        return read_ir(opts.file, stamps)
     result = compile_target(opts.file, style=opts.style, settings=settings)
     report = render_all(result.diagnostics, result.sources) if result.diagnostics else ""
-    sys.stderr.write(report)
     inputs = {os.path.abspath(p) for p in result.inputs} | {script}
     for p in inputs - stamps.keys():
         stamps[p] = _stamp(p)
     if result.style is None:
         return Build(cli._failure(result), None, inputs | known, stamps, report=report)
-    build = Build(cli.EXIT_OK, result.style, inputs, stamps, report=report)
-    build.files = result.files  # type: ignore[attr-defined]
-    build.sources = result.sources  # type: ignore[attr-defined]
-    return build
+    return Build(cli.EXIT_OK, result.style, inputs, stamps, 0.0, report, result.files,
+                 result.sources)  # fmt: skip
+
+
+def read_ir(path: str, stamps: dict[str, tuple[int, int] | None]) -> Build:
+    """A saved IR (NAME.ir.json) read as `hairc render` reads it; its mesh and sweep watched."""
+    from ..compiler.resolve import read_source
+    from ..diagnostics import Diagnostics, SourceCache, render_all
+    from ..ir import IRError, from_json
+
+    diags, sources = Diagnostics(), SourceCache()
+    found = read_source(path, diags)
+    style, report = None, ""
+    if found is None:
+        report = render_all(diags.sorted(), sources)
+    else:
+        try:
+            style = from_json(found[1], found[0])
+        except IRError as exc:
+            sources.add(found[0], exc.text)
+            report = render_all([exc.diagnostic], sources)
+    inputs = {os.path.abspath(path), *([] if style is None else cli._ir_files(style))}
+    for p in inputs - stamps.keys():
+        stamps[p] = _stamp(p)
+    status = cli.EXIT_OK if style is not None else cli.EXIT_SCRIPT
+    return Build(status, style, inputs, stamps, report=report, sources=sources)
 
 
 def input_error_text(build: Build, exc: Any) -> str:
     """A mesh, sweep or map that cannot be read, at the string that names it (as `check`)."""
     from ..diagnostics import Diagnostic, render_all
 
-    spans = {f.path: f.span for f in getattr(build, "files", [])}
+    spans = {f.path: f.span for f in build.files}
     span = spans.get(exc.path or "")
     if span is None:
         return exc.render() + "\n"
-    diagnostic = Diagnostic(exc.code, exc.message, span, exc.hint)
-    return render_all([diagnostic], build.sources)  # type: ignore[attr-defined]
+    return render_all([Diagnostic(exc.code, exc.message, span, exc.hint)], build.sources)
 
 
 class Session:
@@ -189,6 +214,9 @@ class Session:
         t0 = time.perf_counter()
         build = compile_script(self.opts, self.settings, self.last.inputs)
         self.last = build
+        if build.stale():  # saved again while it was read (half-written?): the caller reads again
+            return build
+        sys.stderr.write(build.report)
         if build.style is None:
             _say(f"{self.opts.file}: errors; the picture is left as it was; watching")
             return build
@@ -254,6 +282,16 @@ class Bounds:
         return over_time or (self.max_events is not None and self.events >= self.max_events)
 
 
+def check_ir_options(opts: argparse.Namespace) -> None:
+    """A saved IR takes no compile options (as in `hairc render`): exit 2."""
+    if cli.is_ir_file(opts.file) and (opts.style or settings_of(opts)):
+        sys.stderr.write(
+            f"hairc: error: {opts.file} is compiled IR: --style, --set, --hairs, --seed and "
+            "--preview apply to scripts (compile the script with them instead)\n"
+        )
+        raise cli._Exit(cli.EXIT_USAGE)
+
+
 def follow(session: Any, bounds: Bounds) -> None:
     """Build `session` again (`session.build()`) each time one of its last build's inputs
     (`session.last`) changes, until `bounds` says stop (or Ctrl-C)."""
@@ -278,6 +316,7 @@ def run(opts: argparse.Namespace) -> int:
 
     try:
         cli._binary_output(opts)
+        check_ir_options(opts)
         cli._runtime(check_image_path, opts.output)
     except cli._Exit as stop:
         return stop.code

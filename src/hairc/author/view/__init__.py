@@ -39,7 +39,7 @@ def add_parser(sub: Any, add_compile_options: Callable[[argparse.ArgumentParser]
         "again whenever the script, an import or a file it names is saved, and the page "
         "reloads it; errors show on the page and in the terminal. Ctrl-C stops.",
     )
-    p.add_argument("file", metavar="FILE", help="a .hair script")
+    p.add_argument("file", metavar="FILE", help="a .hair script or a saved NAME.ir.json")
     p.add_argument(
         "--port",
         type=cli._count(0, 65535, "--port"),
@@ -77,6 +77,9 @@ class Session:
         t0 = time.perf_counter()
         build = watch.compile_script(self.opts, self.settings, self.last.inputs)
         self.last = build
+        if build.stale():  # saved again while it was read: the caller reads it again
+            return build
+        sys.stderr.write(build.report)
         if build.style is None:
             self.state.publish(None, {}, build.report)
             watch._say(f"{self.opts.file}: errors (shown on the page); watching")
@@ -113,6 +116,10 @@ class Session:
 def run(opts: argparse.Namespace) -> int:
     from .server import State, ViewServer
 
+    try:
+        watch.check_ir_options(opts)
+    except cli._Exit as stop:
+        return stop.code
     state = State()
     try:
         server = ViewServer(opts.port, state)
