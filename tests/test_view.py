@@ -5,6 +5,7 @@ error, its strand control decimates, and it reloads when the script is saved."""
 from __future__ import annotations
 
 import http.client
+import json
 import os
 import re
 import socket
@@ -243,15 +244,17 @@ def test_the_page_draws_hair_over_the_head_and_reloads_on_save(tmp_path):
         assert browser.errors == [], browser.errors
 
         script.write_text(SCRIPT.replace("length = 4cm", "length = 4cm cm"))
-        shown = browser.wait_for(
-            "getComputedStyle(document.getElementById('errors')).display === 'block' && "
-            "document.getElementById('errors').textContent", 30
-        )  # fmt: skip
         checked = subprocess.run(
             [sys.executable, "-m", "hairc.cli", "check", "v.hair"], cwd=tmp_path, env=env,
             capture_output=True, text=True,
         )  # fmt: skip
-        assert checked.returncode == 1 and shown.strip() == checked.stderr.strip()
+        assert checked.returncode == 1 and "[E0" in checked.stderr
+        report = json.dumps(checked.stderr.strip())
+        browser.wait_for(  # the report `hairc check` prints, shown over the groom
+            "getComputedStyle(document.getElementById('errors')).display === 'block' && "
+            f"document.getElementById('errors').textContent.trim() === {report}",
+            30,
+        )  # fmt: skip
         script.write_text(SCRIPT.replace("hairs = 600", "hairs = 900"))
         browser.wait_for(
             "getComputedStyle(document.getElementById('errors')).display === 'none'", 30
