@@ -100,6 +100,7 @@ class StageCache:
         those of the stages upstream)."""
         keys: dict[str, str] = {}
         files: dict[str, dict[str, str]] = {}
+        text: dict[str, bytes] = {}  # each field's canonical JSON, once
         for name, (after, fields) in STAGES.items():
             h = hashlib.sha256(name.encode())
             read: dict[str, str] = {}
@@ -108,7 +109,9 @@ class StageCache:
                 read.update(files[upstream])
             for f in fields:
                 value = getattr(style, f)
-                h.update(f"\0{f}\0".encode() + ir.to_json(value).encode())
+                if f not in text:
+                    text[f] = ir.to_json(value).encode()
+                h.update(f"\0{f}\0".encode() + text[f])
                 for path in _files(value):
                     read[path] = self.file_digest(path)
                     h.update(f"\0{path}\0{read[path]}".encode())
