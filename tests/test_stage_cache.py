@@ -113,3 +113,22 @@ def test_a_changed_mesh_file_reruns_the_head(tmp_path):
     grown = grow(style, cache=cache)
     assert cache.runs["head"] == 2 and cache.runs["trace"] == 2
     _same_strands(grown, grow(style))
+
+
+def test_an_output_whose_file_changed_while_it_was_read_is_not_kept(tmp_path):
+    """GIVEN a stage whose key holds a file's digest
+    WHEN the file changes while the stage runs (the author saved the mesh again)
+    THEN its output is returned but not stored under the old digest, so the next build runs
+    the stage again rather than reuse what it read half-way."""
+    path = tmp_path / "mesh.obj"
+    path.write_text("v 0 0 0\n")
+    cache = StageCache()
+    files = {str(path): cache.file_digest(str(path))}
+
+    def stage() -> str:
+        path.write_text("v 1 1 1\nv 2 2 2\n")
+        return "read"
+
+    assert cache.run("head", "k", stage, files) == "read"
+    assert cache.run("head", "k", lambda: "again", files) == "again"
+    assert cache.runs["head"] == 2 and cache.hits["head"] == 0
