@@ -132,3 +132,20 @@ def test_an_output_whose_file_changed_while_it_was_read_is_not_kept(tmp_path):
     assert cache.run("head", "k", stage, files) == "read"
     assert cache.run("head", "k", lambda: "again", files) == "again"
     assert cache.runs["head"] == 2 and cache.hits["head"] == 0
+
+
+def test_the_outputs_kept_stay_within_the_memory_budget():
+    """GIVEN a cache with a budget of 3 MB
+    WHEN stages store outputs of 1 MB each, two per stage
+    THEN the oldest outputs that are not their stage's latest are dropped until the rest fit,
+    and each stage's latest stays."""
+    cache = StageCache(per_stage=2, budget=3 * 1024**2)
+    mb = lambda: np.zeros(1024**2, dtype=np.uint8)  # noqa: E731
+    for key in ("a", "b"):
+        cache.run("head", key, mb, {})
+        cache.run("trace", key, mb, {})
+    kept = {n: list(store) for n, store in cache._store.items() if store}
+    assert kept == {"head": ["b"], "trace": ["a", "b"]}
+    cache.run("render", "x", lambda: (mb(), mb()), {})  # 2 MB more: only latests are left
+    kept = {n: list(store) for n, store in cache._store.items() if store}
+    assert kept == {"head": ["b"], "trace": ["b"], "render": ["x"]}

@@ -10,8 +10,9 @@ roots and the depth map. The stages are pure functions of their inputs, so a cac
 the output the stage would give again: the same bytes with or without the cache (tested).
 
 The outputs are kept in memory, the last few of each stage (`per_stage`), so undoing an edit
-finds the groom it had. Outputs are shared, never copied: the stages do not change their
-inputs in place."""
+finds the groom it had, while all of them together hold at most `budget` bytes of arrays (older
+outputs go first; each stage's latest always stays). Outputs are shared, never copied: the
+stages do not change their inputs in place."""
 
 from __future__ import annotations
 
@@ -21,6 +22,8 @@ import os
 from collections import Counter, OrderedDict
 from collections.abc import Callable
 from typing import Any, TypeVar
+
+import numpy as np
 
 from .. import ir
 
@@ -63,8 +66,10 @@ class StageCache:
     """Stage outputs by the digest of their inputs (see the module's docstring). `runs` counts
     the stages that ran, `hits` those taken from the cache."""
 
-    def __init__(self, per_stage: int = 2):
+    def __init__(self, per_stage: int = 2, budget: int = 1024**3):
         self.per_stage = per_stage
+        self.budget = budget
+        self._sizes: dict[tuple[str, str], int] = {}
         self._store: dict[str, OrderedDict[str, Any]] = {name: OrderedDict() for name in STAGES}
         self._file_digests: dict[tuple[str, int, int, int], str] = {}
         self.runs: Counter[str] = Counter()
@@ -132,9 +137,21 @@ class StageCache:
         self.runs[name] += 1
         if all(self.file_digest(path) == digest for path, digest in files.items()):
             store[key] = value
+            self._sizes[name, key] = _nbytes(value)
             while len(store) > self.per_stage:
-                store.popitem(last=False)
+                self._sizes.pop((name, store.popitem(last=False)[0]), None)
+            self._trim()
         return value
+
+    def _trim(self) -> None:
+        """Drop outputs that are not their stage's latest while over the budget."""
+        while sum(self._sizes.values()) > self.budget:
+            older = [(n, k) for n, store in self._store.items() for k in list(store)[:-1]]
+            if not older:
+                return
+            name, key = older[0]
+            del self._store[name][key]
+            self._sizes.pop((name, key), None)
 
     def runner(self, style: ir.Style) -> Callable[[str, Callable[[], T]], T]:
         """run(name, fn) for the stages of one build of `style`."""
@@ -148,6 +165,22 @@ class StageCache:
     def clear(self) -> None:
         for store in self._store.values():
             store.clear()
+        self._sizes.clear()
+
+
+def _nbytes(value: Any, depth: int = 0) -> int:
+    """The bytes of the numpy arrays an output holds (in tuples, dataclasses, objects)."""
+    if isinstance(value, np.ndarray):
+        return int(value.nbytes)
+    if depth > 3:
+        return 0
+    if isinstance(value, (tuple, list)):
+        return sum(_nbytes(v, depth + 1) for v in value)
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return sum(_nbytes(getattr(value, f.name), depth + 1) for f in dataclasses.fields(value))
+    if hasattr(value, "__dict__"):
+        return sum(_nbytes(v, depth + 1) for v in vars(value).values())
+    return 0
 
 
 def run_uncached(name: str, fn: Callable[[], T]) -> T:
