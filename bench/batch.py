@@ -55,16 +55,19 @@ def measure(workers: int, style: str, hairs: int, items: int, folder: Path) -> d
         run_batch(warm, folder / f"warm-{workers}", client=client)
         spec = _spec(folder, style, hairs, items, seed=2)
         rows: list[dict] = []
-        start = time.perf_counter()
+        load = os.getloadavg()[0]
+        start, client_cpu = time.perf_counter(), time.process_time()
         run_batch(spec, folder / f"timed-{workers}", client=client, on_row=rows.append)
         wall = time.perf_counter() - start
+        client_cpu = time.process_time() - client_cpu  # this process: the client and scheduler
     stages: dict[str, float] = {}
     for row in rows:
         for name, seconds in row["timings"].items():
             stages[name] = stages.get(name, 0.0) + seconds / len(rows)
     failed = sum(r["status"] != "done" for r in rows)
     return {"workers": workers, "items": items, "wall": wall, "rate": items / wall,
-            "failed": failed, "stages": stages}  # fmt: skip
+            "failed": failed, "stages": stages, "load": load,
+            "client_cpu_per_item": client_cpu / items}  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -83,15 +86,18 @@ def main(argv: list[str] | None = None) -> int:
             print(f"# {w} worker(s): {r['items']} items in {r['wall']:.1f} s, "
                   f"{r['rate']:.2f} items/s", file=sys.stderr)  # fmt: skip
     one = next((r for r in results if r["workers"] == 1), results[0])
-    print(f"{opts.style} at {opts.hairs} hairs, strands only (USC .data), {opts.items} items; "
-          f"load average before: {os.getloadavg()[0]:.2f}\n")  # fmt: skip
-    print("| workers | items/s | items/s per worker | speed-up | 40,000 items |")
-    print("|---|---|---|---|---|")
+    print(f"{opts.style} at {opts.hairs} hairs, strands only (USC .data), {opts.items} items\n")
+    print("| workers | items/s | items/s per worker | speed-up | 40,000 items | item wall | "
+          "item CPU | client CPU / item | load average |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|---|---|")
     for r in results:
         speed = r["rate"] / one["rate"]
         hours = 40_000 / r["rate"] / 3600
+        st = r["stages"]
         print(f"| {r['workers']} | {r['rate']:.2f} | {r['rate'] / r['workers']:.2f} | "
-              f"{speed:.2f}x | {hours:.1f} h |")  # fmt: skip
+              f"{speed:.2f}x | {hours:.1f} h | {st.get('total', 0):.2f} s | "
+              f"{st.get('cpu', 0):.2f} s | {r['client_cpu_per_item']:.3f} s | "
+              f"{r['load']:.1f} |")  # fmt: skip
     best = max(results, key=lambda r: r["workers"])
     efficiency = best["rate"] / (best["workers"] * one["rate"])
     per_core = one["rate"]

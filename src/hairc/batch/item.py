@@ -20,7 +20,7 @@ from typing import Any
 
 from .spec import Item, number_of
 
-CURLINESS_SAMPLE = 256  # strands, evenly spaced, whose curliness a row reports
+CURLINESS_SAMPLE = 128  # strands, evenly spaced, whose curliness a row reports
 QUANTILES = (0.0, 0.05, 0.25, 0.5, 0.75, 0.95, 1.0)
 QUANTILE_NAMES = ("min", "p05", "p25", "p50", "p75", "p95", "max")
 

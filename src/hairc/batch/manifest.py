@@ -276,7 +276,7 @@ def write_card(folder: Path, spec: BatchSpec, summary: dict[str, Any]) -> None:
         "`manifest.jsonl`, one JSON object a line: `index`, `status` (done or failed), `seed` "
         "(the style's), `style`, `values` (every drawn value as the language writes it), "
         "`numbers` (the same as numbers, in the unit written), `ir_hash`, `stats` (strands, "
-        "vertices, `length_m` quantiles, `curliness` p50 and p90 over up to 256 strands), "
+        "vertices, `length_m` quantiles, `curliness` p50 and p90 over up to 128 strands), "
         "`timings` (seconds per stage), `outputs` (path, sha256 and bytes of each file), "
         "`error` (code, kind and the diagnostic of a failed item), `key`, `host`.",
         "",
