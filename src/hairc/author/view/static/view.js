@@ -112,6 +112,12 @@ function readHair(buffer) {
   }
   const pos = sizes.map((k) => new Float32Array(k * 6));
   const col = sizes.map((k) => new Float32Array(k * 6));
+  const ambient = meta.ambient;
+  const total = meta.lights.reduce((t, l) => t + l.intensity, 0) || 1;
+  const sun = meta.lights.map((l) => {
+    const v = new THREE.Vector3(...l.direction).normalize();
+    return { x: v.x, y: v.y, z: v.z, weight: l.intensity / total, colour: l.colour };
+  });
   const fill = new Array(WIDTH_BANDS).fill(0);
   const sum = new Array(WIDTH_BANDS).fill(0);
   start = 0;
@@ -122,13 +128,24 @@ function readHair(buffer) {
       const b = band(w);
       const o = fill[b]++ * 6;
       sum[b] += w;
-      // roots a little darker than tips: the depth of the groom without shading lines
-      const t0 = 0.55 + 0.45 * (i - start) / (k - 1), t1 = 0.55 + 0.45 * (i + 1 - start) / (k - 1);
+      // Kajiya-Kay's diffuse term per segment, sin(tangent, light), under the style's lights,
+      // and roots a little darker than tips (the inside of the groom)
+      const tx = points[i * 3 + 3] - points[i * 3], ty = points[i * 3 + 4] - points[i * 3 + 1];
+      const tz = points[i * 3 + 5] - points[i * 3 + 2];
+      const tl = Math.hypot(tx, ty, tz) || 1;
+      const lit = [0, 0, 0];
+      for (const l of sun) {
+        const d = (tx * l.x + ty * l.y + tz * l.z) / tl;
+        const sine = Math.sqrt(Math.max(0, 1 - d * d)) * l.weight;
+        for (let c = 0; c < 3; c++) lit[c] += sine * l.colour[c];
+      }
+      const t0 = 0.7 + 0.3 * (i - start) / (k - 1), t1 = 0.7 + 0.3 * (i + 1 - start) / (k - 1);
       for (let c = 0; c < 3; c++) {
+        const shade = ambient + (1 - ambient) * 1.2 * lit[c];
         pos[b][o + c] = points[i * 3 + c];
         pos[b][o + 3 + c] = points[(i + 1) * 3 + c];
-        col[b][o + c] = colours[s * 3 + c] * t0;
-        col[b][o + 3 + c] = colours[s * 3 + c] * t1;
+        col[b][o + c] = colours[s * 3 + c] * shade * t0;
+        col[b][o + 3 + c] = colours[s * 3 + c] * shade * t1;
       }
     }
     start += k;
