@@ -243,3 +243,22 @@ def test_a_saved_ir_is_watched_and_rendered_as_hairc_render_renders_it(tmp_path,
     assert main(["render", "style.ir.json", "-o", "r.png"]) == 0
     assert (tmp_path / "w.png").read_bytes() == (tmp_path / "r.png").read_bytes()
     assert main(["watch", "style.ir.json", "--hairs", "10", "--exit-after", "1"]) == 2
+
+
+def test_a_mesh_that_cannot_be_read_is_reported_as_check_reports_it(tmp_path, monkeypatch, capsys):
+    """GIVEN a script naming a head mesh whose contents are not a mesh
+    WHEN the watch builds it
+    THEN it prints the diagnostic `hairc check` prints, at the string naming the file, writes
+    no picture, and its status is 1 (a script's input error)."""
+    from hairc.author.watch import Session
+    from hairc.cli import get_options
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "bad.obj").write_text("this is not a mesh\n")
+    (tmp_path / "style.hair").write_text('style s {\n    head = mesh("bad.obj")\n}\n')
+    assert main(["check", "style.hair"]) == 1
+    checked = capsys.readouterr().err
+    assert "bad.obj" in checked
+    build = Session(get_options(["watch", "style.hair", "-o", "w.png"])).build()
+    assert build.status == 1 and not (tmp_path / "w.png").exists()
+    assert capsys.readouterr().err == checked
