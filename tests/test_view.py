@@ -197,6 +197,7 @@ def test_the_page_draws_hair_over_the_head_and_reloads_on_save(tmp_path):
     THEN the screenshot shows blue hair on top of a skin-coloured head, the console has no
     error, the control draws 120 strands, and the page reloads the new groom by itself; a save
     with a mistake shows `hairc check`'s report over the groom, and the fix takes it away."""
+    pytest.importorskip("websocket", reason="needs websocket-client (pip install -e '.[test]')")
     script = tmp_path / "v.hair"
     script.write_text(SCRIPT)
     env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1] / "src"))
