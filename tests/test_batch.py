@@ -344,3 +344,32 @@ def test_a_specs_limits_are_named(tmp_path) -> None:
     assert f"more than {specs.MAX_SETTINGS}" in diags[0].message and "limit" in diags[0].message
     spec, diags, _ = read_spec(str(tmp_path / "big.batch"))
     assert spec is None and diags[0].code == "E0804" and "limit" in diags[0].message
+
+
+def test_force_rebuilds_only_the_items_that_changed(built, client, tmp_path) -> None:
+    """GIVEN a finished dataset WHEN a spec whose choice(150, 250) became choice(150, 350)
+    runs into it with --force THEN exactly the items that drew the changed value are built
+    again (the others' definitions are as they were), with no more items in flight than the
+    client's window at any time."""
+    import shutil
+
+    from hairc.batch.runner import ITEMS_PER_WORKER
+
+    spec, out, _ = built
+    copy = tmp_path / "ds"
+    shutil.copytree(out, copy)
+    changed = _spec(tmp_path, SPEC.replace("choice(150, 250)", "choice(150, 350)"))
+    with pytest.raises(FolderError):
+        run_batch(changed, copy, client=client)
+    ran: list[int] = []
+    in_flight: list[int] = []
+
+    def on_row(row: dict) -> None:
+        ran.append(row["index"])
+        in_flight.append(len(client.futures))
+
+    run_batch(changed, copy, client=client, force=True, on_row=on_row)
+    drew_250 = [r["index"] for r in _rows(out) if r["values"]["hairs"] == "250"]
+    assert drew_250 and sorted(ran) == drew_250
+    assert max(in_flight) <= ITEMS_PER_WORKER * 2
+    assert all(r["values"]["hairs"] in ("150", "350") for r in _rows(copy))
