@@ -212,11 +212,9 @@ def curl_and_cluster(strands: Strands, style: ir.Style, centroid: np.ndarray) ->
 def collide_after_offsets(strands: Strands, depth, margin: float) -> Strands:
     """Curls and clustering move vertices sideways; push any that went into the head back
     out (§3.2's depth map), roots excepted, so no output vertex lies inside the head."""
-    from .collision import push_out
+    from .collision import push_out_strands
 
-    moved = push_out(depth, strands.points, margin).astype(np.float32)
-    moved[strands.offsets[:-1]] = strands.points[strands.offsets[:-1]]
-    return strands.with_points(moved)
+    return strands.with_points(push_out_strands(depth, strands.points, strands.offsets, margin))
 
 
 def _smallest_step(style: ir.Style) -> float:
