@@ -39,11 +39,13 @@ def add_parser(sub, add_compile_options) -> None:
         "cluster or an existing one; a rerun resumes. See docs/BATCH.md.",
     )
     p.add_argument("spec", metavar="SPEC", help="the batch spec file")
-    p.add_argument("-o", "--output-dir", dest="output", required=True, metavar="DIR")
+    p.add_argument("-o", "--output-dir", dest="output", required=True, metavar="DIR",
+                   help="the dataset folder (new, empty, or this spec's to resume)")  # fmt: skip
     where = p.add_mutually_exclusive_group()
     where.add_argument(
         "--workers",
         type=_whole(1, MAX_WORKERS, "--workers"),
+        metavar="N",
         help="worker processes of the local cluster (default: the machine's cores)",
     )
     where.add_argument(

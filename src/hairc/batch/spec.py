@@ -29,7 +29,7 @@ import math
 import re
 import zlib
 from collections.abc import Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 from .. import __version__, codes
@@ -177,7 +177,6 @@ class BatchSpec:
     strands: tuple[str, ...]
     renders: tuple[str, ...]
     thumbnail: int | None
-    spans: dict[str, Span] = field(default_factory=dict, compare=False)  # each key's line
 
     def canonical(self) -> dict:
         """What defines the items, the count aside (raising it extends a dataset)."""
@@ -667,7 +666,6 @@ class _Parser:
             strands=tuple(v.get("strands", DEFAULT_STRANDS)),  # type: ignore[arg-type]
             renders=tuple(v.get("renders", ())),  # type: ignore[arg-type]
             thumbnail=v.get("thumbnail"),  # type: ignore[arg-type]
-            spans=dict(self.seen),
         )
 
 
