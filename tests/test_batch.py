@@ -373,3 +373,22 @@ def test_force_rebuilds_only_the_items_that_changed(built, client, tmp_path) -> 
     assert drew_250 and sorted(ran) == drew_250
     assert max(in_flight) <= ITEMS_PER_WORKER * 2
     assert all(r["values"]["hairs"] in ("150", "350") for r in _rows(copy))
+
+
+def test_a_folder_in_use_is_refused(built, tmp_path) -> None:
+    """GIVEN a dataset folder held by a run in progress (its lock) WHEN a second run targets
+    it THEN it is refused with E0805 before touching anything; once the first ends, a run
+    goes ahead (here: nothing to do)."""
+    import shutil
+
+    from hairc.batch.manifest import Folder
+
+    spec, out, _ = built
+    shutil.copytree(out, tmp_path / "ds")
+    first = Folder(tmp_path / "ds")
+    first.lock()
+    with pytest.raises(FolderError, match="another hairc batch") as caught:
+        run_batch(spec, tmp_path / "ds")
+    assert caught.value.code == "E0805"
+    first.unlock()
+    assert run_batch(spec, tmp_path / "ds").kept == 20

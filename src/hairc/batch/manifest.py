@@ -45,6 +45,7 @@ class Folder:
     def __init__(self, root: str | os.PathLike[str]):
         self.root = Path(root)
         self._journal: TextIO | None = None
+        self._lock: int | None = None
 
     # ---------------------------------------------------------------- the spec's record
     def prepare(self, spec: BatchSpec, inputs: dict[str, str], force: bool) -> bool:
@@ -79,8 +80,33 @@ class Folder:
                 hint="name a new or empty folder, or --force to write into this one",
             )
         self.root.mkdir(parents=True, exist_ok=True)
+        self.lock()
         write_atomic(record, json.dumps(self.record(spec, inputs), indent=2, sort_keys=True))
         return stale
+
+    def lock(self) -> None:
+        """Hold DIR for this run (an advisory lock on the folder itself, released when the
+        run ends or its process dies): a second `hairc batch` into DIR would remove the
+        first one's temporary files and interleave its rows (FolderError)."""
+        try:
+            import fcntl
+        except ImportError:  # no advisory locks here: the user keeps one run a folder
+            return
+        fd = os.open(self.root, os.O_RDONLY)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            raise FolderError(
+                f"{self.root} is being built by another hairc batch right now",
+                hint="wait for it to end (or stop it); a rerun then resumes where it left off",
+            ) from None
+        self._lock = fd
+
+    def unlock(self) -> None:
+        if self._lock is not None:
+            os.close(self._lock)  # closing the descriptor releases the lock
+            self._lock = None
 
     @staticmethod
     def record(spec: BatchSpec, inputs: dict[str, str]) -> dict[str, Any]:

@@ -113,10 +113,17 @@ def run_batch(
 ) -> Outcome:
     """Build the dataset of `spec` into `out` (resuming what is there), on `client`, or an
     existing cluster's `scheduler`, or a LocalCluster of `workers` processes."""
+    folder = Folder(out)
+    stale = folder.prepare(spec, base_inputs(spec), force)  # and holds DIR until the end
+    try:
+        return _build(spec, folder, stale, workers, scheduler, client, show_progress, on_row)
+    finally:
+        folder.unlock()
+
+
+def _build(spec, folder, stale, workers, scheduler, client, show_progress, on_row) -> Outcome:
     from ..progress import Items
 
-    folder = Folder(out)
-    stale = folder.prepare(spec, base_inputs(spec), force)
     folder.clean_temporaries()
     counts = [0]
     todo = _todo(spec, folder, counts, stale)
