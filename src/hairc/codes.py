@@ -485,7 +485,8 @@ BATCH_FOLDER = _code(
     """
     `hairc batch SPEC -o DIR` resumes a dataset only from the spec that made it: DIR holds a
     dataset of another spec (or of base styles that changed since), or files that are not a
-    hairc dataset. Use another folder, or `--force` to rebuild the items that differ.""",
+    hairc dataset (use another folder, or `--force` to rebuild the items that differ), or
+    another `hairc batch` is building it right now.""",
 )
 
 # ---------------------------------------------------------------- E9xxx runtime
