@@ -392,3 +392,29 @@ def test_a_folder_in_use_is_refused(built, tmp_path) -> None:
     assert caught.value.code == "E0805"
     first.unlock()
     assert run_batch(spec, tmp_path / "ds").kept == 20
+
+
+def test_the_docs_specs_read_and_their_commands_are_real(tmp_path, monkeypatch, capsys) -> None:
+    """GIVEN every ```batch block of the README and the docs WHEN read and pre-checked THEN
+    none has an error; and docs/BATCH.md's `--item 17 --print` transcript is what the command
+    prints for its spec."""
+    import re
+
+    from hairc.batch.spec import precheck
+
+    root = Path(__file__).resolve().parents[1]
+    pages = [root / "README.md", *sorted((root / "docs").glob("*.md"))]
+    fence = re.compile(r"```batch\n(.*?)```", re.S)
+    blocks = [(p.name, b) for p in pages for b in fence.findall(p.read_text())]
+    assert len(blocks) >= 2
+    for name, block in blocks:
+        spec = _spec(tmp_path, block, "doc.batch")
+        assert precheck(spec) == ([], ""), name
+    page = (root / "docs" / "BATCH.md").read_text()
+    shown = [ln for ln in page.splitlines() if ln.startswith(("hairc build", "hairc render"))]
+    first = next(b for n, b in blocks if n == "BATCH.md")
+    (tmp_path / "waves.batch").write_text(first)
+    monkeypatch.chdir(tmp_path)
+    assert main(["batch", "waves.batch", "-o", "waves/", "--item", "17", "--print"]) == 0
+    printed = capsys.readouterr().out.splitlines()
+    assert printed == [ln for ln in shown if "/000017." in ln] and len(printed) == 3
