@@ -189,23 +189,29 @@ def _shadow_blur_rows(chunks, out):
 @njit(parallel=True, cache=True)
 def _shadow_blur_cols_accumulate(maps):
     """In place: the tent along y, then prefix sums over the layers (the coverage in front
-    of each layer) turned into the light left there; parallel over columns, each walking
-    down its rows with the previous row's original values carried."""
+    of each layer) turned into the light left there; parallel over bands of columns, each
+    walking down the rows with the previous row's original values carried (a band's part
+    of a row lies together in memory, so the walk reads it in order)."""
     res = maps.shape[0]
     n = maps.shape[2]
-    for x in prange(res):
-        prev = np.empty(n)
-        for k in range(n):
-            prev[k] = maps[0, x, k]
+    bands = min(res, 16)
+    for band in prange(bands):
+        x0 = band * res // bands
+        x1 = (band + 1) * res // bands
+        prev = np.empty((x1 - x0, n))
+        for x in range(x0, x1):
+            for k in range(n):
+                prev[x - x0, k] = maps[0, x, k]
         for y in range(res):
             below = min(y + 1, res - 1)
-            run = 0.0
-            maps[y, x, _LAYERS] = 1.0
-            for k in range(_LAYERS + 1, n):
-                cur = maps[y, x, k]
-                run += 0.25 * prev[k] + 0.5 * cur + 0.25 * maps[below, x, k]
-                prev[k] = cur
-                maps[y, x, k] = math.exp(-SHADOW_DENSITY * run)
+            for x in range(x0, x1):
+                run = 0.0
+                maps[y, x, _LAYERS] = 1.0
+                for k in range(_LAYERS + 1, n):
+                    cur = maps[y, x, k]
+                    run += 0.25 * prev[x - x0, k] + 0.5 * cur + 0.25 * maps[below, x, k]
+                    prev[x - x0, k] = cur
+                    maps[y, x, k] = math.exp(-SHADOW_DENSITY * run)
 
 
 @njit(parallel=True, cache=True)
