@@ -16,18 +16,10 @@ MAX_WORKERS = 1024
 
 
 def _whole(lo: int, hi: int, what: str):
-    def parse(text: str) -> int:
-        try:
-            n = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(
-                f"{what} must be a whole number, not {text!r}"
-            ) from None
-        if not lo <= n <= hi:
-            raise argparse.ArgumentTypeError(f"{what} must lie in {lo}..{hi}, not {n}")
-        return n
+    """An argparse type: a whole number in lo..hi (the CLI's own, `cli._count`)."""
+    from hairc.cli import _count
 
-    return parse
+    return _count(lo, hi, what)
 
 
 def add_parser(sub, add_compile_options) -> None:
