@@ -103,8 +103,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     start = time.perf_counter()
     children = [
-        subprocess.Popen([sys.executable, "-m", "hairc.warmup", "--part", part])
-        for part in PARTS
+        subprocess.Popen([sys.executable, "-m", "hairc.warmup", "--part", part]) for part in PARTS
     ]
     codes = [child.wait() for child in children]
     if any(codes):
