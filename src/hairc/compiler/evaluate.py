@@ -1114,7 +1114,12 @@ def _respan(v: Value, span: Span) -> Value:
         return v
     if isinstance(v, (ListV, Vec)):
         return type(v)(v.items, span)
-    return type(v)(**{**{k: getattr(v, k) for k in v.__dataclass_fields__}, "span": span})
+    # the frozen value with its span replaced: a copy of its fields (what dataclasses.replace
+    # makes, without re-running __init__ for every name a loop body reads)
+    out = object.__new__(type(v))
+    out.__dict__.update(v.__dict__)
+    object.__setattr__(out, "span", span)
+    return out
 
 
 __all__ = ["Evaluator", "Override", "Dim"]
