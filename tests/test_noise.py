@@ -260,3 +260,45 @@ def test_no_noise_and_bad_variations() -> None:
         noise.curl_parameters(bad, roots, 0)
     empty, _ = noise.curl_parameters(curl_with(ir.NoiseScale(2, 2, ())), np.zeros((0, 2)), 0)
     assert empty.shape == (0, 12)
+
+
+def test_each_lock_shifts_its_waves_by_one_phase() -> None:
+    """GIVEN a curl whose roots are split into locks (`curl.locks = locks(count: 40, phase:
+    90deg)`) WHEN its per-strand parameters are drawn THEN every root's x and y phase gains its
+    nearest lock centre's phase (nearest in the flattened map's plane, checked by brute force),
+    within [-90deg, 90deg], one value a lock, and nothing else changes."""
+    roots = grid_roots(8, 16, 20)
+    plain = curl_with(x=ir.Wave(A=0.004, P0=30.0))
+    locked = ir.Curl(x=plain.x, y=ir.Wave(A=0.002), noise=(), preset="custom",
+                     locks=ir.Locks(40, math.pi / 2))  # fmt: skip
+    base = ir.Curl(x=plain.x, y=ir.Wave(A=0.002), noise=(), preset="custom")
+    bx, by = noise.curl_parameters(base, roots, 5)
+    lx, ly = noise.curl_parameters(locked, roots, 5)
+    phi0 = ir.OFFSET_PARAMS.index("phi0")
+    shift = lx[:, phi0] - bx[:, phi0]
+    assert np.array_equal(ly[:, phi0] - by[:, phi0], shift)  # x and y alike
+    others = [k for k in range(len(ir.OFFSET_PARAMS)) if k != phi0]
+    assert np.array_equal(lx[:, others], bx[:, others])
+    centres = noise.lock_centres(ir.Locks(40, math.pi / 2), 5)
+    x = roots[:, 1] * np.sin(roots[:, 0])
+    y = roots[:, 1] * np.cos(roots[:, 0])
+    nearest = np.argmin((x[:, None] - centres[:, 0]) ** 2 + (y[:, None] - centres[:, 1]) ** 2, 1)
+    assert np.allclose(shift, centres[nearest, 2], atol=1e-12)
+    assert np.all(np.abs(shift) <= math.pi / 2 + 1e-12)
+    assert len(np.unique(np.round(shift, 12))) <= 40
+    for lock in np.unique(nearest):  # one phase a lock
+        assert np.ptp(shift[nearest == lock]) < 1e-12
+    assert np.hypot(centres[:, 0], centres[:, 1]).max() <= ir.LOCK_REACH
+
+
+def test_the_locks_are_the_same_at_any_hair_count() -> None:
+    """GIVEN the roots of a preview and ten times as many around them WHEN the locks' phases
+    are drawn for each set THEN the preview's roots get the same phases in both: the locks
+    come from the seed alone, so a 3,000-hair preview shows the final groom's locks."""
+    locks = ir.Locks(300, math.pi)
+    few = grid_roots(6, 12, 3, seed=1)
+    many = np.concatenate([grid_roots(6, 12, 30, seed=2), few])
+    assert np.array_equal(
+        noise.lock_phases(locks, few, 9), noise.lock_phases(locks, many, 9)[-few.shape[0] :]
+    )
+    assert not np.array_equal(noise.lock_phases(locks, few, 9), noise.lock_phases(locks, few, 10))

@@ -477,7 +477,11 @@ class Lowerer:
             noise=tuple(scales),
             preset=c.preset or "custom",
             amount=self.optional_map(c["amount"], "curl amount"),
+            locks=self.locks(c["locks"]),
         )
+
+    def locks(self, c: Checked | None) -> ir.Locks | None:
+        return None if c is None else ir.Locks(count=c["count"], phase=c["phase"])
 
     def optional_map(self, c: Checked | None, what: str) -> ir.ScalarMap | None:
         return None if c is None else self.painted(c, SCALAR, what)

@@ -215,8 +215,23 @@ SCHEMAS: dict[str, Schema] = {
                 _p("y", ObjT(("wave",)), "wave"),
                 _p("noise", ListT(ObjT(("scale",)), 0, limits.MAX_NOISE_SCALES), ()),
                 _p("amount", PAINTED, None, "map(...): multiplies each strand's curl"),
+                _p("locks", Optional(ObjT(("locks",))), None, "locks(...): a phase per lock"),
             ),
             "the offset function (§4.1) and its multi-scale noise (§4.3)",
+        ),
+        Schema(
+            "locks",
+            (
+                _p("count", Int(1, limits.MAX_LOCKS), None, "how many locks"),
+                _p(
+                    "phase",
+                    Q(ANGLE, lo=0.0, hi=math.pi),
+                    math.pi,
+                    "each lock's waves shift by a phase drawn in [-phase, phase]",
+                ),
+            ),
+            "the roots split into locks (the nearest of `count` centres over the scalp map), "
+            "each lock's waves shifted by its own phase: no bands of highlight across locks",
         ),
         Schema(
             "scale",

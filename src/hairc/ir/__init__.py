@@ -93,6 +93,8 @@ _WHERE = {
             "ScalarMap",
             "LengthModel",
             "Light",
+            "LOCK_REACH",
+            "Locks",
             "Melanin",
             "MeshHead",
             "NoiseScale",

@@ -14,6 +14,7 @@ MAX_DEPTH_MAP_RESOLUTION = 2048
 MIN_DEPTH_MAP_RESOLUTION = 16
 MAX_LIGHTS = 8
 MAX_NOISE_SCALES = 8
+MAX_LOCKS = 100_000  # locks of a curl (`locks(count: N)`)
 MAX_SPP = 65_536  # samples per pixel of `hairc render --engine mitsuba`
 DEFAULT_SPP = 32  # ... and the number it takes when `--spp` is not given
 MIN_PANEL_SIZE = 160  # pixels of a `hairc viz` panel: smaller ones leave no room for labels

@@ -19,6 +19,7 @@ checks them):
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Annotated, ClassVar
 
@@ -287,6 +288,20 @@ class NoiseScale:
     variations: tuple[Variation, ...]
 
 
+@dataclass(frozen=True)
+class Locks:
+    """The roots split into `count` locks, each the roots nearest one of `count` centres drawn
+    uniformly over the flattened scalp map out to LOCK_REACH from the crown (the same centres
+    at any hair count); each lock's waves (x and y alike) shift by one phase drawn uniformly
+    in [-phase, phase], so the crests of neighbouring locks do not line up into bands of
+    highlight while a lock's strands keep theirs together."""
+
+    count: Annotated[int, Int(1, limits.MAX_LOCKS)]
+    phase: Annotated[float, Q(ANGLE, lo=0.0, hi=math.pi)]
+
+
+LOCK_REACH = 2.0 * math.pi / 3.0  # polar angle (rad) of the flattened map the locks cover
+
 CURL_PRESETS = ("uniplanar", "helix", "dished")
 
 
@@ -300,6 +315,7 @@ class Curl:
     noise: tuple[NoiseScale, ...]
     preset: Annotated[str, Enum((*CURL_PRESETS, "custom"))] = "custom"
     amount: ScalarMap | None = None  # painted: multiplies each strand's curl magnitudes
+    locks: Locks | None = None  # a phase per lock (`curl.locks = locks(count: N)`)
 
 
 @dataclass(frozen=True)
@@ -431,6 +447,8 @@ __all__ += [
     "Head",
     "LengthModel",
     "Light",
+    "LOCK_REACH",
+    "Locks",
     "Melanin",
     "MeshHead",
     "NoiseScale",

@@ -8,10 +8,10 @@ gets its line in IR_KINDS. `codec.shape_fingerprint` recomputes both; a test fai
 differ from these, so a change of shape cannot land unnoticed. `from_json` refuses an IR of
 another version."""
 
-IR_VERSION = 6
+IR_VERSION = 7
 
 # the digest of every type reachable from Style, registry kinds aside
-IR_SHAPE = "09e335dbf5ee9bff"
+IR_SHAPE = "e422b548e6143b40"
 
 # the digest of each registry kind's fields (family:kind)
 IR_KINDS = {

@@ -26,6 +26,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit, prange
 
 from hairc import ir
 from hairc.runtime.streams import Seed, seed_sequence, substream
@@ -198,6 +199,56 @@ def finest_scale(curl: ir.Curl) -> ir.NoiseScale | None:
     return max(curl.noise, key=lambda s: s.rings * s.sectors)
 
 
+# ---------------------------------------------------------------- locks
+_LOCKS_KEY = 0x4C4F434B  # "LOCK": the locks' substream of the curl's seed
+
+
+def lock_centres(locks: ir.Locks, seed: Seed) -> np.ndarray:
+    """float64 (count, 3): each lock's centre in the flattened scalp map's plane (polar sin
+    azimuth, polar cos azimuth), uniform by area over the disc of radius LOCK_REACH, and its
+    phase, uniform in [-phase, phase]; drawn from the curl's seed alone (the same locks at
+    any hair count)."""
+    rng = np.random.default_rng(substream(seed, _LOCKS_KEY))
+    radius = ir.LOCK_REACH * np.sqrt(rng.random(locks.count))
+    angle = rng.uniform(-math.pi, math.pi, locks.count)
+    phase = rng.uniform(-locks.phase, locks.phase, locks.count)
+    return np.stack([radius * np.sin(angle), radius * np.cos(angle), phase], axis=1)
+
+
+def lock_of(centres: np.ndarray, root_map: np.ndarray) -> np.ndarray:
+    """int64 (N,): the index of each root's nearest lock centre in the map's plane (the lower
+    index among equals), root_map (N, 2) (azimuth, polar)."""
+    rm = np.asarray(root_map, dtype=np.float64).reshape(-1, 2)
+    x = np.ascontiguousarray(rm[:, 1] * np.sin(rm[:, 0]))
+    y = np.ascontiguousarray(rm[:, 1] * np.cos(rm[:, 0]))
+    out = np.empty(rm.shape[0], dtype=np.int64)
+    c = np.ascontiguousarray(centres[:, :2], dtype=np.float64)
+    _nearest(x, y, np.ascontiguousarray(c[:, 0]), np.ascontiguousarray(c[:, 1]), out)
+    return out
+
+
+@njit(cache=True, parallel=True)
+def _nearest(x, y, cx, cy, out):
+    """out[i]: the first j of the least (x[i] - cx[j])^2 + (y[i] - cy[j])^2."""
+    for i in prange(x.shape[0]):
+        best = np.inf
+        k = 0
+        for j in range(cx.shape[0]):
+            dx = x[i] - cx[j]
+            dy = y[i] - cy[j]
+            d = dx * dx + dy * dy
+            if d < best:
+                best = d
+                k = j
+        out[i] = k
+
+
+def lock_phases(locks: ir.Locks, root_map: np.ndarray, seed: Seed) -> np.ndarray:
+    """float64 (N,): the phase each root's lock adds to its waves (`ir.Locks`)."""
+    centres = lock_centres(locks, seed)
+    return centres[lock_of(centres, root_map), 2]
+
+
 # ---------------------------------------------------------------- per-strand parameters
 def curl_parameters(
     curl: ir.Curl, root_map: np.ndarray, seed: Seed
@@ -209,6 +260,10 @@ def curl_parameters(
     n = root_map.shape[0]
     rows = [np.array([getattr(w, k) for k in ir.OFFSET_PARAMS]) for w in (curl.x, curl.y)]
     params = [np.tile(r, (n, 1)) for r in rows]
+    if curl.locks is not None and n:
+        shift = lock_phases(curl.locks, root_map, seed)
+        for p in params:
+            p[:, _PARAM_INDEX["phi0"]] += shift
     fine = finest_scale(curl)
     if fine is None or n == 0:
         return params[0], params[1]
