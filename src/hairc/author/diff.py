@@ -17,7 +17,8 @@ import os
 import sys
 import tempfile
 
-EXIT_OK, EXIT_SCRIPT, EXIT_USAGE, EXIT_IO = 0, 1, 2, 3
+from hairc.cli import EXIT_IO, EXIT_OK, EXIT_SCRIPT, EXIT_USAGE  # the exit codes of every command
+
 PREVIEW_HAIRS = 3000  # the preview's settings (issue 13): few hairs, a small square picture
 PREVIEW_SIZE = 384
 MAX_LINES = 200  # changes printed; the rest are counted (`--all` prints every one)

@@ -20,7 +20,7 @@ import argparse
 import logging
 import sys
 
-EXIT_OK = 0
+from hairc.cli import EXIT_OK  # the exit codes of every command
 
 
 def add_parser(sub, add_compile_options) -> None:

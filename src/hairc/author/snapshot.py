@@ -21,7 +21,8 @@ import os
 import sys
 from dataclasses import dataclass, field
 
-EXIT_OK, EXIT_SCRIPT, EXIT_USAGE, EXIT_IO = 0, 1, 2, 3
+from hairc.cli import EXIT_IO, EXIT_OK, EXIT_SCRIPT, EXIT_USAGE  # the exit codes of every command
+
 SNAPSHOT_HAIRS = 1000  # strands grown for the statistics and the thumbnail
 THUMBNAIL = 192  # pixels a side
 FOLDER = "__snapshots__"

@@ -11,15 +11,9 @@ import os
 import shlex
 import sys
 
-EXIT_OK, EXIT_SCRIPT, EXIT_USAGE, EXIT_IO = 0, 1, 2, 3
+from hairc.cli import EXIT_IO, EXIT_OK, EXIT_SCRIPT, EXIT_USAGE, _count  # the one parser
+
 MAX_WORKERS = 1024
-
-
-def _whole(lo: int, hi: int, what: str):
-    """An argparse type: a whole number in lo..hi (the CLI's own, `cli._count`)."""
-    from hairc.cli import _count
-
-    return _count(lo, hi, what)
 
 
 def add_parser(sub, add_compile_options) -> None:
@@ -36,7 +30,7 @@ def add_parser(sub, add_compile_options) -> None:
     where = p.add_mutually_exclusive_group()
     where.add_argument(
         "--workers",
-        type=_whole(1, MAX_WORKERS, "--workers"),
+        type=_count(1, MAX_WORKERS, "--workers"),
         metavar="N",
         help="worker processes of the local cluster (default: the machine's cores)",
     )
@@ -45,7 +39,7 @@ def add_parser(sub, add_compile_options) -> None:
     )
     p.add_argument("--force", action="store_true",
                    help="write into DIR even when it holds another spec's dataset")  # fmt: skip
-    p.add_argument("--item", type=_whole(0, 10**9, "--item"), metavar="K",
+    p.add_argument("--item", type=_count(0, 10**9, "--item"), metavar="K",
                    help="with --print: item K alone")  # fmt: skip
     p.add_argument("--print", dest="print_only", action="store_true",
                    help="print the hairc commands that write item K's files, and stop")  # fmt: skip
