@@ -109,6 +109,12 @@ def _parse_imports(path: Path) -> tuple[Path, ...]:
     return tuple(sorted(set(out)))
 
 
+@functools.cache
+def _scan_id() -> str:
+    """This module's source digest: another version of the scan keeps its own answers."""
+    return hashlib.sha256(Path(__file__).read_bytes()).hexdigest()[:16]
+
+
 class _ImportsFile:
     """`_parse_imports`'s answers, by file, in `cache_root()/numba/imports-*.json`: {path:
     [mtime_ns, size, [imported paths]]}. A torn, foreign or unwritable file is only slower
@@ -118,9 +124,7 @@ class _ImportsFile:
         self.entries: dict[str, list] | None = None
 
     def _file(self) -> Path:
-        # named by this module's source: another version of the scan keeps its own answers
-        scan = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()[:16]
-        return (KernelCacheLocator.root or cache_root()) / "numba" / f"imports-{scan}.json"
+        return (KernelCacheLocator.root or cache_root()) / "numba" / f"imports-{_scan_id()}.json"
 
     def _load(self) -> dict[str, list]:
         if self.entries is None:

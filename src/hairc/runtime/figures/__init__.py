@@ -22,9 +22,9 @@ from typing import Any
 import numpy as np
 
 from hairc.errors import BudgetError
+from hairc.ir.limits import MAX_PANEL_SIZE, MIN_PANEL_SIZE  # noqa: F401  (the CLI's range too)
 
 MAX_FIGURE_PIXELS = 4096 * 4096  # a figure's whole picture, legends included
-from hairc.ir.limits import MAX_PANEL_SIZE, MIN_PANEL_SIZE  # noqa: E402, F401  (the CLI's range)
 
 
 @dataclass(frozen=True)
