@@ -61,6 +61,48 @@ def test_perlin_is_zero_on_the_lattice_bounded_and_of_known_variance() -> None:
     assert np.all(noise.perlin3_variance(lattice) == 0.0)
 
 
+def _perlin3_closed_form(points: np.ndarray, seed: int) -> np.ndarray:
+    """perlin3 written out with numpy, corner by corner: splitmix64 of each corner's int64
+    bits and the seed's keys, the gradient from the hash's 24-bit halves, quintic fade."""
+
+    def mix(z: np.ndarray) -> np.ndarray:
+        z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+        z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+        return z ^ (z >> np.uint64(31))
+
+    golden = np.uint64(0x9E3779B97F4A7C15)
+    keys = noise.seed_sequence(seed).generate_state(3, np.uint64)
+    base = np.floor(points)
+    index, frac = base.astype(np.int64), points - base
+    fade = frac**3 * (frac * (frac * 6.0 - 15.0) + 10.0)
+    out = np.zeros(len(points))
+    for corner in [(a, b, c) for a in (0, 1) for b in (0, 1) for c in (0, 1)]:
+        c = np.asarray(corner)
+        i = (index + c).view(np.uint64)
+        h = mix(i[:, 0] * golden + keys[0])
+        h = mix(h ^ (i[:, 1] * golden + keys[1]))
+        h = mix(h ^ (i[:, 2] * golden + keys[2]))
+        z = (h >> np.uint64(40)).astype(np.float64) * (2.0 / 2.0**24) - 1.0
+        angle = (h & np.uint64(0xFFFFFF)).astype(np.float64) * (2.0 * math.pi / 2.0**24)
+        r = np.sqrt(np.maximum(1.0 - z * z, 0.0))
+        d = frac - c
+        dot = r * np.cos(angle) * d[:, 0] + r * np.sin(angle) * d[:, 1] + z * d[:, 2]
+        out += np.prod(np.where(c == 1, fade, 1.0 - fade), axis=1) * dot
+    return out
+
+
+def test_perlin_kernel_is_the_closed_form() -> None:
+    """GIVEN points over a wide range of lattice cells, negative coordinates included
+    WHEN perlin3 (a numba kernel) is read there
+    THEN it equals the closed form written out with numpy, to the last bits of rounding
+    (libm's and numpy's sine may differ in an ulp)."""
+    pts = np.random.default_rng(11).uniform(-50.0, 50.0, (20000, 3))
+    for seed in (0, 7, 2**40 + 3):
+        np.testing.assert_allclose(
+            noise.perlin3(pts, seed), _perlin3_closed_form(pts, seed), rtol=0, atol=1e-14
+        )
+
+
 def test_perlin_is_smooth_and_seeded() -> None:
     """GIVEN gradient noise
     WHEN evaluated at nearby points, with another seed, and twice with the same seed

@@ -91,13 +91,6 @@ def _lattice_points(
     return _directions(azimuth, polar) / lattice_spacing(rings, sectors) + shift
 
 
-def _mix(z: np.ndarray) -> np.ndarray:
-    """The splitmix64 finaliser on uint64 arrays (wrapping arithmetic)."""
-    z = (z ^ (z >> np.uint64(30))) * _MIX1
-    z = (z ^ (z >> np.uint64(27))) * _MIX2
-    return z ^ (z >> np.uint64(31))
-
-
 # ---------------------------------------------------------------- Perlin noise
 def _fade(f: np.ndarray) -> np.ndarray:
     return f * f * f * (f * (f * 6.0 - 15.0) + 10.0)
@@ -117,24 +110,56 @@ def perlin3(points: np.ndarray, seed: Seed) -> np.ndarray:
     integer lattice point, uniformly distributed over the unit sphere from a hash of the point
     and the seed; quintic fade, trilinear blend. Zero at lattice points; raw values about
     +-1. Same seed and points give the same bits."""
-    index, frac = _cell(points)
+    p = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 3))
     k0, k1, k2 = seed_sequence(seed).generate_state(3, np.uint64)
-    fade = _fade(frac)
-    out = np.zeros(index.shape[0])
-    for corner in _CORNERS:
-        c = np.asarray(corner)
-        i = (index + c).view(np.uint64)
-        h = _mix(i[:, 0] * _GOLDEN + k0)
-        h = _mix(h ^ (i[:, 1] * _GOLDEN + k1))
-        h = _mix(h ^ (i[:, 2] * _GOLDEN + k2))
-        z = (h >> np.uint64(40)).astype(np.float64) * (2.0 / 2.0**24) - 1.0  # 24 bits
-        angle = (h & np.uint64(0xFFFFFF)).astype(np.float64) * (2.0 * math.pi / 2.0**24)
-        r = np.sqrt(np.maximum(1.0 - z * z, 0.0))
-        d = frac - c
-        dot = r * np.cos(angle) * d[:, 0] + r * np.sin(angle) * d[:, 1] + z * d[:, 2]
-        w = np.prod(np.where(c == 1, fade, 1.0 - fade), axis=1)
-        out += w * dot
+    out = np.empty(p.shape[0])
+    _perlin3_kernel(p, k0, k1, k2, out)
     return out
+
+
+@njit(cache=True, inline="always")
+def _mix(z):
+    """The splitmix64 finaliser of one uint64 (wrapping arithmetic)."""
+    z = (z ^ (z >> np.uint64(30))) * _MIX1
+    z = (z ^ (z >> np.uint64(27))) * _MIX2
+    return z ^ (z >> np.uint64(31))
+
+
+@njit(cache=True, parallel=True)
+def _perlin3_kernel(points, k0, k1, k2, out):
+    """`perlin3` per point: each corner's gradient from the splitmix64 hash of its lattice
+    point (the int64 coordinates' bits) and the seed's three keys, z and the angle about it
+    from the hash's high and low 24 bits; the corners in `_CORNERS` order, every product
+    and sum in the order the closed form writes them."""
+    for n in prange(points.shape[0]):
+        b0 = math.floor(points[n, 0])
+        b1 = math.floor(points[n, 1])
+        b2 = math.floor(points[n, 2])
+        f0 = points[n, 0] - b0
+        f1 = points[n, 1] - b1
+        f2 = points[n, 2] - b2
+        i0 = np.int64(b0)
+        i1 = np.int64(b1)
+        i2 = np.int64(b2)
+        s0 = f0 * f0 * f0 * (f0 * (f0 * 6.0 - 15.0) + 10.0)
+        s1 = f1 * f1 * f1 * (f1 * (f1 * 6.0 - 15.0) + 10.0)
+        s2 = f2 * f2 * f2 * (f2 * (f2 * 6.0 - 15.0) + 10.0)
+        total = 0.0
+        for corner in range(8):
+            c0 = corner >> 2
+            c1 = (corner >> 1) & 1
+            c2 = corner & 1
+            h = _mix(np.uint64(i0 + c0) * _GOLDEN + k0)
+            h = _mix(h ^ (np.uint64(i1 + c1) * _GOLDEN + k1))
+            h = _mix(h ^ (np.uint64(i2 + c2) * _GOLDEN + k2))
+            z = np.float64(h >> np.uint64(40)) * (2.0 / 2.0**24) - 1.0
+            angle = np.float64(h & np.uint64(0xFFFFFF)) * (2.0 * math.pi / 2.0**24)
+            r = math.sqrt(max(1.0 - z * z, 0.0))
+            dot = r * math.cos(angle) * (f0 - c0) + r * math.sin(angle) * (f1 - c1) + z * (f2 - c2)
+            w = (s0 if c0 == 1 else 1.0 - s0) * (s1 if c1 == 1 else 1.0 - s1)
+            w = w * (s2 if c2 == 1 else 1.0 - s2)
+            total += w * dot
+        out[n] = total
 
 
 def perlin3_variance(points: np.ndarray) -> np.ndarray:
