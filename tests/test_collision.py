@@ -10,9 +10,14 @@ from numba import njit
 from conftest import RUBY, third_party
 from hairc import ir
 from hairc.runtime.collision import (
+    BOUND_COLS,
+    BOUND_ROWS,
+    _cell_bound,
     build_depth_map,
     build_ray_grid,
     depth_at,
+    depth_bound,
+    depth_lookup,
     outermost_hits,
     push_out,
     push_out_point,
@@ -189,11 +194,11 @@ def test_pushed_points_clear_the_open_ruby_head():
 
 
 @njit
-def _kernel_many(points, centre, depth, margin, outside):
+def _kernel_many(points, centre, depth, bound, margin, outside):
     out = np.empty_like(points)
     for k in range(points.shape[0]):
         x, y, z = push_out_point(
-            points[k, 0], points[k, 1], points[k, 2], centre, depth, margin, outside
+            points[k, 0], points[k, 1], points[k, 2], centre, depth, bound, margin, outside
         )
         out[k, 0], out[k, 1], out[k, 2] = x, y, z
     return out
@@ -208,9 +213,53 @@ def test_push_out_kernel_matches_push_out_inside_numba():
     points = CENTRE + np.random.default_rng(8).normal(scale=0.06, size=(500, 3))
     points[0] = CENTRE
     d64 = depth_map.depth.astype(np.float64)
-    got = _kernel_many(points, CENTRE, d64, 0.001, float(d64.max()) + 0.001)
+    got = _kernel_many(points, CENTRE, d64, depth_bound(d64), 0.001, float(d64.max()) + 0.001)
     assert np.array_equal(got, push_out(depth_map, points, 0.001))
     assert got[0, 0] == CENTRE[0] and got[0, 2] == CENTRE[2] and got[0, 1] > CENTRE[1] + 0.05
+    # the coarse bound only spares lookups: with no bound at all (inf) every point moves the same
+    no_bound = np.full_like(depth_bound(d64), np.inf)
+    assert np.array_equal(_kernel_many(points, CENTRE, d64, no_bound, 0.001, 1.0), got)
+
+
+@njit
+def _lookups_and_bounds(directions, depth, bound):
+    out = np.empty((directions.shape[0], 2))
+    for k in range(directions.shape[0]):
+        dx, dy, dz = directions[k, 0], directions[k, 1], directions[k, 2]
+        rad = math.sqrt(dx * dx + dy * dy + dz * dz)
+        out[k, 0] = depth_lookup(dx, dy, dz, rad, depth)
+        out[k, 1] = _cell_bound(dx, dy, dz, rad, bound)
+    return out
+
+
+def test_depth_bound_is_never_below_a_lookup():
+    """GIVEN the built-in head's depth map at two resolutions
+    WHEN directions are drawn at random, on the bound's cell edges (polar and azimuthal),
+    at the seam behind the head (azimuth +-pi, dx = +-0), near the poles and on the axes
+    THEN no bilinear lookup exceeds the bound of the direction's cell (so a point beyond the
+    bound needs no lookup), and the bound is not loose: at most 15 % above the lookups' mean
+    over its cell."""
+    mesh = builtin_head()
+    rng = np.random.default_rng(5)
+    d = [random_directions(200_000, 9)]
+    c = np.linspace(-1.0, 1.0, BOUND_ROWS + 1)  # cos(polar) on the row edges
+    az = np.linspace(-math.pi, math.pi, 4 * BOUND_COLS + 1)
+    cc, aa = np.meshgrid(c, az, indexing="ij")
+    s = np.sqrt(1.0 - cc**2)
+    d.append(np.stack([s * np.sin(aa), cc, s * np.cos(aa)], -1).reshape(-1, 3))
+    eps = np.array([0.0, 1e-300, -1e-300, 1e-12, -1e-12, -0.0])
+    for e in eps:
+        d.append(np.array([[e, 0.3, -1.0], [e, -0.7, -1.0], [1.0, e, e], [e, 1.0, e],
+                           [e, -1.0, e], [e, e, 1.0], [e, e, -1.0], [-1.0, e, e]]))  # fmt: skip
+    d.append(rng.normal(size=(50_000, 3)) * [1e-3, 1.0, 1e-3])  # near the poles
+    directions = np.concatenate(d)
+    for res in (64, 256):
+        depth = build_depth_map(mesh, CENTRE, res).depth.astype(np.float64)
+        bound = depth_bound(depth)
+        got = _lookups_and_bounds(directions, depth, bound)
+        assert np.all(got[:, 0] <= got[:, 1]), res
+        random = got[:200_000]
+        assert np.mean(random[:, 1] / np.maximum(random[:, 0], 1e-9)) < 1.15
 
 
 def test_a_heads_depth_map_and_ray_grid_are_kept_by_their_inputs(tmp_path, monkeypatch) -> None:

@@ -222,6 +222,74 @@ def depth_lookup(dx: float, dy: float, dz: float, rad: float, depth: np.ndarray)
     )
 
 
+# A coarse bound over the depth map, so that most points need no lookup: the largest depth
+# any direction of a cell may read, the cells binning cos(polar) over [-1, 1] (BOUND_ROWS) and
+# the azimuth's pseudo-angle (`_pseudo_angle`, no trigonometry) over [-2, 2] (BOUND_COLS). A
+# point at least its cell's bound + margin from the centre is outside whatever the lookup
+# would say, and stays where it is.
+BOUND_ROWS = 64
+BOUND_COLS = 128
+_BOUND_SLACK = 1e-9  # relative: a bilinear blend's rounding never exceeds its largest value by it
+
+
+@njit(cache=True, inline="always")
+def _pseudo_angle(dx: float, dz: float) -> float:
+    """A number in [-2, 2] increasing with atan2(dx, dz) (|dx| + |dz| > 0): dx / (|dx| + |dz|)
+    in front (dz >= 0), folded past +-1 behind."""
+    q = dx / (abs(dx) + abs(dz))
+    if dz >= 0.0:
+        return q
+    return 2.0 - q if dx >= 0.0 else -2.0 - q
+
+
+def _pseudo_angle_inverse(p: np.ndarray) -> np.ndarray:
+    """The azimuth atan2(dx, dz) of pseudo-angles p in [-2, 2] (`_pseudo_angle`)."""
+    q = np.where(p > 1.0, 2.0 - p, np.where(p < -1.0, -2.0 - p, p))
+    dz = np.where(np.abs(p) > 1.0, -(1.0 - np.abs(q)), 1.0 - np.abs(q))
+    theta = np.arctan2(q, dz)
+    return np.where(p < -1.0, -np.abs(theta), theta)  # -2 is -pi (q = +0 there)
+
+
+def depth_bound(depth: np.ndarray) -> np.ndarray:
+    """float64 (BOUND_ROWS, BOUND_COLS): per cell of directions, at least the largest value
+    `depth_lookup` can return for a direction in it: the maximum over every texel its
+    bilinear reads can touch (the rows and columns the cell's corners map to, one more on
+    each side for the rounding of the bins), raised by _BOUND_SLACK."""
+    depth = np.asarray(depth, dtype=np.float64)
+    res, cols = depth.shape
+    if depth.size == 0:
+        return np.zeros((BOUND_ROWS, BOUND_COLS))
+    c_edges = np.linspace(-1.0, 1.0, BOUND_ROWS + 1)
+    u = np.arccos(c_edges) * res / math.pi - 0.5  # decreasing in c
+    row_lo = np.clip(np.floor(u[1:]).astype(np.int64) - 1, 0, res - 1)
+    row_hi = np.clip(np.floor(u[:-1]).astype(np.int64) + 2, 0, res - 1)
+    by_rows = np.stack([depth[a : b + 1].max(axis=0) for a, b in zip(row_lo, row_hi, strict=True)])
+    v = (_pseudo_angle_inverse(np.linspace(-2.0, 2.0, BOUND_COLS + 1)) + math.pi) * res / math.pi
+    v -= 0.5
+    col_lo = np.floor(v[:-1]).astype(np.int64) - 1
+    col_hi = np.floor(v[1:]).astype(np.int64) + 2
+    bound = np.empty((BOUND_ROWS, BOUND_COLS))
+    for m in range(BOUND_COLS):
+        columns = np.arange(col_lo[m], col_hi[m] + 1) % cols
+        bound[:, m] = by_rows[:, columns].max(axis=1)
+    return bound * (1.0 + _BOUND_SLACK)
+
+
+@njit(cache=True, inline="always")
+def _cell_bound(dx: float, dy: float, dz: float, rad: float, bound: np.ndarray) -> float:
+    """The bound of the cell of direction d (|d| = rad > 0); inf at the poles' axis itself."""
+    s = abs(dx) + abs(dz)
+    if s == 0.0:
+        return np.inf
+    c = dy / rad
+    c = min(max(c, -1.0), 1.0)
+    rows = bound.shape[0]
+    cols = bound.shape[1]
+    i = min(int((c + 1.0) * 0.5 * rows), rows - 1)
+    j = min(max(int((_pseudo_angle(dx, dz) + 2.0) * 0.25 * cols), 0), cols - 1)
+    return bound[i, j]
+
+
 @njit(cache=True, inline="always")
 def push_out_point(
     px: float,
@@ -229,12 +297,14 @@ def push_out_point(
     pz: float,
     centre: np.ndarray,
     depth: np.ndarray,
+    bound: np.ndarray,
     margin: float,
     outside: float,
 ) -> tuple[float, float, float]:
     """§3.2: a point closer to the centre than the depth map plus `margin` moves out along its
     ray from the centre to depth + margin; the centre itself leaves along +Y (the top of the
-    scalp). `outside` is max(depth) + margin, beyond which no point needs a lookup."""
+    scalp). `outside` is max(depth) + margin and `bound` the map's `depth_bound`: a point
+    beyond either needs no lookup."""
     dx = px - centre[0]
     dy = py - centre[1]
     dz = pz - centre[2]
@@ -244,6 +314,8 @@ def push_out_point(
     if rad == 0.0:
         target = depth_lookup(0.0, 1.0, 0.0, 1.0, depth) + margin
         return centre[0], centre[1] + target, centre[2]
+    if rad >= _cell_bound(dx, dy, dz, rad, bound) + margin:
+        return px, py, pz
     target = depth_lookup(dx, dy, dz, rad, depth) + margin
     if rad >= target:
         return px, py, pz
@@ -264,10 +336,10 @@ def _depth_many(depth, centre, points, out):
 
 
 @njit(cache=True, parallel=True)
-def _push_many(depth, centre, points, margin, outside, out):
+def _push_many(depth, bound, centre, points, margin, outside, out):
     for k in prange(points.shape[0]):
         x, y, z = push_out_point(
-            points[k, 0], points[k, 1], points[k, 2], centre, depth, margin, outside
+            points[k, 0], points[k, 1], points[k, 2], centre, depth, bound, margin, outside
         )
         out[k, 0] = x
         out[k, 1] = y
@@ -275,7 +347,7 @@ def _push_many(depth, centre, points, margin, outside, out):
 
 
 @njit(cache=True, parallel=True)
-def _push_strands(depth, centre, points, offsets, margin, outside, out):
+def _push_strands(depth, bound, centre, points, offsets, margin, outside, out):
     """`_push_many` over float32 strands, their roots kept, written as float32 into `out`: the
     arithmetic is push_out's (float64 per point), without its float64 copies of the groom."""
     outside2 = outside * outside
@@ -296,7 +368,7 @@ def _push_strands(depth, centre, points, offsets, margin, outside, out):
                 out[k, 1] = points[k, 1]
                 out[k, 2] = points[k, 2]
                 continue
-            x, y, z = push_out_point(px, py, pz, centre, depth, margin, outside)
+            x, y, z = push_out_point(px, py, pz, centre, depth, bound, margin, outside)
             out[k, 0] = np.float32(x)
             out[k, 1] = np.float32(y)
             out[k, 2] = np.float32(z)
@@ -312,8 +384,8 @@ def push_out_strands(
     depth = _depth64(depth_map)
     outside = float(depth.max()) + float(margin) if depth.size else 0.0
     _push_strands(
-        depth, _centre(depth_map), p, np.ascontiguousarray(offsets, dtype=np.int64),
-        float(margin), outside, out,
+        depth, depth_bound(depth), _centre(depth_map), p,
+        np.ascontiguousarray(offsets, dtype=np.int64), float(margin), outside, out,
     )  # fmt: skip
     return out
 
@@ -334,7 +406,7 @@ def push_out(depth_map: SphericalDepthMap, points: np.ndarray, margin: float) ->
     out = np.empty_like(p)
     depth = _depth64(depth_map)
     outside = float(depth.max()) + float(margin) if depth.size else 0.0
-    _push_many(depth, _centre(depth_map), p, float(margin), outside, out)
+    _push_many(depth, depth_bound(depth), _centre(depth_map), p, float(margin), outside, out)
     return out
 
 

@@ -43,7 +43,7 @@ from numba import njit, prange
 from hairc import ir
 from hairc.errors import BudgetError
 from hairc.ir.falloffs import IP_MAX_VALUE, IP_MIN_DISTANCE
-from hairc.runtime.collision import push_out_point
+from hairc.runtime.collision import depth_bound, push_out_point
 from hairc.runtime.fields import PackedField, exclusive_owners, pack_field
 from hairc.runtime.strands import Strands
 from hairc.runtime.sweeps import PackedSweep
@@ -324,6 +324,7 @@ def _slide(
     h: float,
     centre: np.ndarray,
     depth: np.ndarray,
+    bound: np.ndarray,
     margin: float,
     outside: float,
 ) -> tuple[float, float, float]:
@@ -356,7 +357,7 @@ def _slide(
         qx = centre[0] + rs * (c * ax + sn * wx / wn)
         qy = centre[1] + rs * (c * ay + sn * wy / wn)
         qz = centre[2] + rs * (c * az + sn * wz / wn)
-        nx, ny, nz = push_out_point(qx, qy, qz, centre, depth, margin, outside)
+        nx, ny, nz = push_out_point(qx, qy, qz, centre, depth, bound, margin, outside)
         if nx == qx and ny == qy and nz == qz:
             return qx, qy, qz
         ox, oy, oz = nx, ny, nz
@@ -398,7 +399,7 @@ def _trace_one(
     kind, strength, params, frame, fo_start, fo_count, fo_code, fo_param,
     sphere_centre, sphere_radius, domain, glo_off, glo_idx, g_lo, g_cell, g_dims, g_start, g_idx,
     group, owner,
-    collide, centre, depth, margin, outside,
+    collide, centre, depth, bound, margin, outside,
     sweep_on, strand_curve, c_off, c_arc, c_tan, c_pts,
 ):  # fmt: skip
     """Trace strand i; write its vertices from points[base] when `write`; return the number
@@ -514,10 +515,10 @@ def _trace_one(
             grow = 2.0 if ang <= 0.5 * tol else min(0.9 * tol / ang, 2.0)
             h_next = min(max(h * grow if grow > 1.0 else h, h_min), h_max)
         if phase == 1 and collide:
-            ox, oy, oz = push_out_point(qx, qy, qz, centre, depth, margin, outside)
+            ox, oy, oz = push_out_point(qx, qy, qz, centre, depth, bound, margin, outside)
             if ox != qx or oy != qy or oz != qz:
                 qx, qy, qz = _slide(
-                    px, py, pz, ox, oy, oz, dx, dy, dz, h, centre, depth, margin, outside
+                    px, py, pz, ox, oy, oz, dx, dy, dz, h, centre, depth, bound, margin, outside
                 )
                 phase = 2
                 continue  # the pushed vertex needs its own direction
@@ -574,7 +575,7 @@ def _trace_all(
     kind, strength, params, frame, fo_start, fo_count, fo_code, fo_param,
     sphere_centre, sphere_radius, domain, glo_off, glo_idx, g_lo, g_cell, g_dims, g_start, g_idx,
     group, owner,
-    collide, centre, depth, margin, outside,
+    collide, centre, depth, bound, margin, outside,
     sweep_on, strand_curve, c_off, c_arc, c_tan, c_pts,
 ):  # fmt: skip
     for i in prange(roots.shape[0]):
@@ -583,32 +584,37 @@ def _trace_all(
             adaptive, h_fixed, tol, h_min, h_max, max_steps, pliability, midpoint,
             kind, strength, params, frame, fo_start, fo_count, fo_code, fo_param,
             sphere_centre, sphere_radius, domain, glo_off, glo_idx, g_lo, g_cell, g_dims,
-            g_start, g_idx, group, owner, collide, centre, depth, margin, outside,
+            g_start, g_idx, group, owner, collide, centre, depth, bound, margin, outside,
             sweep_on, strand_curve, c_off, c_arc, c_tan, c_pts,
         )  # fmt: skip
 
 
-@njit(cache=True, parallel=True)
-def _copy_rows(points, offsets, new_offsets, out):
-    for i in prange(offsets.shape[0] - 1):
+@njit(cache=True)
+def _move_rows_forward(points, offsets, new_offsets):
+    """Strand i's first new_offsets[i + 1] - new_offsets[i] rows moved from offsets[i] to
+    new_offsets[i], in place, strand after strand: every row moves towards the front
+    (new_offsets[i] <= offsets[i]), so a row is read before anything is written over it."""
+    for i in range(offsets.shape[0] - 1):
         a = offsets[i]
         b = new_offsets[i]
+        if a == b:
+            continue
         for k in range(new_offsets[i + 1] - b):
-            out[b + k, 0] = points[a + k, 0]
-            out[b + k, 1] = points[a + k, 1]
-            out[b + k, 2] = points[a + k, 2]
+            points[b + k, 0] = points[a + k, 0]
+            points[b + k, 1] = points[a + k, 1]
+            points[b + k, 2] = points[a + k, 2]
 
 
 def _keep_written(
     points: np.ndarray, offsets: np.ndarray, written: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """The first written[i] + 1 rows of each strand i (points float32 (V, 3) by offsets), and
-    their offsets: the rows a strand that ended early did not write are dropped."""
+    their offsets: the rows a strand that ended early did not write are dropped, the others
+    moved up in `points` itself (its leading rows are returned)."""
     new_offsets = np.zeros(offsets.shape[0], dtype=np.int64)
     np.cumsum(written + 1, out=new_offsets[1:])
-    out = np.empty((int(new_offsets[-1]), 3), dtype=np.float32)
-    _copy_rows(points, offsets, new_offsets, out)
-    return out, new_offsets
+    _move_rows_forward(points, offsets, new_offsets)
+    return points[: int(new_offsets[-1])], new_offsets
 
 
 # ---------------------------------------------------------------- driver
@@ -681,6 +687,7 @@ def trace_strands(
         centre = np.zeros(3)
     margin = float(style.collision.margin)
     outside = float(depth.max()) + margin if collide else 0.0
+    bound = depth_bound(depth)
 
     if sweep is not None:
         c = sweep.curves
@@ -704,7 +711,7 @@ def trace_strands(
         p.sphere_centre, p.sphere_radius, p.domain, p.global_offsets, p.global_index,
         p.grid.lo, float(p.grid.cell), p.grid.dims, p.grid.start, p.grid.index,
         p.group, exclusive_owners(p, roots, regs),
-        collide, centre, depth, margin, outside, *sweep_arrays,
+        collide, centre, depth, bound, margin, outside, *sweep_arrays,
     )  # fmt: skip
     steps = np.zeros(n, dtype=np.int64)
     if adaptive:  # count pass: the adaptive step count is known only after tracing
