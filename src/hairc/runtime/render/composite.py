@@ -32,6 +32,7 @@ def _composite(
     sh_basis,
     sh_frame,
     sh_maps,
+    sh_head,
     background,
     disc,
     softness,
@@ -96,6 +97,7 @@ def _composite(
                         sh_basis,
                         sh_frame,
                         sh_maps,
+                        sh_head,
                         disc,
                         softness,
                     )

@@ -188,6 +188,7 @@ class _Frame:
             shadows.basis,
             shadows.frame,
             shadows.maps,
+            shadows.head,
             background,
             _DISC,
             HEAD_SHADOW_SOFTNESS,

@@ -328,10 +328,10 @@ def _transmittance(x, y, z, light, sh_basis, sh_frame, sh_maps):
 
 
 @njit(cache=True)
-def _head_lit(u, v, d, bias, light, sh_frame, sh_maps):
+def _head_lit(u, v, d, bias, light, sh_frame, sh_head):
     """The head's shadow test at light coordinates (u, v, d), bilinear over four texels:
-    the fraction of them whose head lies no nearer than d - bias."""
-    res = sh_maps.shape[1]
+    the fraction of them whose head (`ShadowMaps.head`) lies no nearer than d - bias."""
+    res = sh_head.shape[1]
     ix, iy, wx, wy = _bilinear_cell(u, v, light, sh_frame)
     total = 0.0
     for dy in range(2):
@@ -339,13 +339,15 @@ def _head_lit(u, v, d, bias, light, sh_frame, sh_maps):
         wgt_y = wy if dy == 1 else 1.0 - wy
         for dx in range(2):
             tx = min(max(ix + dx, 0), res - 1)
-            if d <= sh_maps[light, ty, tx, _HEAD] + bias:
+            if d <= sh_head[light, ty, tx] + bias:
                 total += wgt_y * (wx if dx == 1 else 1.0 - wx)
     return total
 
 
 @njit(cache=True)
-def _surface_light(x, y, z, nx, ny, nz, light, sh_basis, sh_frame, sh_maps, disc, radius):
+def _surface_light(
+    x, y, z, nx, ny, nz, light, sh_basis, sh_frame, sh_maps, sh_head, disc, radius
+):  # fmt: skip
     """The light reaching a point of the head with unit normal n: the head's own shadow
     filtered over `disc` taps `radius` metres about the point (`_head_lit` at each, against
     the depth the receiver's tangent plane has there, so a slope does not shadow itself; the
@@ -362,7 +364,7 @@ def _surface_light(x, y, z, nx, ny, nz, light, sh_basis, sh_frame, sh_maps, disc
         cap = 3.0 * math.sqrt(du * du + dv * dv)
         rise = -(nu * du + nv * dv) / nw if nw < -1e-6 else cap
         rise = min(max(rise, -cap), cap)
-        lit += _head_lit(u + du, v + dv, d + rise, texel, light, sh_frame, sh_maps)
+        lit += _head_lit(u + du, v + dv, d + rise, texel, light, sh_frame, sh_head)
     lit /= disc.shape[0]
     if lit <= 0.0:
         return 0.0
@@ -410,6 +412,9 @@ class ShadowMaps:
         self.frame = frame
         # float32 (L, R, R, K + 3): first hair depth, head depth, light left before each layer
         self.maps = maps
+        # float32 (L, R, R): the head's depths alone, together in memory for the 16-tap soft
+        # shadow of every head pixel (`_surface_light`), which reads nothing else of a texel
+        self.head = np.ascontiguousarray(maps[..., _HEAD])
 
     @staticmethod
     def empty() -> ShadowMaps:
