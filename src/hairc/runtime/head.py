@@ -21,13 +21,11 @@ from array import array
 from pathlib import Path
 
 import numpy as np
-import pygltflib
 from numba import njit, prange
 
 from hairc import ir
 from hairc.errors import BudgetError, InputError
 from hairc.files import input_problem, read_bytes
-from hairc.runtime.formats.gltf_lines import accessor, node_matrix
 from hairc.runtime.mesh import TriangleMesh
 
 MAX_TRIANGLES = 5_000_000  # a head mesh larger than this is refused (BudgetError)
@@ -581,6 +579,11 @@ def _read_gltf(path: Path) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _read_gltf_unchecked(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    # here: pygltflib costs 40-70 ms of every process's start-up, and only glTF heads need it
+    import pygltflib
+
+    from hairc.runtime.formats.gltf_lines import accessor, node_matrix
+
     try:
         gltf = pygltflib.GLTF2().load(str(path))
     except Exception as exc:  # pygltflib raises many kinds on malformed input
