@@ -20,6 +20,7 @@ import numpy as np
 from hairc import ir
 from hairc.runtime.collision import build_depth_map
 from hairc.runtime.head import builtin_head
+from hairc.runtime.head_model import build_builtin_head
 from hairc.runtime.scalp import flatten, sample_roots, scalp_frame
 from hairc.runtime.shearing import strand_lengths
 
@@ -55,8 +56,10 @@ def main() -> None:
     args = parser.parse_args()
     rows: list[tuple[str, float, str]] = []
 
+    rows.append(("build_builtin_head() (the model, not the shipped mesh)",
+                 best(build_builtin_head, args.repeat), ""))  # fmt: skip
     rows.append(
-        ("builtin_head() (uncached build)", best(builtin_head.__wrapped__, args.repeat), "")
+        ("builtin_head() (the shipped mesh, read)", best(builtin_head.__wrapped__, args.repeat), "")
     )
     mesh = builtin_head()
     rows.append(("scalp_frame", best(lambda: scalp_frame(mesh), args.repeat), ""))

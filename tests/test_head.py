@@ -14,7 +14,8 @@ from conftest import RUBY, third_party
 from hairc import ir
 from hairc.errors import BudgetError, InputError
 from hairc.runtime import head as head_module
-from hairc.runtime.head import builtin_head, load_head
+from hairc.runtime.head import SHIPPED, _read_head, builtin_head, load_head
+from hairc.runtime.head_model import build_builtin_head, model_digest
 from meshes import winding_numbers
 
 
@@ -125,15 +126,32 @@ def test_builtin_scalp_mask_covers_the_cranium_only():
 
 
 def test_builtin_head_is_cached_read_only_and_deterministic():
-    """GIVEN builtin_head() WHEN called twice and rebuilt uncached THEN the cached object is
-    returned, its arrays are read-only and a rebuild is byte-identical."""
+    """GIVEN builtin_head() WHEN called twice and rebuilt from its model THEN the cached object
+    is returned, its arrays are read-only and a rebuild is byte-identical."""
     first = builtin_head()
     assert builtin_head() is first
     assert not first.vertices.flags.writeable and not first.faces.flags.writeable
-    again = builtin_head.__wrapped__()
+    again = build_builtin_head()
     assert again.vertices.tobytes() == first.vertices.tobytes()
     assert again.faces.tobytes() == first.faces.tobytes()
     assert again.scalp.tobytes() == first.scalp.tobytes()
+
+
+def test_the_shipped_head_is_the_models():
+    """GIVEN the mesh hairc ships (head_model.SHIPPED) WHEN read for the model's current
+    source THEN it is there (an edit of head_model.py must write it again), it is the mesh
+    the model builds (to 1e-12 m: another machine's libm may round a last bit differently),
+    and another model's digest does not read it."""
+    shipped = _read_head(SHIPPED, model_digest())
+    assert shipped is not None, (
+        f"{SHIPPED.name} is not the head head_model.py builds: run "
+        "`python -m hairc.runtime.head_model --write` and commit it"
+    )
+    built = build_builtin_head()
+    assert np.array_equal(shipped.faces, built.faces)
+    assert np.array_equal(shipped.scalp, built.scalp)
+    assert np.abs(shipped.vertices - built.vertices).max() <= 1e-12
+    assert _read_head(SHIPPED, "another model") is None
 
 
 def test_load_builtin_applies_transform_and_keeps_scalp():
@@ -369,30 +387,35 @@ def test_triangle_budget_is_a_budget_error(tmp_path, monkeypatch):
 
 
 def test_the_built_in_head_is_cached_on_disk(tmp_path, monkeypatch) -> None:
-    """GIVEN an empty cache folder WHEN the built-in head is stored and read back THEN it is
-    the built head exactly (vertices, faces, scalp; read-only), named by a digest of the code
-    that builds it, an older version's file removed; a torn or foreign file in its place is
-    ignored (None), not trusted."""
+    """GIVEN an empty cache folder and an edited model (its digest no longer the shipped
+    mesh's) WHEN the built-in head is asked for THEN it is built from the model and stored;
+    read back it is the built head exactly (vertices, faces, scalp; read-only), named by a
+    digest of the model, an older model's file removed; a torn or foreign file in its place
+    is ignored (None), not trusted."""
     import numpy as np
 
     from hairc.runtime import head as head_module
 
     monkeypatch.setenv("HAIRC_CACHE_DIR", str(tmp_path))
-    assert head_module._read_cached_head() is None
+    monkeypatch.setattr(head_module, "model_digest", lambda: "an edited model")
+    assert head_module._read_head(head_module._head_cache()) is None
+    fresh = head_module.builtin_head.__wrapped__()
+    assert head_module._head_cache().exists()
+    np.testing.assert_array_equal(fresh.vertices, head_module.build_builtin_head().vertices)
     (tmp_path / "builtin-head-0123456789abcdef0123.npz").write_bytes(b"an older version's")
     built = head_module.build_builtin_head()
     head_module._write_cached_head(built)
     assert [p.name for p in tmp_path.glob("builtin-head-*")] == [head_module._head_cache().name]
     path = head_module._head_cache()
     assert path.parent == tmp_path and path.name.startswith("builtin-head-")
-    back = head_module._read_cached_head()
+    back = head_module._read_head(path)
     assert back is not None
     for a, b in ((back.vertices, built.vertices), (back.faces, built.faces),
                  (back.scalp, built.scalp)):  # fmt: skip
         np.testing.assert_array_equal(a, b)
         assert a.dtype == b.dtype and not a.flags.writeable
     path.write_bytes(path.read_bytes()[:1000])  # torn
-    assert head_module._read_cached_head() is None
+    assert head_module._read_head(path) is None
     np.savez(path, vertices=np.zeros((3, 3)), faces=np.array([[0, 1, 5]], np.int32),
              scalp=np.ones(1, bool))  # fmt: skip
-    assert head_module._read_cached_head() is None  # an index past the vertices
+    assert head_module._read_head(path) is None  # an index past the vertices

@@ -6,11 +6,12 @@ A fresh machine has an empty kernel cache, and numba compiles each kernel the fi
 command calls it: about a minute of a first `hairc render` on 2 cores (bench/kernels.py lists
 the kernels and their seconds). This compiles them ahead, saying so, in two processes at once
 (numba compiles on one thread): one grows small grooms of three styles that reach every
-stage of growing (the built-in head, the fixed-step and midpoint tracers with collision,
-imported sweeps, curls, clustering) and writes them as cyHair; the other renders a straight
+stage of growing (the fixed-step and midpoint tracers with collision, imported sweeps,
+curls, clustering) and writes them as cyHair; the other renders a straight
 synthetic groom on a sphere (the renderer's kernels take the same argument types whatever
 the groom) and exports it as glTF and OBJ. Both fill the same cache that every later command
-reads (`jit.cache_root()`)."""
+reads (`jit.cache_root()`). The built-in head's model is not among them: its mesh ships built
+(`runtime/head_model.py`), and its kernels compile only where that module changed."""
 
 from __future__ import annotations
 
