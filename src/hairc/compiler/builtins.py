@@ -10,6 +10,7 @@ import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import NoReturn
 
 from .. import codes
 from ..codes import Code
@@ -32,7 +33,9 @@ class CallContext:
     draw: Callable[[], float]  # a uniform draw in [0, 1) from the statement's stream
     gauss: Callable[[float, float], float]
 
-    def fail(self, code: Code, message: str, span: Span | None = None, hint: str | None = None):
+    def fail(
+        self, code: Code, message: str, span: Span | None = None, hint: str | None = None
+    ) -> NoReturn:
         self.diags.error(code, message, span or self.span, hint)
         raise EvalError(message)
 
@@ -63,7 +66,9 @@ def _bind(ctx: CallContext, name: str, args: Args, params: list[tuple[str, objec
 def _num(ctx: CallContext, v: Value, span: Span, dim: Dim | None = None, what: str = "") -> Num:
     if not isinstance(v, Num):
         ctx.fail(codes.WRONG_TYPE, f"expected a number{what}, found {type_name(v)}", span)
-    if dim is not None and v.dim != dim and not (v.value == 0 and v.dim == SCALAR):
+    if dim is None or v.dim is dim:  # `is`: mostly the very Dim expected
+        return v
+    if v.dim != dim and not (v.value == 0 and v.dim == SCALAR):
         from .values import describe_dim
 
         ctx.fail(
@@ -351,6 +356,95 @@ FUNCTIONS: dict[str, Callable[[CallContext, Args], Value]] = {
     "uniplanar": _preset("uniplanar"),
     "helix": _preset("helix"),
     "dished": _preset("dished"),
+}
+
+
+# ---------------------------------------------------------------- the common calls, fast
+# A call with only positional arguments, the right number of them and of the right kinds (what
+# a repeat body mostly makes): the same value as its FUNCTIONS entry, without binding the
+# arguments by name; None for any other call, which the FUNCTIONS entry then evaluates (and
+# reports). A random draw happens only once the call is known to be well formed.
+Fast = Callable[[CallContext, list[Value]], Value | None]
+
+
+def _fast_minmax(fn) -> Fast:
+    def fast(ctx: CallContext, values: list[Value]) -> Value | None:
+        if not values or not all(isinstance(v, Num) for v in values):
+            return None
+        nums: list[Num] = values  # type: ignore[assignment]
+        dim = nums[0].dim
+        if not all(n.dim == dim for n in nums):
+            return None
+        best = fn(nums, key=_value)
+        return Num(best.value, best.dim, ctx.span, all(n.integral for n in nums))
+
+    return fast
+
+
+def _value(n: Num) -> float:
+    return n.value
+
+
+def _fast_trig(fn) -> Fast:
+    def fast(ctx: CallContext, values: list[Value]) -> Value | None:
+        if len(values) != 1:
+            return None
+        x = values[0]
+        if not isinstance(x, Num) or x.dim not in _TRIG:
+            return None
+        return Num(fn(x.value), SCALAR, ctx.span)
+
+    return fast
+
+
+_TRIG = (ANGLE, SCALAR)
+
+
+def _fast_sqrt(ctx: CallContext, values: list[Value]) -> Value | None:
+    if len(values) != 1 or not isinstance(x := values[0], Num) or x.value < 0:
+        return None
+    half = x.dim.half()
+    return None if half is None else Num(math.sqrt(x.value), half, ctx.span)
+
+
+def _fast_abs(ctx: CallContext, values: list[Value]) -> Value | None:
+    if len(values) != 1 or not isinstance(x := values[0], Num):
+        return None
+    return Num(abs(x.value), x.dim, ctx.span, x.integral)
+
+
+def _fast_uniform(ctx: CallContext, values: list[Value]) -> Value | None:
+    if len(values) != 2:
+        return None
+    lo, hi = values
+    if not (isinstance(lo, Num) and isinstance(hi, Num) and hi.dim == lo.dim):
+        return None
+    if hi.value < lo.value:
+        return None
+    return Num(lo.value + (hi.value - lo.value) * ctx.draw(), lo.dim, ctx.span)
+
+
+def _fast_normal(ctx: CallContext, values: list[Value]) -> Value | None:
+    if len(values) != 2:
+        return None
+    mean, std = values
+    if not (isinstance(mean, Num) and isinstance(std, Num) and std.dim == mean.dim):
+        return None
+    if std.value < 0:
+        return None
+    return Num(ctx.gauss(mean.value, std.value), mean.dim, ctx.span)
+
+
+FAST_FUNCTIONS: dict[str, Fast] = {
+    "min": _fast_minmax(min),
+    "max": _fast_minmax(max),
+    "sin": _fast_trig(math.sin),
+    "cos": _fast_trig(math.cos),
+    "tan": _fast_trig(math.tan),
+    "sqrt": _fast_sqrt,
+    "abs": _fast_abs,
+    "uniform": _fast_uniform,
+    "normal": _fast_normal,
 }
 
 RANDOM_FUNCTIONS = frozenset({"uniform", "normal"})

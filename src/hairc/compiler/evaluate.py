@@ -16,7 +16,12 @@ Rules:
   `use` inside `repeat` adds the indices, `ALIAS.3.NAME`), a domain naming the component's own
   regions meaning those. Its settings are the component's suggestion: a setting the style
   writes itself wins wherever it stands; of two components, the later use wins.
-Errors are collected; a failed statement is skipped and the next one evaluated."""
+Errors are collected; a failed statement is skipped and the next one evaluated.
+
+How: each expression is compiled once per evaluator into a closure (`Evaluator.expr`, the
+`_compile_*` methods), which a repeat body's iterations and a component's uses run again; the
+rules above are those of the general methods the closures fall back on (`_binop`, `_arith`,
+`_unary`, `_unbound_name`, builtins.FUNCTIONS), and of `_statement` for the statements."""
 
 from __future__ import annotations
 
@@ -24,7 +29,9 @@ import dataclasses
 import hashlib
 import math
 import random
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any, NoReturn
 
 from .. import codes
 from ..diagnostics import Diagnostics, Span, did_you_mean
@@ -35,7 +42,15 @@ from ..ir.primitives import PRIMITIVES
 from ..ir.units import ANGLE, LENGTH
 from . import ast
 from .arguments import split_arguments
-from .builtins import FUNCTIONS, RANDOM_FUNCTIONS, CallContext, EvalError, mat_mul
+from .builtins import (
+    FAST_FUNCTIONS,
+    FUNCTIONS,
+    RANDOM_FUNCTIONS,
+    Args,
+    CallContext,
+    EvalError,
+    mat_mul,
+)
 from .resolve import LANDMARK_POINTS, ModuleInfo, find_component, find_style
 from .schema import MAX_REPEAT, SCHEMAS
 from .values import (
@@ -77,14 +92,6 @@ class _Scope:
     def child(self) -> _Scope:
         return _Scope(self.info, {}, self)
 
-    def lookup(self, name: str) -> Value | None:
-        s: _Scope | None = self
-        while s is not None:
-            if name in s.names:
-                return s.names[name]
-            s = s.parent
-        return None
-
     def visible(self) -> set[str]:
         out: set[str] = set(self.info.lets)
         s: _Scope | None = self
@@ -94,6 +101,7 @@ class _Scope:
         return out
 
 
+_Closure = Callable[[_Scope], Value]  # an expression compiled (Evaluator.expr)
 CONSTANTS = {"true": True, "false": False}
 MAX_COMPONENT_DEPTH = 16  # components inside components, at most this deep (E0214)
 
@@ -107,8 +115,11 @@ class Evaluator:
         self.diags = diags
         self.seed: int | None = None
         self._let_memo: dict[tuple[int, str], Value | None] = {}
-        self._stream_key = ""
+        # the stream of the statement being evaluated: its key, or (style, path, repeat
+        # indices) that _rng makes the key of at its first draw (most statements draw nothing)
+        self._stream: str | tuple[str, tuple[str, ...], tuple[int, ...]] = ""
         self._draws = 0
+        self._random = random.Random(0)  # every draw seeds it anew (_rng)
         self._assigned: set[tuple[int, str]] = set()
         self._repeat_first: set[tuple[int, str]] = set()
         self._repeats = 1  # how many times the enclosing repeats run their bodies, together
@@ -123,6 +134,7 @@ class Evaluator:
         # get a note at its uses (`use_notes`)
         self.expansions: list[tuple[Span, Span]] = []
         self._index_base: tuple[int, ...] = ()  # the repeat indices at the enclosing use
+        self._compiled: dict[int, tuple[ast.Expr, _Closure]] = {}  # id(node) -> (node, closure)
 
     # ------------------------------------------------------------ entry point
     def evaluate_style(
@@ -140,7 +152,7 @@ class Evaluator:
         self._assigned = set()
         for ov in overrides:
             ov = _dotted_override(tree, ov)
-            self._stream_key = f"--set/{'.'.join(ov.path)}"
+            self._stream = f"--set/{'.'.join(ov.path)}"
             self._draws = 0
             try:
                 if ov.path == ("seed",):
@@ -268,8 +280,7 @@ class Evaluator:
                 continue
 
     def _begin(self, style: str, path: tuple[str, ...], indices: tuple[int, ...]) -> None:
-        suffix = "".join(f"[{i}]" for i in indices)
-        self._stream_key = f"{style}/{'.'.join(path)}{suffix}"
+        self._stream = (style, path, indices)
         self._draws = 0
 
     def _statement(
@@ -562,12 +573,12 @@ class Evaluator:
         """A parameter's default, evaluated in the definition's module with the parameters
         before it bound (its draws keyed by the component and the parameter)."""
         assert p.default is not None
-        saved = (self._stream_key, self._draws)
-        self._stream_key, self._draws = f"component:{mod.name}:{decl.name}:{p.name}", 0
+        saved = (self._stream, self._draws)
+        self._stream, self._draws = f"component:{mod.name}:{decl.name}:{p.name}", 0
         try:
             return self.expr(p.default, _Scope(mod, dict(bound)))
         finally:
-            self._stream_key, self._draws = saved
+            self._stream, self._draws = saved
 
     def _check_parameter(
         self, where: str, p: ast.Param, kind: str | None, value: Value, span: Span
@@ -690,64 +701,162 @@ class Evaluator:
             node.arg_spans[last] = path_span
 
     # ------------------------------------------------------------ expressions
+    # An expression is compiled once per evaluator into a closure (scope -> value); a repeat
+    # body's iterations and a component's uses run the same closures again. What depends on the
+    # expression alone is settled when it is compiled (a literal's value, an operator, what a
+    # call names); the common cases take a fast path that makes the value the general methods
+    # below would (numbers on both sides of an operator, a name bound to a number, a built-in
+    # function of positional numbers: builtins.FAST_FUNCTIONS). Every other case and every
+    # error goes through the general methods (_binop, _arith, _unary, builtins.FUNCTIONS,
+    # split_arguments), so an error is reported each time its expression is evaluated.
     def expr(self, e: ast.Expr, scope: _Scope) -> Value:
-        return _EXPR[type(e)](self, e, scope)
+        found = self._compiled.get(id(e))
+        if found is None:  # the node is kept with its closure, so its id is not reused
+            found = self._compiled[id(e)] = (e, self._compile(e))
+        return found[1](scope)
 
-    def _vector(self, e: ast.Vector, scope: _Scope) -> Value:
-        return Vec(tuple(self.expr(x, scope) for x in e.items), e.span)
+    def _compile(self, e: ast.Expr) -> _Closure:
+        return _COMPILE[type(e)](self, e)
 
-    def _list(self, e: ast.ListExpr, scope: _Scope) -> Value:
-        return ListV(tuple(self.expr(x, scope) for x in e.items), e.span)
-
-    def _fail(self, code: str, message: str, span: Span, hint: str | None = None):
+    def _fail(self, code: str, message: str, span: Span, hint: str | None = None) -> NoReturn:
         self.diags.error(code, message, span, hint)
         raise EvalError(message)
 
-    def _number(self, e: ast.Number) -> Num:
-        if not math.isfinite(e.value):  # 1e400: no float holds it
-            self._fail(codes.MALFORMED_LITERAL, f"the number {e.text} is too large", e.span)
-        if e.unit == "":
-            integral = not any(c in e.text for c in ".eE")
-            return Num(e.value, SCALAR, e.span, integral)
-        if e.unit not in UNITS:
-            self._fail(
-                codes.UNKNOWN_UNIT,
-                f"unknown unit '{e.unit}' in {e.text}",
-                e.span,
-                did_you_mean(e.unit, UNITS) or "units: um mm cm m deg rad %",
-            )
-        factor, dim = UNITS[e.unit]
-        value = e.value * factor
-        if not math.isfinite(value):
-            self._fail(codes.MALFORMED_LITERAL, f"the number {e.text} is too large", e.span)
-        return Num(value, dim, e.span)
+    def _compile_literal(self, value: Value | _Problem, span: Span) -> _Closure:
+        """A literal's closure: its value (immutable, so every evaluation shares it), or the
+        report of what is wrong with it, made at every evaluation."""
+        if isinstance(value, tuple):
+            code, message, hint = value
+            return lambda scope: self._fail(code, message, span, hint)
+        return lambda scope: value
 
-    def _colour(self, e: ast.ColourLit) -> Colour:
-        text = e.text[1:]
-        if len(text) != 6 or any(c not in "0123456789abcdefABCDEF" for c in text):
-            self._fail(
-                codes.MALFORMED_LITERAL,
-                f"malformed colour {e.text}: expected '#' and six hex digits",
-                e.span,
-                "e.g. #3b2314",
-            )
-        rgb = tuple(int(text[i : i + 2], 16) / 255.0 for i in (0, 2, 4))
-        return Colour(rgb, e.span)  # type: ignore[arg-type]
+    def _compile_number(self, e: ast.Number) -> _Closure:
+        return self._compile_literal(_number(e), e.span)
 
-    def _name(self, e: ast.Name, scope: _Scope) -> Value:
-        if len(e.parts) == 1:
-            name = e.parts[0]
-            local = scope.lookup(name)
-            if local is not None:
-                return _respan(deep_copy(local), e.span)
-            if name in scope.info.lets:
-                return _respan(self._module_let(scope.info, name, e.span), e.span)
-            if name in CONSTANTS:
-                return Bool(CONSTANTS[name], e.span)
-            if name in scope.info.imports or name in scope.info.styles:
-                what = "a module" if name in scope.info.imports else "a style"
-                self._fail(codes.WRONG_TYPE, f"'{name}' is {what}, not a value", e.span)
-            return Sym(name, e.span)
+    def _compile_colour(self, e: ast.ColourLit) -> _Closure:
+        return self._compile_literal(_colour(e), e.span)
+
+    def _compile_string(self, e: ast.String) -> _Closure:
+        return self._compile_literal(Str(e.value, e.span), e.span)
+
+    def _compile_paren(self, e: ast.Paren) -> _Closure:
+        return self._compile(e.inner)
+
+    def _compile_vector(self, e: ast.Vector) -> _Closure:
+        items, span = [self._compile(x) for x in e.items], e.span
+        return lambda scope: Vec(tuple([f(scope) for f in items]), span)
+
+    def _compile_list(self, e: ast.ListExpr) -> _Closure:
+        items, span = [self._compile(x) for x in e.items], e.span
+        return lambda scope: ListV(tuple([f(scope) for f in items]), span)
+
+    def _compile_unary(self, e: ast.Unary) -> _Closure:
+        operand = self._compile(e.operand)
+        return lambda scope: self._unary(e, operand(scope))
+
+    def _compile_binop(self, e: ast.BinOp) -> _Closure:
+        """`a op b`: both sides evaluated, left first. Two numbers of one dimension added or
+        subtracted, or two numbers multiplied or divided into a finite result, are computed
+        here, and vectors of numbers by _vector_op; anything else (and every error) is
+        _binop's."""
+        left, left_value = self._compile_operand(e.left)
+        right, right_value = self._compile_operand(e.right)
+        span, isfinite = e.span, math.isfinite
+
+        def general(a: Value, b: Value) -> Value:
+            vector = _vector_op(e.op, a, b, span)
+            return self._binop(e, left_value(a), right_value(b)) if vector is None else vector
+
+        def add(scope: _Scope) -> Value:
+            a, b = left(scope), right(scope)
+            if isinstance(a, Num) and isinstance(b, Num) and a.dim is b.dim:
+                return Num(a.value + b.value, a.dim, span, a.integral and b.integral)
+            return general(a, b)
+
+        def subtract(scope: _Scope) -> Value:
+            a, b = left(scope), right(scope)
+            if isinstance(a, Num) and isinstance(b, Num) and a.dim is b.dim:
+                return Num(a.value - b.value, a.dim, span, a.integral and b.integral)
+            return general(a, b)
+
+        def multiply(scope: _Scope) -> Value:
+            a, b = left(scope), right(scope)
+            if isinstance(a, Num) and isinstance(b, Num):
+                value = a.value * b.value
+                if isfinite(value):
+                    # a plain number's dimension changes nothing: the product is not needed
+                    dim = b.dim if a.dim is SCALAR else a.dim if b.dim is SCALAR else a.dim * b.dim
+                    return Num(value, dim, span, a.integral and b.integral)
+            return general(a, b)
+
+        def divide(scope: _Scope) -> Value:
+            a, b = left(scope), right(scope)
+            if isinstance(a, Num) and isinstance(b, Num) and b.value != 0:
+                value = a.value / b.value
+                if isfinite(value):
+                    return Num(value, a.dim if b.dim is SCALAR else a.dim / b.dim, span)
+            return general(a, b)
+
+        return {"+": add, "-": subtract, "*": multiply, "/": divide}[e.op]
+
+    def _compile_operand(self, e: ast.Expr) -> tuple[_Closure, Callable[[Value], Value]]:
+        """An operand for a fast path that reads no spans (only numbers' values, dimensions
+        and integrality): (its closure, what makes of that closure's value the expression's
+        own value, for the general path). A one-part name gives its binding itself, neither
+        copied nor moved to the name's place."""
+        while isinstance(e, ast.Paren):
+            e = e.inner
+        if not (isinstance(e, ast.Name) and len(e.parts) == 1):
+            return self._compile(e), _as_is
+        span = e.span
+        # a value _unbound_name made is at the name's place already: copying and moving it
+        # again makes an equal value
+        return self._binding(e), lambda v: _respan(deep_copy(v), span)
+
+    def _binding(self, e: ast.Name) -> _Closure:
+        """A one-part name's binding: the innermost scope's that holds it (a let, a repeat
+        index, a component's parameter), else what _unbound_name finds."""
+        name = e.parts[0]
+
+        def binding(scope: _Scope) -> Value:
+            s: _Scope | None = scope
+            while s is not None:
+                if name in s.names:
+                    return s.names[name]
+                s = s.parent
+            return self._unbound_name(e, scope)
+
+        return binding
+
+    def _compile_name(self, e: ast.Name) -> _Closure:
+        """A name: its binding (_binding), copied to the name's place."""
+        if len(e.parts) > 1:
+            return lambda scope: self._dotted_name(e, scope)
+        binding, span = self._binding(e), e.span
+
+        def value(scope: _Scope) -> Value:
+            v = binding(scope)
+            if isinstance(v, Num):  # what _respan(deep_copy(v), span) makes of it
+                return Num(v.value, v.dim, span, v.integral)
+            return _respan(deep_copy(v), span)
+
+        return value
+
+    def _unbound_name(self, e: ast.Name, scope: _Scope) -> Value:
+        """A one-part name no local binding holds: a module let, true or false, or a bare name
+        (a choice such as `front`); a module or a style is no value."""
+        name = e.parts[0]
+        if name in scope.info.lets:
+            return _respan(self._module_let(scope.info, name, e.span), e.span)
+        if name in CONSTANTS:
+            return Bool(CONSTANTS[name], e.span)
+        if name in scope.info.imports or name in scope.info.styles:
+            what = "a module" if name in scope.info.imports else "a style"
+            self._fail(codes.WRONG_TYPE, f"'{name}' is {what}, not a value", e.span)
+        return Sym(name, e.span)
+
+    def _dotted_name(self, e: ast.Name, scope: _Scope) -> Value:
+        """`head.NAME` (a landmark point) or `MODULE.LET`."""
         head, member = e.parts[0], e.parts[1]
         if head == "head" and head not in scope.info.imports:
             if len(e.parts) != 2 or member not in LANDMARK_POINTS:
@@ -804,14 +913,14 @@ class Evaluator:
         key = (id(info), name)
         if key in self._let_memo:
             return
-        saved = (self._stream_key, self._draws)
-        self._stream_key, self._draws = f"let:{info.name}:{name}", 0
+        saved = (self._stream, self._draws)
+        self._stream, self._draws = f"let:{info.name}:{name}", 0
         try:
             self._let_memo[key] = self.expr(info.lets[name].value, _Scope(info))
         except EvalError:
             self._let_memo[key] = None
         finally:
-            self._stream_key, self._draws = saved
+            self._stream, self._draws = saved
 
     def _unary(self, e: ast.Unary, v: Value) -> Value:
         if e.op == "+":
@@ -836,13 +945,12 @@ class Evaluator:
                     f"{len(a.items)} and {len(b.items)} components",
                     e.span,
                 )
-            return Vec(
-                tuple(self._binop(e, x, y) for x, y in zip(a.items, b.items, strict=True)), e.span
-            )
+            pairs = zip(a.items, b.items, strict=True)
+            return Vec(tuple([self._item(e, x, y) for x, y in pairs]), e.span)
         if isinstance(a, Vec) and isinstance(b, Num) and op in "*/":
-            return Vec(tuple(self._binop(e, x, b) for x in a.items), e.span)
+            return Vec(tuple([self._item(e, x, b) for x in a.items]), e.span)
         if isinstance(a, Num) and isinstance(b, Vec) and op == "*":
-            return Vec(tuple(self._binop(e, a, y) for y in b.items), e.span)
+            return Vec(tuple([self._item(e, a, y) for y in b.items]), e.span)
         if isinstance(a, Transform) and isinstance(b, Transform) and op == "*":
             m = mat_mul(a.matrix, b.matrix)
             if not all(math.isfinite(x) for x in m):
@@ -876,23 +984,25 @@ class Evaluator:
         )
         raise AssertionError
 
+    def _item(self, e: ast.BinOp, a: Value, b: Value) -> Value:
+        """One item of a vector operation: numbers by _arith, anything else by _binop."""
+        if isinstance(a, Num) and isinstance(b, Num):
+            return self._arith(e, a, b)
+        return self._binop(e, a, b)
+
     def _arith(self, e: ast.BinOp, a: Num, b: Num) -> Num:
         op = e.op
         if op in "+-":
-            if a.dim != b.dim:
-                zero = (a.value == 0 and a.dim == SCALAR) or (b.value == 0 and b.dim == SCALAR)
-                if not zero:
-                    self._fail(
-                        codes.MISMATCHED_UNITS,
-                        f"cannot {'add' if op == '+' else 'subtract'} {b.dim.describe()} "
-                        f"{'to' if op == '+' else 'from'} {a.dim.describe()}",
-                        e.span,
-                        "both sides of + and - need the same unit kind "
-                        "(lengths with lengths, angles with angles)",
-                    )
-                dim = a.dim if a.dim != SCALAR else b.dim
-            else:
-                dim = a.dim
+            dim = _sum_dim(a, b)
+            if dim is None:
+                self._fail(
+                    codes.MISMATCHED_UNITS,
+                    f"cannot {'add' if op == '+' else 'subtract'} {b.dim.describe()} "
+                    f"{'to' if op == '+' else 'from'} {a.dim.describe()}",
+                    e.span,
+                    "both sides of + and - need the same unit kind "
+                    "(lengths with lengths, angles with angles)",
+                )
             value = a.value + b.value if op == "+" else a.value - b.value
             return Num(value, dim, e.span, a.integral and b.integral)
         if op == "*":
@@ -910,38 +1020,99 @@ class Evaluator:
             self._fail(codes.OUT_OF_RANGE_RESULT, "the result is too large to represent", e.span)
         return Num(value, dim, e.span, integral)
 
-    def _call(self, e: ast.Call, scope: _Scope) -> Value:
-        name = e.callee.dotted
-        args = [(a.name, self.expr(a.value, scope), a.span) for a in e.args]
+    def _compile_call(self, e: ast.Call) -> _Closure:
+        """`NAME(args)`: the arguments evaluated in source order, then a built-in function
+        applied to them, or a constructor's object made of them (`check` validates it)."""
+        name, span = e.callee.dotted, e.span
         if name in FUNCTIONS:
-            if name in RANDOM_FUNCTIONS and self.seed is None:
-                self._fail(
-                    codes.RANDOM_SEED,
-                    f"{name}() draws from the seed, so the seed itself cannot use it",
-                    e.span,
-                    "write the seed as a whole number",
-                )
-            ctx = CallContext(self.diags, e.span, self._draw, self._gauss)
-            return FUNCTIONS[name](ctx, args)
+            return self._compile_function(e, name)
+        args = [(a.name, self._compile(a.value), a.span) for a in e.args]
+
+        def evaluate(scope: _Scope) -> Args:
+            return [(key, f(scope), arg_span) for key, f, arg_span in args]
+
         if name not in SCHEMAS:
-            raise EvalError(name)  # reported by resolve
-        split = split_arguments(f"{name}()", args, self.diags)
-        if split is None:
-            raise EvalError(name)
-        positional, named = split
-        return Obj(
-            name,
-            {k: v for k, (v, _) in named.items()},
-            [v for v, _ in positional],
-            e.span,
-            {k: span for k, (_, span) in named.items()},
-        )
+
+            def unknown(scope: _Scope) -> Value:
+                evaluate(scope)
+                raise EvalError(name)  # reported by resolve
+
+            return unknown
+        keys = [key for key, _, _ in args]
+        n_positional = next((i for i, key in enumerate(keys) if key is not None), len(keys))
+        names = keys[n_positional:]
+        if None in names or len(set(names)) < len(names):
+            # a positional argument after named ones, or a name given twice
+
+            def malformed(scope: _Scope) -> Value:
+                split_arguments(f"{name}()", evaluate(scope), self.diags)  # reports it
+                raise EvalError(name)
+
+            return malformed
+        positional = [f for _, f, _ in args[:n_positional]]
+        named = [(key, f, arg_span) for key, f, arg_span in args if key is not None]
+        by_name = [(key, f) for key, f, _ in named]
+        spans = {key: arg_span for key, _, arg_span in named}
+
+        def construct(scope: _Scope) -> Value:
+            values = [f(scope) for f in positional]
+            return Obj(name, {key: f(scope) for key, f in by_name}, values, span, dict(spans))
+
+        return construct
+
+    def _compile_function(self, e: ast.Call, name: str) -> _Closure:
+        """A built-in function's call. A random draw needs the seed evaluated. A call of only
+        positional arguments tries builtins.FAST_FUNCTIONS first (on the arguments as operands,
+        _compile_operand); FUNCTIONS evaluates (and reports) the rest."""
+        function, ctx = FUNCTIONS[name], CallContext(self.diags, e.span, self._draw, self._gauss)
+        draws = name in RANDOM_FUNCTIONS
+
+        def no_seed() -> NoReturn:
+            self._fail(
+                codes.RANDOM_SEED,
+                f"{name}() draws from the seed, so the seed itself cannot use it",
+                e.span,
+                "write the seed as a whole number",
+            )
+
+        fast = FAST_FUNCTIONS.get(name)
+        if fast is None or any(a.name is not None for a in e.args):
+            args = [(a.name, self._compile(a.value), a.span) for a in e.args]
+
+            def call(scope: _Scope) -> Value:
+                values = [(key, f(scope), span) for key, f, span in args]
+                if draws and self.seed is None:
+                    no_seed()
+                return function(ctx, values)
+
+            return call
+        operands = [self._compile_operand(a.value) for a in e.args]
+        closures, spans = [f for f, _ in operands], [a.span for a in e.args]
+        only = closures[0] if len(closures) == 1 else None  # most calls: no list comprehension
+
+        def fast_call(scope: _Scope) -> Value:
+            raw = [only(scope)] if only is not None else [f(scope) for f in closures]
+            if draws and self.seed is None:
+                no_seed()
+            value = fast(ctx, raw)
+            if value is not None:
+                return value
+            values = [value_of(v) for (_, value_of), v in zip(operands, raw, strict=True)]
+            return function(ctx, [(None, v, span) for v, span in zip(values, spans, strict=True)])
+
+        return fast_call
 
     # ------------------------------------------------------------ random streams
     def _rng(self) -> random.Random:
-        key = f"{self.seed}|{self._stream_key}|{self._draws}".encode()
+        if not isinstance(self._stream, str):
+            style, path, indices = self._stream
+            suffix = "".join(f"[{i}]" for i in indices)
+            self._stream = f"{style}/{'.'.join(path)}{suffix}"
+        key = f"{self.seed}|{self._stream}|{self._draws}".encode()
         self._draws += 1
-        return random.Random(int.from_bytes(hashlib.blake2b(key, digest_size=8).digest(), "little"))
+        # seeding sets the whole state (gauss's spare draw too): one generator serves every draw
+        self._random.seed(int.from_bytes(hashlib.blake2b(key, digest_size=8).digest(), "little"))
+        return self._random
 
     def _draw(self) -> float:
         return self._rng().random()
@@ -950,18 +1121,47 @@ class Evaluator:
         return self._rng().gauss(mean, std)
 
 
-_EXPR = {
-    ast.Number: lambda ev, e, scope: ev._number(e),
-    ast.String: lambda ev, e, scope: Str(e.value, e.span),
-    ast.ColourLit: lambda ev, e, scope: ev._colour(e),
-    ast.Paren: lambda ev, e, scope: ev.expr(e.inner, scope),
-    ast.Name: lambda ev, e, scope: ev._name(e, scope),
-    ast.Vector: lambda ev, e, scope: ev._vector(e, scope),
-    ast.ListExpr: lambda ev, e, scope: ev._list(e, scope),
-    ast.Unary: lambda ev, e, scope: ev._unary(e, ev.expr(e.operand, scope)),
-    ast.BinOp: lambda ev, e, scope: ev._binop(e, ev.expr(e.left, scope), ev.expr(e.right, scope)),
-    ast.Call: lambda ev, e, scope: ev._call(e, scope),
+_COMPILE: dict[type, Callable[[Evaluator, Any], _Closure]] = {
+    ast.Number: Evaluator._compile_number,
+    ast.String: Evaluator._compile_string,
+    ast.ColourLit: Evaluator._compile_colour,
+    ast.Paren: Evaluator._compile_paren,
+    ast.Name: Evaluator._compile_name,
+    ast.Vector: Evaluator._compile_vector,
+    ast.ListExpr: Evaluator._compile_list,
+    ast.Unary: Evaluator._compile_unary,
+    ast.BinOp: Evaluator._compile_binop,
+    ast.Call: Evaluator._compile_call,
 }
+
+_Problem = tuple[str, str, str | None]  # what is wrong with a literal: (code, message, hint)
+
+
+def _number(e: ast.Number) -> Num | _Problem:
+    """A number literal's value in SI, or what is wrong with it."""
+    if not math.isfinite(e.value):  # 1e400: no float holds it
+        return codes.MALFORMED_LITERAL, f"the number {e.text} is too large", None
+    if e.unit == "":
+        integral = not any(c in e.text for c in ".eE")
+        return Num(e.value, SCALAR, e.span, integral)
+    if e.unit not in UNITS:
+        hint = did_you_mean(e.unit, UNITS) or "units: um mm cm m deg rad %"
+        return codes.UNKNOWN_UNIT, f"unknown unit '{e.unit}' in {e.text}", hint
+    factor, dim = UNITS[e.unit]
+    value = e.value * factor
+    if not math.isfinite(value):
+        return codes.MALFORMED_LITERAL, f"the number {e.text} is too large", None
+    return Num(value, dim, e.span)
+
+
+def _colour(e: ast.ColourLit) -> Colour | _Problem:
+    """A colour literal's value, or what is wrong with it."""
+    text = e.text[1:]
+    if len(text) != 6 or any(c not in "0123456789abcdefABCDEF" for c in text):
+        message = f"malformed colour {e.text}: expected '#' and six hex digits"
+        return codes.MALFORMED_LITERAL, message, "e.g. #3b2314"
+    rgb = tuple(int(text[i : i + 2], 16) / 255.0 for i in (0, 2, 4))
+    return Colour(rgb, e.span)  # type: ignore[arg-type]
 
 
 def _let_references(info: ModuleInfo, name: str) -> list[tuple[ModuleInfo, str, Span]]:
@@ -1107,6 +1307,67 @@ def use_notes(diags: Diagnostics, since: int, expansions: list[tuple[Span, Span]
             diags.items[i] = dataclasses.replace(d, notes=d.notes + tuple(shown))
 
 
+def _sum_dim(a: Num, b: Num) -> Dim | None:
+    """The dimension of a + b and a - b: both sides' (a plain 0 on either side takes the
+    other's); None where they differ (E0301)."""
+    if a.dim is b.dim or a.dim == b.dim:
+        return a.dim
+    if (a.value == 0 and a.dim == SCALAR) or (b.value == 0 and b.dim == SCALAR):
+        return a.dim if a.dim != SCALAR else b.dim
+    return None
+
+
+def _vector_op(op: str, a: Value, b: Value, span: Span) -> Vec | None:
+    """What _binop makes of a vector ± a vector, a vector * or / a number, or a number * a
+    vector (item by item, by _arith's rules), where every item is a number and every item's
+    operation is well defined; None for anything else (for _binop to compute or report)."""
+    if isinstance(a, Vec) and isinstance(b, Vec):
+        if op in "+-" and len(a.items) == len(b.items):
+            return _vector_sum(op == "-", a.items, b.items, span)
+    elif isinstance(a, Vec) and isinstance(b, Num):
+        if op == "*" or (op == "/" and b.value != 0):
+            return _vector_scaled(a.items, b, op == "/", span)
+    elif isinstance(a, Num) and isinstance(b, Vec) and op == "*":
+        return _vector_scaled(b.items, a, False, span)
+    return None
+
+
+def _vector_sum(
+    subtract: bool, xs: tuple[Value, ...], ys: tuple[Value, ...], span: Span
+) -> Vec | None:
+    items: list[Value] = []
+    for x, y in zip(xs, ys, strict=True):
+        if not (isinstance(x, Num) and isinstance(y, Num)):
+            return None
+        dim = _sum_dim(x, y)
+        if dim is None:
+            return None
+        value = x.value - y.value if subtract else x.value + y.value
+        items.append(Num(value, dim, span, x.integral and y.integral))
+    return Vec(tuple(items), span)
+
+
+def _vector_scaled(xs: tuple[Value, ...], n: Num, divide: bool, span: Span) -> Vec | None:
+    """Each item * n (n * each item: the same), or each item / n (n is not 0)."""
+    items: list[Value] = []
+    for x in xs:
+        if not isinstance(x, Num):
+            return None
+        dim = x.dim if n.dim is SCALAR else x.dim / n.dim if divide else x.dim * n.dim
+        if divide:
+            value, integral = x.value / n.value, False
+        else:
+            value, integral = x.value * n.value, x.integral and n.integral
+        if not math.isfinite(value):
+            return None
+        items.append(Num(value, dim, span, integral))
+    return Vec(tuple(items), span)
+
+
+def _as_is(v: Value) -> Value:
+    return v
+
+
 def _respan(v: Value, span: Span) -> Value:
     """A value fetched through a name reports errors at the name."""
     if isinstance(v, (Obj, Record)):
@@ -1114,6 +1375,8 @@ def _respan(v: Value, span: Span) -> Value:
         return v
     if isinstance(v, (ListV, Vec)):
         return type(v)(v.items, span)
+    if isinstance(v, Num):  # its slots hold its fields: no __dict__ to copy
+        return Num(v.value, v.dim, span, v.integral)
     # the frozen value with its span replaced: a copy of its fields (what dataclasses.replace
     # makes, without re-running __init__ for every name a loop body reads)
     out = object.__new__(type(v))

@@ -34,12 +34,25 @@ def format_quantity(value: float, d: Dim) -> str:
     return f"{value:g} ({describe_dim(d)})"
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False, slots=True)
 class Num:
     value: float  # SI
     dim: Dim
     span: Span
     integral: bool = False  # written as an integer literal without unit (or made of such)
+
+    def __init__(self, value: float, dim: Dim, span: Span, integral: bool = False):
+        # what the generated __init__ does, by the slots' own setters instead of four
+        # object.__setattr__ calls: a style with repeats makes tens of thousands of numbers
+        _set_value(self, value)
+        _set_dim(self, dim)
+        _set_span(self, span)
+        _set_integral(self, integral)
+
+
+_set_value, _set_dim, _set_span, _set_integral = (
+    Num.__dict__[name].__set__ for name in ("value", "dim", "span", "integral")
+)
 
 
 @dataclass(frozen=True)
@@ -68,10 +81,14 @@ class Sym:
     span: Span
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False)
 class Vec:
     items: tuple[Value, ...]
     span: Span
+
+    def __init__(self, items: tuple[Value, ...], span: Span):
+        d = self.__dict__  # the generated __init__, without its object.__setattr__ calls
+        d["items"], d["span"] = items, span
 
 
 @dataclass(frozen=True)
@@ -160,8 +177,11 @@ def deep_copy(v: Value) -> Value:
         )
     if isinstance(v, Record):
         return Record({k: deep_copy(a) for k, a in v.entries.items()}, v.span, dict(v.entry_spans))
-    if isinstance(v, ListV):
-        return ListV(tuple(deep_copy(a) for a in v.items), v.span)
-    if isinstance(v, Vec):
-        return Vec(tuple(deep_copy(a) for a in v.items), v.span)
+    if isinstance(v, (ListV, Vec)):
+        if all(isinstance(a, _IMMUTABLE) for a in v.items):
+            return v  # nothing inside to copy (a vector of numbers, mostly)
+        return type(v)(tuple(deep_copy(a) for a in v.items), v.span)
     return v
+
+
+_IMMUTABLE = (Num, Str, Colour, Bool, Sym, Transform)

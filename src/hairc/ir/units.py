@@ -16,25 +16,37 @@ class Dim:
     angle: int = 0
 
     def __mul__(self, other: Dim) -> Dim:
-        return Dim(self.length + other.length, self.angle + other.angle)
+        return _dim(self.length + other.length, self.angle + other.angle)
 
     def __truediv__(self, other: Dim) -> Dim:
-        return Dim(self.length - other.length, self.angle - other.angle)
+        return _dim(self.length - other.length, self.angle - other.angle)
 
     def half(self) -> Dim | None:
         if self.length % 2 or self.angle % 2:
             return None
-        return Dim(self.length // 2, self.angle // 2)
+        return _dim(self.length // 2, self.angle // 2)
 
     def describe(self) -> str:
         return describe_dim(self)
 
 
-SCALAR = Dim()
-LENGTH = Dim(length=1)
-ANGLE = Dim(angle=1)
-INV_LENGTH = Dim(length=-1)
-INV_AREA = Dim(length=-2)
+_CANONICAL: dict[tuple[int, int], Dim] = {}
+
+
+def _dim(length: int, angle: int) -> Dim:
+    """The one Dim of these exponents that arithmetic returns: products and quotients are made
+    once each, and equal dimensions are mostly the same object (`a is b` before `a == b`)."""
+    d = _CANONICAL.get((length, angle))
+    if d is None:
+        d = _CANONICAL[(length, angle)] = Dim(length, angle)
+    return d
+
+
+SCALAR = _dim(0, 0)
+LENGTH = _dim(1, 0)
+ANGLE = _dim(0, 1)
+INV_LENGTH = _dim(-1, 0)
+INV_AREA = _dim(-2, 0)
 
 _NAMES = {
     SCALAR: "a plain number",
