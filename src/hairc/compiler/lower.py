@@ -73,21 +73,31 @@ class _Fail(Exception):
 
 
 def _non_finite(node: Any, path: str = "") -> str | None:
-    """The path of the first NaN or infinity in an IR value, or None."""
+    """The path of the first NaN or infinity in an IR value, or None. Tuples and dataclasses
+    are walked into; a finite float, a string, an integer and None are passed over where they
+    stand (most of the IR: no call, no path made for them)."""
     if isinstance(node, float):
         return None if math.isfinite(node) else path or "a value"
     if isinstance(node, tuple):
         for i, item in enumerate(node):
+            if isinstance(item, _LEAVES) or (isinstance(item, float) and math.isfinite(item)):
+                continue
             found = _non_finite(item, f"{path}.{i}")
             if found is not None:
                 return found
         return None
     if dataclasses.is_dataclass(node):
         for f in dataclasses.fields(node):
-            found = _non_finite(getattr(node, f.name), f"{path}.{f.name}" if path else f.name)
+            item = getattr(node, f.name)
+            if isinstance(item, _LEAVES) or (isinstance(item, float) and math.isfinite(item)):
+                continue
+            found = _non_finite(item, f"{path}.{f.name}" if path else f.name)
             if found is not None:
                 return found
     return None
+
+
+_LEAVES = (str, int, type(None))  # values that hold no float (bool is an int)
 
 
 def _length_text(x: float) -> str:
