@@ -20,6 +20,7 @@ Rules:
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from pathlib import Path
 from typing import Any
@@ -87,17 +88,22 @@ def _non_finite(node: Any, path: str = "") -> str | None:
                 return found
         return None
     if dataclasses.is_dataclass(node):
-        for f in dataclasses.fields(node):
-            item = getattr(node, f.name)
+        for name in _field_names(type(node)):
+            item = getattr(node, name)
             if isinstance(item, _LEAVES) or (isinstance(item, float) and math.isfinite(item)):
                 continue
-            found = _non_finite(item, f"{path}.{f.name}" if path else f.name)
+            found = _non_finite(item, f"{path}.{name}" if path else name)
             if found is not None:
                 return found
     return None
 
 
 _LEAVES = (str, int, type(None))  # values that hold no float (bool is an int)
+
+
+@functools.cache
+def _field_names(cls: type) -> tuple[str, ...]:
+    return tuple(f.name for f in dataclasses.fields(cls))
 
 
 def _length_text(x: float) -> str:
