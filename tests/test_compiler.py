@@ -220,3 +220,26 @@ def test_the_grammars_own_example_compiles(tmp_path: Path) -> None:
     result = compile_target(str(script))
     assert result.ok, result.diagnostics
     assert len(result.style.primitives) > 12
+
+
+def test_a_file_parses_once_a_process_while_its_text_stays():
+    """GIVEN a script parsed once WHEN it is parsed again with the same text THEN the same
+    (immutable) module comes back without parsing; an edited text is parsed anew, and a syntax
+    error is reported every time (errors are never kept)."""
+    from hairc.compiler import parse as parse_module
+    from hairc.diagnostics import Diagnostics
+
+    text = "style s {\n    hairs = 100\n}\n"
+    first = parse_module.parse(text, "cache-test.hair", Diagnostics())
+    assert first is not None
+    assert parse_module.parse(text, "cache-test.hair", Diagnostics()) is first
+    edited = parse_module.parse(text.replace("100", "200"), "cache-test.hair", Diagnostics())
+    assert edited is not None and edited is not first
+    assert parse_module.parse(text, "other.hair", Diagnostics()) is not first  # spans name it
+    for _ in range(2):
+        diags = Diagnostics()
+        assert parse_module.parse("style s {\n    hairs = \n}\n", "bad.hair", diags) is None
+        assert [d.code for d in diags.items] == ["E0102"]
+    for k in range(parse_module.PARSED_KEPT + 5):  # bounded: the least recently used go
+        parse_module.parse(f"let v{k} = {k}\n", "many.hair", Diagnostics())
+    assert len(parse_module._PARSED) <= parse_module.PARSED_KEPT

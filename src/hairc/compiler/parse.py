@@ -257,10 +257,32 @@ def _unescape(text: str) -> str:
     return "".join(out)
 
 
+PARSED_KEPT = 64  # modules parsed without error, kept by (file, text) in the process
+
+
 def parse(text: str, file: str, diags: Diagnostics) -> ast.Module | None:
     """Parse one file. On a syntax error, report it (E01xx) and return None. A byte-order mark
     at the start is not part of the script. Nesting deeper than MAX_NESTING is E0109, so no
-    later pass recurses deeper than that."""
+    later pass recurses deeper than that. The AST is immutable, so a file parsed before with
+    the same text gives the module it gave then (the standard components and every import
+    of `hairc watch` and the language server parse once a process, not once a compile)."""
+    key = (file, text)
+    module = _PARSED.get(key)
+    if module is None:
+        module = _parse(text, file, diags)
+        if module is not None:
+            _PARSED[key] = module
+            while len(_PARSED) > PARSED_KEPT:
+                del _PARSED[next(iter(_PARSED))]
+    else:
+        _PARSED[key] = _PARSED.pop(key)  # the most recently used last
+    return module
+
+
+_PARSED: dict[tuple[str, str], ast.Module] = {}
+
+
+def _parse(text: str, file: str, diags: Diagnostics) -> ast.Module | None:
     if text.startswith("\ufeff"):
         text = text[1:]
     _comment_sink.clear()
