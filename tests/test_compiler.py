@@ -243,3 +243,9 @@ def test_a_file_parses_once_a_process_while_its_text_stays():
     for k in range(parse_module.PARSED_KEPT + 5):  # bounded: the least recently used go
         parse_module.parse(f"let v{k} = {k}\n", "many.hair", Diagnostics())
     assert len(parse_module._PARSED) <= parse_module.PARSED_KEPT
+    assert parse_module.parse(text, "cache-test.hair", Diagnostics()) is not first  # gone
+    big = "let v = 1\n" * (parse_module.PARSED_KEPT_CHARS // 80 + 1)  # over an eighth: not kept
+    assert parse_module.parse(big, "big.hair", Diagnostics()) is not None
+    assert ("big.hair", big) not in parse_module._PARSED
+    kept = sum(len(t) for _, t in parse_module._PARSED)
+    assert kept == parse_module._parsed_chars <= parse_module.PARSED_KEPT_CHARS

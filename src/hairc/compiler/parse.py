@@ -258,6 +258,7 @@ def _unescape(text: str) -> str:
 
 
 PARSED_KEPT = 64  # modules parsed without error, kept by (file, text) in the process
+PARSED_KEPT_CHARS = 2_000_000  # and their texts together at most this long (an AST is ~10x)
 
 
 def parse(text: str, file: str, diags: Diagnostics) -> ast.Module | None:
@@ -265,21 +266,28 @@ def parse(text: str, file: str, diags: Diagnostics) -> ast.Module | None:
     at the start is not part of the script. Nesting deeper than MAX_NESTING is E0109, so no
     later pass recurses deeper than that. The AST is immutable, so a file parsed before with
     the same text gives the module it gave then (the standard components and every import
-    of `hairc watch` and the language server parse once a process, not once a compile)."""
+    of `hairc watch` and the language server parse once a process, not once a compile); the
+    store is bounded (PARSED_KEPT modules, PARSED_KEPT_CHARS of text; a file over an eighth
+    of that is not kept), the least recently used going first."""
     key = (file, text)
     module = _PARSED.get(key)
     if module is None:
         module = _parse(text, file, diags)
-        if module is not None:
+        if module is not None and len(text) <= PARSED_KEPT_CHARS // 8:
             _PARSED[key] = module
-            while len(_PARSED) > PARSED_KEPT:
-                del _PARSED[next(iter(_PARSED))]
+            global _parsed_chars
+            _parsed_chars += len(text)
+            while len(_PARSED) > PARSED_KEPT or _parsed_chars > PARSED_KEPT_CHARS:
+                oldest = next(iter(_PARSED))
+                _parsed_chars -= len(oldest[1])
+                del _PARSED[oldest]
     else:
         _PARSED[key] = _PARSED.pop(key)  # the most recently used last
     return module
 
 
 _PARSED: dict[tuple[str, str], ast.Module] = {}
+_parsed_chars = 0  # the length of the texts in _PARSED, together
 
 
 def _parse(text: str, file: str, diags: Diagnostics) -> ast.Module | None:
