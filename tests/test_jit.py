@@ -135,3 +135,55 @@ def test_the_remembered_imports_follow_the_sources(tmp_path, monkeypatch) -> Non
     jit._imports.cache_clear()
     assert jit._imports(path) == truth
     jit._imports.cache_clear()
+
+
+def test_compiling_ahead_starts_one_second_process_and_ends_it(tmp_path, monkeypatch) -> None:
+    """GIVEN a CompileAhead whose second process is a stand-in (it writes a file, then waits
+    a minute) WHEN numba reports compiles of a kernel outside hairc, then of hairc kernels
+    twice THEN one process starts, at the first hairc kernel only; `close()` ends it at once
+    (nothing outlives the command) and stops listening; a warm cache (no compile event) or a
+    machine of one core starts nothing."""
+    import time
+
+    from numba import njit
+    from numba.core import event
+
+    from hairc.runtime.collision import depth_lookup
+
+    started = tmp_path / "started"
+    code = f"import pathlib, time; pathlib.Path({str(started)!r}).touch(); time.sleep(60)"
+    stand_in = [sys.executable, "-c", code]
+
+    @njit
+    def foreign(x):
+        return x + 1
+
+    def compiling(dispatcher):
+        return event.Event("numba:compile", event.EventStatus.START,
+                           data={"dispatcher": dispatcher})  # fmt: skip
+
+    quiet = jit.CompileAhead("render", stand_in)
+    quiet.close()
+    assert quiet.child is None  # no compile: nothing started
+    ahead = jit.CompileAhead("render", stand_in)
+    event.register("numba:compile", ahead)
+    ahead.on_start(compiling(foreign))
+    assert ahead.child is None
+    ahead.on_start(compiling(depth_lookup))
+    first = ahead.child
+    assert first is not None
+    ahead.on_start(compiling(depth_lookup))
+    assert ahead.child is first
+    deadline = time.monotonic() + 30
+    while not started.exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert started.exists()
+    t = time.monotonic()
+    ahead.close()
+    assert first.poll() is not None and time.monotonic() - t < 10
+    assert ahead not in event._registered["numba:compile"]
+    assert jit.CompileAhead("render").argv[-3:] == ["hairc.warmup", "--part", "render"]
+    one_core = jit.CompileAhead("render", stand_in)
+    monkeypatch.setattr(jit.os, "cpu_count", lambda: 1)
+    one_core.on_start(compiling(depth_lookup))
+    assert one_core.child is None  # one core: nothing to gain

@@ -558,12 +558,25 @@ def cmd_render(opts: argparse.Namespace) -> int:
     style, stages = _stages(opts, "render", "render")
     # the picture's path, the image budget, Mitsuba and its samples: before any work
     spp = _runtime(api.check_render, style, opts.output, opts.engine, opts.spp)
-    with stages:
-        groom = _runtime(lambda: api.grow(style, on_stage=stages.done))
-        with stages.timed("render"):
-            _runtime(lambda: api.render(groom, opts.output, engine=opts.engine, spp=spp))
+    ahead = _compile_ahead() if opts.engine == "builtin" else None
+    try:
+        with stages:
+            groom = _runtime(lambda: api.grow(style, on_stage=stages.done))
+            with stages.timed("render"):
+                _runtime(lambda: api.render(groom, opts.output, engine=opts.engine, spp=spp))
+    finally:
+        if ahead is not None:
+            ahead.close()
     _timings(opts, stages)
     return EXIT_OK
+
+
+def _compile_ahead():
+    """On a cache without the kernels, the renderer's compile in a second process while this
+    one compiles the growing's (`jit.CompileAhead`)."""
+    from .runtime.jit import compile_ahead
+
+    return compile_ahead("render")
 
 
 def cmd_viz(opts: argparse.Namespace) -> int:
@@ -616,7 +629,11 @@ def cmd_demo(opts: argparse.Namespace) -> int:
     _report(result.diagnostics, result.sources)
     if result.style is None:
         return _failure(result)
-    done = _runtime(demo, result.style, opts.output_dir)
+    ahead = _compile_ahead()
+    try:
+        done = _runtime(demo, result.style, opts.output_dir)
+    finally:
+        ahead.close()
     t = done.timings
     print(
         f"{done.strands} strands, {done.vertices} vertices: grow {t['grow']:.2f} s, "

@@ -13,16 +13,21 @@ runtime command never fails for want of a writable cache.
 `install()` runs once, when `hairc.runtime` is imported, before any kernel is defined; so does
 `announce_compiles()`, which says once on a terminal's stderr that the kernels are compiling
 (a first run, or the first after an update, spends tens of seconds there; loading them from
-the cache is quiet).
+the cache is quiet). `compile_ahead(part)` has a command that will render compile the
+renderer's kernels in a second process while it compiles the growing's itself (numba compiles
+on one thread; `hairc.warmup` has the two halves).
 """
 
 from __future__ import annotations
 
 import ast
+import contextlib
 import functools
 import hashlib
 import json
 import os
+import subprocess
+import sys
 import tempfile
 from pathlib import Path
 
@@ -254,12 +259,7 @@ class CompileAnnouncer(event.Listener):
         self.said = False
 
     def on_start(self, ev: event.Event) -> None:
-        if self.said:
-            return
-        dispatcher = (ev.data or {}).get("dispatcher")
-        code = getattr(getattr(dispatcher, "py_func", None), "__code__", None)
-        path = Path(getattr(code, "co_filename", "") or ".").resolve()
-        if PACKAGE not in path.parents:
+        if self.said or not _hairc_kernel(ev):
             return
         self.said = True
         root = KernelCacheLocator.root or cache_root()
@@ -283,5 +283,64 @@ def announce_compiles(stream=None) -> CompileAnnouncer | None:
         if not (hasattr(stream, "isatty") and stream.isatty()):
             return None
     listener = CompileAnnouncer(stream)
+    event.register("numba:compile", listener)
+    return listener
+
+
+def _hairc_kernel(ev: event.Event) -> bool:
+    """Whether a "numba:compile" event is for a kernel of hairc's own."""
+    dispatcher = (ev.data or {}).get("dispatcher")
+    code = getattr(getattr(dispatcher, "py_func", None), "__code__", None)
+    return PACKAGE in Path(getattr(code, "co_filename", "") or ".").resolve().parents
+
+
+class CompileAhead(event.Listener):
+    """When the first hairc kernel of the process starts compiling (the cache lacks it: a
+    fresh machine, or the first run after an update), starts `python -m hairc.warmup --part
+    PART` in a second process: it compiles that half's kernels into the shared cache while
+    this process compiles the ones it needs first, and this process loads them from the cache
+    when it gets there (or compiles what is not there yet itself). `close()` ends it: nothing
+    outlives the command. A warm cache starts nothing, nor does a machine of one core (the
+    second process would only take turns with this one)."""
+
+    def __init__(self, part: str, argv: list[str] | None = None) -> None:
+        self.argv = argv or [sys.executable, "-m", "hairc.warmup", "--part", part]
+        self.child: subprocess.Popen | None = None
+        self.started = False
+
+    def on_start(self, ev: event.Event) -> None:
+        if self.started or not _hairc_kernel(ev):
+            return
+        self.started = True
+        if (os.cpu_count() or 1) < 2:
+            return
+        try:
+            self.child = subprocess.Popen(
+                self.argv, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+            )  # fmt: skip
+        except OSError:  # no second process: this one compiles everything, as before
+            self.child = None
+
+    def on_end(self, ev: event.Event) -> None:
+        pass
+
+    def close(self) -> None:
+        """Stop listening and end the second process if it still runs (what it compiled so
+        far stays cached: numba writes each kernel's files whole, then renames them)."""
+        with contextlib.suppress(ValueError):  # not registered (a caller's own listener)
+            event.unregister("numba:compile", self)
+        if self.child is not None and self.child.poll() is None:
+            self.child.terminate()
+            try:
+                self.child.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                self.child.kill()
+                self.child.wait()
+
+
+def compile_ahead(part: str = "render") -> CompileAhead:
+    """Install a `CompileAhead` for the warm-up's `part`; the caller closes it."""
+    listener = CompileAhead(part)
     event.register("numba:compile", listener)
     return listener
