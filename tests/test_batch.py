@@ -418,3 +418,56 @@ def test_the_docs_specs_read_and_their_commands_are_real(tmp_path, monkeypatch, 
     assert main(["batch", "waves.batch", "-o", "waves/", "--item", "17", "--print"]) == 0
     printed = capsys.readouterr().out.splitlines()
     assert printed == [ln for ln in shown if "/000017." in ln] and len(printed) == 3
+
+
+def test_a_result_lost_after_it_finished_comes_round_again() -> None:
+    """GIVEN futures as Dask's as_completed yields them, one of which finished on a worker
+    that died before its result was read (its status "lost", then computed again elsewhere)
+    WHEN the runner collects them THEN that item is waited for again and its row appended
+    once, not taken for a cancelled batch; a really cancelled one stops the batch."""
+    from collections import deque
+    from types import SimpleNamespace
+
+    from hairc.batch import runner
+    from hairc.errors import OutputError
+
+    class Future:
+        def __init__(self, key: str, status: str) -> None:
+            self.key, self.status = key, status
+
+        def result(self) -> dict:
+            return {"index": int(self.key), "status": "done", "timings": {}}
+
+        def release(self) -> None:
+            pass
+
+    class Flying:
+        def __init__(self, futures) -> None:
+            self.queue = deque(futures)
+
+        def __iter__(self):
+            while self.queue:
+                yield self.queue.popleft()
+
+        def add(self, future: Future) -> None:
+            if future.status == "lost":
+                future.status = "finished"  # computed again elsewhere
+            self.queue.append(future)
+
+    class Rows(list):
+        def append(self, row) -> None:  # the manifest: rows as they come
+            super().append(row["index"])
+
+    class Progress:
+        def item(self, done: bool) -> None:
+            pass
+
+    item = SimpleNamespace(index=4)  # what the runner reads of an item here
+    rows = Rows()
+    flying = Flying([Future("1", "finished"), Future("2", "lost"), Future("3", "finished")])
+    pending = {"1": item, "2": item, "3": item}
+    runner._collect(flying, pending, lambda: None, rows, Progress(), {}, None)
+    assert rows == [1, 3, 2] and not pending
+    with pytest.raises(OutputError, match="cancelled"):
+        runner._collect(Flying([Future("4", "cancelled")]), {"4": item}, lambda: None,
+                        Rows(), Progress(), {}, None)  # fmt: skip

@@ -193,8 +193,23 @@ def _run(client, folder: Folder, first: Item, todo: Iterator[Item], progress, ti
         if future is None:
             break
         flying.add(future)
+    try:
+        _collect(flying, pending, submit, folder, progress, timings, on_row)
+    finally:
+        flying.clear()  # after an error: nothing of this run left in flight on the client
+
+
+def _collect(flying, pending: dict[str, Item], submit, folder: Folder, progress, timings,
+             on_row) -> None:  # fmt: skip
+    """Each finished item's row appended as it comes, the next item submitted in its place."""
     for future in flying:
         item = pending.pop(future.key)
+        if future.status in ("lost", "pending"):
+            # it finished on a worker that died before its result was read: the scheduler
+            # computes it again elsewhere, and it comes round once more
+            pending[future.key] = item
+            flying.add(future)
+            continue
         if future.status == "finished":
             row = future.result()
         elif future.status == "error":
