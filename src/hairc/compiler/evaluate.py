@@ -92,14 +92,6 @@ class _Scope:
     def child(self) -> _Scope:
         return _Scope(self.info, {}, self)
 
-    def visible(self) -> set[str]:
-        out: set[str] = set(self.info.lets)
-        s: _Scope | None = self
-        while s is not None:
-            out |= set(s.names)
-            s = s.parent
-        return out
-
 
 _Closure = Callable[[_Scope], Value]  # an expression compiled (Evaluator.expr)
 CONSTANTS = {"true": True, "false": False}
