@@ -15,6 +15,7 @@ mistake never shows a traceback."""
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
 import textwrap
@@ -558,15 +559,10 @@ def cmd_render(opts: argparse.Namespace) -> int:
     style, stages = _stages(opts, "render", "render")
     # the picture's path, the image budget, Mitsuba and its samples: before any work
     spp = _runtime(api.check_render, style, opts.output, opts.engine, opts.spp)
-    ahead = _compile_ahead() if opts.engine == "builtin" else None
-    try:
-        with stages:
-            groom = _runtime(lambda: api.grow(style, on_stage=stages.done))
-            with stages.timed("render"):
-                _runtime(lambda: api.render(groom, opts.output, engine=opts.engine, spp=spp))
-    finally:
-        if ahead is not None:
-            ahead.close()
+    with _compile_ahead() if opts.engine == "builtin" else contextlib.nullcontext(), stages:
+        groom = _runtime(lambda: api.grow(style, on_stage=stages.done))
+        with stages.timed("render"):
+            _runtime(lambda: api.render(groom, opts.output, engine=opts.engine, spp=spp))
     _timings(opts, stages)
     return EXIT_OK
 
@@ -629,11 +625,8 @@ def cmd_demo(opts: argparse.Namespace) -> int:
     _report(result.diagnostics, result.sources)
     if result.style is None:
         return _failure(result)
-    ahead = _compile_ahead()
-    try:
+    with _compile_ahead():
         done = _runtime(demo, result.style, opts.output_dir)
-    finally:
-        ahead.close()
     t = done.timings
     print(
         f"{done.strands} strands, {done.vertices} vertices: grow {t['grow']:.2f} s, "

@@ -314,13 +314,11 @@ class CompileAhead(event.Listener):
         self.started = True
         if (os.cpu_count() or 1) < 2:
             return
-        try:
+        with contextlib.suppress(OSError):  # none: this process compiles everything itself
             self.child = subprocess.Popen(
                 self.argv, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                 stderr=subprocess.DEVNULL,
             )  # fmt: skip
-        except OSError:  # no second process: this one compiles everything, as before
-            self.child = None
 
     def on_end(self, ev: event.Event) -> None:
         pass
@@ -338,9 +336,14 @@ class CompileAhead(event.Listener):
                 self.child.kill()
                 self.child.wait()
 
+    def __enter__(self) -> CompileAhead:
+        event.register("numba:compile", self)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
 
 def compile_ahead(part: str = "render") -> CompileAhead:
-    """Install a `CompileAhead` for the warm-up's `part`; the caller closes it."""
-    listener = CompileAhead(part)
-    event.register("numba:compile", listener)
-    return listener
+    """A `CompileAhead` for the warm-up's `part`, listening while its `with` block runs."""
+    return CompileAhead(part)
