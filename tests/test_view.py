@@ -190,6 +190,18 @@ def _colour_masks(rgb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     reason="needs a Chromium to test the viewer in (Debian: apt-get install chromium; "
     "make test installs it when run as root)",
 )
+def _view_process(folder: Path) -> tuple[subprocess.Popen, dict[str, str]]:
+    """`hairc view v.hair` on any free port in `folder`, as a process (stdout and stderr
+    together, text), and the environment it runs in (this checkout's sources)."""
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1] / "src"))
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "hairc.cli", "view", "v.hair", "--port", "0", "--no-browser",
+         "--exit-after", "120"],
+        cwd=folder, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+    )  # fmt: skip
+    return proc, env
+
+
 def test_the_page_draws_hair_over_the_head_and_reloads_on_save(tmp_path):
     """GIVEN `hairc view` serving a short blue-haired style, opened in headless Chromium
     WHEN the page has loaded the groom, the strand control is set to 120, and the script is
@@ -200,12 +212,7 @@ def test_the_page_draws_hair_over_the_head_and_reloads_on_save(tmp_path):
     pytest.importorskip("websocket", reason="needs websocket-client (pip install -e '.[test]')")
     script = tmp_path / "v.hair"
     script.write_text(SCRIPT)
-    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1] / "src"))
-    server = subprocess.Popen(
-        [sys.executable, "-m", "hairc.cli", "view", "v.hair", "--port", "0", "--no-browser",
-         "--exit-after", "120"],
-        cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-    )  # fmt: skip
+    server, env = _view_process(tmp_path)
     browser = None
     try:
         assert server.stdout is not None
@@ -282,12 +289,7 @@ def test_ctrl_c_stops_the_server_cleanly(tmp_path):
     import signal
 
     (tmp_path / "v.hair").write_text(SCRIPT)
-    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1] / "src"))
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "hairc.cli", "view", "v.hair", "--port", "0", "--no-browser",
-         "--exit-after", "120"],
-        cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-    )  # fmt: skip
+    proc, _ = _view_process(tmp_path)
     try:
         assert proc.stdout is not None
         port = int(re.search(r":(\d+)/", proc.stdout.readline()).group(1))
