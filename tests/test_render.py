@@ -702,3 +702,41 @@ def test_the_heads_shadow_on_itself_has_a_soft_edge():
     ramp = np.argmax(edge > 0.9 * floor) - np.argmax(edge > 0.1 * floor)
     assert ramp >= 2, edge
     assert np.abs(np.diff(edge)).max() < floor / 3, edge
+
+
+def test_a_kept_head_raster_gives_the_same_picture():
+    """GIVEN a head, a groom and shadows
+    WHEN the groom is rendered with no head raster kept in the process, again (the head's
+    raster, its normals and tiles then come from what the process kept), and once more after
+    forgetting them
+    THEN the three pictures are byte-identical, the second render rasterised no head, and the
+    kept arrays equal a new raster's: no stage of a render writes into them."""
+    from hairc.runtime.render import frame
+
+    rng = np.random.default_rng(3)
+    roots = rng.normal(size=(200, 3))
+    roots = roots / np.linalg.norm(roots, axis=1, keepdims=True) * 0.09
+    t = np.linspace(0, 0.12, 20)[None, :, None]
+    lines = roots[:, None, :] + t * (roots[:, None, :] / 0.09 * 0.3 + [0, -1, 0])
+    groom = make_strands(list(lines))
+    s = make_settings(lights=(ir.Light((0.3, 0.8, 0.5), (1, 1, 1), 1.0),), ambient=0.2,
+                      shadows=True, supersample=2)  # fmt: skip
+    head = uv_sphere()
+    frame._HEAD_VIEWS.clear()
+    frame._HEAD_NORMALS.clear()
+    first = render(groom, head, s, 1)
+    (kept,) = frame._HEAD_VIEWS.values()
+    rastered = []
+    real = frame._raster_head
+    frame._raster_head = lambda *a: (rastered.append(1), real(*a))[1]
+    try:
+        second = render(groom, head, s, 1)
+    finally:
+        frame._raster_head = real
+    assert rastered == []
+    frame._HEAD_VIEWS.clear()
+    third = render(groom, head, s, 1)
+    assert first.tobytes() == second.tobytes() == third.tobytes()
+    (fresh,) = frame._HEAD_VIEWS.values()
+    for a, b in zip(kept, fresh, strict=True):
+        assert a is not b and a.tobytes() == b.tobytes()

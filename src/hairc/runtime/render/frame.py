@@ -6,11 +6,13 @@ allocated."""
 from __future__ import annotations
 
 import time
+from collections import OrderedDict
 
 import numpy as np
 
 from hairc import ir
 from hairc.errors import BudgetError
+from hairc.runtime import memo
 from hairc.runtime.bounds import bounds
 from hairc.runtime.camera import NEAR, camera_basis, focal_pixels
 from hairc.runtime.colour import srgb_to_linear, strand_colours, strand_widths
@@ -114,30 +116,10 @@ class _Frame:
         self.band_rows = BAND_ROWS
         self.order = _band_order((self.h + self.band_rows - 1) // self.band_rows)
         self.head = head
-        self.depth = np.full((self.h, self.w), np.inf, dtype=np.float32)
-        self.tri = np.full((self.h, self.w), -1, dtype=np.int32)
-        self.bary = np.zeros((self.h, self.w, 2), dtype=np.float32)
+        has_head = head is not None and head.faces.shape[0] > 0
+        self.head_key = memo.digest(head.vertices, head.faces) if has_head else ""
+        self.depth, self.tri, self.bary, self.tiles = _head_view(self, head)
         self.acc = np.zeros((self.h, self.w, 4), dtype=np.float32)
-        if head is not None and head.faces.shape[0]:
-            d = np.asarray(head.vertices, dtype=np.float64) - eye
-            z = d @ forward
-            safe = np.where(z > NEAR, z, 1.0)
-            sx = 0.5 * self.w + self.focal * (d @ right) / safe
-            sy = 0.5 * self.h - self.focal * (d @ up) / safe
-            _raster_head(
-                np.ascontiguousarray(sx),
-                np.ascontiguousarray(sy),
-                np.ascontiguousarray(z),
-                np.ascontiguousarray(head.faces, dtype=np.int64),
-                self.order,
-                self.band_rows,
-                self.depth,
-                self.tri,
-                self.bary,
-            )
-        self.tiles = np.empty(((self.h + _TILE - 1) // _TILE, (self.w + _TILE - 1) // _TILE),
-                              dtype=np.float32)  # fmt: skip
-        _head_tiles(self.depth, _TILE, self.tiles)
 
     def project(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         d = np.asarray(points, dtype=np.float64) - self.eye
@@ -160,7 +142,7 @@ class _Frame:
         if head is not None and head.faces.shape[0]:
             verts = np.ascontiguousarray(head.vertices, dtype=np.float64)
             faces = np.ascontiguousarray(head.faces, dtype=np.int64)
-            normals = np.ascontiguousarray(head.vertex_normals(), dtype=np.float64)
+            normals = _head_normals(self.head_key, head)
         else:
             verts = np.zeros((1, 3))
             faces = np.zeros((1, 3), dtype=np.int64)
@@ -194,6 +176,74 @@ class _Frame:
             HEAD_SHADOW_SOFTNESS,
         )
         return downsample(self.acc, self.ss, filter_kind)
+
+
+# The head's raster in a frame: its depth, triangle and barycentric coordinates per sample and
+# the farthest depth per tile. They depend only on the head and the camera, and every frame of
+# `hairc watch` (or a batch of pictures of one head) has the same ones: the last few are kept in
+# the process by a digest of the head's arrays and the camera, and a frame gets the same arrays
+# as a raster of its own, byte for byte. Every later stage only reads them (they stay writeable
+# arrays all the same: a read-only array is another type to numba, compiled anew for every
+# kernel that takes one); a test renders twice and compares the kept arrays with a new raster.
+HEAD_VIEWS_KEPT = 2
+_HEAD_VIEWS: OrderedDict[str, tuple[np.ndarray, ...]] = OrderedDict()
+
+
+def _head_view(frame: _Frame, head: TriangleMesh | None) -> tuple[np.ndarray, ...]:
+    """(depth, tri, bary, tiles) of `head` seen by `frame`'s camera (see HEAD_VIEWS_KEPT)."""
+    has_head = bool(frame.head_key)
+    key = ""
+    if has_head:
+        key = memo.digest(frame.head_key, frame.view, frame.focal, frame.w, frame.h,
+                          frame.band_rows)  # fmt: skip
+        found = _HEAD_VIEWS.get(key)
+        if found is not None:
+            _HEAD_VIEWS.move_to_end(key)
+            return found
+    depth = np.full((frame.h, frame.w), np.inf, dtype=np.float32)
+    tri = np.full((frame.h, frame.w), -1, dtype=np.int32)
+    bary = np.zeros((frame.h, frame.w, 2), dtype=np.float32)
+    if has_head:
+        d = np.asarray(head.vertices, dtype=np.float64) - frame.eye
+        right, up, forward = frame.view[1], frame.view[2], frame.view[3]
+        z = d @ forward
+        safe = np.where(z > NEAR, z, 1.0)
+        sx = 0.5 * frame.w + frame.focal * (d @ right) / safe
+        sy = 0.5 * frame.h - frame.focal * (d @ up) / safe
+        _raster_head(
+            np.ascontiguousarray(sx),
+            np.ascontiguousarray(sy),
+            np.ascontiguousarray(z),
+            np.ascontiguousarray(head.faces, dtype=np.int64),
+            frame.order,
+            frame.band_rows,
+            depth,
+            tri,
+            bary,
+        )
+    tiles = np.empty(((frame.h + _TILE - 1) // _TILE, (frame.w + _TILE - 1) // _TILE),
+                     dtype=np.float32)  # fmt: skip
+    _head_tiles(depth, _TILE, tiles)
+    found = (depth, tri, bary, tiles)
+    if has_head:
+        _HEAD_VIEWS[key] = found
+        while len(_HEAD_VIEWS) > HEAD_VIEWS_KEPT:
+            _HEAD_VIEWS.popitem(last=False)
+    return found
+
+
+_HEAD_NORMALS: OrderedDict[str, np.ndarray] = OrderedDict()
+
+
+def _head_normals(key: str, head: TriangleMesh) -> np.ndarray:
+    """The head's vertex normals, float64 (V, 3), kept like the head's views (by its digest)."""
+    found = _HEAD_NORMALS.get(key)
+    if found is None:
+        found = _HEAD_NORMALS[key] = np.ascontiguousarray(head.vertex_normals(), np.float64)
+        while len(_HEAD_NORMALS) > HEAD_VIEWS_KEPT:
+            _HEAD_NORMALS.popitem(last=False)
+    _HEAD_NORMALS.move_to_end(key)
+    return found
 
 
 def render(

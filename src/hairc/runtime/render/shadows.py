@@ -211,7 +211,8 @@ def _shadow_blur_cols_accumulate(maps):
                     cur = maps[y, x, k]
                     run += 0.25 * prev[x - x0, k] + 0.5 * cur + 0.25 * maps[below, x, k]
                     prev[x - x0, k] = cur
-                    maps[y, x, k] = math.exp(-SHADOW_DENSITY * run)
+                    # no hair in front: exp(-0) is 1 exactly (most of a map: spare the exp)
+                    maps[y, x, k] = math.exp(-SHADOW_DENSITY * run) if run != 0.0 else 1.0
 
 
 @njit(parallel=True, cache=True)
