@@ -704,28 +704,37 @@ def test_the_heads_shadow_on_itself_has_a_soft_edge():
     assert np.abs(np.diff(edge)).max() < floor / 3, edge
 
 
-def test_a_kept_head_raster_gives_the_same_picture():
+def test_what_a_process_keeps_of_a_head_gives_the_same_picture():
     """GIVEN a head, a groom and shadows
-    WHEN the groom is rendered with no head raster kept in the process, again (the head's
-    raster, its normals and tiles then come from what the process kept), and once more after
-    forgetting them
+    WHEN the groom is rendered with nothing of the head kept in the process, again (the head's
+    raster, normals, tiles, shadow depths and soft shadow per sample then come from what the
+    process kept), and once more after forgetting them
     THEN the three pictures are byte-identical, the second render rasterised no head, and the
-    kept arrays equal a new raster's: no stage of a render writes into them."""
-    from hairc.runtime.render import frame
+    kept raster equals a new one's: no stage of a render writes into it; and a sparser groom
+    drawn after the dense one (its head samples' soft shadows partly kept, the ones the dense
+    groom hid computed then) gives the picture it gives alone."""
+    from hairc.runtime.render import frame, shadows
+
+    def forget() -> None:
+        for kept in (frame._HEAD_VIEWS, frame._HEAD_NORMALS, frame._HEAD_LIT,
+                     shadows._HEAD_PLANES):  # fmt: skip
+            kept.clear()
 
     rng = np.random.default_rng(3)
     roots = rng.normal(size=(200, 3))
     roots = roots / np.linalg.norm(roots, axis=1, keepdims=True) * 0.09
     t = np.linspace(0, 0.12, 20)[None, :, None]
     lines = roots[:, None, :] + t * (roots[:, None, :] / 0.09 * 0.3 + [0, -1, 0])
-    groom = make_strands(list(lines))
+    groom = make_strands(list(lines), width=0.004)  # wide: it hides parts of the head wholly
     s = make_settings(lights=(ir.Light((0.3, 0.8, 0.5), (1, 1, 1), 1.0),), ambient=0.2,
                       shadows=True, supersample=2)  # fmt: skip
     head = uv_sphere()
-    frame._HEAD_VIEWS.clear()
-    frame._HEAD_NORMALS.clear()
+    forget()
     first = render(groom, head, s, 1)
     (kept,) = frame._HEAD_VIEWS.values()
+    (lit,) = frame._HEAD_LIT.values()
+    on_head = kept[1] >= 0
+    assert np.isnan(lit[0][on_head]).any() and not np.isnan(lit[0][on_head]).all()
     rastered = []
     real = frame._raster_head
     frame._raster_head = lambda *a: (rastered.append(1), real(*a))[1]
@@ -734,9 +743,13 @@ def test_a_kept_head_raster_gives_the_same_picture():
     finally:
         frame._raster_head = real
     assert rastered == []
-    frame._HEAD_VIEWS.clear()
+    forget()
     third = render(groom, head, s, 1)
     assert first.tobytes() == second.tobytes() == third.tobytes()
     (fresh,) = frame._HEAD_VIEWS.values()
     for a, b in zip(kept, fresh, strict=True):
         assert a is not b and a.tobytes() == b.tobytes()
+    sparse = make_strands(list(lines[::10]))
+    after_dense = render(sparse, head, s, 1)
+    forget()
+    assert render(sparse, head, s, 1).tobytes() == after_dense.tobytes()

@@ -10,7 +10,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from hairc.runtime.render.shadows import _surface_light
+from hairc.runtime.render.shadows import _hair_transmittance, _head_soft_lit, _light_coords
 
 FILTERS = ("box", "tent")
 
@@ -32,14 +32,19 @@ def _composite(
     sh_basis,
     sh_frame,
     sh_maps,
+    head_frame,
     sh_head,
+    head_lit,
     background,
     disc,
     softness,
 ):
-    """Put the head (Lambert + ambient, shadowed by hair and head: `_surface_light`, the
-    head's own shadow filtered over `disc` taps `softness` metres wide) or the background
-    under the hair (premultiplied `over`)."""
+    """Put the head (Lambert + ambient, shadowed by hair and head) or the background under
+    the hair (premultiplied `over`). The head's own shadow, filtered over `disc` taps
+    `softness` metres wide (`_head_soft_lit`), is head_lit[light, y, x]: a sample's is
+    computed where it is NaN and stored there (float32), and read from there, so a frame that
+    is given the planes an earlier frame of the same head, camera and lights filled computes
+    only the samples that earlier one did not need, and makes the same picture."""
     height = acc.shape[0]
     width = acc.shape[1]
     n_lights = lights.shape[0]
@@ -85,22 +90,19 @@ def _composite(
                     continue
                 t = 1.0
                 if use_shadows:
-                    off = 1.5 * sh_frame[li, 2]  # normal offset against self-shadow acne
-                    t = _surface_light(
-                        px + off * nx,
-                        py + off * ny,
-                        pz + off * nz,
-                        nx,
-                        ny,
-                        nz,
-                        li,
-                        sh_basis,
-                        sh_frame,
-                        sh_maps,
-                        sh_head,
-                        disc,
-                        softness,
-                    )
+                    off = 1.5 * head_frame[li, 2]  # normal offset against self-shadow acne
+                    qx = px + off * nx
+                    qy = py + off * ny
+                    qz = pz + off * nz
+                    if not head_lit[li, y, x] >= 0.0:  # NaN: not computed yet
+                        head_lit[li, y, x] = _head_soft_lit(
+                            qx, qy, qz, nx, ny, nz, li, sh_basis, head_frame, sh_head, disc,
+                            softness,
+                        )  # fmt: skip
+                    t = head_lit[li, y, x]
+                    if t > 0.0:
+                        u, v, d = _light_coords(qx, qy, qz, sh_basis[li])
+                        t *= _hair_transmittance(u, v, d, li, sh_frame, sh_maps)
                 r += t * ndl * lights[li, 3]
                 g += t * ndl * lights[li, 4]
                 b += t * ndl * lights[li, 5]

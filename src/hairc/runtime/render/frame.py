@@ -35,6 +35,7 @@ from hairc.runtime.render.shading import _light_table, _shade_segments
 from hairc.runtime.render.shadows import (
     _DISC,
     HEAD_SHADOW_SOFTNESS,
+    MAP_CHANNELS,
     MAX_SHADOW_RESOLUTION,
     MIN_SHADOW_RESOLUTION,
     OPACITY_LAYERS,
@@ -65,9 +66,11 @@ def render_memory(settings: ir.Render, vertices: int) -> int:
     pixels = int(settings.width) * int(settings.height) * ss * ss
     lights = len(settings.lights)
     res = shadow_texels(settings) if settings.shadows else 0
-    shadow = lights * res * res * (OPACITY_LAYERS + 3) * 4 + SHADOW_CHUNKS * res * res * 68
+    shadow = lights * res * res * (MAP_CHANNELS + 1) * 4
+    shadow += SHADOW_CHUNKS * res * res * (OPACITY_LAYERS + 1) * 4
     per_vertex = 4 + 16 + 12 + 4 + 5 + 4 * lights  # width, proj, colour, key, entries, shadow
-    return pixels * 32 + shadow + vertices * per_vertex
+    head_lit = pixels * lights * 4 if settings.shadows else 0
+    return pixels * 32 + head_lit + shadow + vertices * per_vertex
 
 
 def check_render_settings(settings: ir.Render) -> tuple[int, int, int]:
@@ -118,6 +121,8 @@ class _Frame:
         self.head = head
         has_head = head is not None and head.faces.shape[0] > 0
         self.head_key = memo.digest(head.vertices, head.faces) if has_head else ""
+        self.view_key = memo.digest(self.head_key, self.view, self.focal, self.w, self.h,
+                                    self.band_rows) if has_head else ""  # fmt: skip
         self.depth, self.tri, self.bary, self.tiles = _head_view(self, head)
         self.acc = np.zeros((self.h, self.w, 4), dtype=np.float32)
 
@@ -128,6 +133,24 @@ class _Frame:
         sx = 0.5 * self.w + self.focal * (d @ self.view[1]) / safe
         sy = 0.5 * self.h - self.focal * (d @ self.view[2]) / safe
         return sx, sy, z
+
+    def _head_lit(self, shadows: ShadowMaps, use_shadows: bool) -> np.ndarray:
+        """float32 (L, H, W): the head's own shadow per light and sample for `_composite`,
+        NaN where not computed yet; kept in the process with the head's raster (by a digest
+        of its key and of the head's shadow frames), so that the next frame of the same head,
+        camera and lights fills in only the samples this one did not need."""
+        if not (use_shadows and self.head_key):
+            return np.zeros((1, 1, 1), dtype=np.float32)
+        key = memo.digest(self.view_key, shadows.basis, shadows.head_frame,
+                          HEAD_SHADOW_SOFTNESS, _DISC)  # fmt: skip
+        found = _HEAD_LIT.get(key)
+        if found is None:
+            found = _HEAD_LIT[key] = np.full((shadows.basis.shape[0], self.h, self.w), np.nan,
+                                             dtype=np.float32)  # fmt: skip
+            while len(_HEAD_LIT) > HEAD_VIEWS_KEPT:
+                _HEAD_LIT.popitem(last=False)
+        _HEAD_LIT.move_to_end(key)
+        return found
 
     def finish(
         self,
@@ -170,7 +193,9 @@ class _Frame:
             shadows.basis,
             shadows.frame,
             shadows.maps,
+            shadows.head_frame,
             shadows.head,
+            self._head_lit(shadows, use_shadows),
             background,
             _DISC,
             HEAD_SHADOW_SOFTNESS,
@@ -192,10 +217,8 @@ _HEAD_VIEWS: OrderedDict[str, tuple[np.ndarray, ...]] = OrderedDict()
 def _head_view(frame: _Frame, head: TriangleMesh | None) -> tuple[np.ndarray, ...]:
     """(depth, tri, bary, tiles) of `head` seen by `frame`'s camera (see HEAD_VIEWS_KEPT)."""
     has_head = bool(frame.head_key)
-    key = ""
+    key = frame.view_key
     if has_head:
-        key = memo.digest(frame.head_key, frame.view, frame.focal, frame.w, frame.h,
-                          frame.band_rows)  # fmt: skip
         found = _HEAD_VIEWS.get(key)
         if found is not None:
             _HEAD_VIEWS.move_to_end(key)
@@ -233,6 +256,7 @@ def _head_view(frame: _Frame, head: TriangleMesh | None) -> tuple[np.ndarray, ..
 
 
 _HEAD_NORMALS: OrderedDict[str, np.ndarray] = OrderedDict()
+_HEAD_LIT: OrderedDict[str, np.ndarray] = OrderedDict()
 
 
 def _head_normals(key: str, head: TriangleMesh) -> np.ndarray:

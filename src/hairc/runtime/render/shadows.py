@@ -3,18 +3,22 @@
 The paper shadows with a shadow buffer [12], or better, with deep shadows [14]; this is
 Yuksel & Keyser's deep opacity maps, a cheap form of [14]: the hair's coverage accumulated in
 depth layers that start at the first hair seen from the light, blurred, and turned into the
-light left before each layer (Beer-Lambert). `_transmittance` reads them at a point: at the
-midpoint of every drawn hair segment (`_segment_shadows`, before shading) and at every head
-pixel (composite.py).
+light left before each layer (Beer-Lambert). The head's shadow is a depth map of its own, over
+the head alone (`head_shadow_planes`): it depends on the head and the lights, not on the hair,
+so a process keeps it between frames. `_transmittance` reads both at a point: at the midpoint
+of every drawn hair segment (`_segment_shadows`, before shading); every head pixel reads the
+head's map filtered over a disc (`_head_soft_lit`) and the hair's (composite.py).
 """
 
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 
 import numpy as np
 from numba import njit, prange
 
+from hairc.runtime import memo
 from hairc.runtime.bounds import bounds
 from hairc.runtime.mesh import TriangleMesh
 from hairc.runtime.render.raster import _edge, spatial_order
@@ -41,15 +45,14 @@ MIN_SHADOW_RESOLUTION = 8
 
 
 # ---------------------------------------------------------------- deep opacity maps
-# Each light's map is one float32 array (R, R, K + 3) per texel: [0] the depth of the first
-# hair seen from the light (inf: none), [1] the head's depth (inf: none), [2 + k] the light
-# left at the start of layer k (k = 0..K): exp(-density x the hair coverage in front of it)
-# (Beer-Lambert, computed once per texel rather than per lookup). Layer k starts
-# delta * k^2 behind the first hair: thin layers where shadows change fastest, at the lit
-# surface of the hair.
+# Each light's map is one float32 array (R, R, K + 2) per texel: [0] the depth of the first
+# hair seen from the light (inf: none), [1 + k] the light left at the start of layer k
+# (k = 0..K): exp(-density x the hair coverage in front of it) (Beer-Lambert, computed once
+# per texel rather than per lookup). Layer k starts delta * k^2 behind the first hair: thin
+# layers where shadows change fastest, at the lit surface of the hair.
 _FIRST = 0
-_HEAD = 1
-_LAYERS = 2
+_LAYERS = 1
+MAP_CHANNELS = OPACITY_LAYERS + 2
 
 
 @njit(cache=True)
@@ -149,7 +152,9 @@ def _shadow_deposit(points, offsets, order, widths, basis, frame, first, out):
 
 
 @njit(parallel=True, cache=True)
-def _segment_shadows(points, offsets, order, drawn, light, sh_basis, sh_frame, sh_maps, out):
+def _segment_shadows(
+    points, offsets, order, drawn, light, sh_basis, sh_frame, sh_maps, head_frame, sh_head, out
+):  # fmt: skip
     """out[i, light]: the transmittance at the midpoint of segment i where drawn[i] >= 0 (one
     light per call, the strands in spatial order, so neighbouring lookups share the cache)."""
     for k in prange(order.shape[0]):
@@ -165,6 +170,8 @@ def _segment_shadows(points, offsets, order, drawn, light, sh_basis, sh_frame, s
                 sh_basis,
                 sh_frame,
                 sh_maps,
+                head_frame,
+                sh_head,
             )
 
 
@@ -216,15 +223,6 @@ def _shadow_blur_cols_accumulate(maps):
 
 
 @njit(parallel=True, cache=True)
-def _fill_slot(maps, slot, value):
-    """maps[..., slot] = value for (L, R, R, C) maps, parallel over rows."""
-    for y in prange(maps.shape[1]):
-        for light in range(maps.shape[0]):
-            for x in range(maps.shape[2]):
-                maps[light, y, x, slot] = value
-
-
-@njit(parallel=True, cache=True)
 def _zero(chunks):
     for y in prange(chunks.shape[1]):
         chunks[:, y] = 0.0
@@ -232,7 +230,8 @@ def _zero(chunks):
 
 @njit(cache=True)
 def _head_shadow_depth(verts, faces, basis, u0, v0, texel, out):
-    """The head's nearest depth from the light per texel (orthographic z-buffer)."""
+    """out[y, x]: the head's nearest depth from the light per texel (orthographic z-buffer;
+    `out` holds inf where nothing is drawn yet)."""
     res = out.shape[0]
     nv = verts.shape[0]
     tu = np.empty(nv)
@@ -264,8 +263,8 @@ def _head_shadow_depth(verts, faces, basis, u0, v0, texel, out):
                 if w0 < 0.0 or w1 < 0.0 or w2 < 0.0:
                     continue
                 d = w0 * td[a] + w1 * td[b] + w2 * td[c]
-                if d < out[y, x, _HEAD]:
-                    out[y, x, _HEAD] = d
+                if d < out[y, x]:
+                    out[y, x] = d
 
 
 @njit(cache=True)
@@ -297,35 +296,17 @@ def _bilinear_cell(u, v, light, sh_frame):
 
 
 @njit(cache=True)
-def _transmittance(x, y, z, light, sh_basis, sh_frame, sh_maps):
-    """The fraction of `light` reaching (x, y, z): the head's shadow times exp(-density x
-    the hair coverage in front of the point), read from the (pre-filtered) deep opacity map
-    and filtered bilinearly over the four texels about the point (percentage-closer
-    filtering: the head's shadow test is done per texel and then blended, so shadow edges
-    are smooth instead of stair-stepped texels). The maps keep an empty margin, so indices
-    are clamped."""
-    basis = sh_basis[light]
-    texel = sh_frame[light, 2]
-    inv_delta = sh_frame[light, 5]
-    last_start = sh_frame[light, 3] * (sh_maps.shape[3] - 4) ** 2
-    depth = sh_frame[light, 6]
-    res = sh_maps.shape[1]
-    layers = sh_maps.shape[3] - 3
-    u, v, d = _light_coords(x, y, z, basis)
-    ix, iy, wx, wy = _bilinear_cell(u, v, light, sh_frame)
-    total = 0.0
-    for dy in range(2):
-        ty = min(max(iy + dy, 0), res - 1)
-        wgt_y = wy if dy == 1 else 1.0 - wy
-        for dx in range(2):
-            tx = min(max(ix + dx, 0), res - 1)
-            wgt = wgt_y * (wx if dx == 1 else 1.0 - wx)
-            if wgt <= 0.0:
-                continue
-            rec = sh_maps[light, ty, tx]
-            if d <= rec[_HEAD] + texel:  # the head's hard shadow test
-                total += wgt * _layer_light(rec, d, inv_delta, last_start, depth, layers)
-    return total
+def _transmittance(x, y, z, light, sh_basis, sh_frame, sh_maps, head_frame, sh_head):
+    """The fraction of `light` reaching (x, y, z): the head's shadow (its depth map's test,
+    filtered bilinearly over the four texels about the point: percentage-closer filtering, so
+    shadow edges are smooth instead of stair-stepped texels) times exp(-density x the hair
+    coverage in front of the point), read from the (pre-filtered) deep opacity map, bilinear.
+    The maps keep an empty margin, so indices are clamped."""
+    u, v, d = _light_coords(x, y, z, sh_basis[light])
+    lit = _head_lit(u, v, d, head_frame[light, 2], light, head_frame, sh_head)
+    if lit <= 0.0:
+        return 0.0
+    return lit * _hair_transmittance(u, v, d, light, sh_frame, sh_maps)
 
 
 @njit(cache=True)
@@ -346,15 +327,12 @@ def _head_lit(u, v, d, bias, light, sh_frame, sh_head):
 
 
 @njit(cache=True)
-def _surface_light(
-    x, y, z, nx, ny, nz, light, sh_basis, sh_frame, sh_maps, sh_head, disc, radius
-):  # fmt: skip
-    """The light reaching a point of the head with unit normal n: the head's own shadow
-    filtered over `disc` taps `radius` metres about the point (`_head_lit` at each, against
-    the depth the receiver's tangent plane has there, so a slope does not shadow itself; the
-    plane's rise is capped at 3 x the tap's distance, grazing light being dim anyway), times
-    the hair's transmittance (where any light is left)."""
-    texel = sh_frame[light, 2]
+def _head_soft_lit(x, y, z, nx, ny, nz, light, sh_basis, head_frame, sh_head, disc, radius):
+    """The head's own shadow at a point of it with unit normal n, filtered over `disc` taps
+    `radius` metres about the point (`_head_lit` at each, against the depth the receiver's
+    tangent plane has there, so a slope does not shadow itself; the plane's rise is capped at
+    3 x the tap's distance, grazing light being dim anyway)."""
+    texel = head_frame[light, 2]
     basis = sh_basis[light]
     u, v, d = _light_coords(x, y, z, basis)
     nu, nv, nw = _light_coords(nx, ny, nz, basis)
@@ -365,21 +343,18 @@ def _surface_light(
         cap = 3.0 * math.sqrt(du * du + dv * dv)
         rise = -(nu * du + nv * dv) / nw if nw < -1e-6 else cap
         rise = min(max(rise, -cap), cap)
-        lit += _head_lit(u + du, v + dv, d + rise, texel, light, sh_frame, sh_head)
-    lit /= disc.shape[0]
-    if lit <= 0.0:
-        return 0.0
-    return lit * _hair_transmittance(u, v, d, light, sh_frame, sh_maps)
+        lit += _head_lit(u + du, v + dv, d + rise, texel, light, head_frame, sh_head)
+    return lit / disc.shape[0]
 
 
 @njit(cache=True)
 def _hair_transmittance(u, v, d, light, sh_frame, sh_maps):
     """The hair's transmittance alone at light coordinates (u, v, d), bilinear."""
     inv_delta = sh_frame[light, 5]
-    last_start = sh_frame[light, 3] * (sh_maps.shape[3] - 4) ** 2
+    last_start = sh_frame[light, 3] * (sh_maps.shape[3] - 3) ** 2
     depth = sh_frame[light, 6]
     res = sh_maps.shape[1]
-    layers = sh_maps.shape[3] - 3
+    layers = sh_maps.shape[3] - 2
     ix, iy, wx, wy = _bilinear_cell(u, v, light, sh_frame)
     total = 0.0
     for dy in range(2):
@@ -397,38 +372,49 @@ def _hair_transmittance(u, v, d, light, sh_frame, sh_maps):
 
 
 @njit(parallel=True, cache=True)
-def _transmittance_many(pts, light, sh_basis, sh_frame, sh_maps):
+def _transmittance_many(pts, light, sh_basis, sh_frame, sh_maps, head_frame, sh_head):
     out = np.empty(pts.shape[0])
     for i in prange(pts.shape[0]):
-        out[i] = _transmittance(pts[i, 0], pts[i, 1], pts[i, 2], light, sh_basis, sh_frame, sh_maps)
+        out[i] = _transmittance(pts[i, 0], pts[i, 1], pts[i, 2], light, sh_basis, sh_frame,
+                                sh_maps, head_frame, sh_head)  # fmt: skip
     return out
 
 
 class ShadowMaps:
-    """Per light: an orthonormal light frame and a deep opacity + head depth map."""
+    """Per light: an orthonormal light frame, a deep opacity map of the hair and a depth map of
+    the head (in a frame of its own over the head)."""
 
-    def __init__(self, basis: np.ndarray, frame: np.ndarray, maps: np.ndarray):
+    def __init__(
+        self,
+        basis: np.ndarray,
+        frame: np.ndarray,
+        maps: np.ndarray,
+        head_frame: np.ndarray,
+        head: np.ndarray,
+    ):
         self.basis = basis  # float64 (L, 3, 3): rows u, v, w (w: the direction light travels)
         # float64 (L, 7): u0, v0, texel, delta (layer unit), 1/texel, 1/delta, scene depth
         self.frame = frame
-        # float32 (L, R, R, K + 3): first hair depth, head depth, light left before each layer
+        # float32 (L, R, R, K + 2): first hair depth, light left before each layer
         self.maps = maps
-        # float32 (L, R, R): the head's depths alone, together in memory for the 16-tap soft
-        # shadow of every head pixel (`_surface_light`), which reads nothing else of a texel
-        self.head = np.ascontiguousarray(maps[..., _HEAD])
+        # float64 (L, 7) as `frame`, over the head alone (delta unused), and float32 (L, R, R):
+        # the head's nearest depth per texel (inf: none)
+        self.head_frame = head_frame
+        self.head = head
 
     @staticmethod
     def empty() -> ShadowMaps:
         """Maps that let all light through (no hair, no head)."""
-        maps = np.ones((1, 2, 2, OPACITY_LAYERS + 3), dtype=np.float32)
+        maps = np.ones((1, 2, 2, MAP_CHANNELS), dtype=np.float32)
         maps[..., _FIRST] = np.inf
-        maps[..., _HEAD] = np.inf
-        return ShadowMaps(np.eye(3)[None], np.ones((1, 7)), maps)
+        head = np.full((1, 2, 2), np.inf, dtype=np.float32)
+        return ShadowMaps(np.eye(3)[None], np.ones((1, 7)), maps, np.ones((1, 7)), head)
 
     def transmittance(self, points: np.ndarray, light: int = 0) -> np.ndarray:
         """float64 (N,): the fraction of `light` reaching each point."""
         pts = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
-        return _transmittance_many(pts, light, self.basis, self.frame, self.maps)
+        return _transmittance_many(pts, light, self.basis, self.frame, self.maps,
+                                   self.head_frame, self.head)  # fmt: skip
 
 
 def _light_basis(direction: np.ndarray) -> np.ndarray:
@@ -438,6 +424,62 @@ def _light_basis(direction: np.ndarray) -> np.ndarray:
     u /= np.linalg.norm(u)
     v = np.cross(w, u)
     return np.stack([u, v, w])
+
+
+def _box_corners(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    return np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                     for z in (lo[2], hi[2])])  # fmt: skip
+
+
+def _light_frame(box: np.ndarray, b: np.ndarray, res: int) -> np.ndarray:
+    """float64 (7,): a light frame (see ShadowMaps.frame) of `res` texels over the corners
+    `box` seen along basis `b`: 2 % of margin and two empty texels on every side (lookups
+    clamp to the border), layers of delta = 1/2000 of the larger extent (0.25 mm for a head:
+    64 mm in 16)."""
+    proj = box @ b.T
+    pmin = proj.min(axis=0)
+    pmax = proj.max(axis=0)
+    extent = max(pmax[0] - pmin[0], pmax[1] - pmin[1], 1e-6) * 1.02 * res / (res - 4)
+    texel = extent / res
+    u0 = 0.5 * (pmin[0] + pmax[0]) - 0.5 * extent
+    v0 = 0.5 * (pmin[1] + pmax[1]) - 0.5 * extent
+    delta = max(extent, pmax[2] - pmin[2]) / 2000.0
+    return np.array([u0, v0, texel, delta, 1.0 / texel, 1.0 / delta, pmax[2] - pmin[2]])
+
+
+def head_shadow_planes(
+    head: TriangleMesh | None, basis: np.ndarray, resolution: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """(frame float64 (L, 7), depth float32 (L, R, R)): per light basis (L, 3, 3), a frame
+    over the head alone and the head's nearest depth per texel (inf: none). They depend on
+    the head, the lights' directions and the resolution only: the last few are kept in the
+    process (by a digest of those), read-only."""
+    res = max(int(resolution), MIN_SHADOW_RESOLUTION)
+    n = basis.shape[0]
+    if head is None or head.faces.shape[0] == 0:
+        return np.ones((n, 7)), np.full((n, 2, 2), np.inf, dtype=np.float32)
+    verts = np.ascontiguousarray(head.vertices, dtype=np.float64)
+    faces = np.ascontiguousarray(head.faces, dtype=np.int64)
+    key = memo.digest(verts, faces, np.ascontiguousarray(basis, dtype=np.float64), res)
+    found = _HEAD_PLANES.get(key)
+    if found is None:
+        box = _box_corners(*bounds(verts))
+        frame = np.stack([_light_frame(box, basis[k], res) for k in range(n)])
+        depth = np.full((n, res, res), np.inf, dtype=np.float32)
+        for k in range(n):
+            u0, v0, texel = frame[k, :3]
+            _head_shadow_depth(verts, faces, basis[k], u0, v0, texel, depth[k])
+        frame.flags.writeable = False
+        depth.flags.writeable = False
+        found = _HEAD_PLANES[key] = (frame, depth)
+        while len(_HEAD_PLANES) > HEAD_PLANES_KEPT:
+            _HEAD_PLANES.popitem(last=False)
+    _HEAD_PLANES.move_to_end(key)
+    return found
+
+
+HEAD_PLANES_KEPT = 4
+_HEAD_PLANES: OrderedDict[str, tuple[np.ndarray, np.ndarray]] = OrderedDict()
 
 
 def build_shadow_maps(
@@ -452,8 +494,9 @@ def build_shadow_maps(
     segment_drawn: np.ndarray | None = None,
     hair_bounds: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> ShadowMaps:
-    """Deep opacity maps of the hair and depth maps of the head, one per light direction
-    (unit vectors towards the lights), `resolution` texels square over the scene's extent.
+    """Deep opacity maps of the hair over the scene's extent and depth maps of the head over
+    its own (`head_shadow_planes`), one per light direction (unit vectors towards the
+    lights), `resolution` texels square.
 
     With `segment_shadows` (float32 (V, >= L)), entry [i, l] receives the transmittance of
     light l at the midpoint of segment i (vertices i, i + 1) wherever `segment_drawn[i]` >= 0
@@ -468,57 +511,34 @@ def build_shadow_maps(
         return ShadowMaps.empty()
     lo = np.min(np.array(corners, dtype=np.float64), axis=0)
     hi = np.max(np.array(corners, dtype=np.float64), axis=0)
-    box = np.array(
-        [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
-    )
+    box = _box_corners(lo, hi)
     pts = np.ascontiguousarray(points, dtype=np.float32)
     offs = np.ascontiguousarray(offsets, dtype=np.int64)
     if order is None:
         order = spatial_order(pts, offs)
     n_lights = light_dirs.shape[0]
-    basis = np.zeros((n_lights, 3, 3))
-    frame = np.zeros((n_lights, 7))
-    maps = np.empty((n_lights, res, res, OPACITY_LAYERS + 3), dtype=np.float32)
-    _fill_slot(maps, _HEAD, np.inf)  # the kernels below write every other entry
+    basis = np.stack([_light_basis(np.asarray(d, dtype=np.float64)) for d in light_dirs])
+    frame = np.stack([_light_frame(box, basis[k], res) for k in range(n_lights)])
+    head_frame, head_depth = head_shadow_planes(head, basis, res)
+    maps = np.empty((n_lights, res, res, MAP_CHANNELS), dtype=np.float32)
+    if not pts.shape[0]:
+        maps[..., _FIRST] = np.inf
+        maps[..., _LAYERS:] = 1.0
+        return ShadowMaps(basis, frame, maps, head_frame, head_depth)
     chunks = np.empty((SHADOW_CHUNKS, res, res, OPACITY_LAYERS), dtype=np.float32)
+    chunk_first = np.empty((SHADOW_CHUNKS, res, res), dtype=np.float32)
     for light in range(n_lights):
-        b = _light_basis(np.asarray(light_dirs[light], dtype=np.float64))
-        proj = box @ b.T
-        pmin = proj.min(axis=0)
-        pmax = proj.max(axis=0)
-        # 2% margin plus two empty texels on every side: lookups clamp to the border.
-        extent = max(pmax[0] - pmin[0], pmax[1] - pmin[1], 1e-6) * 1.02 * res / (res - 4)
-        texel = extent / res
-        u0 = 0.5 * (pmin[0] + pmax[0]) - 0.5 * extent
-        v0 = 0.5 * (pmin[1] + pmax[1]) - 0.5 * extent
-        delta = max(extent, pmax[2] - pmin[2]) / 2000.0  # 0.25 mm for a head: 64 mm in 16
-        basis[light] = b
-        depth = pmax[2] - pmin[2]
-        frame[light] = (u0, v0, texel, delta, 1.0 / texel, 1.0 / delta, depth)
-        if head is not None and head.faces.shape[0]:
-            _head_shadow_depth(
-                np.ascontiguousarray(head.vertices, dtype=np.float64),
-                np.ascontiguousarray(head.faces, dtype=np.int64),
-                b,
-                u0,
-                v0,
-                texel,
-                maps[light],
-            )
-        if pts.shape[0]:
-            chunk_first = np.full((SHADOW_CHUNKS, res, res), np.inf, dtype=np.float32)
-            _shadow_first_depth(pts, offs, order, b, frame[light], chunk_first)
-            _shadow_dilate_first(chunk_first.min(axis=0), maps[light])
-            _zero(chunks)
-            _shadow_deposit(pts, offs, order, widths, b, frame[light], maps[light, ..., _FIRST],
-                            chunks)  # fmt: skip
-            _shadow_blur_rows(chunks, maps[light])
-            _shadow_blur_cols_accumulate(maps[light])
-            if segment_shadows is not None:
-                drawn = np.zeros(pts.shape[0], np.int32) if segment_drawn is None else segment_drawn
-                _segment_shadows(pts, offs, order, drawn, light, basis, frame, maps,
-                                 segment_shadows)  # fmt: skip
-        else:
-            maps[light, ..., _FIRST] = np.inf
-            maps[light, ..., _LAYERS:] = 1.0
-    return ShadowMaps(basis, frame, maps)
+        b = basis[light]
+        chunk_first.fill(np.inf)
+        _shadow_first_depth(pts, offs, order, b, frame[light], chunk_first)
+        _shadow_dilate_first(chunk_first.min(axis=0), maps[light])
+        _zero(chunks)
+        _shadow_deposit(pts, offs, order, widths, b, frame[light], maps[light, ..., _FIRST],
+                        chunks)  # fmt: skip
+        _shadow_blur_rows(chunks, maps[light])
+        _shadow_blur_cols_accumulate(maps[light])
+        if segment_shadows is not None:
+            drawn = np.zeros(pts.shape[0], np.int32) if segment_drawn is None else segment_drawn
+            _segment_shadows(pts, offs, order, drawn, light, basis, frame, maps, head_frame,
+                             head_depth, segment_shadows)  # fmt: skip
+    return ShadowMaps(basis, frame, maps, head_frame, head_depth)
