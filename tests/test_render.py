@@ -753,3 +753,19 @@ def test_what_a_process_keeps_of_a_head_gives_the_same_picture():
     after_dense = render(sparse, head, s, 1)
     forget()
     assert render(sparse, head, s, 1).tobytes() == after_dense.tobytes()
+
+
+@pytest.mark.parametrize("shininess", [0.5, 2.0, 8.0, 40.0, 400.0, 5000.0])
+def test_the_highlights_power_tables_are_within_a_16_bit_step_of_pow(shininess):
+    """GIVEN a shininess
+    WHEN x^p is read from the shading's tables (`power_tables`, `_power`) for both highlights
+    (p = shininess, max(1, shininess / 4)) at 20,000 points over the table's range, its ends
+    included
+    THEN it is within 4e-6 of x^p (pow): under a 16-bit picture's step."""
+    from hairc.runtime.render.shading import _power, power_tables
+
+    tables, ranges = power_tables(shininess)
+    for k, p in enumerate((shininess, max(1.0, shininess / 4.0))):
+        xs = np.linspace(max(ranges[k, 0], 0.0), 1.0, 20_000)
+        got = np.array([_power(x, p, k, tables, ranges) for x in xs])
+        assert np.max(np.abs(got - xs**p)) < 4e-6

@@ -31,7 +31,7 @@ from hairc.runtime.render.raster import (
     bin_segments,
     spatial_order,
 )
-from hairc.runtime.render.shading import _light_table, _shade_segments
+from hairc.runtime.render.shading import _light_table, _shade_segments, power_tables
 from hairc.runtime.render.shadows import (
     _DISC,
     HEAD_SHADOW_SOFTNESS,
@@ -343,8 +343,10 @@ def render(
         clock.lap("shadows")
         shading = np.array([settings.ambient, settings.specular, settings.shininess,
                             settings.tinted_specular, settings.tinted_shift])  # fmt: skip
+        tables, ranges = power_tables(float(settings.shininess))
         _shade_segments(points, offsets, order, colours, per_vertex, frame.view, lights,
-                        shading, use_shadows, seg_buf, seg_key, seg_buf)  # fmt: skip
+                        shading, use_shadows, seg_buf, seg_key, seg_buf, tables,
+                        ranges)  # fmt: skip
         clock.lap("shading")
         entries, band_start = bin_segments(proj, seg_key, frame.h, frame.band_rows)
         clock.lap("binning")

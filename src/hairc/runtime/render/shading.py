@@ -82,6 +82,43 @@ def _light_table(settings: ir.Render) -> np.ndarray:
     return np.array(rows, dtype=np.float64).reshape(-1, 6)
 
 
+# ---------------------------------------------------------------- highlight tables
+POWER_TABLE = 2048  # intervals of each highlight's table of cone^p (`power_tables`)
+
+
+def power_tables(shininess: float) -> tuple[np.ndarray, np.ndarray]:
+    """(tables float64 (2, POWER_TABLE + 1), ranges float64 (2, 2)): x^p sampled evenly over
+    [cutoff, 1] for the two highlights (p = shininess and max(1, shininess / 4)), cutoff where
+    x^p falls under 1e-5 of its peak (below it `_shade_segments` takes 0), and per table its
+    (cutoff, intervals / (1 - cutoff)). Two pow calls per segment and light were most of the
+    shading's time; read linearly between samples, a table is off x^p by under 4e-6 of the
+    peak for every p from 2 up (under a step of a 16-bit picture; tested). A shininess under
+    2 (x^p steep at 0) gets range (cutoff, 0): `_power` then calls pow."""
+    tables = np.ones((2, POWER_TABLE + 1))
+    ranges = np.zeros((2, 2))
+    for k, p in enumerate((shininess, max(1.0, shininess / 4.0))):
+        cutoff = math.exp(math.log(1e-5) / p) if p > 0.0 else -1.0
+        ranges[k, 0] = cutoff
+        if p >= 2.0:
+            x = cutoff + (1.0 - cutoff) * np.arange(POWER_TABLE + 1) / POWER_TABLE
+            tables[k] = x**p
+            tables[k, -1] = 1.0
+            ranges[k, 1] = POWER_TABLE / (1.0 - cutoff)
+    return tables, ranges
+
+
+@njit(cache=True, inline="always")
+def _power(x, p, k, tables, ranges):
+    """x^p for x over table k's cutoff (linear in its table, or pow where it has none)."""
+    if ranges[k, 1] == 0.0:
+        return x**p
+    f = (x - ranges[k, 0]) * ranges[k, 1]
+    i = int(f)
+    if i >= tables.shape[1] - 1:
+        return 1.0
+    return tables[k, i] + (f - i) * (tables[k, i + 1] - tables[k, i])
+
+
 # ---------------------------------------------------------------- per segment shading
 @njit(parallel=True, cache=True)
 def _shade_segments(
@@ -97,13 +134,16 @@ def _shade_segments(
     shadow,
     seg_key,
     seg_rgb,
+    tables,
+    ranges,
 ):
     """Per drawn segment and light: base x (ambient + sum of sin(T, L) x light x shadow) +
     (specular x KK + tinted_specular x tint x TRT) x light x shadow, KK = cos(theta_i +
     theta_o)^shininess (Kajiya-Kay [10]) and TRT = cos(theta_i + theta_o - 2 shift)^(shininess
     / 4), T the segment's tangent (root to tip), V towards the eye from its midpoint;
     shading = (ambient, specular, shininess, tinted_specular, tinted_shift); shadow[i, light]
-    with shadows (it may be seg_rgb itself: row i is read before it is written)."""
+    with shadows (it may be seg_rgb itself: row i is read before it is written); the two
+    powers from `power_tables(shininess)`'s `tables` and `ranges`."""
     ex, ey, ez = view[0, 0], view[0, 1], view[0, 2]
     ambient = shading[0]
     specular = shading[1]
@@ -113,9 +153,9 @@ def _shade_segments(
     sin2 = math.sin(2.0 * shading[4])
     shininess2 = max(1.0, shininess / 4.0)
     n_lights = lights.shape[0]
-    # below this a highlight is under 1e-5 of its peak: skip the pow
-    spec_cutoff = math.exp(math.log(1e-5) / shininess) if shininess > 0.0 else -1.0
-    spec_cutoff2 = math.exp(math.log(1e-5) / shininess2)
+    # below these a highlight is under 1e-5 of its peak: 0
+    spec_cutoff = ranges[0, 0]
+    spec_cutoff2 = ranges[1, 0]
     for k in prange(order.shape[0]):
         s = order[k]
         for i in range(offsets[s], offsets[s + 1] - 1):
@@ -158,9 +198,13 @@ def _shade_segments(
                 tl = tx * lights[li, 0] + ty * lights[li, 1] + tz * lights[li, 2]
                 sl = math.sqrt(max(0.0, 1.0 - tl * tl))
                 cone = sl * sv - tl * tv  # cos of the angle to the cone of mirror directions
-                spec = cone**shininess if cone > spec_cutoff else 0.0
+                spec = 0.0
+                if cone > spec_cutoff:
+                    spec = _power(cone, shininess, 0, tables, ranges)
                 cone2 = cone * cos2 + (tl * sv + sl * tv) * sin2  # the cone turned by 2 shift
-                spec2 = cone2**shininess2 if cone2 > spec_cutoff2 else 0.0
+                spec2 = 0.0
+                if cone2 > spec_cutoff2:
+                    spec2 = _power(cone2, shininess2, 1, tables, ranges)
                 t = shadow[i, li] if use_shadows else 1.0
                 r += t * lights[li, 3] * (br * sl + specular * spec + hr * spec2)
                 g += t * lights[li, 4] * (bg * sl + specular * spec + hg * spec2)
