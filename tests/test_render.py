@@ -707,17 +707,20 @@ def test_the_heads_shadow_on_itself_has_a_soft_edge():
 def test_what_a_process_keeps_of_a_head_gives_the_same_picture():
     """GIVEN a head, a groom and shadows
     WHEN the groom is rendered with nothing of the head kept in the process, again (the head's
-    raster, normals, tiles, shadow depths and soft shadow per sample then come from what the
-    process kept), and once more after forgetting them
-    THEN the three pictures are byte-identical, the second render rasterised no head, and the
-    kept raster equals a new one's: no stage of a render writes into it; and a sparser groom
-    drawn after the dense one (its head samples' soft shadows partly kept, the ones the dense
-    groom hid computed then) gives the picture it gives alone."""
+    raster, normals, tiles and shadow depths then come from what the process kept, and its
+    soft shadow per sample is stored where needed), a third time (those read back), and once
+    more after forgetting everything
+    THEN the four pictures are byte-identical, the later renders rasterised no head, the
+    first kept no soft shadows (a single render does not pay for them), the second stored
+    some but not those of the samples the groom hides, and the kept raster equals a new
+    one's: no stage of a render writes into it; and a sparser groom drawn after the dense
+    one (the soft shadows the dense groom hid computed then) gives the picture it gives
+    alone."""
     from hairc.runtime.render import frame, shadows
 
     def forget() -> None:
         for kept in (frame._HEAD_VIEWS, frame._HEAD_NORMALS, frame._HEAD_LIT,
-                     shadows._HEAD_PLANES):  # fmt: skip
+                     frame._HEAD_LIT_SEEN, shadows._HEAD_PLANES):  # fmt: skip
             kept.clear()
 
     rng = np.random.default_rng(3)
@@ -730,25 +733,28 @@ def test_what_a_process_keeps_of_a_head_gives_the_same_picture():
                       shadows=True, supersample=2)  # fmt: skip
     head = uv_sphere()
     forget()
-    first = render(groom, head, s, 1)
+    pictures = [render(groom, head, s, 1)]
+    assert not frame._HEAD_LIT
     (kept,) = frame._HEAD_VIEWS.values()
-    (lit,) = frame._HEAD_LIT.values()
-    on_head = kept[1] >= 0
-    assert np.isnan(lit[0][on_head]).any() and not np.isnan(lit[0][on_head]).all()
     rastered = []
     real = frame._raster_head
     frame._raster_head = lambda *a: (rastered.append(1), real(*a))[1]
     try:
-        second = render(groom, head, s, 1)
+        pictures.append(render(groom, head, s, 1))
+        (lit,) = frame._HEAD_LIT.values()
+        on_head = kept[1] >= 0
+        assert np.isnan(lit[0][on_head]).any() and not np.isnan(lit[0][on_head]).all()
+        pictures.append(render(groom, head, s, 1))
     finally:
         frame._raster_head = real
     assert rastered == []
     forget()
-    third = render(groom, head, s, 1)
-    assert first.tobytes() == second.tobytes() == third.tobytes()
+    pictures.append(render(groom, head, s, 1))
+    assert len({p.tobytes() for p in pictures}) == 1
     (fresh,) = frame._HEAD_VIEWS.values()
     for a, b in zip(kept, fresh, strict=True):
         assert a is not b and a.tobytes() == b.tobytes()
+    render(groom, head, s, 1)  # the planes, partly filled
     sparse = make_strands(list(lines[::10]))
     after_dense = render(sparse, head, s, 1)
     forget()

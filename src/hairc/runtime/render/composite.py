@@ -35,16 +35,17 @@ def _composite(
     head_frame,
     sh_head,
     head_lit,
+    keep_lit,
     background,
     disc,
     softness,
 ):
     """Put the head (Lambert + ambient, shadowed by hair and head) or the background under
     the hair (premultiplied `over`). The head's own shadow, filtered over `disc` taps
-    `softness` metres wide (`_head_soft_lit`), is head_lit[light, y, x]: a sample's is
-    computed where it is NaN and stored there (float32), and read from there, so a frame that
-    is given the planes an earlier frame of the same head, camera and lights filled computes
-    only the samples that earlier one did not need, and makes the same picture."""
+    `softness` metres wide (`_head_soft_lit`), is rounded to float32; with `keep_lit` it is
+    head_lit[light, y, x]: a sample's is computed where that is NaN and stored there, so a
+    frame given the planes an earlier frame of the same head, camera and lights filled
+    computes only the samples that one did not need, and makes the same picture."""
     height = acc.shape[0]
     width = acc.shape[1]
     n_lights = lights.shape[0]
@@ -94,12 +95,17 @@ def _composite(
                     qx = px + off * nx
                     qy = py + off * ny
                     qz = pz + off * nz
-                    if not head_lit[li, y, x] >= 0.0:  # NaN: not computed yet
-                        head_lit[li, y, x] = _head_soft_lit(
-                            qx, qy, qz, nx, ny, nz, li, sh_basis, head_frame, sh_head, disc,
-                            softness,
-                        )  # fmt: skip
-                    t = head_lit[li, y, x]
+                    if not keep_lit:
+                        t = np.float32(_head_soft_lit(qx, qy, qz, nx, ny, nz, li, sh_basis,
+                                                      head_frame, sh_head, disc,
+                                                      softness))  # fmt: skip
+                    else:
+                        if not head_lit[li, y, x] >= 0.0:  # NaN: not computed yet
+                            head_lit[li, y, x] = _head_soft_lit(
+                                qx, qy, qz, nx, ny, nz, li, sh_basis, head_frame, sh_head, disc,
+                                softness,
+                            )  # fmt: skip
+                        t = head_lit[li, y, x]
                     if t > 0.0:
                         u, v, d = _light_coords(qx, qy, qz, sh_basis[li])
                         t *= _hair_transmittance(u, v, d, li, sh_frame, sh_maps)

@@ -134,23 +134,31 @@ class _Frame:
         sy = 0.5 * self.h - self.focal * (d @ self.view[2]) / safe
         return sx, sy, z
 
-    def _head_lit(self, shadows: ShadowMaps, use_shadows: bool) -> np.ndarray:
-        """float32 (L, H, W): the head's own shadow per light and sample for `_composite`,
-        NaN where not computed yet; kept in the process with the head's raster (by a digest
-        of its key and of the head's shadow frames), so that the next frame of the same head,
-        camera and lights fills in only the samples this one did not need."""
+    def _head_lit(self, shadows: ShadowMaps, use_shadows: bool) -> tuple[np.ndarray, bool]:
+        """(planes, keep) for `_composite`: float32 (L, H, W), the head's own shadow per light
+        and sample, NaN where not computed yet, kept in the process with the head's raster (by
+        a digest of its key and of the head's shadow frames) so that the next frame of the
+        same head, camera and lights fills in only the samples this one did not need. The
+        first frame of a view keeps none (a single `hairc render` would only pay for
+        allocating them): the planes come from its second frame on."""
+        none = np.zeros((1, 1, 1), dtype=np.float32)
         if not (use_shadows and self.head_key):
-            return np.zeros((1, 1, 1), dtype=np.float32)
+            return none, False
         key = memo.digest(self.view_key, shadows.basis, shadows.head_frame,
                           HEAD_SHADOW_SOFTNESS, _DISC)  # fmt: skip
         found = _HEAD_LIT.get(key)
         if found is None:
+            if key not in _HEAD_LIT_SEEN:
+                _HEAD_LIT_SEEN[key] = None
+                while len(_HEAD_LIT_SEEN) > 8 * HEAD_VIEWS_KEPT:
+                    _HEAD_LIT_SEEN.popitem(last=False)
+                return none, False
             found = _HEAD_LIT[key] = np.full((shadows.basis.shape[0], self.h, self.w), np.nan,
                                              dtype=np.float32)  # fmt: skip
             while len(_HEAD_LIT) > HEAD_VIEWS_KEPT:
                 _HEAD_LIT.popitem(last=False)
         _HEAD_LIT.move_to_end(key)
-        return found
+        return found, True
 
     def finish(
         self,
@@ -195,7 +203,7 @@ class _Frame:
             shadows.maps,
             shadows.head_frame,
             shadows.head,
-            self._head_lit(shadows, use_shadows),
+            *self._head_lit(shadows, use_shadows),
             background,
             _DISC,
             HEAD_SHADOW_SOFTNESS,
@@ -257,6 +265,7 @@ def _head_view(frame: _Frame, head: TriangleMesh | None) -> tuple[np.ndarray, ..
 
 _HEAD_NORMALS: OrderedDict[str, np.ndarray] = OrderedDict()
 _HEAD_LIT: OrderedDict[str, np.ndarray] = OrderedDict()
+_HEAD_LIT_SEEN: OrderedDict[str, None] = OrderedDict()  # views rendered once, keeping nothing
 
 
 def _head_normals(key: str, head: TriangleMesh) -> np.ndarray:
