@@ -249,3 +249,46 @@ def test_a_file_parses_once_a_process_while_its_text_stays():
     assert ("big.hair", big) not in parse_module._PARSED
     kept = sum(len(t) for _, t in parse_module._PARSED)
     assert kept == parse_module._parsed_chars <= parse_module.PARSED_KEPT_CHARS
+
+
+def test_a_standard_module_is_parsed_once_a_machine(tmp_path, monkeypatch):
+    """GIVEN an empty cache folder
+    WHEN the standard components are compiled into a style, then again in what is a new
+    process to the parser (nothing kept in memory), then once more with the stored file torn
+    THEN the second compile parses nothing (its modules come from the disk) and gives the
+    same IR; the torn file is parsed anew and stored again; a user's script is never stored
+    and no temporary file is left."""
+    from hairc.compiler import parse as parse_module
+
+    monkeypatch.setenv("HAIRC_CACHE_DIR", str(tmp_path))
+    parse_module._PARSED.clear()
+    parsed: list[str] = []
+    real = parse_module._parse
+
+    def counting(text, file, diags):
+        parsed.append(file)
+        return real(text, file, diags)
+
+    monkeypatch.setattr(parse_module, "_parse", counting)
+    script = tmp_path / "mine.hair"
+    script.write_text("style s {\n    use scalp(front: 40deg)\n    use drape(weight: 0.5)\n}\n")
+    first = compile_target(str(script))
+    assert first.ok, first.diagnostics
+    assert "stdlib:components" in parsed
+    stored = sorted((tmp_path / "parsed").iterdir())
+    assert [f.suffix for f in stored] == [".pickle"] * len(stored) and stored
+    parse_module._PARSED.clear()
+    parsed.clear()
+    again = compile_target(str(script))
+    assert len(parsed) == 1 and not parsed[0].startswith("stdlib:")  # the user's script
+    assert to_json(again.style) == to_json(first.style)
+    for f in stored:
+        f.write_bytes(f.read_bytes()[:50])  # torn
+    parse_module._PARSED.clear()
+    parsed.clear()
+    torn = compile_target(str(script))
+    assert "stdlib:components" in parsed and to_json(torn.style) == to_json(first.style)
+    assert sorted(f.stat().st_size for f in (tmp_path / "parsed").iterdir()) == sorted(
+        f.stat().st_size for f in stored
+    ) and all(f.stat().st_size > 50 for f in stored)
+    parse_module._PARSED.clear()

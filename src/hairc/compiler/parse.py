@@ -6,14 +6,20 @@ Comments are kept on the module (fmt puts them back)."""
 
 from __future__ import annotations
 
+import contextlib
 import functools
+import hashlib
+import os
+import pickle
 import re
+import tempfile
 from importlib import resources
+from pathlib import Path
 
 from lark import Lark, Token, Transformer, Tree, v_args
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
 
-from .. import codes
+from .. import codes, diagnostics
 from ..diagnostics import Diagnostics, Span
 from . import ast
 
@@ -268,11 +274,18 @@ def parse(text: str, file: str, diags: Diagnostics) -> ast.Module | None:
     the same text gives the module it gave then (the standard components and every import
     of `hairc watch` and the language server parse once a process, not once a compile); the
     store is bounded (PARSED_KEPT modules, PARSED_KEPT_CHARS of text; a file over an eighth
-    of that is not kept), the least recently used going first."""
+    of that is not kept), the least recently used going first. A module of the standard
+    library is kept on disk too (`_stored`): every process that compiles a style of
+    components reads their AST instead of parsing them again."""
     key = (file, text)
     module = _PARSED.get(key)
     if module is None:
-        module = _parse(text, file, diags)
+        stdlib = file.startswith("stdlib:")
+        module = _stored(file, text) if stdlib else None
+        if module is None:
+            module = _parse(text, file, diags)
+            if stdlib and module is not None:
+                _store(file, text, module)
         if module is not None and len(text) <= PARSED_KEPT_CHARS // 8:
             _PARSED[key] = module
             global _parsed_chars
@@ -288,6 +301,62 @@ def parse(text: str, file: str, diags: Diagnostics) -> ast.Module | None:
 
 _PARSED: dict[tuple[str, str], ast.Module] = {}
 _parsed_chars = 0  # the length of the texts in _PARSED, together
+
+# The standard library's parsed modules on disk: cache_root()/parsed/DIGEST.pickle, the digest
+# of the file's name and text and of the code that makes the AST (this module, ast.py, the
+# spans' diagnostics.py and the grammar), so an edit of any of them parses anew. Only the
+# standard library's modules: they are the same in every process (a user's script is edited,
+# and parses in milliseconds). A missing, torn or foreign file is only slower; one that cannot
+# be written is left.
+STORED_KEPT = 128  # files kept on disk; the least recently written go first
+
+
+def _stored_path(file: str, text: str) -> Path:
+    from ..cachedir import cache_root
+
+    h = hashlib.sha256(_code_digest().encode())
+    h.update(file.encode("utf-8", "surrogatepass") + b"\0")
+    h.update(text.encode("utf-8", "surrogatepass"))
+    return cache_root() / "parsed" / f"{h.hexdigest()[:32]}.pickle"
+
+
+@functools.cache
+def _code_digest() -> str:
+    h = hashlib.sha256()
+    for part in (Path(__file__), Path(ast.__file__), Path(diagnostics.__file__)):
+        h.update(part.read_bytes())
+    h.update(resources.files("hairc.grammar").joinpath("hair.lark").read_bytes())
+    return h.hexdigest()
+
+
+def _stored(file: str, text: str) -> ast.Module | None:
+    try:
+        data = _stored_path(file, text).read_bytes()
+        module = pickle.loads(data)
+    except Exception:  # noqa: BLE001 - missing, torn or foreign: parse instead
+        return None
+    return module if isinstance(module, ast.Module) and module.file == file else None
+
+
+def _store(file: str, text: str, module: ast.Module) -> None:
+    path = _stored_path(file, text)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".pickle.tmp")
+    except OSError:
+        return
+    try:
+        with os.fdopen(fd, "wb") as f:
+            pickle.dump(module, f, protocol=pickle.HIGHEST_PROTOCOL)
+        os.replace(tmp, path)
+    except (OSError, pickle.PicklingError, RecursionError):
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        return
+    with contextlib.suppress(OSError):
+        mine = sorted(path.parent.glob("*.pickle"), key=lambda q: q.stat().st_mtime)
+        for stale in mine[:-STORED_KEPT]:
+            stale.unlink(missing_ok=True)
 
 
 def _parse(text: str, file: str, diags: Diagnostics) -> ast.Module | None:

@@ -33,29 +33,9 @@ from pathlib import Path
 
 from numba.core import caching, config, event
 
+from hairc.cachedir import cache_root
+
 PACKAGE = Path(__file__).resolve().parents[1]  # src/hairc
-
-
-def cache_root() -> Path:
-    """The first writable folder of the candidates (see the module doc)."""
-    candidates = [os.environ.get("HAIRC_CACHE_DIR"), os.environ.get("NUMBA_CACHE_DIR")]
-    xdg = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    candidates.append(os.path.join(xdg, "hairc"))
-    uid = os.getuid() if hasattr(os, "getuid") else "user"
-    candidates.append(os.path.join(tempfile.gettempdir(), f"hairc-cache-{uid}"))
-    for candidate in candidates:
-        if candidate and _writable(Path(candidate)):
-            return Path(candidate)
-    return Path(tempfile.mkdtemp(prefix="hairc-cache-"))
-
-
-def _writable(folder: Path) -> bool:
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        tempfile.TemporaryFile(dir=folder).close()
-    except OSError:
-        return False
-    return True
 
 
 @functools.cache
