@@ -6,8 +6,10 @@ after import, and the CLI's start-up (`hairc --version`) in a fresh process.
 Prints a table; the targets are < 50 ms per style and < 300 ms start-up. Per style: the first
 compile in the process, then the median and the worst of 15 recompiles of the unchanged
 files (their parses kept: `parse.PARSED_KEPT`, as `hairc watch` recompiles a script whose
-imports did not change), and the median of 15 with every file parsed anew (as after an edit
-of each file the style reads)."""
+imports did not change), the median of 15 with every file parsed anew (as after an edit
+of each file the style reads), and the median of 15 with nothing kept in the process but the
+standard library's parses read from the disk (`parse._stored`, as a new process reads
+them)."""
 
 from __future__ import annotations
 
@@ -31,7 +33,9 @@ def main() -> int:
     print(
         f"import hairc.compiler: {t_import * 1000:.1f} ms; parser tables: {t_parser * 1000:.1f} ms"
     )
-    print(f"{'style':<18} {'first ms':>9} {'median ms':>10} {'max ms':>8} {'parsed anew ms':>15}")
+    print(f"{'style':<18} {'first ms':>9} {'median ms':>10} {'max ms':>8} {'parsed anew ms':>15}"
+          f" {'from disk ms':>13}")  # fmt: skip
+    stored = parse._stored
     worst = 0.0
     for name in stdlib_names():
         t0 = time.perf_counter()
@@ -43,15 +47,22 @@ def main() -> int:
             t0 = time.perf_counter()
             compile_target(f"stdlib:{name}", all_styles=True)
             runs.append(time.perf_counter() - t0)
-        anew = []
+        anew, disk = [], []
         for _ in range(15):
             parse._PARSED.clear()
+            parse._stored = lambda file, text: None
             t0 = time.perf_counter()
             compile_target(f"stdlib:{name}", all_styles=True)
             anew.append(time.perf_counter() - t0)
+            parse._stored = stored
+            parse._PARSED.clear()
+            t0 = time.perf_counter()
+            compile_target(f"stdlib:{name}", all_styles=True)
+            disk.append(time.perf_counter() - t0)
         worst = max(worst, first, max(runs))
         print(f"{name:<18} {first * 1000:9.1f} {statistics.median(runs) * 1000:10.1f} "
-              f"{max(runs) * 1000:8.1f} {statistics.median(anew) * 1000:15.1f}")  # fmt: skip
+              f"{max(runs) * 1000:8.1f} {statistics.median(anew) * 1000:15.1f} "
+              f"{statistics.median(disk) * 1000:13.1f}")  # fmt: skip
 
     starts = []
     for _ in range(5):
