@@ -187,3 +187,46 @@ def test_compiling_ahead_starts_one_second_process_and_ends_it(tmp_path, monkeyp
     monkeypatch.setattr(jit.os, "cpu_count", lambda: 1)
     one_core.on_start(compiling(depth_lookup))
     assert one_core.child is None  # one core: nothing to gain
+
+
+_TRACE_ONCE = r"""
+import numpy as np
+from numba.core import event
+
+compiled = []
+
+
+class Count(event.Listener):
+    def on_start(self, ev):
+        if ev.data["dispatcher"].py_func.__name__ == "_trace_one":
+            compiled.append(str(ev.data["args"]))
+
+    def on_end(self, ev):
+        pass
+
+
+event.register("numba:compile", Count())
+from hairc.compiler.pipeline import compile_target
+from hairc.runtime.trace import trace_strands
+
+style = compile_target("stdlib:buzz_cut", settings=["collision.enabled=false"]).style
+d = np.random.default_rng(0).normal(size=(8, 3))
+d /= np.linalg.norm(d, axis=1, keepdims=True)
+result = trace_strands(0.09 * d, d, np.full(8, 0.01), np.zeros(8, np.int64), style, np.zeros(3))
+assert result.strands.count == 8
+print(len(compiled))
+"""
+
+
+def test_the_tracer_compiles_its_strand_function_once(tmp_path) -> None:
+    """GIVEN an empty kernel cache
+    WHEN a process traces strands (the first trace on a fresh machine)
+    THEN the per-strand function `trace._trace_one` compiles once: numba types a prange index
+    int64 while inferring the parallel kernel and uint64 while lowering it, and a call that
+    passed the index as it is compiled the 10-12 s function twice."""
+    env = dict(os.environ, HAIRC_CACHE_DIR=str(tmp_path / "cache"))
+    env.pop("NUMBA_CACHE_DIR", None)
+    out = subprocess.run([sys.executable, "-c", _TRACE_ONCE], env=env, capture_output=True,
+                         text=True, timeout=600)  # fmt: skip
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split()[-1] == "1", out.stdout

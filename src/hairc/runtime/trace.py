@@ -579,8 +579,11 @@ def _trace_all(
     sweep_on, strand_curve, c_off, c_arc, c_tan, c_pts,
 ):  # fmt: skip
     for i in prange(roots.shape[0]):
+        # the index as int64: numba types a prange index int64 when it infers the kernel's
+        # types and uint64 when it lowers the parallel loop, and would compile _trace_one
+        # (10-12 s) once for each
         steps_out[i] = _trace_one(
-            i, write, out_offsets[i], points, roots, normals, lengths, regions,
+            np.int64(i), write, out_offsets[i], points, roots, normals, lengths, regions,
             adaptive, h_fixed, tol, h_min, h_max, max_steps, pliability, midpoint,
             kind, strength, params, frame, fo_start, fo_count, fo_code, fo_param,
             sphere_centre, sphere_radius, domain, glo_off, glo_idx, g_lo, g_cell, g_dims,
