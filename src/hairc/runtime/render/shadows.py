@@ -453,7 +453,9 @@ def head_shadow_planes(
     """(frame float64 (L, 7), depth float32 (L, R, R)): per light basis (L, 3, 3), a frame
     over the head alone and the head's nearest depth per texel (inf: none). They depend on
     the head, the lights' directions and the resolution only: the last few are kept in the
-    process (by a digest of those), read-only."""
+    process (by a digest of those). No kernel writes them (they stay writeable arrays all the
+    same: a read-only array is another type to numba, and every kernel that reads them would
+    compile once more for it)."""
     res = max(int(resolution), MIN_SHADOW_RESOLUTION)
     n = basis.shape[0]
     if head is None or head.faces.shape[0] == 0:
@@ -469,8 +471,6 @@ def head_shadow_planes(
         for k in range(n):
             u0, v0, texel = frame[k, :3]
             _head_shadow_depth(verts, faces, basis[k], u0, v0, texel, depth[k])
-        frame.flags.writeable = False
-        depth.flags.writeable = False
         found = _HEAD_PLANES[key] = (frame, depth)
         while len(_HEAD_PLANES) > HEAD_PLANES_KEPT:
             _HEAD_PLANES.popitem(last=False)
