@@ -39,9 +39,13 @@ class Watch:
 
     def __init__(self, folder: Path, *args: str):
         env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1] / "src"))
+        # Ctrl-C as a terminal sends it: a process started in the background of a shell
+        # without job control (`make test &`) has SIGINT ignored, its children too, and Python
+        # then installs no KeyboardInterrupt for it
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "hairc.cli", "watch", "style.hair", "-o", "out.png", *args],
             cwd=folder, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
         )  # fmt: skip
         self.lines: queue.Queue[str] = queue.Queue()
         self.seen: list[str] = []
