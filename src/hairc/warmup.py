@@ -9,9 +9,13 @@ the kernels and their seconds). This compiles them ahead, saying so, in two proc
 stage of growing (the fixed-step and midpoint tracers with collision, imported sweeps,
 curls, clustering) and writes them as cyHair; the other renders a straight
 synthetic groom on a sphere (the renderer's kernels take the same argument types whatever
-the groom) and exports it as glTF and OBJ. Both fill the same cache that every later command
-reads (`jit.cache_root()`). The built-in head's model is not among them: its mesh ships built
-(`runtime/head_model.py`), and its kernels compile only where that module changed."""
+the groom), exports it as glTF and OBJ, then matches an imported sweep's curves to roots
+(part "sweeps": its kernels, about 9 s, would otherwise make the growing half the longer by
+that much; the growing half reaches its sweep style last and loads them). Both fill the same
+cache that every later command reads (`jit.cache_root()`). The built-in head's model is not
+among them: its mesh ships built (`runtime/head_model.py`), and its kernels compile only
+where that module changed. `--part` takes parts joined by commas (`jit.CompileAhead` runs
+"render" alone beside a command)."""
 
 from __future__ import annotations
 
@@ -22,8 +26,8 @@ import sys
 import tempfile
 import time
 
-PARTS = ("grow", "render")
-GROW_STYLES = ("stdlib:default", "stdlib:curly_tips", "stdlib:rollers")
+PARTS = ("grow", "render,sweeps")  # the two processes' parts
+GROW_STYLES = ("stdlib:default", "stdlib:rollers", "stdlib:curly_tips")  # the sweeps' last
 
 
 def _grow(folder: str) -> None:
@@ -88,11 +92,31 @@ def _render(folder: str) -> None:
         write_groom(groom, os.path.join(folder, "warmup" + ext), None)
 
 
+def _sweeps(folder: str) -> None:
+    """The imported sweeps' kernels (§3.4): stdlib:curly_tips' curves matched to roots as its
+    sweeps stage matches them (float64 (N, 3)), without growing it."""
+    import numpy as np
+
+    from hairc.compiler.pipeline import compile_target
+    from hairc.runtime.sweeps import build_sweep
+
+    style = compile_target("stdlib:curly_tips", settings=["hairs=200"]).style
+    assert style is not None
+    d = np.random.default_rng(2).normal(size=(200, 3))
+    d[:, 1] = np.abs(d[:, 1]) + 0.5
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    assert build_sweep(style.sweep, 0.09 * d) is not None
+
+
+_PART = {"grow": _grow, "render": _render, "sweeps": _sweeps}
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if argv[:1] == ["--part"]:
         with tempfile.TemporaryDirectory() as folder:
-            (_grow if argv[1] == "grow" else _render)(folder)
+            for part in argv[1].split(","):
+                _PART[part](folder)
         return 0
     from hairc.runtime.jit import cache_root
 
