@@ -3,11 +3,13 @@ written (runtime/jit.py)."""
 
 from __future__ import annotations
 
+import functools
 import os
 import subprocess
 import sys
 from pathlib import Path
 
+from hairc import cachedir
 from hairc.runtime import collision, jit, trace
 
 
@@ -61,6 +63,33 @@ def test_no_writable_home_falls_back_to_the_temporary_folder(tmp_path, monkeypat
     assert jit.cache_root().parent == temp
     monkeypatch.setenv("HAIRC_CACHE_DIR", str(tmp_path / "mine"))
     assert jit.cache_root() == tmp_path / "mine"
+
+
+def test_a_temporary_cache_folder_someone_else_can_write_is_passed_over(
+    tmp_path, monkeypatch
+) -> None:
+    """GIVEN no writable home and no cache settings, and the temporary directory's hairc cache
+    folder made first by another account, or writable by every account
+    WHEN the cache root is chosen THEN it is a new private folder instead (the cache holds
+    pickles that are loaded as code)."""
+    for name in ("HAIRC_CACHE_DIR", "NUMBA_CACHE_DIR", "XDG_CACHE_HOME"):
+        monkeypatch.delenv(name, raising=False)
+    monkeypatch.setenv("HOME", _no_home(tmp_path))
+    temp = tmp_path / "temp"
+    temp.mkdir()
+    monkeypatch.setattr(jit.tempfile, "tempdir", str(temp))
+    shared = temp / f"hairc-cache-{os.getuid()}"
+    shared.mkdir()
+    shared.chmod(0o777)
+    monkeypatch.setattr(cachedir, "_made_here", functools.cache(cachedir._made_here.__wrapped__))
+    chosen = jit.cache_root()
+    assert chosen != shared and chosen.parent == temp and not chosen.stat().st_mode & 0o077
+    assert jit.cache_root() == chosen  # one a process, not one a call
+    shared.chmod(0o700)
+    assert jit.cache_root() == shared
+    if os.getuid() == 0:  # only root can give a folder to another account
+        os.chown(shared, 12345, 12345)
+        assert jit.cache_root() == chosen
 
 
 def test_a_build_runs_for_an_account_without_a_home(tmp_path) -> None:
