@@ -51,15 +51,22 @@ def _no_home(tmp_path: Path) -> str:
     return str(home)
 
 
-def test_no_writable_home_falls_back_to_the_temporary_folder(tmp_path, monkeypatch) -> None:
-    """GIVEN no writable home and no cache settings WHEN the cache root is chosen THEN it is a
-    folder in the temporary directory; HAIRC_CACHE_DIR, when writable, comes first."""
+def _only_the_temporary_folder(tmp_path: Path, monkeypatch) -> Path:
+    """No cache settings, a HOME that cannot be written, and a temporary directory of the
+    test's own (returned): the cache root can only be in the temporary directory."""
     for name in ("HAIRC_CACHE_DIR", "NUMBA_CACHE_DIR", "XDG_CACHE_HOME"):
         monkeypatch.delenv(name, raising=False)
     monkeypatch.setenv("HOME", _no_home(tmp_path))
     temp = tmp_path / "temp"
     temp.mkdir()
     monkeypatch.setattr(jit.tempfile, "tempdir", str(temp))
+    return temp
+
+
+def test_no_writable_home_falls_back_to_the_temporary_folder(tmp_path, monkeypatch) -> None:
+    """GIVEN no writable home and no cache settings WHEN the cache root is chosen THEN it is a
+    folder in the temporary directory; HAIRC_CACHE_DIR, when writable, comes first."""
+    temp = _only_the_temporary_folder(tmp_path, monkeypatch)
     assert jit.cache_root().parent == temp
     monkeypatch.setenv("HAIRC_CACHE_DIR", str(tmp_path / "mine"))
     assert jit.cache_root() == tmp_path / "mine"
@@ -72,12 +79,7 @@ def test_a_temporary_cache_folder_someone_else_can_write_is_passed_over(
     folder made first by another account, or writable by every account
     WHEN the cache root is chosen THEN it is a new private folder instead (the cache holds
     pickles that are loaded as code)."""
-    for name in ("HAIRC_CACHE_DIR", "NUMBA_CACHE_DIR", "XDG_CACHE_HOME"):
-        monkeypatch.delenv(name, raising=False)
-    monkeypatch.setenv("HOME", _no_home(tmp_path))
-    temp = tmp_path / "temp"
-    temp.mkdir()
-    monkeypatch.setattr(jit.tempfile, "tempdir", str(temp))
+    temp = _only_the_temporary_folder(tmp_path, monkeypatch)
     shared = temp / f"hairc-cache-{os.getuid()}"
     shared.mkdir()
     shared.chmod(0o777)
