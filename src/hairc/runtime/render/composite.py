@@ -95,17 +95,13 @@ def _composite(
                     qx = px + off * nx
                     qy = py + off * ny
                     qz = pz + off * nz
-                    if not keep_lit:
+                    t = head_lit[li, y, x] if keep_lit else np.nan
+                    if not t >= 0.0:  # NaN: not computed yet
                         t = np.float32(_head_soft_lit(qx, qy, qz, nx, ny, nz, li, sh_basis,
                                                       head_frame, sh_head, disc,
                                                       softness))  # fmt: skip
-                    else:
-                        if not head_lit[li, y, x] >= 0.0:  # NaN: not computed yet
-                            head_lit[li, y, x] = _head_soft_lit(
-                                qx, qy, qz, nx, ny, nz, li, sh_basis, head_frame, sh_head, disc,
-                                softness,
-                            )  # fmt: skip
-                        t = head_lit[li, y, x]
+                        if keep_lit:
+                            head_lit[li, y, x] = t
                     if t > 0.0:
                         u, v, d = _light_coords(qx, qy, qz, sh_basis[li])
                         t *= _hair_transmittance(u, v, d, li, sh_frame, sh_maps)
