@@ -23,10 +23,36 @@ from pathlib import Path
 
 import numpy as np
 
+
+class Kept(OrderedDict):
+    """What a process keeps of a few recent inputs, by key, the least recently used going
+    first past `limit` (the renderer's head rasters, normals and shadow planes: too large for
+    the disk, the same in the next frame)."""
+
+    def __init__(self, limit: int):
+        super().__init__()
+        self.limit = limit
+
+    def fetch(self, key: str) -> object | None:
+        """The value kept for `key` (now the most recently used), or None."""
+        found = self.get(key)
+        if found is not None:
+            self.move_to_end(key)
+        return found
+
+    def keep(self, key: str, value: object) -> object:
+        """Keep `value` for `key` and return it."""
+        self[key] = value
+        self.move_to_end(key)
+        while len(self) > self.limit:
+            self.popitem(last=False)
+        return value
+
+
 LIVE_ENTRIES = 24  # results kept in the process (a few heads' depth maps and grids)
 DISK_ENTRIES = 64  # files kept on disk for each kind; the least recently used go first
 
-_LIVE: OrderedDict[str, dict[str, np.ndarray]] = OrderedDict()
+_LIVE = Kept(LIVE_ENTRIES)
 
 
 def digest(*parts: object) -> str:
@@ -57,7 +83,7 @@ def arrays(
     """`build()`'s named arrays for `key` (see the module doc); `code` is the path of the
     module whose code `build` runs."""
     name = f"{kind}-{digest(_code_digest(code), *key)}"
-    found = _LIVE.get(name)
+    found = _LIVE.fetch(name)
     if found is None:
         found = _read(name)
         if found is None:
@@ -65,10 +91,7 @@ def arrays(
             _write(name, kind, found)
         for part in found.values():
             part.flags.writeable = False
-        _LIVE[name] = found
-        while len(_LIVE) > LIVE_ENTRIES:
-            _LIVE.popitem(last=False)
-    _LIVE.move_to_end(name)
+        _LIVE.keep(name, found)
     return found
 
 

@@ -6,7 +6,6 @@ allocated."""
 from __future__ import annotations
 
 import time
-from collections import OrderedDict
 
 import numpy as np
 
@@ -41,6 +40,7 @@ from hairc.runtime.render.shadows import (
     OPACITY_LAYERS,
     SHADOW_CHUNKS,
     ShadowMaps,
+    _box_corners,
     build_shadow_maps,
 )
 from hairc.runtime.strands import Strands
@@ -146,18 +146,13 @@ class _Frame:
             return none, False
         key = memo.digest(self.view_key, shadows.basis, shadows.head_frame,
                           HEAD_SHADOW_SOFTNESS, _DISC)  # fmt: skip
-        found = _HEAD_LIT.get(key)
+        found = _HEAD_LIT.fetch(key)
         if found is None:
-            if key not in _HEAD_LIT_SEEN:
-                _HEAD_LIT_SEEN[key] = None
-                while len(_HEAD_LIT_SEEN) > 8 * HEAD_VIEWS_KEPT:
-                    _HEAD_LIT_SEEN.popitem(last=False)
+            if _HEAD_LIT_SEEN.fetch(key) is None:
+                _HEAD_LIT_SEEN.keep(key, True)
                 return none, False
-            found = _HEAD_LIT[key] = np.full((shadows.basis.shape[0], self.h, self.w), np.nan,
-                                             dtype=np.float32)  # fmt: skip
-            while len(_HEAD_LIT) > HEAD_VIEWS_KEPT:
-                _HEAD_LIT.popitem(last=False)
-        _HEAD_LIT.move_to_end(key)
+            found = _HEAD_LIT.keep(key, np.full((shadows.basis.shape[0], self.h, self.w),
+                                                np.nan, dtype=np.float32))  # fmt: skip
         return found, True
 
     def finish(
@@ -219,17 +214,15 @@ class _Frame:
 # arrays all the same: a read-only array is another type to numba, compiled anew for every
 # kernel that takes one); a test renders twice and compares the kept arrays with a new raster.
 HEAD_VIEWS_KEPT = 2
-_HEAD_VIEWS: OrderedDict[str, tuple[np.ndarray, ...]] = OrderedDict()
+_HEAD_VIEWS = memo.Kept(HEAD_VIEWS_KEPT)
 
 
 def _head_view(frame: _Frame, head: TriangleMesh | None) -> tuple[np.ndarray, ...]:
     """(depth, tri, bary, tiles) of `head` seen by `frame`'s camera (see HEAD_VIEWS_KEPT)."""
     has_head = bool(frame.head_key)
-    key = frame.view_key
     if has_head:
-        found = _HEAD_VIEWS.get(key)
+        found = _HEAD_VIEWS.fetch(frame.view_key)
         if found is not None:
-            _HEAD_VIEWS.move_to_end(key)
             return found
     depth = np.full((frame.h, frame.w), np.inf, dtype=np.float32)
     tri = np.full((frame.h, frame.w), -1, dtype=np.int32)
@@ -256,26 +249,19 @@ def _head_view(frame: _Frame, head: TriangleMesh | None) -> tuple[np.ndarray, ..
                      dtype=np.float32)  # fmt: skip
     _head_tiles(depth, _TILE, tiles)
     found = (depth, tri, bary, tiles)
-    if has_head:
-        _HEAD_VIEWS[key] = found
-        while len(_HEAD_VIEWS) > HEAD_VIEWS_KEPT:
-            _HEAD_VIEWS.popitem(last=False)
-    return found
+    return _HEAD_VIEWS.keep(frame.view_key, found) if has_head else found
 
 
-_HEAD_NORMALS: OrderedDict[str, np.ndarray] = OrderedDict()
-_HEAD_LIT: OrderedDict[str, np.ndarray] = OrderedDict()
-_HEAD_LIT_SEEN: OrderedDict[str, None] = OrderedDict()  # views rendered once, keeping nothing
+_HEAD_NORMALS = memo.Kept(HEAD_VIEWS_KEPT)
+_HEAD_LIT = memo.Kept(HEAD_VIEWS_KEPT)
+_HEAD_LIT_SEEN = memo.Kept(8 * HEAD_VIEWS_KEPT)  # views rendered once, keeping nothing
 
 
 def _head_normals(key: str, head: TriangleMesh) -> np.ndarray:
     """The head's vertex normals, float64 (V, 3), kept like the head's views (by its digest)."""
-    found = _HEAD_NORMALS.get(key)
+    found = _HEAD_NORMALS.fetch(key)
     if found is None:
-        found = _HEAD_NORMALS[key] = np.ascontiguousarray(head.vertex_normals(), np.float64)
-        while len(_HEAD_NORMALS) > HEAD_VIEWS_KEPT:
-            _HEAD_NORMALS.popitem(last=False)
-    _HEAD_NORMALS.move_to_end(key)
+        found = _HEAD_NORMALS.keep(key, np.ascontiguousarray(head.vertex_normals(), np.float64))
     return found
 
 
@@ -387,11 +373,7 @@ def _project(
 ) -> tuple[np.ndarray, np.ndarray]:
     """(proj float32 (V, 4), seg_key int32 (V,)): see `_project_segments`; `box` is the
     points' bounding box."""
-    lo, hi = box
-    corners = np.array(
-        [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
-    )
-    depths = (corners - frame.eye) @ frame.view[3]
+    depths = (_box_corners(*box) - frame.eye) @ frame.view[3]
     zmin = max(float(depths.min()), NEAR)
     zmax = max(float(depths.max()), zmin + 1e-6)
     scale = DEPTH_BUCKETS / (zmax - zmin)

@@ -13,7 +13,6 @@ head's map filtered over a disc (`_head_soft_lit`) and the hair's (composite.py)
 from __future__ import annotations
 
 import math
-from collections import OrderedDict
 
 import numpy as np
 from numba import njit, prange
@@ -463,7 +462,7 @@ def head_shadow_planes(
     verts = np.ascontiguousarray(head.vertices, dtype=np.float64)
     faces = np.ascontiguousarray(head.faces, dtype=np.int64)
     key = memo.digest(verts, faces, np.ascontiguousarray(basis, dtype=np.float64), res)
-    found = _HEAD_PLANES.get(key)
+    found = _HEAD_PLANES.fetch(key)
     if found is None:
         box = _box_corners(*bounds(verts))
         frame = np.stack([_light_frame(box, basis[k], res) for k in range(n)])
@@ -471,15 +470,11 @@ def head_shadow_planes(
         for k in range(n):
             u0, v0, texel = frame[k, :3]
             _head_shadow_depth(verts, faces, basis[k], u0, v0, texel, depth[k])
-        found = _HEAD_PLANES[key] = (frame, depth)
-        while len(_HEAD_PLANES) > HEAD_PLANES_KEPT:
-            _HEAD_PLANES.popitem(last=False)
-    _HEAD_PLANES.move_to_end(key)
+        found = _HEAD_PLANES.keep(key, (frame, depth))
     return found
 
 
-HEAD_PLANES_KEPT = 4
-_HEAD_PLANES: OrderedDict[str, tuple[np.ndarray, np.ndarray]] = OrderedDict()
+_HEAD_PLANES = memo.Kept(4)
 
 
 def build_shadow_maps(
