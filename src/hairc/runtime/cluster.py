@@ -17,9 +17,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from hairc import ir
+from hairc.runtime import parallel
 from hairc.runtime.noise import cell_index
 from hairc.runtime.strands import Strands
 
@@ -46,9 +47,6 @@ def representatives(
     rep = np.empty(n, dtype=np.int64)
     rep[order] = order[first][group]
     return rep
-
-
-_CHUNKS = 512  # strands are handed to threads in this many chunks
 
 
 @njit(cache=True, error_model="numpy")
@@ -101,8 +99,10 @@ def _pull(
         out[k, 2] = pz + f * gz
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _cluster_kernel(
+    lo: int,
+    hi: int,
     points: np.ndarray,
     offsets: np.ndarray,
     rep: np.ndarray,
@@ -110,30 +110,26 @@ def _cluster_kernel(
     amount: float,
     grow: bool,
     out: np.ndarray,
+    longest: int,
 ) -> None:
-    n = offsets.shape[0] - 1
-    longest = 1
-    for i in range(n):
-        longest = max(longest, offsets[i + 1] - offsets[i])
-    chunks = min(n, _CHUNKS)
-    for ch in prange(chunks):
-        weight = np.ones(longest)
-        for i in range(ch * n // chunks, (ch + 1) * n // chunks):
-            a = offsets[i]
-            b = offsets[i + 1]
-            out[a, 0] = points[a, 0]  # the root never moves
-            out[a, 1] = points[a, 1]
-            out[a, 2] = points[a, 2]
-            r = rep[i]
-            if r == i:
-                for k in range(a + 1, b):
-                    out[k, 0] = points[k, 0]
-                    out[k, 1] = points[k, 1]
-                    out[k, 2] = points[k, 2]
-                continue
-            if grow:
-                _arc_fraction(points, a, b, weight)
-            _pull(points, a, b, offsets[r], offsets[r + 1] - 1, amount, weight, by_distance, out)
+    """Strands lo..hi-1 (a chunk of parallel.over); `longest` the most vertices of any."""
+    weight = np.ones(longest)
+    for i in range(lo, hi):
+        a = offsets[i]
+        b = offsets[i + 1]
+        out[a, 0] = points[a, 0]  # the root never moves
+        out[a, 1] = points[a, 1]
+        out[a, 2] = points[a, 2]
+        r = rep[i]
+        if r == i:
+            for k in range(a + 1, b):
+                out[k, 0] = points[k, 0]
+                out[k, 1] = points[k, 1]
+                out[k, 2] = points[k, 2]
+            continue
+        if grow:
+            _arc_fraction(points, a, b, weight)
+        _pull(points, a, b, offsets[r], offsets[r + 1] - 1, amount, weight, by_distance, out)
 
 
 def cluster_strands(
@@ -152,13 +148,10 @@ def cluster_strands(
     rep = representatives(strands.root_map, cluster.rings, cluster.sectors, seed)
     points = np.ascontiguousarray(strands.points, dtype=np.float32)
     out = np.empty_like(points)
-    _cluster_kernel(
-        points,
-        np.ascontiguousarray(strands.offsets, dtype=np.int64),
-        rep,
-        cluster.mode == "distance",
-        float(cluster.amount),
-        bool(cluster.grow),
-        out,
-    )
+    offsets = np.ascontiguousarray(strands.offsets, dtype=np.int64)
+    parallel.over(
+        strands.count, _cluster_kernel, points, offsets, rep, cluster.mode == "distance",
+        float(cluster.amount), bool(cluster.grow), out, max(int(np.diff(offsets).max()), 1),
+        grain=16,
+    )  # fmt: skip
     return strands.with_points(out)

@@ -17,10 +17,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numba
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
+from hairc.runtime import parallel
 from hairc.runtime.mesh import TriangleMesh
 
 _SAMPLE_SPACING = 0.3  # cells: the angular spacing of surface samples when rasterizing
@@ -71,15 +71,16 @@ def _lower_bound_distance(ax, ay, az, bx, by, bz, cx, cy, cz):
     return max(plane, min(ra, rb, rc) - longest), longest, max(ra, rb, rc)
 
 
-@njit(cache=True, parallel=True)
-def _rasterize(vertices, faces, centre, res, chunks):
+@njit(cache=True, nogil=True)
+def _rasterize(lo, hi, vertices, faces, centre, res, maps):
     """Per cell, the largest distance of any surface sample in it. Samples lie on a barycentric
     grid fine enough that any surface point is within _SAMPLE_SPACING cells (in angle) and
-    within _SAMPLE_SPACING * delta * r of a sample."""
+    within _SAMPLE_SPACING * delta * r of a sample. The faces in chunks lo..hi-1 of
+    len(maps), each chunk into its own map (the caller takes their maximum)."""
     delta = math.pi / res
-    maps = np.zeros((chunks, res, 2 * res))
+    chunks = maps.shape[0]
     n_faces = faces.shape[0]
-    for chunk in prange(chunks):
+    for chunk in range(lo, hi):
         out = maps[chunk]
         for t in range(chunk * n_faces // chunks, (chunk + 1) * n_faces // chunks):
             i0, i1, i2 = faces[t, 0], faces[t, 1], faces[t, 2]
@@ -106,32 +107,25 @@ def _rasterize(vertices, faces, centre, res, chunks):
                     row, col, r = _cell(px, py, pz, res)
                     if r > out[row, col]:
                         out[row, col] = r
-    raw = maps[0].copy()
-    for chunk in range(1, chunks):
-        raw = np.maximum(raw, maps[chunk])
-    return raw
 
 
-@njit(cache=True, parallel=True)
-def _dilate(raw, spacing):
+@njit(cache=True, nogil=True)
+def _dilate(lo, hi, raw, spacing, row_max, out):
     """Node (i, j) takes the max of the raw cells that can hold a sample within `spacing` cells
     (in angle) of its bilinear neighbourhood: polar in theta_i +- delta, azimuth in
     phi_j +- delta. That is rows i-1..i+1 and columns j +- floor(1.5 + e / delta), e the
-    largest azimuth change over an angle of `spacing` cells there; whole rows at the poles."""
+    largest azimuth change over an angle of `spacing` cells there; whole rows at the poles.
+    Rows lo..hi-1 of `out` (zeros), `row_max` each raw row's maximum."""
     res = raw.shape[0]
     cols = 2 * res
     delta = math.pi / res
-    row_max = np.empty(res)
-    for i in range(res):
-        row_max[i] = raw[i].max()
-    out = np.zeros_like(raw)
-    for i in prange(res):
+    for i in range(lo, hi):
         theta = (i + 0.5) * delta
-        lo = theta - (1.0 + spacing) * delta
-        hi = theta + (1.0 + spacing) * delta
+        t_lo = theta - (1.0 + spacing) * delta
+        t_hi = theta + (1.0 + spacing) * delta
         half = cols
-        if lo > 0.0 and hi < math.pi:
-            arg = math.sin(0.5 * spacing * delta) / min(math.sin(lo), math.sin(hi))
+        if t_lo > 0.0 and t_hi < math.pi:
+            arg = math.sin(0.5 * spacing * delta) / min(math.sin(t_lo), math.sin(t_hi))
             if arg < 1.0:
                 half = int(math.floor(1.5 + 2.0 * math.asin(arg) / delta))
         for ii in range(max(0, i - 1), min(res, i + 2)):
@@ -146,7 +140,6 @@ def _dilate(raw, spacing):
                     if v > best:
                         best = v
                 out[i, j] = best
-    return out
 
 
 def build_depth_map(mesh: TriangleMesh, centre: np.ndarray, resolution: int) -> SphericalDepthMap:
@@ -176,9 +169,12 @@ def _depth_map(
 ) -> SphericalDepthMap:
     if faces.shape[0] == 0:
         return SphericalDepthMap(centre=c, depth=np.zeros((resolution, 2 * resolution), np.float32))
-    chunks = max(1, min(numba.get_num_threads(), 16))
-    raw = _rasterize(vertices, faces, c, resolution, chunks)
-    dilated = _dilate(raw, _SAMPLE_SPACING) * (1.0 + _SAMPLE_SPACING * math.pi / resolution)
+    maps = np.zeros((max(1, min(4 * parallel.threads(), 16)), resolution, 2 * resolution))
+    parallel.over(len(maps), _rasterize, vertices, faces, c, resolution, maps)
+    raw = maps.max(axis=0)
+    dilated = np.zeros_like(raw)
+    parallel.over(resolution, _dilate, raw, _SAMPLE_SPACING, raw.max(axis=1), dilated)
+    dilated *= 1.0 + _SAMPLE_SPACING * math.pi / resolution
     depth = dilated.astype(np.float32)
     low = depth < dilated  # round up, never down
     depth[low] = np.nextafter(depth[low], np.float32(np.inf))
@@ -323,9 +319,9 @@ def push_out_point(
     return centre[0] + dx * k, centre[1] + dy * k, centre[2] + dz * k
 
 
-@njit(cache=True, parallel=True)
-def _depth_many(depth, centre, points, out):
-    for k in prange(points.shape[0]):
+@njit(cache=True, nogil=True)
+def _depth_many(lo, hi, depth, centre, points, out):
+    for k in range(lo, hi):
         dx = points[k, 0] - centre[0]
         dy = points[k, 1] - centre[1]
         dz = points[k, 2] - centre[2]
@@ -335,9 +331,9 @@ def _depth_many(depth, centre, points, out):
         out[k] = depth_lookup(dx, dy, dz, r, depth)
 
 
-@njit(cache=True, parallel=True)
-def _push_many(depth, bound, centre, points, margin, outside, out):
-    for k in prange(points.shape[0]):
+@njit(cache=True, nogil=True)
+def _push_many(lo, hi, depth, bound, centre, points, margin, outside, out):
+    for k in range(lo, hi):
         x, y, z = push_out_point(
             points[k, 0], points[k, 1], points[k, 2], centre, depth, bound, margin, outside
         )
@@ -346,12 +342,12 @@ def _push_many(depth, bound, centre, points, margin, outside, out):
         out[k, 2] = z
 
 
-@njit(cache=True, parallel=True)
-def _push_strands(depth, bound, centre, points, offsets, margin, outside, out):
+@njit(cache=True, nogil=True)
+def _push_strands(lo, hi, depth, bound, centre, points, offsets, margin, outside, out):
     """`_push_many` over float32 strands, their roots kept, written as float32 into `out`: the
     arithmetic is push_out's (float64 per point), without its float64 copies of the groom."""
     outside2 = outside * outside
-    for s in prange(offsets.shape[0] - 1):
+    for s in range(lo, hi):
         a = offsets[s]
         out[a, 0] = points[a, 0]
         out[a, 1] = points[a, 1]
@@ -383,9 +379,10 @@ def push_out_strands(
     out = np.empty_like(p)
     depth = _depth64(depth_map)
     outside = float(depth.max()) + float(margin) if depth.size else 0.0
-    _push_strands(
-        depth, depth_bound(depth), _centre(depth_map), p,
-        np.ascontiguousarray(offsets, dtype=np.int64), float(margin), outside, out,
+    offsets = np.ascontiguousarray(offsets, dtype=np.int64)
+    parallel.over(
+        len(offsets) - 1, _push_strands, depth, depth_bound(depth), _centre(depth_map), p,
+        offsets, float(margin), outside, out, grain=16,
     )  # fmt: skip
     return out
 
@@ -395,7 +392,7 @@ def depth_at(depth_map: SphericalDepthMap, points: np.ndarray) -> np.ndarray:
     centre (the point at the centre itself looks up +Y)."""
     p = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
     out = np.empty(p.shape[0], dtype=np.float64)
-    _depth_many(_depth64(depth_map), _centre(depth_map), p, out)
+    parallel.over(len(p), _depth_many, _depth64(depth_map), _centre(depth_map), p, out, grain=1024)
     return out.astype(np.float32)
 
 
@@ -406,7 +403,10 @@ def push_out(depth_map: SphericalDepthMap, points: np.ndarray, margin: float) ->
     out = np.empty_like(p)
     depth = _depth64(depth_map)
     outside = float(depth.max()) + float(margin) if depth.size else 0.0
-    _push_many(depth, depth_bound(depth), _centre(depth_map), p, float(margin), outside, out)
+    parallel.over(
+        len(p), _push_many, depth, depth_bound(depth), _centre(depth_map), p, float(margin),
+        outside, out, grain=1024,
+    )  # fmt: skip
     return out
 
 
@@ -460,15 +460,13 @@ def _ray_triangle(ox, oy, oz, dx, dy, dz, ax, ay, az, bx, by, bz, cx, cy, cz):
     return (e2x * qx + e2y * qy + e2z * qz) * inv
 
 
-@njit(cache=True, parallel=True)
-def _face_boxes(vertices, faces, centre, res):
-    """Per triangle: first row, last row, first column and column count of the cells its
-    projection can touch (edges sampled at half a cell; one cell of margin)."""
+@njit(cache=True, nogil=True)
+def _face_boxes_range(lo, hi, vertices, faces, centre, res, box):
+    """Per triangle lo..hi-1: first row, last row, first column and column count of the cells
+    its projection can touch (edges sampled at half a cell; one cell of margin)."""
     delta = math.pi / res
     cols = 2 * res
-    n = faces.shape[0]
-    box = np.empty((n, 4), dtype=np.int64)
-    for t in prange(n):
+    for t in range(lo, hi):
         p = np.empty((3, 3))
         for k in range(3):
             for a in range(3):
@@ -546,6 +544,12 @@ def _face_boxes(vertices, faces, centre, res):
         box[t, 1] = row1
         box[t, 2] = col0
         box[t, 3] = ncol
+
+
+def _face_boxes(vertices, faces, centre, res) -> np.ndarray:
+    """int64 (F, 4): `_face_boxes_range` of every triangle."""
+    box = np.empty((faces.shape[0], 4), dtype=np.int64)
+    parallel.over(faces.shape[0], _face_boxes_range, vertices, faces, centre, res, box, grain=64)
     return box
 
 
@@ -585,10 +589,10 @@ def build_ray_grid(mesh: TriangleMesh, centre: np.ndarray, resolution: int = 256
     return RayGrid(c, resolution, vertices, faces, found["start"], found["items"])
 
 
-@njit(cache=True, parallel=True)
-def _outermost(vertices, faces, centre, res, start, items, directions, out_t, out_face):
+@njit(cache=True, nogil=True)
+def _outermost(lo, hi, vertices, faces, centre, res, start, items, directions, out_t, out_face):
     cols = 2 * res
-    for k in prange(directions.shape[0]):
+    for k in range(lo, hi):
         dx, dy, dz = directions[k, 0], directions[k, 1], directions[k, 2]
         row, col, _ = _cell(dx, dy, dz, res)
         cell = row * cols + col
@@ -616,8 +620,8 @@ def outermost_hits(grid: RayGrid, directions: np.ndarray) -> tuple[np.ndarray, n
     d = np.ascontiguousarray(directions, dtype=np.float64).reshape(-1, 3)
     out_t = np.empty(d.shape[0])
     out_face = np.empty(d.shape[0], dtype=np.int64)
-    _outermost(
-        grid.vertices, grid.faces, grid.centre, grid.resolution, grid.cell_start,
-        grid.cell_faces, d, out_t, out_face,
+    parallel.over(
+        d.shape[0], _outermost, grid.vertices, grid.faces, grid.centre, grid.resolution,
+        grid.cell_start, grid.cell_faces, d, out_t, out_face, grain=256,
     )  # fmt: skip
     return out_t, out_face

@@ -12,10 +12,11 @@ import math
 from typing import Any
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from hairc import ir
 from hairc.ir.melanin import colour_absorption, colour_exponent, melanin_absorption
+from hairc.runtime import parallel
 from hairc.runtime.strands import Strands
 
 
@@ -33,10 +34,9 @@ def linear_to_srgb(c: Any) -> np.ndarray:
 
 
 # ---------------------------------------------------------------- widths and colours
-@njit(parallel=True, cache=True)
-def _taper_widths(points, offsets, root_width, tip_width, out):
-    n = offsets.shape[0] - 1
-    for s in prange(n):
+@njit(nogil=True, cache=True)
+def _taper_widths(lo, hi, points, offsets, root_width, tip_width, out):
+    for s in range(lo, hi):
         a = offsets[s]
         b = offsets[s + 1]
         total = 0.0
@@ -63,12 +63,15 @@ def strand_widths(strands: Strands, settings: ir.Render) -> np.ndarray:
         return np.ascontiguousarray(strands.width, dtype=np.float32)
     out = np.empty(strands.points.shape[0], dtype=np.float32)
     if out.shape[0]:
-        _taper_widths(
+        parallel.over(
+            strands.count,
+            _taper_widths,
             np.ascontiguousarray(strands.points, dtype=np.float32),
             np.ascontiguousarray(strands.offsets, dtype=np.int64),
             float(settings.root_width),
             float(settings.tip_width),
             out,
+            grain=64,
         )
     return out
 

@@ -23,11 +23,12 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from hairc import ir
 from hairc.ir.falloffs import evaluate_falloff, factor_records, support_radius
 from hairc.ir.primitives import N_PACKED
+from hairc.runtime import parallel
 
 N_PARAMS = N_PACKED  # packed parameters per primitive
 
@@ -217,9 +218,9 @@ def pack_field(
 
 
 # ---------------------------------------------------------------- exclusive primitives (§6)
-@njit(cache=True, parallel=True)
-def _nearest_members(roots, regions, origins, domain, member_start, members, out):
-    for i in prange(roots.shape[0]):
+@njit(cache=True, nogil=True)
+def _nearest_members(lo, hi, roots, regions, origins, domain, member_start, members, out):
+    for i in range(lo, hi):
         g = regions[i]
         for k in range(member_start.shape[0] - 1):
             best = -1
@@ -259,8 +260,10 @@ def exclusive_owners(packed: PackedField, roots: np.ndarray, regions: np.ndarray
     start = np.zeros(g + 1, dtype=np.int64)
     np.cumsum(np.bincount(packed.group[order], minlength=g), out=start[1:])
     origins = np.ascontiguousarray(packed.frame[:, 9:12])
-    _nearest_members(pts, np.ascontiguousarray(regions, dtype=np.int64), origins,
-                     packed.domain, start, order.astype(np.int64), out)  # fmt: skip
+    parallel.over(
+        len(pts), _nearest_members, pts, np.ascontiguousarray(regions, dtype=np.int64), origins,
+        packed.domain, start, order.astype(np.int64), out, grain=256,
+    )  # fmt: skip
     return out
 
 

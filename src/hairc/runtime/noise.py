@@ -26,9 +26,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from hairc import ir
+from hairc.runtime import parallel
 from hairc.runtime.streams import Seed, seed_sequence, substream
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
@@ -113,7 +114,7 @@ def perlin3(points: np.ndarray, seed: Seed) -> np.ndarray:
     p = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 3))
     k0, k1, k2 = seed_sequence(seed).generate_state(3, np.uint64)
     out = np.empty(p.shape[0])
-    _perlin3_kernel(p, k0, k1, k2, out)
+    parallel.over(len(p), _perlin3_kernel, p, k0, k1, k2, out, grain=1024)
     return out
 
 
@@ -125,13 +126,13 @@ def _mix(z):
     return z ^ (z >> np.uint64(31))
 
 
-@njit(cache=True, parallel=True)
-def _perlin3_kernel(points, k0, k1, k2, out):
+@njit(cache=True, nogil=True)
+def _perlin3_kernel(lo, hi, points, k0, k1, k2, out):
     """`perlin3` per point: each corner's gradient from the splitmix64 hash of its lattice
     point (the int64 coordinates' bits) and the seed's three keys, z and the angle about it
     from the hash's high and low 24 bits; the corners in `_CORNERS` order, every product
     and sum in the order the closed form writes them."""
-    for n in prange(points.shape[0]):
+    for n in range(lo, hi):
         b0 = math.floor(points[n, 0])
         b1 = math.floor(points[n, 1])
         b2 = math.floor(points[n, 2])
@@ -248,14 +249,15 @@ def lock_of(centres: np.ndarray, root_map: np.ndarray) -> np.ndarray:
     y = np.ascontiguousarray(rm[:, 1] * np.cos(rm[:, 0]))
     out = np.empty(rm.shape[0], dtype=np.int64)
     c = np.ascontiguousarray(centres[:, :2], dtype=np.float64)
-    _nearest(x, y, np.ascontiguousarray(c[:, 0]), np.ascontiguousarray(c[:, 1]), out)
+    cx, cy = np.ascontiguousarray(c[:, 0]), np.ascontiguousarray(c[:, 1])
+    parallel.over(len(x), _nearest, x, y, cx, cy, out, grain=256)
     return out
 
 
-@njit(cache=True, parallel=True)
-def _nearest(x, y, cx, cy, out):
+@njit(cache=True, nogil=True)
+def _nearest(lo, hi, x, y, cx, cy, out):
     """out[i]: the first j of the least (x[i] - cx[j])^2 + (y[i] - cy[j])^2."""
-    for i in prange(x.shape[0]):
+    for i in range(lo, hi):
         best = np.inf
         k = 0
         for j in range(cx.shape[0]):

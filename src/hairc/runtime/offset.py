@@ -29,11 +29,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from hairc import ir
 from hairc.errors import BudgetError
 from hairc.ir.presets import preset_waves
+from hairc.runtime import parallel
 from hairc.runtime.noise import curl_parameters
 from hairc.runtime.strands import Strands
 
@@ -107,7 +108,6 @@ _SINE_LOW2 = SINE_LOW * SINE_LOW
 _SINE_HIGH2 = SINE_HIGH * SINE_HIGH
 _TINY32 = np.float32(1e-30)
 _ONE32 = np.float32(1.0)
-_CHUNKS = 512  # strands are handed to threads in this many chunks
 
 # sin by Cody-Waite reduction to [-pi/4, pi/4] and the fdlibm kernels (k_sin.c, k_cos.c),
 # branch-free so the wave loop vectorises: within 2 ulp of math.sin for |x| <= _SIN_RANGE
@@ -255,12 +255,16 @@ def _any_perpendicular(zx: float, zy: float, zz: float) -> tuple[float, float, f
 
 
 @njit(**_JIT)
-def _next_axis(buf: np.ndarray, j0: int, j1: int, blend: bool) -> None:
+def _next_axis(buf: np.ndarray, j0: int, j1: int) -> None:
     """Set buf[3:6, j1] (the UP axis there) to the frame axis x at vertex j1, from the frame
-    axis at its neighbour j0. Where the UP frame is well defined and within MAX_TURN of the
-    neighbour's, it is the frame. Otherwise the neighbour's axis is parallel-transported
-    (rotation-minimising: the least rotation between the tangents) and blended towards the
-    UP axis with weight smoothstep(sine) (normalised lerp), turning at most MAX_TURN (§4.2)."""
+    axis at its neighbour j0. Going forwards (j1 > j0): where the UP frame is well defined and
+    within MAX_TURN of the neighbour's, it is the frame; otherwise the neighbour's axis is
+    parallel-transported (rotation-minimising: the least rotation between the tangents) and
+    blended towards the UP axis with weight smoothstep(sine) (normalised lerp), turning at most
+    MAX_TURN (§4.2). Going backwards (before the anchor no UP frame is well defined), it is
+    transported only. (The direction is read here, not passed: numba compiles a kernel once
+    for each literal True or False it is called with.)"""
+    blend = j1 > j0
     xx, xy, xz = np.float64(buf[3, j0]), np.float64(buf[4, j0]), np.float64(buf[5, j0])
     ux, uy, uz = np.float64(buf[3, j1]), np.float64(buf[4, j1]), np.float64(buf[5, j1])
     cn2, un2 = np.float64(buf[6, j1]), np.float64(buf[7, j1])
@@ -350,9 +354,9 @@ def _strand_frames(buf: np.ndarray, m: int) -> None:
         )
         buf[3, anchor], buf[4, anchor], buf[5, anchor] = _any_perpendicular(zx, zy, zz)
     for j in range(anchor + 1, m):
-        _next_axis(buf, j - 1, j, True)
-    for j in range(anchor - 1, -1, -1):  # before the anchor no UP frame is well defined
-        _next_axis(buf, j + 1, j, False)
+        _next_axis(buf, j - 1, j)  # forwards: blended towards the UP frame
+    for j in range(anchor - 1, -1, -1):
+        _next_axis(buf, j + 1, j)  # backwards: transported only
 
 
 @njit(**_JIT)
@@ -380,8 +384,10 @@ def _strand_emit(
     return big if poison == 0.0 else math.inf
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _offset_kernel(
+    lo: int,
+    hi: int,
     points: np.ndarray,
     offsets: np.ndarray,
     centroid: np.ndarray,
@@ -390,59 +396,53 @@ def _offset_kernel(
     out: np.ndarray,
     frames: np.ndarray,
     want_frames: bool,
+    longest: int,
 ) -> float:
-    """Every strand: basis, frames, waves, offsets (§4.2). Returns the largest |offset|."""
-    n = offsets.shape[0] - 1
-    longest = 1
-    for i in range(n):
-        longest = max(longest, offsets[i + 1] - offsets[i])
-    chunks = min(n, _CHUNKS)
-    worst = np.zeros(max(chunks, 1))
-    for ch in prange(chunks):
-        soa = np.empty((3, longest), dtype=np.float32)
-        buf = np.empty((8, longest), dtype=np.float32)
-        tt = np.empty(longest)
-        w = np.zeros((2, longest))
-        big = 0.0
-        for i in range(ch * n // chunks, (ch + 1) * n // chunks):
-            a = offsets[i]
-            b = offsets[i + 1]
-            m = b - a
-            ax = _active(xp, i)
-            ay = _active(yp, i)
-            if not (ax or ay or want_frames):
-                for k in range(a, b):
-                    out[k, 0] = points[k, 0]
-                    out[k, 1] = points[k, 1]
-                    out[k, 2] = points[k, 2]
-                continue
-            _strand_basis(points, a, b, centroid, soa, buf, tt)
-            _strand_frames(buf, m)
-            if ax:
-                _wave_fill(xp, i, tt, m, w[0])
-            else:
-                w[0, :m] = 0.0
-            if ay:
-                _wave_fill(yp, i, tt, m, w[1])
-            else:
-                w[1, :m] = 0.0
-            big = max(big, _strand_emit(points, a, m, buf, w, out))
-            if want_frames:
-                for j in range(m):
-                    k = a + j
-                    xx, xy, xz = buf[3, j], buf[4, j], buf[5, j]
-                    zx, zy, zz = buf[0, j], buf[1, j], buf[2, j]
-                    frames[k, 0], frames[k, 1], frames[k, 2] = xx, xy, xz
-                    frames[k, 3] = zy * xz - zz * xy
-                    frames[k, 4] = zz * xx - zx * xz
-                    frames[k, 5] = zx * xy - zy * xx
-                    frames[k, 6], frames[k, 7], frames[k, 8] = zx, zy, zz
-            # the root never moves: keep its exact input bits
-            out[a, 0] = points[a, 0]
-            out[a, 1] = points[a, 1]
-            out[a, 2] = points[a, 2]
-        worst[ch] = big
-    return worst.max()
+    """Strands lo..hi-1: basis, frames, waves, offsets (§4.2); `longest` the most vertices of
+    any strand (the scratch rows). Returns their largest |offset|."""
+    soa = np.empty((3, longest), dtype=np.float32)
+    buf = np.empty((8, longest), dtype=np.float32)
+    tt = np.empty(longest)
+    w = np.zeros((2, longest))
+    big = 0.0
+    for i in range(lo, hi):
+        a = offsets[i]
+        b = offsets[i + 1]
+        m = b - a
+        ax = _active(xp, i)
+        ay = _active(yp, i)
+        if not (ax or ay or want_frames):
+            for k in range(a, b):
+                out[k, 0] = points[k, 0]
+                out[k, 1] = points[k, 1]
+                out[k, 2] = points[k, 2]
+            continue
+        _strand_basis(points, a, b, centroid, soa, buf, tt)
+        _strand_frames(buf, m)
+        if ax:
+            _wave_fill(xp, i, tt, m, w[0])
+        else:
+            w[0, :m] = 0.0
+        if ay:
+            _wave_fill(yp, i, tt, m, w[1])
+        else:
+            w[1, :m] = 0.0
+        big = max(big, _strand_emit(points, a, m, buf, w, out))
+        if want_frames:
+            for j in range(m):
+                k = a + j
+                xx, xy, xz = buf[3, j], buf[4, j], buf[5, j]
+                zx, zy, zz = buf[0, j], buf[1, j], buf[2, j]
+                frames[k, 0], frames[k, 1], frames[k, 2] = xx, xy, xz
+                frames[k, 3] = zy * xz - zz * xy
+                frames[k, 4] = zz * xx - zx * xz
+                frames[k, 5] = zx * xy - zy * xx
+                frames[k, 6], frames[k, 7], frames[k, 8] = zx, zy, zz
+        # the root never moves: keep its exact input bits
+        out[a, 0] = points[a, 0]
+        out[a, 1] = points[a, 1]
+        out[a, 2] = points[a, 2]
+    return big
 
 
 # ---------------------------------------------------------------- public API
@@ -461,8 +461,11 @@ def _run(
     c = np.ascontiguousarray(np.asarray(centroid, dtype=np.float32).reshape(3))
     out = np.empty_like(points)
     frames = np.zeros((points.shape[0] if want_frames else 0, 9), dtype=np.float64)
-    worst = _offset_kernel(points, offsets, c, xp, yp, out, frames, want_frames)
-    return out, frames, float(worst)
+    longest = max(int(np.diff(offsets).max()), 1) if n else 1
+    worst = parallel.over(
+        n, _offset_kernel, points, offsets, c, xp, yp, out, frames, want_frames, longest, grain=16
+    )
+    return out, frames, float(max(worst, default=0.0))
 
 
 def local_frames(strands: Strands, centroid: np.ndarray) -> tuple[np.ndarray, ...]:

@@ -17,10 +17,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from hairc import ir
 from hairc.errors import InputError
+from hairc.runtime import parallel
 from hairc.runtime.collision import RayGrid, build_ray_grid, outermost_hits
 from hairc.runtime.mesh import TriangleMesh
 
@@ -247,14 +248,13 @@ def _edge_bands(px, py, bands):
     return y0, height, start, items
 
 
-@njit(cache=True, parallel=True)
-def _even_odd(qx, qy, px, py, y0, height, start, items):
-    """Even-odd point-in-polygon test of the points q against the closed polygon p."""
-    n = qx.shape[0]
+@njit(cache=True, nogil=True)
+def _even_odd(lo, hi, qx, qy, px, py, y0, height, start, items, out):
+    """Even-odd point-in-polygon test of the points q lo..hi-1 against the closed polygon p,
+    into `out` (False)."""
     m = px.shape[0]
     bands = start.shape[0] - 1
-    out = np.zeros(n, dtype=np.bool_)
-    for i in prange(n):
+    for i in range(lo, hi):
         x = qx[i]
         y = qy[i]
         if y < y0 or y > y0 + height:
@@ -271,7 +271,6 @@ def _even_odd(qx, qy, px, py, y0, height, start, items):
                 if x < xa + (y - ya) * (xb - xa) / (yb - ya):
                     inside = not inside
         out[i] = inside
-    return out
 
 
 def _inside(polygon: tuple[np.ndarray, np.ndarray], x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -281,7 +280,9 @@ def _inside(polygon: tuple[np.ndarray, np.ndarray], x: np.ndarray, y: np.ndarray
     y0, height, start, items = _edge_bands(px, py, max(1, min(256, px.size // 4)))
     qx = np.ascontiguousarray(x, dtype=np.float64).reshape(-1)
     qy = np.ascontiguousarray(y, dtype=np.float64).reshape(-1)
-    return _even_odd(qx, qy, px, py, y0, height, start, items).reshape(np.shape(x))
+    out = np.zeros(qx.shape[0], dtype=np.bool_)
+    parallel.over(len(qx), _even_odd, qx, qy, px, py, y0, height, start, items, out, grain=1024)
+    return out.reshape(np.shape(x))
 
 
 def region_mask(region: ir.Region, azimuth: np.ndarray, polar: np.ndarray) -> np.ndarray:
@@ -322,17 +323,14 @@ class Roots:
         return int(self.positions.shape[0])
 
 
-@njit(cache=True, parallel=True)
-def _candidate_faces(vx, vy, faces, px, py):
-    """Faces whose disc bounding box, grown by half the polygon's longest step (and a quarter
-    of its own size, for the curvature of the map), holds a polygon point: with the faces that
-    have a vertex inside (the caller's test), every face that can meet the region."""
+@njit(cache=True, nogil=True)
+def _candidate_range(lo, hi, vx, vy, faces, px, py, out):
+    """`_candidate_faces` of faces lo..hi-1 into `out` (False)."""
     m = px.shape[0]
     step = 0.0
     for k in range(m):
         step = max(step, math.hypot(px[(k + 1) % m] - px[k], py[(k + 1) % m] - py[k]))
-    out = np.zeros(faces.shape[0], dtype=np.bool_)
-    for t in prange(faces.shape[0]):
+    for t in range(lo, hi):
         x0 = min(vx[faces[t, 0]], vx[faces[t, 1]], vx[faces[t, 2]])
         x1 = max(vx[faces[t, 0]], vx[faces[t, 1]], vx[faces[t, 2]])
         y0 = min(vy[faces[t, 0]], vy[faces[t, 1]], vy[faces[t, 2]])
@@ -346,6 +344,14 @@ def _candidate_faces(vx, vy, faces, px, py):
             if x0 <= px[k] <= x1 and y0 <= py[k] <= y1:
                 out[t] = True
                 break
+
+
+def _candidate_faces(vx, vy, faces, px, py) -> np.ndarray:
+    """bool (F,): faces whose disc bounding box, grown by half the polygon's longest step (and
+    a quarter of its own size, for the curvature of the map), holds a polygon point: with the
+    faces that have a vertex inside (the caller's test), every face that can meet the region."""
+    out = np.zeros(faces.shape[0], dtype=np.bool_)
+    parallel.over(faces.shape[0], _candidate_range, vx, vy, faces, px, py, out, grain=256)
     return out
 
 

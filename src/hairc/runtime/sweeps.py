@@ -16,10 +16,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from hairc import ir
 from hairc.errors import InputError
+from hairc.runtime import parallel
 from hairc.runtime.formats import read_strands
 
 _DUPLICATE = 1e-12  # metres: consecutive control points closer than this are merged
@@ -199,13 +200,11 @@ def _grid_build(points: np.ndarray) -> tuple:
     return lo, cell, dims, order, start
 
 
-@njit(cache=True, parallel=True)
-def _nearest(points: np.ndarray, queries: np.ndarray) -> np.ndarray:
-    lo, cell, dims, order, start = _grid_build(points)
-    n = queries.shape[0]
-    out = np.empty(n, dtype=np.int64)
+@njit(cache=True, nogil=True)
+def _nearest(a, b, points, queries, lo, cell, dims, order, start, out):
+    """out[q]: the nearest point of each query a..b-1, in the grid `_grid_build` made."""
     kmax = max(dims[0], dims[1], dims[2])
-    for q in prange(n):
+    for q in range(a, b):
         qx, qy, qz = queries[q, 0], queries[q, 1], queries[q, 2]
         c = np.empty(3, dtype=np.int64)
         for a in range(3):
@@ -238,7 +237,6 @@ def _nearest(points: np.ndarray, queries: np.ndarray) -> np.ndarray:
             if best_i >= 0 and math.sqrt(best) <= k * cell:
                 break
         out[q] = best_i
-    return out
 
 
 def match_nearest(roots: np.ndarray, curve_roots: np.ndarray) -> np.ndarray:
@@ -250,7 +248,10 @@ def match_nearest(roots: np.ndarray, curve_roots: np.ndarray) -> np.ndarray:
         raise InputError("no sweep curves to match")
     if len(qs) == 0:
         return np.zeros(0, dtype=np.int64)
-    return _nearest(pts, qs)
+    lo, cell, dims, order, start = _grid_build(pts)
+    out = np.empty(len(qs), dtype=np.int64)
+    parallel.over(len(qs), _nearest, pts, qs, lo, cell, dims, order, start, out, grain=256)
+    return out
 
 
 def match_index(count: int, curves: int) -> np.ndarray:

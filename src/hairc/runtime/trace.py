@@ -38,11 +38,12 @@ import math
 from typing import NamedTuple, Protocol
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from hairc import ir
 from hairc.errors import BudgetError
 from hairc.ir.falloffs import IP_MAX_VALUE, IP_MIN_DISTANCE
+from hairc.runtime import parallel
 from hairc.runtime.collision import depth_bound, push_out_point
 from hairc.runtime.fields import PackedField, exclusive_owners, pack_field
 from hairc.runtime.strands import Strands
@@ -262,8 +263,10 @@ def _primitive_at(
     )
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, nogil=True)
 def _field_at_packed(
+    lo: int,
+    hi: int,
     points: np.ndarray,
     regions: np.ndarray,
     region_offsets: np.ndarray,
@@ -276,10 +279,9 @@ def _field_at_packed(
     fo_count: np.ndarray,
     fo_code: np.ndarray,
     fo_param: np.ndarray,
-) -> np.ndarray:
-    n = points.shape[0]
-    out = np.zeros((n, 3), dtype=np.float64)
-    for i in prange(n):
+    out: np.ndarray,
+) -> None:
+    for i in range(lo, hi):
         g = regions[i]
         qx, qy, qz = points[i, 0], points[i, 1], points[i, 2]
         for j in range(region_offsets[g], region_offsets[g + 1]):
@@ -291,7 +293,6 @@ def _field_at_packed(
             out[i, 0] += vx
             out[i, 1] += vy
             out[i, 2] += vz
-    return out
 
 
 def field_at_packed(
@@ -303,10 +304,13 @@ def field_at_packed(
     if regions is None:
         regions = np.zeros(len(pts), dtype=np.int64)
     p = packed
-    return _field_at_packed(
-        pts, np.ascontiguousarray(regions, dtype=np.int64), p.region_offsets, p.region_index,
-        p.kind, p.strength, p.params, p.frame, p.fo_start, p.fo_count, p.fo_code, p.fo_param,
+    out = np.zeros((pts.shape[0], 3), dtype=np.float64)
+    parallel.over(
+        pts.shape[0], _field_at_packed, pts, np.ascontiguousarray(regions, dtype=np.int64),
+        p.region_offsets, p.region_index, p.kind, p.strength, p.params, p.frame, p.fo_start,
+        p.fo_count, p.fo_code, p.fo_param, out, grain=256,
     )  # fmt: skip
+    return out
 
 
 # ---------------------------------------------------------------- kernel helpers
@@ -568,9 +572,9 @@ def _trace_one(
     return steps
 
 
-@njit(cache=True, parallel=True)
-def _trace_all(
-    write, out_offsets, points, steps_out, roots, normals, lengths, regions,
+@njit(cache=True, nogil=True)
+def _trace_range(
+    lo, hi, write, out_offsets, points, steps_out, roots, normals, lengths, regions,
     adaptive, h_fixed, tol, h_min, h_max, max_steps, pliability, midpoint,
     kind, strength, params, frame, fo_start, fo_count, fo_code, fo_param,
     sphere_centre, sphere_radius, domain, glo_off, glo_idx, g_lo, g_cell, g_dims, g_start, g_idx,
@@ -578,18 +582,21 @@ def _trace_all(
     collide, centre, depth, bound, margin, outside,
     sweep_on, strand_curve, c_off, c_arc, c_tan, c_pts,
 ):  # fmt: skip
-    for i in prange(roots.shape[0]):
-        # the index as int64: numba types a prange index int64 when it infers the kernel's
-        # types and uint64 when it lowers the parallel loop, and would compile _trace_one
-        # (10-12 s) once for each
+    """Strands lo..hi-1 (parallel.over runs chunks of them on the threads)."""
+    for i in range(lo, hi):
         steps_out[i] = _trace_one(
-            np.int64(i), write, out_offsets[i], points, roots, normals, lengths, regions,
+            i, write, out_offsets[i], points, roots, normals, lengths, regions,
             adaptive, h_fixed, tol, h_min, h_max, max_steps, pliability, midpoint,
             kind, strength, params, frame, fo_start, fo_count, fo_code, fo_param,
             sphere_centre, sphere_radius, domain, glo_off, glo_idx, g_lo, g_cell, g_dims,
             g_start, g_idx, group, owner, collide, centre, depth, bound, margin, outside,
             sweep_on, strand_curve, c_off, c_arc, c_tan, c_pts,
         )  # fmt: skip
+
+
+def _trace_all(*args) -> None:
+    """_trace_range over every root (args as _trace_range's after lo, hi)."""
+    parallel.over(args[4].shape[0], _trace_range, *args, grain=16)
 
 
 @njit(cache=True)

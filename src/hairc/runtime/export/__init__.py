@@ -13,12 +13,13 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from hairc import ir
 from hairc.errors import OutputError
 from hairc.files import check_folder
 from hairc.ir import formats, presets
+from hairc.runtime import parallel
 from hairc.runtime.colour import srgb_to_linear, strand_colours, strand_widths
 from hairc.runtime.strands import Strands
 from hairc.runtime.streams import stage
@@ -45,10 +46,9 @@ def strand_base_colours(
     return strand_colours(strands, settings, np.random.default_rng(seed)), False
 
 
-@njit(parallel=True, cache=True)
-def _colours_unorm16(colours, per_vertex, offsets, out):
-    n = offsets.shape[0] - 1
-    for s in prange(n):
+@njit(nogil=True, cache=True)
+def _colours_unorm16(lo, hi, colours, per_vertex, offsets, out):
+    for s in range(lo, hi):
         for i in range(offsets[s], offsets[s + 1]):
             row = colours[i] if per_vertex else colours[s]
             for k in range(3):
@@ -62,14 +62,14 @@ def vertex_colours_unorm16(
 ) -> np.ndarray:
     """uint16 (V, 4): linear RGB in 0..65535 and opaque alpha, per vertex."""
     out = np.empty((int(offsets[-1]), 4), dtype=np.uint16)
-    _colours_unorm16(colours, per_vertex, np.ascontiguousarray(offsets, dtype=np.int64), out)
+    offs = np.ascontiguousarray(offsets, dtype=np.int64)
+    parallel.over(len(offs) - 1, _colours_unorm16, colours, per_vertex, offs, out, grain=64)
     return out
 
 
-@njit(parallel=True, cache=True)
-def _vertex_colours(colours, offsets, out):
-    n = offsets.shape[0] - 1
-    for s in prange(n):
+@njit(nogil=True, cache=True)
+def _vertex_colours(lo, hi, colours, offsets, out):
+    for s in range(lo, hi):
         for i in range(offsets[s], offsets[s + 1]):
             out[i, 0] = colours[s, 0]
             out[i, 1] = colours[s, 1]
@@ -81,14 +81,14 @@ def vertex_colours(colours: np.ndarray, per_vertex: bool, offsets: np.ndarray) -
     if per_vertex:
         return colours
     out = np.empty((int(offsets[-1]), 3), dtype=np.float32)
-    _vertex_colours(colours, np.ascontiguousarray(offsets, dtype=np.int64), out)
+    offs = np.ascontiguousarray(offsets, dtype=np.int64)
+    parallel.over(len(offs) - 1, _vertex_colours, colours, offs, out, grain=64)
     return out
 
 
-@njit(parallel=True, cache=True)
-def _line_indices(offsets, out):
-    n = offsets.shape[0] - 1
-    for s in prange(n):
+@njit(nogil=True, cache=True)
+def _line_indices(lo, hi, offsets, out):
+    for s in range(lo, hi):
         base = offsets[s] - s  # segments before strand s
         for i in range(offsets[s], offsets[s + 1] - 1):
             k = base + (i - offsets[s])
@@ -103,7 +103,7 @@ def line_indices(offsets: np.ndarray) -> np.ndarray:
     if offs[-1] >= 2**32:
         raise OutputError("more than 2^32 vertices cannot be indexed with uint32")
     out = np.empty((segments, 2), dtype=np.uint32)
-    _line_indices(offs, out)
+    parallel.over(len(offs) - 1, _line_indices, offs, out, grain=64)
     return out
 
 

@@ -12,11 +12,12 @@ from __future__ import annotations
 import os
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from hairc import __version__
 from hairc.errors import OutputError
 from hairc.files import atomic_path
+from hairc.runtime import parallel
 from hairc.runtime.mesh import TriangleMesh
 from hairc.runtime.strands import Strands
 
@@ -75,18 +76,18 @@ def _put_fixed(buf, pos, v):
     return pos + 1 + DECIMALS
 
 
-@njit(parallel=True, cache=True)
-def _vertex_lengths(points, out):
-    for i in prange(points.shape[0]):
+@njit(nogil=True, cache=True)
+def _vertex_lengths(lo, hi, points, out):
+    for i in range(lo, hi):
         n = 5  # "v", three spaces, the newline
         for k in range(3):
             n += _fixed_len(points[i, k])
         out[i] = n
 
 
-@njit(parallel=True, cache=True)
-def _vertex_text(points, starts, buf):
-    for i in prange(points.shape[0]):
+@njit(nogil=True, cache=True)
+def _vertex_text(lo, hi, points, starts, buf):
+    for i in range(lo, hi):
         pos = starts[i]
         buf[pos] = 118  # 'v'
         pos += 1
@@ -96,9 +97,9 @@ def _vertex_text(points, starts, buf):
         buf[pos] = 10
 
 
-@njit(parallel=True, cache=True)
-def _index_text(offsets, indices, base, letter, starts, buf):
-    for g in prange(offsets.shape[0] - 1):
+@njit(nogil=True, cache=True)
+def _index_text(lo, hi, offsets, indices, base, letter, starts, buf):
+    for g in range(lo, hi):
         pos = starts[g]
         buf[pos] = letter
         pos += 1
@@ -111,11 +112,11 @@ def _index_text(offsets, indices, base, letter, starts, buf):
 def _vertex_block(points: np.ndarray) -> np.ndarray:
     pts = np.ascontiguousarray(points, dtype=np.float64)
     lengths = np.empty(pts.shape[0], dtype=np.int64)
-    _vertex_lengths(pts, lengths)
+    parallel.over(len(pts), _vertex_lengths, pts, lengths, grain=1024)
     starts = np.zeros(pts.shape[0] + 1, dtype=np.int64)
     np.cumsum(lengths, out=starts[1:])
     buf = np.empty(int(starts[-1]), dtype=np.uint8)
-    _vertex_text(pts, starts, buf)
+    parallel.over(len(pts), _vertex_text, pts, starts, buf, grain=1024)
     return buf
 
 
@@ -124,19 +125,19 @@ def _index_block(offsets: np.ndarray, indices: np.ndarray, base: int, letter: st
     offs = np.ascontiguousarray(offsets, dtype=np.int64)
     idx = np.ascontiguousarray(indices, dtype=np.int64)
     lengths = np.empty(offs.shape[0] - 1, dtype=np.int64)
-    _index_lengths(offs, idx, base, lengths)
+    parallel.over(len(lengths), _index_lengths, offs, idx, base, lengths, grain=256)
     starts = np.zeros(offs.shape[0], dtype=np.int64)
     np.cumsum(lengths, out=starts[1:])
     buf = np.empty(int(starts[-1]), dtype=np.uint8)
-    _index_text(offs, idx, base, ord(letter), starts, buf)
+    parallel.over(len(lengths), _index_text, offs, idx, base, ord(letter), starts, buf, grain=256)
     return buf
 
 
-@njit(parallel=True, cache=True)
-def _index_lengths(offsets, indices, base, out):
+@njit(nogil=True, cache=True)
+def _index_lengths(lo, hi, offsets, indices, base, out):
     """Per group g (a face or a strand): the length of its line over indices[offsets[g]:
     offsets[g + 1]] (the letter, a space and the digits per index, the newline)."""
-    for g in prange(offsets.shape[0] - 1):
+    for g in range(lo, hi):
         n = 2
         for i in range(offsets[g], offsets[g + 1]):
             n += 1 + _int_len(indices[i] + base)

@@ -8,16 +8,19 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
+from hairc.runtime import parallel
 from hairc.runtime.render.shadows import _hair_transmittance, _head_soft_lit, _light_coords
 
 FILTERS = ("box", "tent")
 
 
 # ---------------------------------------------------------------- head shading + composite
-@njit(parallel=True, cache=True)
+@njit(nogil=True, cache=True)
 def _composite(
+    lo,
+    hi,
     acc,
     tri,
     bary,
@@ -46,10 +49,9 @@ def _composite(
     head_lit[light, y, x]: a sample's is computed where that is NaN and stored there, so a
     frame given the planes an earlier frame of the same head, camera and lights filled
     computes only the samples that one did not need, and makes the same picture."""
-    height = acc.shape[0]
     width = acc.shape[1]
     n_lights = lights.shape[0]
-    for y in prange(height):
+    for y in range(lo, hi):
         for x in range(width):
             keep = 1.0 - acc[y, x, 3]
             if keep <= 0.0:
@@ -115,13 +117,12 @@ def _composite(
 
 
 # ---------------------------------------------------------------- filters
-@njit(parallel=True, cache=True)
-def _downsample_box(src, factor, out):
-    h = out.shape[0]
+@njit(nogil=True, cache=True)
+def _downsample_box(lo, hi, src, factor, out):
     w = out.shape[1]
     nc = out.shape[2]
     scale = 1.0 / (factor * factor)
-    for y in prange(h):
+    for y in range(lo, hi):
         for x in range(w):
             for ch in range(nc):
                 s = 0.0
@@ -131,22 +132,21 @@ def _downsample_box(src, factor, out):
                 out[y, x, ch] = s * scale
 
 
-@njit(parallel=True, cache=True)
-def _tent_rows(src, factor, out):
+@njit(nogil=True, cache=True)
+def _tent_rows(lo, hi, src, factor, out):
     """Filter along axis 1: a tent of radius `factor` input pixels about each output centre."""
-    h = src.shape[0]
     n_in = src.shape[1]
     n_out = out.shape[1]
     nc = src.shape[2]
-    for y in prange(h):
+    for y in range(lo, hi):
         for x in range(n_out):
             centre = (x + 0.5) * factor
-            lo = max(0, int(math.floor(centre - factor)))
-            hi = min(n_in - 1, int(math.ceil(centre + factor)))
+            i_lo = max(0, int(math.floor(centre - factor)))
+            i_hi = min(n_in - 1, int(math.ceil(centre + factor)))
             for ch in range(nc):
                 s = 0.0
                 wsum = 0.0
-                for i in range(lo, hi + 1):
+                for i in range(i_lo, i_hi + 1):
                     w = 1.0 - abs(i + 0.5 - centre) / factor
                     if w > 0.0:
                         s += w * src[y, i, ch]
@@ -167,11 +167,11 @@ def downsample(image: np.ndarray, factor: int, kind: str = "box") -> np.ndarray:
         return src[:h, :w].copy()
     if kind == "box":
         out = np.empty((h, w, nc), dtype=np.float32)
-        _downsample_box(src, factor, out)
+        parallel.over(h, _downsample_box, src, factor, out, grain=4)
         return out
     tmp = np.empty((src.shape[0], w, nc), dtype=np.float32)
-    _tent_rows(src, factor, tmp)
+    parallel.over(src.shape[0], _tent_rows, src, factor, tmp, grain=4)
     tmp_t = np.ascontiguousarray(tmp.transpose(1, 0, 2))
     out_t = np.empty((w, h, nc), dtype=np.float32)
-    _tent_rows(tmp_t, factor, out_t)
+    parallel.over(tmp_t.shape[0], _tent_rows, tmp_t, factor, out_t, grain=4)
     return np.ascontiguousarray(out_t.transpose(1, 0, 2))

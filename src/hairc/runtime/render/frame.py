@@ -11,7 +11,7 @@ import numpy as np
 
 from hairc import ir
 from hairc.errors import BudgetError
-from hairc.runtime import memo
+from hairc.runtime import memo, parallel
 from hairc.runtime.bounds import bounds
 from hairc.runtime.camera import NEAR, camera_basis, focal_pixels
 from hairc.runtime.colour import srgb_to_linear, strand_colours, strand_widths
@@ -181,7 +181,9 @@ class _Frame:
             background = np.zeros(4)
         else:
             background = np.concatenate([srgb_to_linear(settings.background), [1.0]])
-        _composite(
+        parallel.over(
+            self.acc.shape[0],
+            _composite,
             self.acc,
             self.tri,
             self.bary,
@@ -234,7 +236,9 @@ def _head_view(frame: _Frame, head: TriangleMesh | None) -> tuple[np.ndarray, ..
         safe = np.where(z > NEAR, z, 1.0)
         sx = 0.5 * frame.w + frame.focal * (d @ right) / safe
         sy = 0.5 * frame.h - frame.focal * (d @ up) / safe
-        _raster_head(
+        parallel.over(
+            len(frame.order),
+            _raster_head,
             np.ascontiguousarray(sx),
             np.ascontiguousarray(sy),
             np.ascontiguousarray(z),
@@ -247,7 +251,7 @@ def _head_view(frame: _Frame, head: TriangleMesh | None) -> tuple[np.ndarray, ..
         )
     tiles = np.empty(((frame.h + _TILE - 1) // _TILE, (frame.w + _TILE - 1) // _TILE),
                      dtype=np.float32)  # fmt: skip
-    _head_tiles(depth, _TILE, tiles)
+    parallel.over(len(tiles), _head_tiles, depth, _TILE, tiles)
     found = (depth, tri, bary, tiles)
     return _HEAD_VIEWS.keep(frame.view_key, found) if has_head else found
 
@@ -339,14 +343,14 @@ def render(
         shading = np.array([settings.ambient, settings.specular, settings.shininess,
                             settings.tinted_specular, settings.tinted_shift])  # fmt: skip
         tables, ranges = power_tables(float(settings.shininess))
-        _shade_segments(points, offsets, order, colours, per_vertex, frame.view, lights,
-                        shading, use_shadows, seg_buf, seg_key, seg_buf, tables,
-                        ranges)  # fmt: skip
+        parallel.over(len(order), _shade_segments, points, offsets, order, colours, per_vertex,
+                      frame.view, lights, shading, use_shadows, seg_buf, seg_key, seg_buf,
+                      tables, ranges, grain=16)  # fmt: skip
         clock.lap("shading")
         entries, band_start = bin_segments(proj, seg_key, frame.h, frame.band_rows)
         clock.lap("binning")
-        _raster_hair(proj, seg_buf, entries, band_start, frame.order, frame.band_rows,
-                     frame.depth, frame.acc)  # fmt: skip
+        parallel.over(len(frame.order), _raster_hair, proj, seg_buf, entries, band_start,
+                      frame.order, frame.band_rows, frame.depth, frame.acc)  # fmt: skip
         clock.lap("raster")
     elif use_shadows and head is not None:
         shadows = build_shadow_maps(
@@ -382,8 +386,8 @@ def _project(
     )
     proj = np.empty((points.shape[0], 4), dtype=np.float32)
     seg_key = np.empty(points.shape[0], dtype=np.int32)
-    _project_segments(points, offsets, order, widths, frame.view, image, frame.tiles, proj,
-                      seg_key)  # fmt: skip
+    parallel.over(len(order), _project_segments, points, offsets, order, widths, frame.view,
+                  image, frame.tiles, proj, seg_key, grain=16)  # fmt: skip
     return proj, seg_key
 
 

@@ -45,11 +45,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from hairc import ir
 from hairc.errors import BudgetError, DependencyError
 from hairc.ir.limits import DEFAULT_SPP, MAX_SPP
+from hairc.runtime import parallel
 from hairc.runtime.camera import FAR, NEAR, camera_basis
 from hairc.runtime.colour import (
     absorption_colours,
@@ -392,9 +393,9 @@ def _put_number(buf, at, value, decimals, signed):
         buf[at] = 45 if negative and q > 0 else 48  # '-' or a leading zero
 
 
-@njit(parallel=True, cache=True)
-def _format_curves(points, radii, offsets, members, starts, buf):
-    for m in prange(members.shape[0]):
+@njit(nogil=True, cache=True)
+def _format_curves(lo, hi, points, radii, offsets, members, starts, buf):
+    for m in range(lo, hi):
         s = members[m]
         a = offsets[s]
         b = offsets[s + 1]
@@ -420,5 +421,8 @@ def curve_text(
     starts = np.zeros(members.shape[0], dtype=np.int64)
     np.cumsum(sizes[:-1], out=starts[1:])
     buf = np.empty(int(sizes.sum()), dtype=np.uint8)
-    _format_curves(points, np.clip(radii, 0.0, MAX_COORDINATE), offsets, members, starts, buf)
+    radii = np.clip(radii, 0.0, MAX_COORDINATE)
+    parallel.over(
+        len(members), _format_curves, points, radii, offsets, members, starts, buf, grain=64
+    )
     return buf.tobytes()

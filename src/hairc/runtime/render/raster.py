@@ -14,8 +14,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
+from hairc.runtime import parallel
 from hairc.runtime.camera import NEAR
 
 BAND_ROWS = 32  # rows of the supersampled image per raster band
@@ -50,12 +51,12 @@ def _edge(ax, ay, bx, by, px, py):
     return (bx - ax) * (py - ay) - (by - ay) * (px - ax)
 
 
-@njit(parallel=True, cache=True)
-def _raster_head(sx, sy, sz, faces, order, band_rows, depth, tri, bary):
+@njit(nogil=True, cache=True)
+def _raster_head(lo, hi, sx, sy, sz, faces, order, band_rows, depth, tri, bary):
     """Perspective-correct z-buffered triangles, parallel over bands of rows."""
     height = depth.shape[0]
     width = depth.shape[1]
-    for k in prange(order.shape[0]):
+    for k in range(lo, hi):
         band = order[k]
         r0 = band * band_rows
         r1 = min(height, r0 + band_rows)
@@ -94,13 +95,13 @@ def _raster_head(sx, sy, sz, faces, order, band_rows, depth, tri, bary):
                         bary[y, x, 1] = l2 / sz[c] * z
 
 
-@njit(parallel=True, cache=True)
-def _head_tiles(depth, tile, out):
+@njit(nogil=True, cache=True)
+def _head_tiles(lo, hi, depth, tile, out):
     """out[tr, tc]: the farthest head depth in each tile x tile block (inf where any pixel
     shows no head): hair behind that depth in a whole tile is hidden."""
     height = depth.shape[0]
     width = depth.shape[1]
-    for tr in prange(out.shape[0]):
+    for tr in range(lo, hi):
         for tc in range(out.shape[1]):
             m = 0.0
             for y in range(tr * tile, min((tr + 1) * tile, height)):
@@ -110,8 +111,8 @@ def _head_tiles(depth, tile, out):
 
 
 # ---------------------------------------------------------------- projection and culling
-@njit(parallel=True, cache=True)
-def _project_segments(points, offsets, order, widths, view, image, tiles, proj, seg_key):
+@njit(nogil=True, cache=True)
+def _project_segments(lo, hi, points, offsets, order, widths, view, image, tiles, proj, seg_key):
     """Project every vertex to (x, y, depth, width in pixels) in the supersampled image and
     give every segment a front-to-back depth bucket, or -1 when it is not drawn: behind the
     eye, off the picture, of zero length, or hidden behind the head in every 8 x 8 tile of
@@ -127,7 +128,7 @@ def _project_segments(points, offsets, order, widths, view, image, tiles, proj, 
     nbuckets = int(image[7])
     tile_rows = tiles.shape[0]
     tile_cols = tiles.shape[1]
-    for k in prange(order.shape[0]):
+    for k in range(lo, hi):
         s = order[k]
         a = offsets[s]
         b = offsets[s + 1]
@@ -199,11 +200,11 @@ def _pad(proj, i):
     return 0.0 if w <= 1.0 else 0.5 * w + 1.0
 
 
-@njit(parallel=True, cache=True)
-def _bin_count(proj, seg_key, height, band_rows, nbuckets, counts):
+@njit(nogil=True, cache=True)
+def _bin_count(lo, hi, proj, seg_key, height, band_rows, nbuckets, counts):
     nch = counts.shape[0]
     nseg = seg_key.shape[0]
-    for c in prange(nch):
+    for c in range(lo, hi):
         for i in range(c * nseg // nch, (c + 1) * nseg // nch):
             key = seg_key[i]
             if key < 0:
@@ -213,11 +214,11 @@ def _bin_count(proj, seg_key, height, band_rows, nbuckets, counts):
                 counts[c, band * nbuckets + key] += 1
 
 
-@njit(parallel=True, cache=True)
-def _bin_fill(proj, seg_key, height, band_rows, nbuckets, cursor, entries):
+@njit(nogil=True, cache=True)
+def _bin_fill(lo, hi, proj, seg_key, height, band_rows, nbuckets, cursor, entries):
     nch = cursor.shape[0]
     nseg = seg_key.shape[0]
-    for c in prange(nch):
+    for c in range(lo, hi):
         for i in range(c * nseg // nch, (c + 1) * nseg // nch):
             key = seg_key[i]
             if key < 0:
@@ -236,22 +237,23 @@ def bin_segments(
     in every band its rows touch: (entries int32, band_start int64 (bands + 1,))."""
     nbands = (height + band_rows - 1) // band_rows
     counts = np.zeros((BIN_CHUNKS, nbands * DEPTH_BUCKETS), dtype=np.int64)
-    _bin_count(proj, seg_key, height, band_rows, DEPTH_BUCKETS, counts)
+    parallel.over(BIN_CHUNKS, _bin_count, proj, seg_key, height, band_rows, DEPTH_BUCKETS, counts)
     per_slot = counts.sum(axis=0)
     start = np.zeros(per_slot.shape[0] + 1, dtype=np.int64)
     np.cumsum(per_slot, out=start[1:])
     cursor = start[None, :-1] + np.cumsum(counts, axis=0) - counts  # chunks in order
     entries = np.empty(int(start[-1]), dtype=np.int32)
-    _bin_fill(
-        proj, seg_key, height, band_rows, DEPTH_BUCKETS, np.ascontiguousarray(cursor), entries
-    )
+    parallel.over(
+        BIN_CHUNKS, _bin_fill, proj, seg_key, height, band_rows, DEPTH_BUCKETS,
+        np.ascontiguousarray(cursor), entries,
+    )  # fmt: skip
     band_start = start[::DEPTH_BUCKETS].copy()
     return entries, band_start
 
 
 def _band_order(nbands: int) -> np.ndarray:
-    """Even bands then odd ones: prange's contiguous split gives each thread every other band,
-    which balances hair that crowds the middle of the picture."""
+    """Even bands then odd ones: a contiguous chunk of this order holds every other band, which
+    balances hair that crowds the middle of the picture."""
     return np.concatenate([np.arange(0, nbands, 2), np.arange(1, nbands, 2)]).astype(np.int64)
 
 
@@ -378,10 +380,10 @@ def line_coverage(
     return acc[..., 3].copy()
 
 
-@njit(parallel=True, cache=True)
-def _raster_hair(proj, seg_rgb, entries, band_start, order, band_rows, head_depth, acc):
+@njit(nogil=True, cache=True)
+def _raster_hair(lo, hi, proj, seg_rgb, entries, band_start, order, band_rows, head_depth, acc):
     height = acc.shape[0]
-    for k in prange(order.shape[0]):
+    for k in range(lo, hi):
         band = order[k]
         r0 = band * band_rows
         r1 = min(height, r0 + band_rows)

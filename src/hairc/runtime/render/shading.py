@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from hairc import ir
 from hairc.runtime.colour import srgb_to_linear
@@ -120,8 +120,10 @@ def _power(x, p, k, tables, ranges):
 
 
 # ---------------------------------------------------------------- per segment shading
-@njit(parallel=True, cache=True)
+@njit(nogil=True, cache=True)
 def _shade_segments(
+    lo,
+    hi,
     points,
     offsets,
     order,
@@ -156,7 +158,7 @@ def _shade_segments(
     # below these a highlight is under 1e-5 of its peak: 0
     spec_cutoff = ranges[0, 0]
     spec_cutoff2 = ranges[1, 0]
-    for k in prange(order.shape[0]):
+    for k in range(lo, hi):
         s = order[k]
         for i in range(offsets[s], offsets[s + 1] - 1):
             if seg_key[i] < 0:

@@ -15,9 +15,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
-from hairc.runtime import memo
+from hairc.runtime import memo, parallel
 from hairc.runtime.bounds import bounds
 from hairc.runtime.mesh import TriangleMesh
 from hairc.runtime.render.raster import _edge, spatial_order
@@ -62,8 +62,8 @@ def _light_coords(x, y, z, basis):
     return u, v, d
 
 
-@njit(parallel=True, cache=True)
-def _shadow_first_depth(points, offsets, order, basis, frame, out):
+@njit(nogil=True, cache=True)
+def _shadow_first_depth(lo, hi, points, offsets, order, basis, frame, out):
     """out[c]: the nearest hair depth per texel over chunk c of the strands (in `order`),
     sampled at most a texel apart along every segment; the chunks run in parallel."""
     nch = out.shape[0]
@@ -72,7 +72,7 @@ def _shadow_first_depth(points, offsets, order, basis, frame, out):
     u0 = frame[0]
     v0 = frame[1]
     inv_texel = frame[4]
-    for c in prange(nch):
+    for c in range(lo, hi):
         for k in range(c * n // nch, (c + 1) * n // nch):
             s = order[k]
             i0 = offsets[s]
@@ -95,13 +95,13 @@ def _shadow_first_depth(points, offsets, order, basis, frame, out):
                 ua, va, da = ub, vb, db
 
 
-@njit(parallel=True, cache=True)
-def _shadow_dilate_first(src, out):
+@njit(nogil=True, cache=True)
+def _shadow_dilate_first(lo, hi, src, out):
     """out[..., _FIRST] = the 3x3 minimum of src: the layers of a texel next to hair start
     at that hair, so the blurred coverage (`_shadow_blur_rows`, `_shadow_blur_cols_accumulate`)
     lands in a layer that exists."""
     res = src.shape[0]
-    for y in prange(res):
+    for y in range(lo, hi):
         for x in range(res):
             m = np.inf
             for j in range(max(0, y - 1), min(res, y + 2)):
@@ -110,8 +110,8 @@ def _shadow_dilate_first(src, out):
             out[y, x, _FIRST] = m
 
 
-@njit(parallel=True, cache=True)
-def _shadow_deposit(points, offsets, order, widths, basis, frame, first, out):
+@njit(nogil=True, cache=True)
+def _shadow_deposit(lo, hi, points, offsets, order, widths, basis, frame, first, out):
     """out[c, ..., k]: the coverage (width x length across the light / texel area) of the
     segments of chunk c of the strands in layer k of each texel (layer k starts
     delta * k^2 behind `first`), in pieces at most a texel long; chunks run in parallel and
@@ -124,7 +124,7 @@ def _shadow_deposit(points, offsets, order, widths, basis, frame, first, out):
     v0 = frame[1]
     inv_texel = frame[4]
     inv_delta = frame[5]
-    for c in prange(nch):
+    for c in range(lo, hi):
         for k in range(c * n // nch, (c + 1) * n // nch):
             s = order[k]
             i0 = offsets[s]
@@ -150,13 +150,13 @@ def _shadow_deposit(points, offsets, order, widths, basis, frame, first, out):
                 ua, va, da = ub, vb, db
 
 
-@njit(parallel=True, cache=True)
-def _segment_shadows(
+@njit(nogil=True, cache=True)
+def _segment_shadows(lo, hi,
     points, offsets, order, drawn, light, sh_basis, sh_frame, sh_maps, head_frame, sh_head, out
 ):  # fmt: skip
     """out[i, light]: the transmittance at the midpoint of segment i where drawn[i] >= 0 (one
     light per call, the strands in spatial order, so neighbouring lookups share the cache)."""
-    for k in prange(order.shape[0]):
+    for k in range(lo, hi):
         s = order[k]
         for i in range(offsets[s], offsets[s + 1] - 1):
             if drawn[i] < 0:
@@ -174,13 +174,13 @@ def _segment_shadows(
             )
 
 
-@njit(parallel=True, cache=True)
-def _shadow_blur_rows(chunks, out):
+@njit(nogil=True, cache=True)
+def _shadow_blur_rows(lo, hi, chunks, out):
     """The chunks summed (in order) and filtered by a [1 2 1] / 4 tent along x per layer."""
     nch = chunks.shape[0]
     res = chunks.shape[1]
     layers = chunks.shape[3]
-    for y in prange(res):
+    for y in range(lo, hi):
         for x in range(res):
             xl = max(x - 1, 0)
             xr = min(x + 1, res - 1)
@@ -192,8 +192,8 @@ def _shadow_blur_rows(chunks, out):
                 out[y, x, _LAYERS + 1 + k] = v
 
 
-@njit(parallel=True, cache=True)
-def _shadow_blur_cols_accumulate(maps):
+@njit(nogil=True, cache=True)
+def _shadow_blur_cols_accumulate(lo, hi, maps):
     """In place: the tent along y, then prefix sums over the layers (the coverage in front
     of each layer) turned into the light left there; parallel over bands of columns, each
     walking down the rows with the previous row's original values carried (a band's part
@@ -201,7 +201,7 @@ def _shadow_blur_cols_accumulate(maps):
     res = maps.shape[0]
     n = maps.shape[2]
     bands = min(res, 16)
-    for band in prange(bands):
+    for band in range(lo, hi):
         x0 = band * res // bands
         x1 = (band + 1) * res // bands
         prev = np.empty((x1 - x0, n))
@@ -221,9 +221,9 @@ def _shadow_blur_cols_accumulate(maps):
                     maps[y, x, k] = math.exp(-SHADOW_DENSITY * run) if run != 0.0 else 1.0
 
 
-@njit(parallel=True, cache=True)
-def _zero(chunks):
-    for y in prange(chunks.shape[1]):
+@njit(nogil=True, cache=True)
+def _zero(lo, hi, chunks):
+    for y in range(lo, hi):
         chunks[:, y] = 0.0
 
 
@@ -370,13 +370,11 @@ def _hair_transmittance(u, v, d, light, sh_frame, sh_maps):
     return total
 
 
-@njit(parallel=True, cache=True)
-def _transmittance_many(pts, light, sh_basis, sh_frame, sh_maps, head_frame, sh_head):
-    out = np.empty(pts.shape[0])
-    for i in prange(pts.shape[0]):
+@njit(nogil=True, cache=True)
+def _transmittance_many(lo, hi, pts, light, sh_basis, sh_frame, sh_maps, head_frame, sh_head, out):
+    for i in range(lo, hi):
         out[i] = _transmittance(pts[i, 0], pts[i, 1], pts[i, 2], light, sh_basis, sh_frame,
                                 sh_maps, head_frame, sh_head)  # fmt: skip
-    return out
 
 
 class ShadowMaps:
@@ -412,8 +410,10 @@ class ShadowMaps:
     def transmittance(self, points: np.ndarray, light: int = 0) -> np.ndarray:
         """float64 (N,): the fraction of `light` reaching each point."""
         pts = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
-        return _transmittance_many(pts, light, self.basis, self.frame, self.maps,
-                                   self.head_frame, self.head)  # fmt: skip
+        out = np.empty(pts.shape[0])
+        parallel.over(len(pts), _transmittance_many, pts, light, self.basis, self.frame,
+                      self.maps, self.head_frame, self.head, out, grain=256)  # fmt: skip
+        return out
 
 
 def _light_basis(direction: np.ndarray) -> np.ndarray:
@@ -525,15 +525,17 @@ def build_shadow_maps(
     for light in range(n_lights):
         b = basis[light]
         chunk_first.fill(np.inf)
-        _shadow_first_depth(pts, offs, order, b, frame[light], chunk_first)
-        _shadow_dilate_first(chunk_first.min(axis=0), maps[light])
-        _zero(chunks)
-        _shadow_deposit(pts, offs, order, widths, b, frame[light], maps[light, ..., _FIRST],
-                        chunks)  # fmt: skip
-        _shadow_blur_rows(chunks, maps[light])
-        _shadow_blur_cols_accumulate(maps[light])
+        parallel.over(SHADOW_CHUNKS, _shadow_first_depth, pts, offs, order, b, frame[light],
+                      chunk_first)  # fmt: skip
+        parallel.over(res, _shadow_dilate_first, chunk_first.min(axis=0), maps[light], grain=8)
+        parallel.over(res, _zero, chunks, grain=8)
+        parallel.over(SHADOW_CHUNKS, _shadow_deposit, pts, offs, order, widths, b, frame[light],
+                      maps[light, ..., _FIRST], chunks)  # fmt: skip
+        parallel.over(res, _shadow_blur_rows, chunks, maps[light], grain=8)
+        parallel.over(min(res, 16), _shadow_blur_cols_accumulate, maps[light])
         if segment_shadows is not None:
             drawn = np.zeros(pts.shape[0], np.int32) if segment_drawn is None else segment_drawn
-            _segment_shadows(pts, offs, order, drawn, light, basis, frame, maps, head_frame,
-                             head_depth, segment_shadows)  # fmt: skip
+            parallel.over(len(order), _segment_shadows, pts, offs, order, drawn, light, basis,
+                          frame, maps, head_frame, head_depth, segment_shadows,
+                          grain=16)  # fmt: skip
     return ShadowMaps(basis, frame, maps, head_frame, head_depth)
