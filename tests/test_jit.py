@@ -38,7 +38,7 @@ def test_a_change_to_a_dependency_changes_the_stamp(monkeypatch) -> None:
 def test_kernels_are_cached_outside_the_package() -> None:
     """GIVEN a compiled tracer kernel WHEN its cache is located THEN it lies under the cache root,
     not beside the installed code."""
-    path = Path(trace._trace_all._cache.cache_path)
+    path = Path(trace._trace_range._cache.cache_path)
     assert jit.KernelCacheLocator.root is not None
     assert jit.KernelCacheLocator.root in path.parents
     assert jit.PACKAGE not in path.parents
@@ -220,6 +220,43 @@ def test_compiling_ahead_starts_one_second_process_and_ends_it(tmp_path, monkeyp
     assert one_core.child is None  # one core: nothing to gain
 
 
+def test_a_stage_waits_for_the_second_process_part_it_needs() -> None:
+    """GIVEN a CompileAhead for parts "curl,render" whose second process is a stand-in that
+    finishes "curl" after half a second and then works on (as the warm-up names each part in
+    its progress file) WHEN the command's stages ask for their parts THEN "curl" waits until
+    the second process has finished it (not longer), "render", still in progress, waits until
+    the stage's limit, a part it does not compile and any part outside a `with` block wait
+    not at all; `close()` removes the progress file."""
+    import time
+
+    from numba.core import event
+
+    from hairc.runtime.collision import depth_lookup
+
+    code = ("import sys, time; p = sys.argv[sys.argv.index('--progress') + 1]; time.sleep(0.5); "
+            "open(p, 'a').write('curl\\n'); time.sleep(60)")  # fmt: skip
+    with jit.CompileAhead("curl,render", [sys.executable, "-c", code]) as ahead:
+        assert jit._AHEAD is ahead
+        jit.ahead("curl")  # nothing started yet: a warm cache
+        ahead.on_start(event.Event("numba:compile", event.EventStatus.START,
+                                   data={"dispatcher": depth_lookup}))  # fmt: skip
+        assert ahead.child is not None and ahead.progress is not None
+        t = time.monotonic()
+        jit.ahead("curl")
+        waited = time.monotonic() - t
+        assert 0.3 < waited < 20, waited
+        assert ahead.done() == ("curl",)
+        assert ahead.wait_for("curl") < 0.1  # done: at once
+        assert 0.25 < ahead.wait_for("render", limit=0.3) < 5  # in progress: up to the limit
+        assert ahead.wait_for("export") == 0.0  # not one of its parts
+        progress = ahead.progress
+    assert jit._AHEAD is None and not progress.exists()
+    assert ahead.child.poll() is not None  # ended with the command
+    t = time.monotonic()
+    jit.ahead("render")
+    assert time.monotonic() - t < 0.1
+
+
 _TRACE_ONCE = r"""
 import numpy as np
 from numba.core import event
@@ -252,9 +289,10 @@ print(len(compiled))
 def test_the_tracer_compiles_its_strand_function_once(tmp_path) -> None:
     """GIVEN an empty kernel cache
     WHEN a process traces strands (the first trace on a fresh machine)
-    THEN the per-strand function `trace._trace_one` compiles once: numba types a prange index
-    int64 while inferring the parallel kernel and uint64 while lowering it, and a call that
-    passed the index as it is compiled the 10-12 s function twice."""
+    THEN the per-strand function `trace._trace_one` compiles once (a prange kernel typed its
+    index int64 while inferring its types and uint64 while lowering its parallel loop, and so
+    compiled the 10-12 s function twice; the tracer is now a serial kernel over chunks of
+    strands, runtime/parallel.py)."""
     env = dict(os.environ, HAIRC_CACHE_DIR=str(tmp_path / "cache"))
     env.pop("NUMBA_CACHE_DIR", None)
     out = subprocess.run([sys.executable, "-c", _TRACE_ONCE], env=env, capture_output=True,

@@ -538,7 +538,7 @@ def cmd_build(opts: argparse.Namespace) -> int:
     _binary_output(opts)
     style, stages = _stages(opts, "build", "write")
     fmt = _runtime(api.check_export, opts.output, opts.format)  # before any work
-    with stages:
+    with _compile_ahead("curl"), stages:
         groom = _runtime(lambda: api.grow(style, on_stage=stages.done))
         with stages.timed("write"):
             _runtime(api.export, groom, opts.output, fmt)
@@ -567,12 +567,13 @@ def cmd_render(opts: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _compile_ahead():
-    """On a cache without the kernels, the renderer's compile in a second process while this
-    one compiles the growing's (`jit.CompileAhead`)."""
+def _compile_ahead(parts: str = "curl,render"):
+    """On a cache without the kernels, the later stages' (the curls' and clustering's, the
+    renderer's) compile in a second process while this one compiles the earlier ones (the
+    scalp's, the tracer's), and a stage waits for its part there (`jit.CompileAhead`)."""
     from .runtime.jit import compile_ahead
 
-    return compile_ahead("render")
+    return compile_ahead(parts)
 
 
 def cmd_viz(opts: argparse.Namespace) -> int:

@@ -3,19 +3,19 @@
     python -m hairc.warmup
 
 A fresh machine has an empty kernel cache, and numba compiles each kernel the first time a
-command calls it: about a minute of a first `hairc render` on 2 cores (bench/kernels.py lists
+command calls it: half a minute of a first `hairc render` on 2 cores (bench/kernels.py lists
 the kernels and their seconds). This compiles them ahead, saying so, in two processes at once
 (numba compiles on one thread): one grows small grooms of three styles that reach every
 stage of growing (the fixed-step and midpoint tracers with collision, imported sweeps,
-curls, clustering) and writes them as cyHair; the other renders a straight
-synthetic groom on a sphere (the renderer's kernels take the same argument types whatever
-the groom), exports it as glTF and OBJ, then matches an imported sweep's curves to roots
-(part "sweeps": its kernels, about 9 s, would otherwise make the growing half the longer by
-that much; the growing half reaches its sweep style last and loads them). Both fill the same
-cache that every later command reads (`jit.cache_root()`). The built-in head's model is not
-among them: its mesh ships built (`runtime/head_model.py`), and its kernels compile only
-where that module changed. `--part` takes parts joined by commas (`jit.CompileAhead` runs
-"render" alone beside a command)."""
+curls, clustering) and writes them as cyHair; the other takes a straight synthetic groom on
+a sphere (the later stages' kernels take the same argument types whatever the groom) through
+the curls and clustering (part "curl", which the growing half then loads rather than
+compiles), renders it ("render") and exports it as glTF and OBJ ("export"). Both fill the
+same cache that every later command reads (`jit.cache_root()`). The built-in head's model is
+not among them: its mesh ships built (`runtime/head_model.py`), and its kernels compile only
+where that module changed. `--part` takes parts joined by commas, run in order; with
+`--progress FILE` each part's name is added to FILE when it is done (`jit.CompileAhead` runs
+"curl,render" beside `hairc render`, "curl" beside `hairc build`, and waits for them there)."""
 
 from __future__ import annotations
 
@@ -26,7 +26,7 @@ import sys
 import tempfile
 import time
 
-PARTS = ("grow", "render,sweeps")  # the two processes' parts
+PARTS = ("grow", "curl,render,export")  # the two processes' parts
 GROW_STYLES = ("stdlib:default", "stdlib:rollers", "stdlib:curly_tips")  # the sweeps' last
 
 
@@ -63,12 +63,14 @@ def _sphere(radius: float = 0.09, rings: int = 16, sectors: int = 32):
     return TriangleMesh(radius * verts, np.array(faces, dtype=np.int32))
 
 
-def _render(folder: str) -> None:
+def _straight_groom():
+    """stdlib:default (200 hairs, a 96x96 picture) on a sphere, with straight synthetic strands
+    of the tracer's types in place of its own (the later stages' kernels take the same types
+    whatever the groom)."""
     import numpy as np
 
     from hairc.compiler.pipeline import compile_target
-    from hairc.runtime.export import write_groom
-    from hairc.runtime.pipeline import Groom, render_groom
+    from hairc.runtime.pipeline import Groom
     from hairc.runtime.strands import Strands
 
     style = compile_target("stdlib:default", settings=["hairs=200", "render.size=(96, 96)"]).style
@@ -86,37 +88,51 @@ def _render(folder: str) -> None:
         dense, np.full(n, k), np.zeros(n, np.int16), d.astype(np.float32),
         np.stack([azimuth, polar], axis=1).astype(np.float32),
     )  # fmt: skip
-    groom = Groom(style, _sphere(), np.zeros(3), strands)
-    render_groom(groom)
+    return Groom(style, _sphere(), np.zeros(3), strands)
+
+
+def _curl(folder: str) -> None:
+    """The curls', noise's and clustering's kernels, and the push out of the head after them
+    (stdlib:default's waves, locks and growing clusters), on the straight groom."""
+    import types
+
+    import numpy as np
+
+    from hairc.runtime.collision import SphericalDepthMap
+    from hairc.runtime.pipeline import _offsets
+
+    groom = _straight_groom()
+    depth = SphericalDepthMap(np.zeros(3), np.full((32, 64), 0.09, dtype=np.float32))
+    _offsets(groom.strands, groom.style, types.SimpleNamespace(centroid=np.zeros(3)), depth)
+
+
+def _render(folder: str) -> None:
+    from hairc.runtime.pipeline import render_groom
+
+    render_groom(_straight_groom())
+
+
+def _export(folder: str) -> None:
+    from hairc.runtime.export import write_groom
+
+    groom = _straight_groom()
     for ext in (".glb", ".obj"):
         write_groom(groom, os.path.join(folder, "warmup" + ext), None)
 
 
-def _sweeps(folder: str) -> None:
-    """The imported sweeps' kernels (§3.4): stdlib:curly_tips' curves matched to roots as its
-    sweeps stage matches them (float64 (N, 3)), without growing it."""
-    import numpy as np
-
-    from hairc.compiler.pipeline import compile_target
-    from hairc.runtime.sweeps import build_sweep
-
-    style = compile_target("stdlib:curly_tips", settings=["hairs=200"]).style
-    assert style is not None
-    d = np.random.default_rng(2).normal(size=(200, 3))
-    d[:, 1] = np.abs(d[:, 1]) + 0.5
-    d /= np.linalg.norm(d, axis=1, keepdims=True)
-    assert build_sweep(style.sweep, 0.09 * d) is not None
-
-
-_PART = {"grow": _grow, "render": _render, "sweeps": _sweeps}
+_PART = {"grow": _grow, "curl": _curl, "render": _render, "export": _export}
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if argv[:1] == ["--part"]:
+        progress = argv[3] if argv[2:3] == ["--progress"] else None
         with tempfile.TemporaryDirectory() as folder:
             for part in argv[1].split(","):
                 _PART[part](folder)
+                if progress is not None:  # `jit.CompileAhead.wait_for` reads it
+                    with open(progress, "a", encoding="utf-8") as f:
+                        f.write(part + "\n")
         return 0
     from hairc.runtime.jit import cache_root
 

@@ -13,9 +13,11 @@ runtime command never fails for want of a writable cache.
 `install()` runs once, when `hairc.runtime` is imported, before any kernel is defined; so does
 `announce_compiles()`, which says once on a terminal's stderr that the kernels are compiling
 (a first run, or the first after an update, spends tens of seconds there; loading them from
-the cache is quiet). `compile_ahead(part)` has a command that will render compile the
-renderer's kernels in a second process while it compiles the growing's itself (numba compiles
-on one thread; `hairc.warmup` has the two halves).
+the cache is quiet). `compile_ahead(parts)` has a command compile the kernels of its later
+stages (the curls' and clustering's, the renderer's) in a second process while it compiles
+the earlier ones (the scalp's, the tracer's) itself, and `ahead(part)` has it wait for the
+second process's part before the stage that needs it (numba compiles on one thread;
+`hairc.warmup` has the parts).
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ import os
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 from numba.core import caching, config, event
@@ -274,18 +277,26 @@ def _hairc_kernel(ev: event.Event) -> bool:
     return PACKAGE in Path(getattr(code, "co_filename", "") or ".").resolve().parents
 
 
+AHEAD_POLL = 0.02  # seconds between looks at the second process's progress
+AHEAD_WAIT_LIMIT = 300.0  # the most a stage waits for it (it compiles for well under a minute)
+
+
 class CompileAhead(event.Listener):
     """When the first hairc kernel of the process starts compiling (the cache lacks it: a
     fresh machine, or the first run after an update), starts `python -m hairc.warmup --part
-    PART` in a second process: it compiles that half's kernels into the shared cache while
-    this process compiles the ones it needs first, and this process loads them from the cache
-    when it gets there (or compiles what is not there yet itself). `close()` ends it: nothing
-    outlives the command. A warm cache starts nothing, nor does a machine of one core (the
-    second process would only take turns with this one)."""
+    PARTS --progress FILE` in a second process: it compiles those parts' kernels, in order,
+    into the shared cache while this process compiles the ones it needs first, and names each
+    part in FILE when it is done. Before a stage that needs a part's kernels, the command calls
+    `jit.ahead(part)`: while the second process is still on that part (or one before it), it
+    waits for it rather than compile the same kernels beside it, then loads them from the
+    cache. `close()` ends it: nothing outlives the command. A warm cache starts nothing, nor
+    does a machine of one core (the second process would only take turns with this one)."""
 
     def __init__(self, part: str, argv: list[str] | None = None) -> None:
+        self.parts = tuple(part.split(","))
         self.argv = argv or [sys.executable, "-m", "hairc.warmup", "--part", part]
         self.child: subprocess.Popen | None = None
+        self.progress: Path | None = None
         self.started = False
 
     def on_start(self, ev: event.Event) -> None:
@@ -294,18 +305,48 @@ class CompileAhead(event.Listener):
         self.started = True
         if (os.cpu_count() or 1) < 2:
             return
+        argv = self.argv
+        with contextlib.suppress(OSError):
+            fd, name = tempfile.mkstemp(prefix="hairc-ahead-", suffix=".txt")
+            os.close(fd)
+            self.progress = Path(name)
+            argv = [*argv, "--progress", name]
         with contextlib.suppress(OSError):  # none: this process compiles everything itself
             self.child = subprocess.Popen(
-                self.argv, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                argv, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                 stderr=subprocess.DEVNULL,
             )  # fmt: skip
 
     def on_end(self, ev: event.Event) -> None:
         pass
 
+    def done(self) -> tuple[str, ...]:
+        """The parts the second process has finished."""
+        if self.progress is None:
+            return ()
+        try:
+            return tuple(self.progress.read_text(encoding="utf-8").split())
+        except OSError:
+            return ()
+
+    def wait_for(self, part: str, limit: float = AHEAD_WAIT_LIMIT) -> float:
+        """Wait, at most `limit` seconds, until the second process has finished `part` (or
+        ended); at once when it has none, or none runs. Returns the seconds waited."""
+        if self.child is None or part not in self.parts or self.progress is None:
+            return 0.0
+        start = time.monotonic()
+        while self.child.poll() is None and part not in self.done():
+            if time.monotonic() - start > limit:
+                break
+            time.sleep(AHEAD_POLL)
+        return time.monotonic() - start
+
     def close(self) -> None:
         """Stop listening and end the second process if it still runs (what it compiled so
         far stays cached: numba writes each kernel's files whole, then renames them)."""
+        global _AHEAD
+        if _AHEAD is self:
+            _AHEAD = None
         with contextlib.suppress(ValueError):  # not registered (a caller's own listener)
             event.unregister("numba:compile", self)
         if self.child is not None and self.child.poll() is None:
@@ -315,15 +356,32 @@ class CompileAhead(event.Listener):
             except subprocess.TimeoutExpired:
                 self.child.kill()
                 self.child.wait()
+        if self.progress is not None:
+            with contextlib.suppress(OSError):
+                self.progress.unlink()
 
     def __enter__(self) -> CompileAhead:
+        global _AHEAD
         event.register("numba:compile", self)
+        _AHEAD = self
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.close()
 
 
-def compile_ahead(part: str = "render") -> CompileAhead:
-    """A `CompileAhead` for the warm-up's `part`, listening while its `with` block runs."""
+_AHEAD: CompileAhead | None = None  # the command's, while its `with` block runs
+
+
+def ahead(part: str) -> None:
+    """Before a stage that needs the kernels of the warm-up's `part`: wait for the command's
+    second process to compile them, when it is doing so (`CompileAhead.wait_for`); else
+    nothing (a warm cache, a library caller, `hairc watch`)."""
+    if _AHEAD is not None:
+        _AHEAD.wait_for(part)
+
+
+def compile_ahead(part: str = "curl,render") -> CompileAhead:
+    """A `CompileAhead` for the warm-up's parts `part` (joined by commas, in the order the
+    command needs them), listening while its `with` block runs."""
     return CompileAhead(part)

@@ -29,7 +29,7 @@ import numpy as np
 
 from .. import __version__, ir
 from ..errors import BudgetError, InputError
-from . import landmarks, stage_cache
+from . import jit, landmarks, stage_cache
 from .mesh import TriangleMesh
 from .stage_cache import StageCache
 from .strands import Strands
@@ -140,6 +140,7 @@ def _head_and_fit(style: ir.Style) -> tuple[TriangleMesh, tuple | None]:
 
 def _offsets(strands: Strands, style: ir.Style, frame, depth) -> Strands:
     """§4: curls and clustering, and the vertices they moved into the head pushed out."""
+    jit.ahead("curl")  # a first run: its kernels from the second process (jit.CompileAhead)
     strands = curl_and_cluster(strands, style, frame.centroid)
     moved = style.curl is not None or (style.cluster is not None and style.cluster.amount > 0)
     if depth is not None and moved:
@@ -321,6 +322,7 @@ def render_groom(groom: Groom, cache: StageCache | None = None) -> np.ndarray:
     """The groom's picture; with a `cache`, the groom is `grow(groom.style, cache=cache)`'s."""
     from .render import render
 
+    jit.ahead("render")  # a first run: its kernels from the second process (jit.CompileAhead)
     style = groom.style
     return stage_cache.runner(style, cache)("render", lambda: render(
         groom.strands,
