@@ -1,11 +1,14 @@
 """What the first run on a fresh machine spends compiling, kernel by kernel.
 
-    .venv/bin/python bench/kernels.py [--style stdlib:default]
+    .venv/bin/python bench/kernels.py [--style stdlib:default] [--build]
 
-Runs `hairc render STYLE --hairs 200` (a 256x256 frame) in a child process with an empty kernel
-cache (HAIRC_CACHE_DIR in a temporary folder), timing it as a user would wait for the first
-picture, and lists each kernel's compile seconds (numba's "numba:compile" events, the worst
-first); then the same command again, the cache now full, for the seconds a warm run takes.
+Runs `hairc render STYLE --hairs 200` (a 256x256 frame; with --build, `hairc build STYLE
+--hairs 200 -o x.hair`) in a child process with an empty kernel cache (HAIRC_CACHE_DIR in a
+temporary folder), timing it as a user would wait for the first picture, and lists each
+kernel's compile seconds in that process (numba's "numba:compile" events, inclusive of the
+kernels it calls, the worst first; the second process that compiles the later stages'
+kernels beside it, jit.CompileAhead, is not listed); then the same command again, the cache
+now full, for the seconds a warm run takes.
 """
 
 from __future__ import annotations
@@ -46,13 +49,16 @@ sys.exit(code)
 """
 
 
-def run(cache: str, style: str, out: str) -> tuple[float, dict[str, float]]:
+def run(cache: str, style: str, out: str, build: bool) -> tuple[float, dict[str, float]]:
     env = dict(os.environ, HAIRC_CACHE_DIR=cache)
     script = os.path.join(cache, "child.py")
     with open(script, "w") as f:
         f.write(CHILD)
-    cmd = [sys.executable, script, "render", style, "--hairs", "200", "-o", out,
-           "--set", "render.size=(256, 256)"]  # fmt: skip
+    if build:
+        cmd = [sys.executable, script, "build", style, "--hairs", "200", "-o", out]
+    else:
+        cmd = [sys.executable, script, "render", style, "--hairs", "200", "-o", out,
+               "--set", "render.size=(256, 256)"]  # fmt: skip
     t = time.perf_counter()
     subprocess.run(cmd, env=env, check=True)
     wall = time.perf_counter() - t
@@ -64,13 +70,15 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--style", default="stdlib:default")
     ap.add_argument("--top", type=int, default=12)
+    ap.add_argument("--build", action="store_true", help="time hairc build instead of render")
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory() as cache:
-        out = os.path.join(cache, "first.png")
-        cold, seconds = run(cache, args.style, out)
-        warm, again = run(cache, args.style, out)
+        out = os.path.join(cache, "first.hair" if args.build else "first.png")
+        cold, seconds = run(cache, args.style, out, args.build)
+        warm, again = run(cache, args.style, out, args.build)
     total = sum(seconds.values())
-    print(f"hairc render {args.style} --hairs 200, empty kernel cache: {cold:.1f} s "
+    command = "build" if args.build else "render"
+    print(f"hairc {command} {args.style} --hairs 200, empty kernel cache: {cold:.1f} s "
           f"({len(seconds)} kernels compiled, {total:.1f} s of compiling)")  # fmt: skip
     print(f"the same, cache full: {warm:.2f} s ({len(again)} compiled)")
     print()

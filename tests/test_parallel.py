@@ -69,13 +69,13 @@ def test_chunks_cover_the_range_once_in_order_whatever_the_threads() -> None:
 
 
 def test_a_failing_chunk_raises_after_every_chunk_has_ended() -> None:
-    """GIVEN a slow kernel that raises on one row WHEN it runs over 2 threads, the row in a
-    chunk of the calling thread's or of the helper's THEN `over` raises that error, and only
+    """GIVEN a slow kernel that raises on one row WHEN it runs over 2 threads, the row in the
+    first chunk or the second (one the calling thread's, one the helper's) THEN `over` raises that error, and only
     once the other thread's chunks have ended: nothing writes into the output after the call
     returns."""
     if parallel.threads() < 2:
         pytest.skip("needs numba's 2 threads (NUMBA_NUM_THREADS=1 here)")
-    n = 16_000  # 16 chunks of 1,000 rows, dealt in turn: chunk 0 the caller's, 1 the helper's
+    n = 16_000  # 16 chunks of 1,000 rows
     for bad in (0, 1_000):
         out = np.zeros(n)
         with pytest.raises(ValueError, match="bad row"):

@@ -10,12 +10,11 @@ numba's thread count of threads (`numba.get_num_threads()`: NUMBA_NUM_THREADS an
 `numba.set_num_threads` govern these loops as they did the pranges), the GIL released. The
 calling thread takes a share itself and waits for the others.
 
-The chunks are dealt out in turn, chunk k to thread k mod T, the same way on every call: a
-kernel over the rows a kernel before it wrote finds them in the cache of the core that wrote
-them (as numba's static schedule did; a shared queue of chunks, each taken by whichever thread
-is free, made the shadow maps' passes 20-40 % slower on this machine's 2 vCPUs), and chunks
-dealt in turn still balance strands that cost unevenly (hair lying on the head next to hair in
-the air).
+Each thread takes the next chunk not yet taken, in order, until none is left (the calling
+thread one of them), so a groom whose strands cost unevenly (hair lying on the head next to
+hair in the air) keeps both cores busy to the end. The helper threads are started once and
+kept, waiting on a queue: a call costs 60-120 us more than numba's parfors did (3-6 us; a
+pool of futures, 100-600 us).
 
 A kernel's iterations must be independent (each writes its own rows; a per-chunk result, such
 as a maximum, is returned and combined by the caller in chunk order): the result is then the
@@ -24,6 +23,7 @@ serial loop's, byte for byte, whatever the thread count or the chunking.
 
 from __future__ import annotations
 
+import itertools
 import os
 import queue
 import threading
@@ -55,11 +55,33 @@ class _Worker(threading.Thread):
     def run(self) -> None:
         _in_worker.flag = True
         while True:
-            kernel, cut, mine, args, done = self.jobs.get()
+            kernel, cut, claim, args, done = self.jobs.get()
+            mine = []
             try:
-                done.put(([(k, kernel(int(cut[k]), int(cut[k + 1]), *args)) for k in mine], None))
+                for k in claim:
+                    mine.append((k, kernel(int(cut[k]), int(cut[k + 1]), *args)))
+                done.put((mine, None))
             except BaseException as error:  # handed to the caller, raised there
+                claim.stop = True
                 done.put((None, error))
+
+
+class _Claims:
+    """The chunk numbers 0..pieces-1, each handed to one thread, in order, as the threads ask
+    (next() on an itertools.count is atomic under the GIL); after a failure (`stop`) no thread
+    starts another chunk."""
+
+    def __init__(self, pieces: int) -> None:
+        self.pieces = pieces
+        self.counter = itertools.count()
+        self.stop = False
+
+    def __iter__(self):
+        while not self.stop:
+            k = next(self.counter)
+            if k >= self.pieces:
+                return
+            yield k
 
 
 def _forget_workers() -> None:
@@ -109,14 +131,16 @@ def over(n: int, kernel: Callable[..., Any], *args: Any, grain: int = 1) -> list
     cut = bounds(n, pieces)
     done: queue.SimpleQueue = queue.SimpleQueue()
     helpers = _helpers(count - 1)
-    for t, worker in enumerate(helpers, start=1):
-        worker.jobs.put((kernel, cut, range(t, pieces, count), args, done))
+    claim = _Claims(pieces)
+    for worker in helpers:
+        worker.jobs.put((kernel, cut, claim, args, done))
     results: list[Any] = [None] * pieces
     failure: BaseException | None = None
     try:
-        for k in range(0, pieces, count):
+        for k in claim:
             results[k] = kernel(int(cut[k]), int(cut[k + 1]), *args)
     except Exception as error:  # still wait for the helpers: none may write on after return
+        claim.stop = True
         failure = error
     for _ in helpers:
         theirs, error = done.get()
