@@ -70,9 +70,9 @@ def test_chunks_cover_the_range_once_in_order_whatever_the_threads() -> None:
 
 def test_a_failing_chunk_raises_after_every_chunk_has_ended() -> None:
     """GIVEN a slow kernel that raises on one row WHEN it runs over 2 threads, the row in the
-    first chunk or the second (one the calling thread's, one the helper's) THEN `over` raises that error, and only
-    once the other thread's chunks have ended: nothing writes into the output after the call
-    returns."""
+    first chunk or the second (one the calling thread's, one the helper's) THEN `over` raises
+    that error, and only once the other thread's chunks have ended: nothing writes into the
+    output after the call returns."""
     if parallel.threads() < 2:
         pytest.skip("needs numba's 2 threads (NUMBA_NUM_THREADS=1 here)")
     n = 16_000  # 16 chunks of 1,000 rows
@@ -110,12 +110,13 @@ def test_a_call_from_a_helper_thread_runs_inline() -> None:
 def test_no_runtime_kernel_uses_numba_parfors() -> None:
     """GIVEN the runtime's sources WHEN their kernels' decorators are read THEN none asks for
     numba's parfors (`parallel=True`) and none loops with prange, but the built-in head's model
-    (head_model.py, whose kernels run only where its mesh is rebuilt): a parfor kernel types its
+    (head_model.py, whose kernels run only where its mesh is rebuilt) and the shading (one
+    kernel, much slower as a serial one, render/shading.py says why): a parfor kernel types its
     loop twice and lowers it through the parfor passes, about a third of a first run's
     compiling; `parallel.over` runs a serial kernel over chunks instead."""
     offenders = []
     for path in sorted(RUNTIME.rglob("*.py")):
-        if path.name == "head_model.py":
+        if path.name in ("head_model.py", "shading.py"):  # shading.py: see _shade_segments
             continue
         tree = ast.parse(path.read_text(encoding="utf-8"))
         for node in ast.walk(tree):

@@ -99,7 +99,7 @@ def _pull(
         out[k, 2] = pz + f * gz
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(**parallel.KERNEL)
 def _cluster_kernel(
     lo: int,
     hi: int,

@@ -71,7 +71,7 @@ def _lower_bound_distance(ax, ay, az, bx, by, bz, cx, cy, cz):
     return max(plane, min(ra, rb, rc) - longest), longest, max(ra, rb, rc)
 
 
-@njit(cache=True, nogil=True)
+@njit(**parallel.KERNEL)
 def _rasterize(lo, hi, vertices, faces, centre, res, maps):
     """Per cell, the largest distance of any surface sample in it. Samples lie on a barycentric
     grid fine enough that any surface point is within _SAMPLE_SPACING cells (in angle) and
@@ -109,7 +109,7 @@ def _rasterize(lo, hi, vertices, faces, centre, res, maps):
                         out[row, col] = r
 
 
-@njit(cache=True, nogil=True)
+@njit(**parallel.KERNEL)
 def _dilate(lo, hi, raw, spacing, row_max, out):
     """Node (i, j) takes the max of the raw cells that can hold a sample within `spacing` cells
     (in angle) of its bilinear neighbourhood: polar in theta_i +- delta, azimuth in
@@ -319,7 +319,7 @@ def push_out_point(
     return centre[0] + dx * k, centre[1] + dy * k, centre[2] + dz * k
 
 
-@njit(cache=True, nogil=True)
+@njit(**parallel.KERNEL)
 def _depth_many(lo, hi, depth, centre, points, out):
     for k in range(lo, hi):
         dx = points[k, 0] - centre[0]
@@ -331,7 +331,7 @@ def _depth_many(lo, hi, depth, centre, points, out):
         out[k] = depth_lookup(dx, dy, dz, r, depth)
 
 
-@njit(cache=True, nogil=True)
+@njit(**parallel.KERNEL)
 def _push_many(lo, hi, depth, bound, centre, points, margin, outside, out):
     for k in range(lo, hi):
         x, y, z = push_out_point(
@@ -342,7 +342,7 @@ def _push_many(lo, hi, depth, bound, centre, points, margin, outside, out):
         out[k, 2] = z
 
 
-@njit(cache=True, nogil=True)
+@njit(**parallel.KERNEL)
 def _push_strands(lo, hi, depth, bound, centre, points, offsets, margin, outside, out):
     """`_push_many` over float32 strands, their roots kept, written as float32 into `out`: the
     arithmetic is push_out's (float64 per point), without its float64 copies of the groom."""
@@ -460,7 +460,7 @@ def _ray_triangle(ox, oy, oz, dx, dy, dz, ax, ay, az, bx, by, bz, cx, cy, cz):
     return (e2x * qx + e2y * qy + e2z * qz) * inv
 
 
-@njit(cache=True, nogil=True)
+@njit(**parallel.KERNEL)
 def _face_boxes_range(lo, hi, vertices, faces, centre, res, box):
     """Per triangle lo..hi-1: first row, last row, first column and column count of the cells
     its projection can touch (edges sampled at half a cell; one cell of margin)."""
@@ -589,7 +589,7 @@ def build_ray_grid(mesh: TriangleMesh, centre: np.ndarray, resolution: int = 256
     return RayGrid(c, resolution, vertices, faces, found["start"], found["items"])
 
 
-@njit(cache=True, nogil=True)
+@njit(**parallel.KERNEL)
 def _outermost(lo, hi, vertices, faces, centre, res, start, items, directions, out_t, out_face):
     cols = 2 * res
     for k in range(lo, hi):

@@ -34,7 +34,7 @@ def linear_to_srgb(c: Any) -> np.ndarray:
 
 
 # ---------------------------------------------------------------- widths and colours
-@njit(nogil=True, cache=True)
+@njit(**parallel.KERNEL)
 def _taper_widths(lo, hi, points, offsets, root_width, tip_width, out):
     for s in range(lo, hi):
         a = offsets[s]

@@ -218,7 +218,7 @@ def pack_field(
 
 
 # ---------------------------------------------------------------- exclusive primitives (§6)
-@njit(cache=True, nogil=True)
+@njit(**parallel.KERNEL)
 def _nearest_members(lo, hi, roots, regions, origins, domain, member_start, members, out):
     for i in range(lo, hi):
         g = regions[i]

@@ -248,7 +248,7 @@ class CompileAnnouncer(event.Listener):
         root = KernelCacheLocator.root or cache_root()
         self.stream.write(
             "hairc: compiling its kernels for this machine (a first run, or the first after an "
-            f"update: about a minute, once; then cached in {root / 'numba'})\n"
+            f"update: about half a minute, once; then cached in {root / 'numba'})\n"
         )
         self.stream.flush()
 

@@ -126,7 +126,7 @@ def _mix(z):
     return z ^ (z >> np.uint64(31))
 
 
-@njit(cache=True, nogil=True)
+@njit(**parallel.KERNEL)
 def _perlin3_kernel(lo, hi, points, k0, k1, k2, out):
     """`perlin3` per point: each corner's gradient from the splitmix64 hash of its lattice
     point (the int64 coordinates' bits) and the seed's three keys, z and the angle about it
@@ -254,7 +254,7 @@ def lock_of(centres: np.ndarray, root_map: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit(cache=True, nogil=True)
+@njit(**parallel.KERNEL)
 def _nearest(lo, hi, x, y, cx, cy, out):
     """out[i]: the first j of the least (x[i] - cx[j])^2 + (y[i] - cy[j])^2."""
     for i in range(lo, hi):

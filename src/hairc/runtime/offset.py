@@ -384,7 +384,7 @@ def _strand_emit(
     return big if poison == 0.0 else math.inf
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(**parallel.KERNEL)
 def _offset_kernel(
     lo: int,
     hi: int,

@@ -4,8 +4,9 @@ over chunks of the range on a few threads.
 numba's `parallel=True` infers a prange loop's types twice (for the kernel, and again for the
 function it lowers the loop's body to) and runs its parfor passes over it: on an empty kernel
 cache that was about a quarter of the first run's compiling (bench/kernels.py). A kernel here is
-written `kernel(lo, hi, *args)` over `range(lo, hi)` with `@njit(cache=True, nogil=True)`, and
-compiles once, as any serial kernel; `over(n, kernel, *args)` runs it over [0, n) in chunks on
+written `kernel(lo, hi, *args)` over `range(lo, hi)` with `@njit(**parallel.KERNEL)` (the
+options numba compiled a prange body with, `KERNEL`), and compiles once, as any serial
+kernel; `over(n, kernel, *args)` runs it over [0, n) in chunks on
 numba's thread count of threads (`numba.get_num_threads()`: NUMBA_NUM_THREADS and
 `numba.set_num_threads` govern these loops as they did the pranges), the GIL released. The
 calling thread takes a share itself and waits for the others.
@@ -33,6 +34,11 @@ from typing import Any
 import numba
 import numpy as np
 from numba.np.ufunc import parallel as _numba_parallel
+
+# How every kernel that `over` runs is compiled: with numpy's error model, as numba compiled
+# a prange body (a division by zero gives inf or NaN, with no check to branch on in the
+# loop), cached, and releasing the GIL.
+KERNEL: dict[str, Any] = {"cache": True, "nogil": True, "error_model": "numpy"}
 
 # Chunks per thread: enough that the last chunk's thread does not leave the other idle for long,
 # few enough that dispatching a kernel (about 20-50 us for the tracer's 46 arguments) stays noise.

@@ -248,7 +248,7 @@ def _edge_bands(px, py, bands):
     return y0, height, start, items
 
 
-@njit(cache=True, nogil=True)
+@njit(**parallel.KERNEL)
 def _even_odd(lo, hi, qx, qy, px, py, y0, height, start, items, out):
     """Even-odd point-in-polygon test of the points q lo..hi-1 against the closed polygon p,
     into `out` (False)."""
@@ -323,7 +323,7 @@ class Roots:
         return int(self.positions.shape[0])
 
 
-@njit(cache=True, nogil=True)
+@njit(**parallel.KERNEL)
 def _candidate_range(lo, hi, vx, vy, faces, px, py, out):
     """`_candidate_faces` of faces lo..hi-1 into `out` (False)."""
     m = px.shape[0]

@@ -200,7 +200,7 @@ def _grid_build(points: np.ndarray) -> tuple:
     return lo, cell, dims, order, start
 
 
-@njit(cache=True, nogil=True)
+@njit(**parallel.KERNEL)
 def _nearest(a, b, points, queries, lo, cell, dims, order, start, out):
     """out[q]: the nearest point of each query a..b-1, in the grid `_grid_build` made."""
     kmax = max(dims[0], dims[1], dims[2])

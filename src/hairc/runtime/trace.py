@@ -263,7 +263,7 @@ def _primitive_at(
     )
 
 
-@njit(cache=True, nogil=True)
+@njit(**parallel.KERNEL)
 def _field_at_packed(
     lo: int,
     hi: int,
@@ -572,7 +572,7 @@ def _trace_one(
     return steps
 
 
-@njit(cache=True, nogil=True)
+@njit(**parallel.KERNEL)
 def _trace_range(
     lo, hi, write, out_offsets, points, steps_out, roots, normals, lengths, regions,
     adaptive, h_fixed, tol, h_min, h_max, max_steps, pliability, midpoint,

@@ -46,7 +46,7 @@ def strand_base_colours(
     return strand_colours(strands, settings, np.random.default_rng(seed)), False
 
 
-@njit(nogil=True, cache=True)
+@njit(**parallel.KERNEL)
 def _colours_unorm16(lo, hi, colours, per_vertex, offsets, out):
     for s in range(lo, hi):
         for i in range(offsets[s], offsets[s + 1]):
@@ -67,7 +67,7 @@ def vertex_colours_unorm16(
     return out
 
 
-@njit(nogil=True, cache=True)
+@njit(**parallel.KERNEL)
 def _vertex_colours(lo, hi, colours, offsets, out):
     for s in range(lo, hi):
         for i in range(offsets[s], offsets[s + 1]):
@@ -86,7 +86,7 @@ def vertex_colours(colours: np.ndarray, per_vertex: bool, offsets: np.ndarray) -
     return out
 
 
-@njit(nogil=True, cache=True)
+@njit(**parallel.KERNEL)
 def _line_indices(lo, hi, offsets, out):
     for s in range(lo, hi):
         base = offsets[s] - s  # segments before strand s

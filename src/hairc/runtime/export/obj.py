@@ -76,7 +76,7 @@ def _put_fixed(buf, pos, v):
     return pos + 1 + DECIMALS
 
 
-@njit(nogil=True, cache=True)
+@njit(**parallel.KERNEL)
 def _vertex_lengths(lo, hi, points, out):
     for i in range(lo, hi):
         n = 5  # "v", three spaces, the newline
@@ -85,7 +85,7 @@ def _vertex_lengths(lo, hi, points, out):
         out[i] = n
 
 
-@njit(nogil=True, cache=True)
+@njit(**parallel.KERNEL)
 def _vertex_text(lo, hi, points, starts, buf):
     for i in range(lo, hi):
         pos = starts[i]
@@ -97,7 +97,7 @@ def _vertex_text(lo, hi, points, starts, buf):
         buf[pos] = 10
 
 
-@njit(nogil=True, cache=True)
+@njit(**parallel.KERNEL)
 def _index_text(lo, hi, offsets, indices, base, letter, starts, buf):
     for g in range(lo, hi):
         pos = starts[g]
@@ -133,7 +133,7 @@ def _index_block(offsets: np.ndarray, indices: np.ndarray, base: int, letter: st
     return buf
 
 
-@njit(nogil=True, cache=True)
+@njit(**parallel.KERNEL)
 def _index_lengths(lo, hi, offsets, indices, base, out):
     """Per group g (a face or a strand): the length of its line over indices[offsets[g]:
     offsets[g + 1]] (the letter, a space and the digits per index, the newline)."""

@@ -17,7 +17,7 @@ FILTERS = ("box", "tent")
 
 
 # ---------------------------------------------------------------- head shading + composite
-@njit(nogil=True, cache=True)
+@njit(**parallel.KERNEL)
 def _composite(
     lo,
     hi,
@@ -117,7 +117,7 @@ def _composite(
 
 
 # ---------------------------------------------------------------- filters
-@njit(nogil=True, cache=True)
+@njit(**parallel.KERNEL)
 def _downsample_box(lo, hi, src, factor, out):
     w = out.shape[1]
     nc = out.shape[2]
@@ -132,7 +132,7 @@ def _downsample_box(lo, hi, src, factor, out):
                 out[y, x, ch] = s * scale
 
 
-@njit(nogil=True, cache=True)
+@njit(**parallel.KERNEL)
 def _tent_rows(lo, hi, src, factor, out):
     """Filter along axis 1: a tent of radius `factor` input pixels about each output centre."""
     n_in = src.shape[1]

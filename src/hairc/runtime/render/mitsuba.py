@@ -393,7 +393,7 @@ def _put_number(buf, at, value, decimals, signed):
         buf[at] = 45 if negative and q > 0 else 48  # '-' or a leading zero
 
 
-@njit(nogil=True, cache=True)
+@njit(**parallel.KERNEL)
 def _format_curves(lo, hi, points, radii, offsets, members, starts, buf):
     for m in range(lo, hi):
         s = members[m]

@@ -51,7 +51,7 @@ def _edge(ax, ay, bx, by, px, py):
     return (bx - ax) * (py - ay) - (by - ay) * (px - ax)
 
 
-@njit(nogil=True, cache=True)
+@njit(**parallel.KERNEL)
 def _raster_head(lo, hi, sx, sy, sz, faces, order, band_rows, depth, tri, bary):
     """Perspective-correct z-buffered triangles, parallel over bands of rows."""
     height = depth.shape[0]
@@ -95,7 +95,7 @@ def _raster_head(lo, hi, sx, sy, sz, faces, order, band_rows, depth, tri, bary):
                         bary[y, x, 1] = l2 / sz[c] * z
 
 
-@njit(nogil=True, cache=True)
+@njit(**parallel.KERNEL)
 def _head_tiles(lo, hi, depth, tile, out):
     """out[tr, tc]: the farthest head depth in each tile x tile block (inf where any pixel
     shows no head): hair behind that depth in a whole tile is hidden."""
@@ -111,7 +111,7 @@ def _head_tiles(lo, hi, depth, tile, out):
 
 
 # ---------------------------------------------------------------- projection and culling
-@njit(nogil=True, cache=True)
+@njit(**parallel.KERNEL)
 def _project_segments(lo, hi, points, offsets, order, widths, view, image, tiles, proj, seg_key):
     """Project every vertex to (x, y, depth, width in pixels) in the supersampled image and
     give every segment a front-to-back depth bucket, or -1 when it is not drawn: behind the
@@ -200,7 +200,7 @@ def _pad(proj, i):
     return 0.0 if w <= 1.0 else 0.5 * w + 1.0
 
 
-@njit(nogil=True, cache=True)
+@njit(**parallel.KERNEL)
 def _bin_count(lo, hi, proj, seg_key, height, band_rows, nbuckets, counts):
     nch = counts.shape[0]
     nseg = seg_key.shape[0]
@@ -214,7 +214,7 @@ def _bin_count(lo, hi, proj, seg_key, height, band_rows, nbuckets, counts):
                 counts[c, band * nbuckets + key] += 1
 
 
-@njit(nogil=True, cache=True)
+@njit(**parallel.KERNEL)
 def _bin_fill(lo, hi, proj, seg_key, height, band_rows, nbuckets, cursor, entries):
     nch = cursor.shape[0]
     nseg = seg_key.shape[0]
@@ -380,7 +380,7 @@ def line_coverage(
     return acc[..., 3].copy()
 
 
-@njit(nogil=True, cache=True)
+@njit(**parallel.KERNEL)
 def _raster_hair(lo, hi, proj, seg_rgb, entries, band_start, order, band_rows, head_depth, acc):
     height = acc.shape[0]
     for k in range(lo, hi):

@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from hairc import ir
 from hairc.runtime.colour import srgb_to_linear
@@ -120,10 +120,12 @@ def _power(x, p, k, tables, ranges):
 
 
 # ---------------------------------------------------------------- per segment shading
-@njit(nogil=True, cache=True)
+# The one kernel left on numba's parfors (runtime/parallel.py has the others): as a serial
+# kernel over chunks (`parallel.over`) it ran 1.6-1.8x slower on one thread (bench/render.py's
+# groom: 1.0-1.2 s against 0.6-0.8 s), with numpy's error model and with its arrays marked
+# as not overlapping alike; the parfor's second typing costs about a second of a first run.
+@njit(parallel=True, cache=True)
 def _shade_segments(
-    lo,
-    hi,
     points,
     offsets,
     order,
@@ -158,7 +160,7 @@ def _shade_segments(
     # below these a highlight is under 1e-5 of its peak: 0
     spec_cutoff = ranges[0, 0]
     spec_cutoff2 = ranges[1, 0]
-    for k in range(lo, hi):
+    for k in prange(order.shape[0]):
         s = order[k]
         for i in range(offsets[s], offsets[s + 1] - 1):
             if seg_key[i] < 0:

@@ -62,7 +62,7 @@ def _light_coords(x, y, z, basis):
     return u, v, d
 
 
-@njit(nogil=True, cache=True)
+@njit(**parallel.KERNEL)
 def _shadow_first_depth(lo, hi, points, offsets, order, basis, frame, out):
     """out[c]: the nearest hair depth per texel over chunk c of the strands (in `order`),
     sampled at most a texel apart along every segment; the chunks run in parallel."""
@@ -95,7 +95,7 @@ def _shadow_first_depth(lo, hi, points, offsets, order, basis, frame, out):
                 ua, va, da = ub, vb, db
 
 
-@njit(nogil=True, cache=True)
+@njit(**parallel.KERNEL)
 def _shadow_dilate_first(lo, hi, src, out):
     """out[..., _FIRST] = the 3x3 minimum of src: the layers of a texel next to hair start
     at that hair, so the blurred coverage (`_shadow_blur_rows`, `_shadow_blur_cols_accumulate`)
@@ -110,7 +110,7 @@ def _shadow_dilate_first(lo, hi, src, out):
             out[y, x, _FIRST] = m
 
 
-@njit(nogil=True, cache=True)
+@njit(**parallel.KERNEL)
 def _shadow_deposit(lo, hi, points, offsets, order, widths, basis, frame, first, out):
     """out[c, ..., k]: the coverage (width x length across the light / texel area) of the
     segments of chunk c of the strands in layer k of each texel (layer k starts
@@ -150,7 +150,7 @@ def _shadow_deposit(lo, hi, points, offsets, order, widths, basis, frame, first,
                 ua, va, da = ub, vb, db
 
 
-@njit(nogil=True, cache=True)
+@njit(**parallel.KERNEL)
 def _segment_shadows(lo, hi,
     points, offsets, order, drawn, light, sh_basis, sh_frame, sh_maps, head_frame, sh_head, out
 ):  # fmt: skip
@@ -174,7 +174,7 @@ def _segment_shadows(lo, hi,
             )
 
 
-@njit(nogil=True, cache=True)
+@njit(**parallel.KERNEL)
 def _shadow_blur_rows(lo, hi, chunks, out):
     """The chunks summed (in order) and filtered by a [1 2 1] / 4 tent along x per layer."""
     nch = chunks.shape[0]
@@ -192,7 +192,7 @@ def _shadow_blur_rows(lo, hi, chunks, out):
                 out[y, x, _LAYERS + 1 + k] = v
 
 
-@njit(nogil=True, cache=True)
+@njit(**parallel.KERNEL)
 def _shadow_blur_cols_accumulate(lo, hi, maps):
     """In place: the tent along y, then prefix sums over the layers (the coverage in front
     of each layer) turned into the light left there; parallel over bands of columns, each
@@ -221,7 +221,7 @@ def _shadow_blur_cols_accumulate(lo, hi, maps):
                     maps[y, x, k] = math.exp(-SHADOW_DENSITY * run) if run != 0.0 else 1.0
 
 
-@njit(nogil=True, cache=True)
+@njit(**parallel.KERNEL)
 def _zero(lo, hi, chunks):
     for y in range(lo, hi):
         chunks[:, y] = 0.0
@@ -370,7 +370,7 @@ def _hair_transmittance(u, v, d, light, sh_frame, sh_maps):
     return total
 
 
-@njit(nogil=True, cache=True)
+@njit(**parallel.KERNEL)
 def _transmittance_many(lo, hi, pts, light, sh_basis, sh_frame, sh_maps, head_frame, sh_head, out):
     for i in range(lo, hi):
         out[i] = _transmittance(pts[i, 0], pts[i, 1], pts[i, 2], light, sh_basis, sh_frame,
