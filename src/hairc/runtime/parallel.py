@@ -50,9 +50,9 @@ _in_worker = threading.local()
 
 
 class _Worker(threading.Thread):
-    """One helper thread: runs its share of each call's chunks, in the order given, and posts
-    (results, error) to the call's own queue (a caller interrupted while waiting leaves nothing
-    behind for the next call)."""
+    """One helper thread: runs the chunks of each call it claims (`_Claims`) and posts (results,
+    error) to the call's own queue (a caller interrupted while waiting leaves nothing behind
+    for the next call)."""
 
     def __init__(self, index: int) -> None:
         super().__init__(name=f"hairc-kernel-{index}", daemon=True)
@@ -145,9 +145,11 @@ def over(n: int, kernel: Callable[..., Any], *args: Any, grain: int = 1) -> list
     try:
         for k in claim:
             results[k] = kernel(int(cut[k]), int(cut[k + 1]), *args)
-    except Exception as error:  # still wait for the helpers: none may write on after return
-        claim.stop = True
-        failure = error
+    except BaseException as error:
+        claim.stop = True  # the helpers start no other chunk
+        if not isinstance(error, Exception):
+            raise  # Ctrl-C: at once (the helpers end after their current chunk)
+        failure = error  # still wait for the helpers: none may write on after return
     for _ in helpers:
         theirs, error = done.get()
         if error is not None and failure is None:
