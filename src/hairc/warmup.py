@@ -19,6 +19,7 @@ where that module changed. `--part` takes parts joined by commas, run in order; 
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import subprocess
@@ -63,10 +64,11 @@ def _sphere(radius: float = 0.09, rings: int = 16, sectors: int = 32):
     return TriangleMesh(radius * verts, np.array(faces, dtype=np.int32))
 
 
+@functools.cache
 def _straight_groom():
     """stdlib:default (200 hairs, a 96x96 picture) on a sphere, with straight synthetic strands
     of the tracer's types in place of its own (the later stages' kernels take the same types
-    whatever the groom)."""
+    whatever the groom). One groom a process: the parts only read it."""
     import numpy as np
 
     from hairc.compiler.pipeline import compile_target

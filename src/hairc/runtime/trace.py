@@ -594,9 +594,9 @@ def _trace_range(
         )  # fmt: skip
 
 
-def _trace_all(*args) -> None:
-    """_trace_range over every root (args as _trace_range's after lo, hi)."""
-    parallel.over(args[4].shape[0], _trace_range, *args, grain=16)
+def _trace_all(n: int, *args) -> None:
+    """_trace_range over the n roots (args as _trace_range's after lo, hi)."""
+    parallel.over(n, _trace_range, *args, grain=16)
 
 
 @njit(cache=True)
@@ -725,7 +725,8 @@ def trace_strands(
     )  # fmt: skip
     steps = np.zeros(n, dtype=np.int64)
     if adaptive:  # count pass: the adaptive step count is known only after tracing
-        _trace_all(False, np.zeros(n + 1, np.int64), np.zeros((1, 3), np.float32), steps, *common)
+        unused = np.zeros((1, 3), np.float32)  # nothing is written in the count pass
+        _trace_all(n, False, np.zeros(n + 1, np.int64), unused, steps, *common)
     else:
         needed = np.maximum(np.ceil(lens / h_fixed - 1e-9), 1).astype(np.int64)
         steps = np.minimum(needed, int(style.max_steps))
@@ -733,7 +734,7 @@ def trace_strands(
     np.cumsum(steps + 1, out=offsets[1:])
     points = np.empty((int(offsets[-1]), 3), dtype=np.float32)  # the kernel writes every row
     written = np.zeros(n, dtype=np.int64)
-    _trace_all(True, offsets, points, written, *common)
+    _trace_all(n, True, offsets, points, written, *common)
     if adaptive:
         assert np.array_equal(written, steps)
     elif not np.array_equal(written, steps):
