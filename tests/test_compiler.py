@@ -208,6 +208,24 @@ def test_version_starts_fast() -> None:
     assert out.stdout.startswith("hairc ")
 
 
+def test_a_command_ending_the_process_at_once_flushes_its_output(capsys) -> None:
+    """GIVEN a command whose process ends without the interpreter's teardown (cli._exit_now)
+    WHEN it prints 160 KB into a pipe (the rollers' IR: block-buffered, the last of it
+    still in the buffer at the end), and one fails THEN the pipe gets every byte the command
+    prints in-process, and the exit codes are the commands' own."""
+    from hairc.cli import main
+
+    assert main(["ir", "stdlib:rollers"]) == 0
+    expected = capsys.readouterr().out
+    done = subprocess.run([sys.executable, "-m", "hairc.cli", "ir", "stdlib:rollers"],
+                          capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert done.returncode == 0 and len(expected) > 100_000
+    assert done.stdout == expected
+    failed = subprocess.run([sys.executable, "-m", "hairc.cli", "check", "no-such-file.hair"],
+                            capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert failed.returncode == 1 and "no-such-file.hair" in failed.stderr
+
+
 def test_the_grammars_own_example_compiles(tmp_path: Path) -> None:
     """GIVEN the example in the header comment of grammar/hair.lark WHEN compiled THEN it has no
     errors (the comment cannot drift from the language)."""

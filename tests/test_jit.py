@@ -299,3 +299,35 @@ def test_the_tracer_compiles_its_strand_function_once(tmp_path) -> None:
                          text=True, timeout=600)  # fmt: skip
     assert out.returncode == 0, out.stderr[-2000:]
     assert out.stdout.split()[-1] == "1", out.stdout
+
+
+_LOAD_BOUNDS = """
+import json, numpy as np
+import numba.core.base as base
+refreshes = []
+real = base.BaseContext.refresh
+base.BaseContext.refresh = lambda self: (refreshes.append(1), real(self))[1]
+from hairc.runtime import bounds
+lo, hi = bounds.bounds(np.array([[0.0, 1.0, 2.0], [3.0, -4.0, 5.0], [-1.0, 0.5, 9.0]]))
+hits = sum(bounds._bounds.stats.cache_hits.values())
+print(json.dumps([lo.tolist(), hi.tolist(), hits, len(refreshes)]))
+"""
+
+
+def test_a_cached_kernel_loads_and_runs_without_numbas_compiler_refresh(tmp_path) -> None:
+    """GIVEN an empty kernel cache WHEN a process compiles a kernel that allocates its arrays
+    in numba and returns them (bounds._bounds: numba's runtime, boxing), and a second process
+    loads it from the cache THEN the second never runs numba's compiler refresh (the first,
+    compiling, does) and both give the points' bounding box."""
+    env = {**os.environ, "HAIRC_CACHE_DIR": str(tmp_path / "cache")}
+    runs = []
+    for _ in range(2):
+        done = subprocess.run([sys.executable, "-c", _LOAD_BOUNDS], env=env,
+                              capture_output=True, text=True, timeout=300)  # fmt: skip
+        assert done.returncode == 0, done.stderr
+        runs.append(__import__("json").loads(done.stdout))
+    for lo, hi, _, _ in runs:
+        assert lo == [-1.0, -4.0, 2.0] and hi == [3.0, 1.0, 9.0]
+    (_, _, hits_first, refreshes_first), (_, _, hits_second, refreshes_second) = runs
+    assert hits_first == 0 and refreshes_first > 0  # compiled
+    assert hits_second == 1 and refreshes_second == 0  # loaded: no refresh

@@ -652,10 +652,19 @@ COMMANDS = {
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    return _main(sys.argv[1:] if argv is None else argv)[0]
+
+
+def _main(argv: Sequence[str]) -> tuple[int, str | None]:
+    """(the exit code, the command that ran: None where the command line was not one)."""
     try:
-        opts = get_options(sys.argv[1:] if argv is None else argv)
+        opts = get_options(argv)
     except SystemExit as exc:
-        return int(exc.code) if isinstance(exc.code, int) else EXIT_USAGE
+        return (int(exc.code) if isinstance(exc.code, int) else EXIT_USAGE), None
+    return _run(opts), opts.command
+
+
+def _run(opts: argparse.Namespace) -> int:
     try:
         if opts.command in COMMAND_MODULES:
             return _command_module(opts.command).run(opts)
@@ -672,7 +681,25 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def entry() -> None:
-    raise SystemExit(main())
+    code, command = _main(sys.argv[1:])
+    if command in COMMANDS:
+        _exit_now(code)
+    raise SystemExit(code)
+
+
+def _exit_now(code: int) -> None:
+    """End the process without tearing the interpreter down, as mypy does: a runtime command
+    has loaded numba, its kernels and a groom, and freeing them object by object takes a
+    process 0.15-0.3 s after its work is done. Every file is written and closed by then (each
+    output is renamed into place whole, the compile-ahead process has been ended), so only
+    the standard streams are left to flush. The commands of their own modules (servers, the
+    batch runner) end as usual: their threads and clients shut down on the way out."""
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except OSError:  # a closed pipe: nothing more reaches it
+        pass
+    os._exit(code)
 
 
 if __name__ == "__main__":

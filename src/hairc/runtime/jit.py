@@ -220,10 +220,41 @@ _NUMBA_LOCATORS = "UserProvidedCacheLocator, InTreeCacheLocator, UserWideCacheLo
                   "IPythonCacheLocator, ZipCacheLocator"  # fmt: skip
 
 
+def _load_kernel(self, sig, target_context):
+    """`caching.Cache.load_overload` for hairc's kernels: the cached machine code loaded with
+    only what running it needs (`_ready_to_run`), not numba's whole `refresh()` of its
+    compiler, which imports and registers every typing and lowering module numba has (0.3-0.4
+    s, a runtime command's first kernel; compiling a kernel runs it, as numba's compiler
+    calls it itself). Another library's kernels load as numba loads them."""
+    if not isinstance(self._impl.locator, KernelCacheLocator):
+        return _NUMBA_LOAD(self, sig, target_context)
+    _ready_to_run(target_context)
+    with self._guard_against_spurious_io_errors():
+        return self._load_overload(sig, target_context)
+
+
+def _ready_to_run(target_context) -> None:
+    """What compiled code finds at run time that numba sets up in `refresh()`: the runtime's
+    (NRT) functions and symbols, and the hash secret's symbols (numba.cpython.hashing, on
+    import). The C helpers, Python's symbols and the maths functions come with the target
+    context itself."""
+    from numba.core.runtime import rtsys
+    from numba.cpython import hashing  # noqa: F401
+
+    rtsys.initialize(target_context)
+
+
+_NUMBA_LOAD = caching.Cache.load_overload
+_LOAD_PARTS = ("_guard_against_spurious_io_errors", "_load_overload")
+
+
 def install() -> None:
     """Make numba find hairc's kernels with `KernelCacheLocator` (other code keeps numba's):
     through numba's NUMBA_CACHE_LOCATOR_CLASSES setting where it has one, else first in its
-    list of locators."""
+    list of locators; and load them with `_load_kernel` (where numba's cache has the parts it
+    uses; else as numba loads them)."""
+    if all(hasattr(caching.Cache, part) for part in _LOAD_PARTS):
+        caching.Cache.load_overload = _load_kernel
     if hasattr(config, "CACHE_LOCATOR_CLASSES"):
         ours = f"{__name__}.KernelCacheLocator"
         current = config.CACHE_LOCATOR_CLASSES or _NUMBA_LOCATORS
