@@ -34,25 +34,17 @@ def format_quantity(value: float, d: Dim) -> str:
     return f"{value:g} ({describe_dim(d)})"
 
 
-@dataclass(frozen=True, init=False, slots=True)
+@dataclass(slots=True, unsafe_hash=True)
 class Num:
+    """A number and its dimension. Immutable by convention, not frozen: nothing sets a
+    number's fields after it is made, and a style with repeats makes tens of thousands of
+    them, each in 0.2 us with plain slot stores instead of 0.8 us through a frozen class's
+    setters (hashable and compared by its fields as a frozen one)."""
+
     value: float  # SI
     dim: Dim
     span: Span
     integral: bool = False  # written as an integer literal without unit (or made of such)
-
-    def __init__(self, value: float, dim: Dim, span: Span, integral: bool = False):
-        # what the generated __init__ does, by the slots' own setters instead of four
-        # object.__setattr__ calls: a style with repeats makes tens of thousands of numbers
-        _set_value(self, value)
-        _set_dim(self, dim)
-        _set_span(self, span)
-        _set_integral(self, integral)
-
-
-_set_value, _set_dim, _set_span, _set_integral = (
-    Num.__dict__[name].__set__ for name in ("value", "dim", "span", "integral")
-)
 
 
 @dataclass(frozen=True)
