@@ -390,7 +390,10 @@ def _fast_trig(fn) -> Fast:
         if len(values) != 1:
             return None
         x = values[0]
-        if not isinstance(x, Num) or x.dim not in _TRIG:
+        if not isinstance(x, Num):
+            return None
+        d = x.dim  # identity first: a dataclass's == is a Python call
+        if d is not ANGLE and d is not SCALAR and d not in _TRIG:
             return None
         return Num(fn(x.value), SCALAR, ctx.span)
 
@@ -417,7 +420,7 @@ def _fast_uniform(ctx: CallContext, values: list[Value]) -> Value | None:
     if len(values) != 2:
         return None
     lo, hi = values
-    if not (isinstance(lo, Num) and isinstance(hi, Num) and hi.dim == lo.dim):
+    if not (isinstance(lo, Num) and isinstance(hi, Num) and (hi.dim is lo.dim or hi.dim == lo.dim)):
         return None
     if hi.value < lo.value:
         return None
@@ -428,7 +431,11 @@ def _fast_normal(ctx: CallContext, values: list[Value]) -> Value | None:
     if len(values) != 2:
         return None
     mean, std = values
-    if not (isinstance(mean, Num) and isinstance(std, Num) and std.dim == mean.dim):
+    if not (
+        isinstance(mean, Num)
+        and isinstance(std, Num)
+        and (std.dim is mean.dim or std.dim == mean.dim)
+    ):
         return None
     if std.value < 0:
         return None

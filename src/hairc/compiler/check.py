@@ -253,7 +253,7 @@ def _convert(v: Value, t: Any, ctx: Context, name: str, span: Span) -> Any:
     if isinstance(t, OneOf):
         if isinstance(v, Num):  # a quantity of one option's own unit kind picks that option
             for option in t.options:
-                if isinstance(option, Q) and option.dim == v.dim:
+                if isinstance(option, Q) and (option.dim is v.dim or option.dim == v.dim):
                     return _convert(v, option, ctx, name, span)
         for option in t.options:
             if _matches(v, option):
@@ -461,7 +461,7 @@ def _quantity(v: Value, t: Q, ctx: Context, name: str) -> float:
             f"'{name}' expects {describe_dim(t.dim)}, found {type_name(v)}",
             v.span,
         )
-    if v.dim != t.dim and not (v.value == 0 and v.dim == SCALAR):
+    if v.dim is not t.dim and v.dim != t.dim and not (v.value == 0 and v.dim == SCALAR):
         hint = None
         if v.dim == SCALAR:
             unit = {1: "mm, cm or m", 0: ""}.get(t.dim.length, "")
@@ -500,7 +500,7 @@ def _quantity(v: Value, t: Q, ctx: Context, name: str) -> float:
 def _integer(v: Value, t: Int, ctx: Context, name: str) -> int:
     if isinstance(v, Sym):
         _unknown_name(ctx, v, "a whole number")
-    if not isinstance(v, Num) or v.dim != SCALAR:
+    if not isinstance(v, Num) or (v.dim is not SCALAR and v.dim != SCALAR):
         _fail(
             ctx, codes.WRONG_TYPE, f"'{name}' expects a whole number, found {type_name(v)}", v.span
         )
