@@ -115,6 +115,42 @@ def test_added_removed_and_units():
     assert "region fringe: removed" in lines
 
 
+_BSP = """\
+style s {{
+    length = bsp(split(normal: {normal}, offset: 0cm,
+        above: cut(normal: (0, -1, 0.25), point: (0, {above}, 0)),
+        below: {below}))
+}}
+"""
+_CUT = "cut(normal: (0, -1, -0.2), point: (0, -20cm, 0))"
+
+
+def _bsp_lines(**change: str) -> list[str]:
+    sides = []
+    for given in ({}, change):
+        args = {"normal": "(0, 0, 1)", "above": "-14cm", "below": _CUT, **given}
+        style = compile_target("<bsp>", text=_BSP.format(**args)).style
+        assert style is not None
+        sides.append(Side(style, "/"))
+    return group(diff_styles(*sides))
+
+
+def test_a_bsp_tree_is_compared_node_by_node():
+    """GIVEN a BSP length (a split, a cut on either side) and copies with one cut's point
+    moved, the split's normal turned, and one cut made a split of its own
+    WHEN their IR is compared
+    THEN each change names its node by its way down the tree and gives the plane's offset
+    (the plane through the moved point: 0.14 m x cos(atan(0.25)) = 13.58 cm) or normal with
+    both values, and a node of another kind is one change; the same tree is no change."""
+    assert _bsp_lines(above="-12cm") == ["length.above: offset 13.58 cm -> 11.64 cm"]
+    assert _bsp_lines(normal="(0, 0.2, 1)") == [
+        "length.split: normal (0, 0, 1) -> (0, 0.1961, 0.9806)"
+    ]
+    deeper = f"split(normal: (1, 0, 0), offset: 0cm, above: {_CUT}, below: {_CUT})"
+    assert _bsp_lines(below=deeper) == ["length.below: cut -> split"]
+    assert _bsp_lines() == []
+
+
 def test_errors_and_bad_arguments(tmp_path):
     """GIVEN a script with an error, a missing file and malformed arguments
     THEN diff reports the error at file:line:col (exit 1), the missing file (exit 1), and the

@@ -4,7 +4,8 @@ Rules:
 - Primitives are matched by name (`field roller.17`), regions by name (`region fringe`), the
   head's landmarks by name; other tuples of records (lights, noise scales) by position.
 - A union member whose kind changed is one change (`length: fixed -> bsp`), not a walk of its
-  fields; a region's contour, a BSP tree and a list of names are compared whole.
+  fields; a region's contour and a list of names are compared whole; a BSP tree node by node
+  while the shapes agree (`length.above: offset 13.58 cm -> 11.64 cm`).
 - Numbers are printed with the unit a person writes: lengths in mm, cm or m (the unit of the
   larger of the two values, so both read alike), angles in deg, colours as #rrggbb,
   transforms as their translation and rotation.
@@ -144,8 +145,7 @@ def _walk(
             if not _equal(_plain(a, old), _plain(b, new)):
                 out.append(Change(g, what, f"{_summary(a, dim)} -> {_summary(b, dim)}"))
         elif isinstance(a, ir.BspLength | ir.BspSplit | ir.BspCut):
-            if _plain(a, old) != _plain(b, new):
-                out.append(Change(g, what, "changed"))
+            _bsp(out, g, what, a, b)
         else:
             _record(out, g, what, a, b, old, new)
         return
@@ -158,6 +158,30 @@ def _walk(
         return
     if not _equal(a, b):
         out.append(Change(g, what, _arrow(a, b, dim)))
+
+
+def _bsp(out: list[Change], g: str, what: str, a: object, b: object) -> None:
+    """Two BSP trees node by node while their shapes agree: a node is named by its way down
+    from the first split (`above`, `above.below`; the first split by its kind), its plane by
+    its normal and offset (`length.above: offset 13.58 cm -> 11.64 cm`); a node that became
+    another kind is one change (`length.below: cut -> split`)."""
+    if isinstance(a, ir.BspLength) and isinstance(b, ir.BspLength):
+        a, b = a.root, b.root
+    here = what or _kind_text(a)
+    if type(a) is not type(b):
+        out.append(Change(g, here, f"{_kind_text(a)} -> {_kind_text(b)}"))
+        return
+    pa, pb = a.plane, b.plane  # type: ignore[attr-defined]
+    parts = []
+    if not _equal(pa.normal, pb.normal):
+        parts.append(f"normal {_arrow(pa.normal, pb.normal, SCALAR)}")
+    if not _equal(pa.offset, pb.offset):
+        parts.append(f"offset {_arrow(pa.offset, pb.offset, LENGTH)}")
+    if parts:
+        out.append(Change(g, here, "; ".join(parts)))
+    if isinstance(a, ir.BspSplit) and isinstance(b, ir.BspSplit):
+        for side in ("above", "below"):
+            _bsp(out, g, f"{what}.{side}" if what else side, getattr(a, side), getattr(b, side))
 
 
 def _arrow(a: object, b: object, dim: Dim | None) -> str:
