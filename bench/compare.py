@@ -21,30 +21,13 @@ from __future__ import annotations
 
 import argparse
 import filecmp
-import os
-import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
+from styles import _process  # one `hairc build` process, timed (bench/styles.py)
+
 HERE = Path(__file__).resolve().parents[1] / "src"
-
-
-def _build(src: Path, style: str, hairs: int, out: Path) -> tuple[float, float]:
-    """(wall seconds, peak RSS MiB) of one `hairc build` process running the code in `src`."""
-    argv = [sys.executable, "-m", "hairc.cli", "build", f"stdlib:{style}", "--hairs",
-            str(hairs), "-o", str(out)]  # fmt: skip
-    env = {**os.environ, "PYTHONPATH": str(src)}
-    env.pop("PYTHONDONTWRITEBYTECODE", None)  # both versions read their compiled bytecode
-    start = time.perf_counter()
-    child = subprocess.Popen(argv, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    _, status, usage = os.wait4(child.pid, 0)
-    wall = time.perf_counter() - start
-    err = child.stderr.read().decode() if child.stderr else ""
-    if os.waitstatus_to_exitcode(status) != 0:
-        raise RuntimeError(f"{' '.join(argv)} ({src}) failed:\n{err}")
-    return wall, usage.ru_maxrss / 1024.0
 
 
 def main(argv: list[str]) -> int:
@@ -65,12 +48,12 @@ def main(argv: list[str]) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         outs = {name: Path(tmp) / f"{name}.hair" for name in versions}
         for name, src in versions.items():  # warm each version's kernels
-            _build(src, styles[0], 1000, outs[name])
+            _process(styles[0], 1000, outs[name], src)
         for _ in range(opts.rounds):
             for style in styles:
                 for name, src in versions.items():
                     runs.setdefault((style, name), []).append(
-                        _build(src, style, opts.hairs, outs[name])
+                        _process(style, opts.hairs, outs[name], src)
                     )
                 if not filecmp.cmp(outs["before"], outs["after"], shallow=False):
                     print(f"note: {style}: the two versions wrote different files")

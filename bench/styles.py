@@ -32,17 +32,26 @@ TARGET_S = {"rollers": 3.0}  # the others: 2 s
 HAIRC = Path(sys.executable).with_name("hairc")
 
 
-def _process(style: str, hairs: int, out: Path) -> tuple[float, float]:
-    """(wall seconds, peak RSS MiB) of one `hairc build` process (os.wait4: its own rusage)."""
-    argv = [str(HAIRC), "build", f"stdlib:{style}", "--hairs", str(hairs), "-o", str(out)]
+def _process(style: str, hairs: int, out: Path, src: Path | None = None) -> tuple[float, float]:
+    """(wall seconds, peak RSS MiB) of one `hairc build` process (os.wait4: its own rusage):
+    the installed `hairc`, or with `src` the hairc in that folder (first on PYTHONPATH, its
+    own bytecode read; bench/compare.py)."""
+    command = ["build", f"stdlib:{style}", "--hairs", str(hairs), "-o", str(out)]
+    env = None
+    if src is None:
+        argv = [str(HAIRC), *command]
+    else:
+        argv = [sys.executable, "-m", "hairc.cli", *command]
+        env = {**os.environ, "PYTHONPATH": str(src)}
+        env.pop("PYTHONDONTWRITEBYTECODE", None)
     start = time.perf_counter()
-    child = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    child = subprocess.Popen(argv, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     _, status, usage = os.wait4(child.pid, 0)
     wall = time.perf_counter() - start
     child.returncode = os.waitstatus_to_exitcode(status)
     err = child.stderr.read().decode() if child.stderr else ""
     if child.returncode != 0:
-        raise RuntimeError(f"{' '.join(argv)} failed:\n{err}")
+        raise RuntimeError(f"{' '.join(argv)} ({src or 'installed'}) failed:\n{err}")
     return wall, usage.ru_maxrss / 1024.0
 
 

@@ -4,6 +4,7 @@ written (runtime/jit.py)."""
 from __future__ import annotations
 
 import functools
+import json
 import os
 import subprocess
 import sys
@@ -325,7 +326,7 @@ def test_a_cached_kernel_loads_and_runs_without_numbas_compiler_refresh(tmp_path
         done = subprocess.run([sys.executable, "-c", _LOAD_BOUNDS], env=env,
                               capture_output=True, text=True, timeout=300)  # fmt: skip
         assert done.returncode == 0, done.stderr
-        runs.append(__import__("json").loads(done.stdout))
+        runs.append(json.loads(done.stdout))
     for lo, hi, _, _ in runs:
         assert lo == [-1.0, -4.0, 2.0] and hi == [3.0, 1.0, 9.0]
     (_, _, hits_first, refreshes_first), (_, _, hits_second, refreshes_second) = runs
