@@ -222,40 +222,74 @@ def test_compiling_ahead_starts_one_second_process_and_ends_it(tmp_path, monkeyp
 
 
 def test_a_stage_waits_for_the_second_process_part_it_needs() -> None:
-    """GIVEN a CompileAhead for parts "curl,render" whose second process is a stand-in that
-    finishes "curl" after half a second and then works on (as the warm-up names each part in
-    its progress file) WHEN the command's stages ask for their parts THEN "curl" waits until
-    the second process has finished it (not longer), "render", still in progress, waits until
-    the stage's limit, a part it does not compile and any part outside a `with` block wait
-    not at all; `close()` removes the progress file."""
+    """GIVEN a CompileAhead for parts "curl,render,shadows" whose second process is a stand-in
+    that takes "curl" and "render" (as the warm-up takes each part before it begins it),
+    finishes "curl" after half a second and then works on WHEN the command's stages ask for
+    their parts THEN "curl" waits until the second process has finished it (not longer),
+    "render", begun there, waits until the stage's limit, "shadows", not begun there, waits not
+    at all and is taken by the command (the second process will skip it), a part it does not
+    compile and any part outside a `with` block wait not at all; `close()` removes the
+    progress file and the parts' claims."""
     import time
 
     from numba.core import event
 
     from hairc.runtime.collision import depth_lookup
 
-    code = ("import sys, time; p = sys.argv[sys.argv.index('--progress') + 1]; time.sleep(0.5); "
+    code = ("import sys, time; sys.path.insert(0, sys.argv[1]); from hairc.runtime import jit; "
+            "from pathlib import Path; p = Path(sys.argv[sys.argv.index('--progress') + 1]); "
+            "assert jit.claim(p, 'curl') and jit.claim(p, 'render'); time.sleep(0.5); "
             "open(p, 'a').write('curl\\n'); time.sleep(60)")  # fmt: skip
-    with jit.CompileAhead("curl,render", [sys.executable, "-c", code]) as ahead:
+    src = str(Path(jit.__file__).resolve().parents[2])
+    stand_in = [sys.executable, "-c", code, src]
+    with jit.CompileAhead("curl,render,shadows", stand_in) as ahead:
         assert jit._AHEAD is ahead
         jit.ahead("curl")  # nothing started yet: a warm cache
         ahead.on_start(event.Event("numba:compile", event.EventStatus.START,
                                    data={"dispatcher": depth_lookup}))  # fmt: skip
         assert ahead.child is not None and ahead.progress is not None
+        deadline = time.monotonic() + 30  # the stand-in's claims, before its part is done
+        while not jit.claim_path(ahead.progress, "render").exists():
+            assert time.monotonic() < deadline
+            time.sleep(0.01)
         t = time.monotonic()
         jit.ahead("curl")
         waited = time.monotonic() - t
-        assert 0.3 < waited < 20, waited
+        assert 0.2 < waited < 20, waited
         assert ahead.done() == ("curl",)
         assert ahead.wait_for("curl") < 0.1  # done: at once
         assert 0.25 < ahead.wait_for("render", limit=0.3) < 5  # in progress: up to the limit
+        assert ahead.wait_for("shadows") < 0.1  # not begun there: taken here
+        assert not jit.claim(ahead.progress, "shadows")  # so the second process skips it
         assert ahead.wait_for("export") == 0.0  # not one of its parts
         progress = ahead.progress
     assert jit._AHEAD is None and not progress.exists()
+    assert not list(progress.parent.glob(progress.name + ".*"))  # the claims too
     assert ahead.child.poll() is not None  # ended with the command
     t = time.monotonic()
     jit.ahead("render")
     assert time.monotonic() - t < 0.1
+
+
+def test_the_warm_up_skips_the_parts_the_command_took(tmp_path, monkeypatch) -> None:
+    """GIVEN the warm-up run as a command's second process (`--progress FILE`) for parts
+    "a,b,c", the command having taken "b" WHEN it runs THEN it runs "a" and "c" only, in
+    order, names each in the progress file when done, and takes each before it begins it;
+    run as `make`'s warm-up (no progress file) it runs every part."""
+    from hairc import warmup
+
+    ran: list[str] = []
+    monkeypatch.setattr(warmup, "_PART", {k: (lambda folder, k=k: ran.append(k)) for k in "abc"})
+    progress = tmp_path / "progress.txt"
+    progress.touch()
+    assert jit.claim(progress, "b")
+    assert warmup.main(["--part", "a,b,c", "--progress", str(progress)]) == 0
+    assert ran == ["a", "c"]
+    assert progress.read_text().split() == ["a", "c"]
+    assert not jit.claim(progress, "a") and not jit.claim(progress, "c")
+    ran.clear()
+    assert warmup.main(["--part", "a,b,c"]) == 0
+    assert ran == ["a", "b", "c"]
 
 
 _TRACE_ONCE = r"""

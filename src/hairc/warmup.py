@@ -27,7 +27,7 @@ import sys
 import tempfile
 import time
 
-PARTS = ("grow", "curl,render,export")  # the two processes' parts
+PARTS = ("grow", "curl,cluster,render,export")  # the two processes' parts
 GROW_STYLES = ("stdlib:default", "stdlib:rollers", "stdlib:curly_tips")  # the sweeps' last
 
 
@@ -94,18 +94,29 @@ def _straight_groom():
 
 
 def _curl(folder: str) -> None:
-    """The curls', noise's and clustering's kernels, and the push out of the head after them
-    (stdlib:default's waves, locks and growing clusters), on the straight groom."""
-    import types
-
+    """The curls' and noise's kernels and the push out of the head after them (stdlib:default's
+    waves and locks), on the straight groom."""
     import numpy as np
 
     from hairc.runtime.collision import SphericalDepthMap
-    from hairc.runtime.pipeline import _offsets
+    from hairc.runtime.offset import offset_strands
+    from hairc.runtime.pipeline import collide_after_offsets, stage
 
     groom = _straight_groom()
+    style = groom.style
     depth = SphericalDepthMap(np.zeros(3), np.full((32, 64), 0.09, dtype=np.float32))
-    _offsets(groom.strands, groom.style, types.SimpleNamespace(centroid=np.zeros(3)), depth)
+    strands = offset_strands(groom.strands, style.curl, np.zeros(3), stage(style.seed, "curl"))
+    collide_after_offsets(strands, depth, style.collision.margin)
+
+
+def _cluster(folder: str) -> None:
+    """The clustering's kernels (stdlib:default's growing clusters), on the straight groom."""
+    from hairc.runtime.cluster import cluster_strands
+    from hairc.runtime.pipeline import stage
+
+    groom = _straight_groom()
+    style = groom.style
+    cluster_strands(groom.strands, style.cluster, stage(style.seed, "cluster"))
 
 
 def _render(folder: str) -> None:
@@ -122,15 +133,21 @@ def _export(folder: str) -> None:
         write_groom(groom, os.path.join(folder, "warmup" + ext), None)
 
 
-_PART = {"grow": _grow, "curl": _curl, "render": _render, "export": _export}
+_PART = {"grow": _grow, "curl": _curl, "cluster": _cluster, "render": _render, "export": _export}
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if argv[:1] == ["--part"]:
+        from pathlib import Path
+
+        from hairc.runtime.jit import claim
+
         progress = argv[3] if argv[2:3] == ["--progress"] else None
         with tempfile.TemporaryDirectory() as folder:
             for part in argv[1].split(","):
+                if progress is not None and not claim(Path(progress), part):
+                    continue  # the command took it (`jit.CompileAhead.wait_for`)
                 _PART[part](folder)
                 if progress is not None:  # `jit.CompileAhead.wait_for` reads it
                     with open(progress, "a", encoding="utf-8") as f:

@@ -184,7 +184,7 @@ def _depth_map(
 # ---------------------------------------------------------------- lookups
 # One bilinear lookup and one push-out, inlined into the tracer's kernels and the array
 # functions below alike (jit.KernelCacheLocator recompiles the tracer when they change).
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def depth_lookup(dx: float, dy: float, dz: float, rad: float, depth: np.ndarray) -> float:
     """The bilinear depth in direction d (|d| = rad > 0) from the centre: wraps in azimuth,
     clamps to the first and last rows at the poles."""
@@ -228,7 +228,7 @@ BOUND_COLS = 128
 _BOUND_SLACK = 1e-9  # relative: a bilinear blend's rounding never exceeds its largest value by it
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def _pseudo_angle(dx: float, dz: float) -> float:
     """A number in [-2, 2] increasing with atan2(dx, dz) (|dx| + |dz| > 0): dx / (|dx| + |dz|)
     in front (dz >= 0), folded past +-1 behind."""
@@ -271,7 +271,7 @@ def depth_bound(depth: np.ndarray) -> np.ndarray:
     return bound * (1.0 + _BOUND_SLACK)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def _cell_bound(dx: float, dy: float, dz: float, rad: float, bound: np.ndarray) -> float:
     """The bound of the cell of direction d (|d| = rad > 0); inf at the poles' axis itself."""
     s = abs(dx) + abs(dz)
@@ -286,7 +286,7 @@ def _cell_bound(dx: float, dy: float, dz: float, rad: float, bound: np.ndarray) 
     return bound[i, j]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def push_out_point(
     px: float,
     py: float,
@@ -553,24 +553,23 @@ def _face_boxes(vertices, faces, centre, res) -> np.ndarray:
     return box
 
 
-@njit(cache=True)
-def _bin(box, res):
+def _bin(box: np.ndarray, res: int) -> tuple[np.ndarray, np.ndarray]:
+    """(start int64 (cells + 1,), items int32): the triangles of each cell of the ray grid, in
+    the cells' order, each cell's in the triangles' order. numpy, not a kernel: a first run
+    would spend a second compiling one (numba's own cumsum and allocations with it) for what
+    numpy does in milliseconds."""
     cols = 2 * res
-    counts = np.zeros(res * cols + 1, dtype=np.int64)
-    for t in range(box.shape[0]):
-        for i in range(box[t, 0], box[t, 1] + 1):
-            for k in range(box[t, 3]):
-                counts[i * cols + (box[t, 2] + k + cols) % cols + 1] += 1
-    start = np.cumsum(counts)
-    fill = start[:-1].copy()
-    items = np.empty(start[-1], dtype=np.int32)
-    for t in range(box.shape[0]):
-        for i in range(box[t, 0], box[t, 1] + 1):
-            for k in range(box[t, 3]):
-                cell = i * cols + (box[t, 2] + k + cols) % cols
-                items[fill[cell]] = t
-                fill[cell] += 1
-    return start, items
+    box = np.asarray(box, dtype=np.int64)
+    width = np.maximum(box[:, 3], 0)
+    per = np.maximum(box[:, 1] - box[:, 0] + 1, 0) * width  # the cells a triangle touches
+    tri = np.repeat(np.arange(box.shape[0], dtype=np.int32), per)
+    k = np.arange(tri.shape[0]) - np.repeat(np.cumsum(per) - per, per)  # the entry in its box
+    width = np.repeat(np.maximum(width, 1), per)
+    row = np.repeat(box[:, 0], per) + k // width
+    cell = row * cols + (np.repeat(box[:, 2] + cols, per) + k % width) % cols
+    start = np.zeros(res * cols + 1, dtype=np.int64)
+    np.cumsum(np.bincount(cell, minlength=res * cols), out=start[1:])
+    return start, tri[np.argsort(cell, kind="stable")]  # stable: a cell's in ascending order
 
 
 def build_ray_grid(mesh: TriangleMesh, centre: np.ndarray, resolution: int = 256) -> RayGrid:

@@ -362,9 +362,13 @@ class CompileAhead(event.Listener):
 
     def wait_for(self, part: str, limit: float = AHEAD_WAIT_LIMIT) -> float:
         """Wait, at most `limit` seconds, until the second process has finished `part` (or
-        ended); at once when it has none, or none runs. Returns the seconds waited."""
+        ended); at once when it has none, or none runs, or when it has not begun `part`:
+        this process then takes the part (`claim`), and the second skips it when it gets
+        there. Returns the seconds waited."""
         if self.child is None or part not in self.parts or self.progress is None:
             return 0.0
+        if part not in self.done() and claim(self.progress, part):
+            return 0.0  # not begun there: compiled here, as the stage runs
         start = time.monotonic()
         while self.child.poll() is None and part not in self.done():
             if time.monotonic() - start > limit:
@@ -388,8 +392,9 @@ class CompileAhead(event.Listener):
                 self.child.kill()
                 self.child.wait()
         if self.progress is not None:
-            with contextlib.suppress(OSError):
-                self.progress.unlink()
+            for path in (self.progress, *(claim_path(self.progress, p) for p in self.parts)):
+                with contextlib.suppress(OSError):
+                    path.unlink()
 
     def __enter__(self) -> CompileAhead:
         global _AHEAD
@@ -404,6 +409,23 @@ class CompileAhead(event.Listener):
 _AHEAD: CompileAhead | None = None  # the command's, while its `with` block runs
 
 
+def claim_path(progress: Path, part: str) -> Path:
+    """The file whose making takes `part` of a compile-ahead whose progress file is
+    `progress` (`claim`)."""
+    return progress.with_name(f"{progress.name}.{part}")
+
+
+def claim(progress: Path, part: str) -> bool:
+    """Take `part` for this process: True when no process took it before (the file is made
+    with O_EXCL, so of the command and its second process exactly one gets it), False when
+    one did. A folder that cannot be written takes nothing: False."""
+    try:
+        os.close(os.open(claim_path(progress, part), os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+    except OSError:
+        return False
+    return True
+
+
 def ahead(part: str) -> None:
     """Before a stage that needs the kernels of the warm-up's `part`: wait for the command's
     second process to compile them, when it is doing so (`CompileAhead.wait_for`); else
@@ -412,7 +434,7 @@ def ahead(part: str) -> None:
         _AHEAD.wait_for(part)
 
 
-def compile_ahead(part: str = "curl,render") -> CompileAhead:
+def compile_ahead(part: str = "cluster,render,curl") -> CompileAhead:
     """A `CompileAhead` for the warm-up's parts `part` (joined by commas, in the order the
     command needs them), listening while its `with` block runs."""
     return CompileAhead(part)

@@ -118,7 +118,7 @@ def perlin3(points: np.ndarray, seed: Seed) -> np.ndarray:
     return out
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def _mix(z):
     """The splitmix64 finaliser of one uint64 (wrapping arithmetic)."""
     z = (z ^ (z >> np.uint64(30))) * _MIX1

@@ -206,6 +206,7 @@ def curl_and_cluster(strands: Strands, style: ir.Style, centroid: np.ndarray) ->
 
     if strands.count:
         strands = offset_strands(strands, style.curl, centroid, stage(style.seed, "curl"))
+        jit.ahead("cluster")  # a first run: as "curl" in `_offsets`
         strands = cluster_strands(strands, style.cluster, stage(style.seed, "cluster"))
     return strands
 

@@ -222,30 +222,22 @@ def region_polygon(region: ir.Region) -> tuple[np.ndarray, np.ndarray]:
     return po * np.sin(az), po * np.cos(az)
 
 
-@njit(cache=True)
-def _edge_bands(px, py, bands):
-    """CSR lists of the polygon edges that span each horizontal band of the disc."""
-    m = px.shape[0]
+def _edge_bands(px: np.ndarray, py: np.ndarray, bands: int) -> tuple:
+    """CSR lists of the polygon edges that span each horizontal band of the disc: (y0, height,
+    start int64 (bands + 1,), items int64), each band's edges in the polygon's order. numpy,
+    not a kernel (a polygon has hundreds of edges: a first run would spend a second compiling
+    it and numba's own min, max and cumsum)."""
     y0 = py.min()
     height = max(py.max() - y0, 1e-12)
-    counts = np.zeros(bands + 1, dtype=np.int64)
-    lo = np.empty(m, dtype=np.int64)
-    hi = np.empty(m, dtype=np.int64)
-    for k in range(m):
-        ya = py[k]
-        yb = py[(k + 1) % m]
-        lo[k] = min(int((min(ya, yb) - y0) / height * bands), bands - 1)
-        hi[k] = min(int((max(ya, yb) - y0) / height * bands), bands - 1)
-        for b in range(lo[k], hi[k] + 1):
-            counts[b + 1] += 1
-    start = np.cumsum(counts)
-    fill = start[:-1].copy()
-    items = np.empty(start[-1], dtype=np.int64)
-    for k in range(m):
-        for b in range(lo[k], hi[k] + 1):
-            items[fill[b]] = k
-            fill[b] += 1
-    return y0, height, start, items
+    ya, yb = py, np.roll(py, -1)  # edge k runs from vertex k to vertex k + 1
+    lo = np.minimum(((np.minimum(ya, yb) - y0) / height * bands).astype(np.int64), bands - 1)
+    hi = np.minimum(((np.maximum(ya, yb) - y0) / height * bands).astype(np.int64), bands - 1)
+    per = np.maximum(hi - lo + 1, 0)
+    edge = np.repeat(np.arange(px.shape[0], dtype=np.int64), per)
+    band = np.repeat(lo, per) + np.arange(edge.shape[0]) - np.repeat(np.cumsum(per) - per, per)
+    start = np.zeros(bands + 1, dtype=np.int64)
+    np.cumsum(np.bincount(band, minlength=bands), out=start[1:])
+    return y0, height, start, edge[np.argsort(band, kind="stable")]
 
 
 @njit(**parallel.KERNEL)
@@ -626,7 +618,7 @@ def _dart_throw(points, n, radius, shrink):
     return chosen
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def _cell_key(p, lo, inv):
     ix = int((p[0] - lo[0]) * inv)
     iy = int((p[1] - lo[1]) * inv)

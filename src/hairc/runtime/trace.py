@@ -97,7 +97,11 @@ class TraceResult(NamedTuple):
 
 
 # ---------------------------------------------------------------- falloffs and primitives (scalar)
-@njit(cache=True, inline="always")
+# The tracer's helpers are kernels of their own that LLVM inlines into their callers
+# (`forceinline`: LLVM's alwaysinline), not numba (`inline="always"` types and lowers the
+# helper's body again inside every caller: the tracer then compiled in 12.7 s, now 7.2 s, on
+# a first run). As ordinary calls, left to LLVM's judgement, they traced 1.4-1.7x slower.
+@njit(cache=True, forceinline=True)
 def falloff_factor(code: int, p0: float, p1: float, p2: float, p3: float, r: float) -> float:
     """One factor record at r (the scalar twin of `evaluate_falloff`)."""
     if code == _FO_CONSTANT:
@@ -120,7 +124,7 @@ def falloff_factor(code: int, p0: float, p1: float, p2: float, p3: float, r: flo
     return p0 * math.exp(-r / scale)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def _circulation(
     ux: float, uy: float, uz: float, tx: float, ty: float, tz: float, ct: float, st: float
 ) -> tuple[float, float, float]:
@@ -134,7 +138,7 @@ def _circulation(
     return ct * cx / n + st * tx, ct * cy / n + st * ty, ct * cz / n + st * tz
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def _local_vector(
     k: int,
     x: float,
@@ -233,7 +237,7 @@ def _local_vector(
     return ox, oy, oz, r
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def _primitive_at(
     m, qx, qy, qz, kind, strength, params, frame, fo_start, fo_count, fo_code, fo_param
 ):  # fmt: skip
@@ -368,7 +372,7 @@ def _slide(
     return ox, oy, oz
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def _sweep_tangent(
     s: float, a: int, b: int, k: int, arc: np.ndarray, tan: np.ndarray, pts: np.ndarray
 ) -> tuple[float, float, float, int]:

@@ -107,7 +107,7 @@ def power_tables(shininess: float) -> tuple[np.ndarray, np.ndarray]:
     return tables, ranges
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def _power(x, p, k, tables, ranges):
     """x^p for x over table k's cutoff (linear in its table, or pow where it has none)."""
     if ranges[k, 1] == 0.0:

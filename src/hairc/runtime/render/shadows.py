@@ -282,7 +282,7 @@ def _layer_light(rec, d, inv_delta, last_start, depth, layers):
     return t0 + frac * (rec[_LAYERS + 1 + layer] - t0)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def _bilinear_cell(u, v, light, sh_frame):
     """(ix, iy, wx, wy): the texel at or before light coordinates (u, v) in both axes, and the
     weights of the texels after it, for a bilinear read of `light`'s maps (the caller clamps
