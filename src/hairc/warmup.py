@@ -3,19 +3,22 @@
     python -m hairc.warmup
 
 A fresh machine has an empty kernel cache, and numba compiles each kernel the first time a
-command calls it: half a minute of a first `hairc render` on 2 cores (bench/kernels.py lists
-the kernels and their seconds). This compiles them ahead, saying so, in two processes at once
-(numba compiles on one thread): one grows small grooms of three styles that reach every
-stage of growing (the fixed-step and midpoint tracers with collision, imported sweeps,
-curls, clustering) and writes them as cyHair; the other takes a straight synthetic groom on
-a sphere (the later stages' kernels take the same argument types whatever the groom) through
-the curls and clustering (part "curl", which the growing half then loads rather than
-compiles), renders it ("render") and exports it as glTF and OBJ ("export"). Both fill the
-same cache that every later command reads (`jit.cache_root()`). The built-in head's model is
-not among them: its mesh ships built (`runtime/head_model.py`), and its kernels compile only
+command calls it: a first `hairc render` on 2 cores spends most of 18-20 s there
+(bench/kernels.py lists the kernels and their seconds). This compiles them ahead, saying so,
+in two processes at once (numba compiles on one thread): one grows small grooms of three
+styles that reach every stage of growing (the fixed-step and midpoint tracers with collision,
+imported sweeps, curls, clustering) and writes them as cyHair; the other takes a straight
+synthetic groom on a sphere (the later stages' kernels take the same argument types whatever
+the groom) through the renderer ("render") and the glTF and OBJ writers ("export"), then the
+curls ("curl") and clustering ("cluster"): by then the growing half has compiled most of
+those, and a kernel already in the cache is loaded, not compiled again. Both fill the same
+cache that every later command reads (`jit.cache_root()`). The built-in head's model is not
+among them: its mesh ships built (`runtime/head_model.py`), and its kernels compile only
 where that module changed. `--part` takes parts joined by commas, run in order; with
-`--progress FILE` each part's name is added to FILE when it is done (`jit.CompileAhead` runs
-"curl,render" beside `hairc render`, "curl" beside `hairc build`, and waits for them there)."""
+`--progress FILE` (a command's second process, `jit.CompileAhead`: "cluster,render,curl"
+beside `hairc render`, "curl,cluster" beside `hairc build`) it takes each part before
+beginning it (`jit.claim`) and skips one the command has taken, and adds each part's name
+to FILE when it is done."""
 
 from __future__ import annotations
 
@@ -27,7 +30,7 @@ import sys
 import tempfile
 import time
 
-PARTS = ("grow", "curl,cluster,render,export")  # the two processes' parts
+PARTS = ("grow", "render,export,curl,cluster")  # the two processes' parts (see the module doc)
 GROW_STYLES = ("stdlib:default", "stdlib:rollers", "stdlib:curly_tips")  # the sweeps' last
 
 

@@ -165,38 +165,28 @@ def tangent_at(curves: SweepCurves, curve: np.ndarray, s: np.ndarray) -> np.ndar
 
 
 # ---------------------------------------------------------------- matching roots to curves
-@njit(cache=True)
 def _grid_build(points: np.ndarray) -> tuple:
-    lo = np.empty(3)
-    hi = np.empty(3)
-    for a in range(3):
-        lo[a] = points[:, a].min()
-        hi[a] = points[:, a].max()
+    """(lo, cell, dims, order, start): a uniform grid over the curve roots (about 1.5 points
+    a cell), `order` the points by cell and `start` each cell's first. numpy, not a kernel
+    (the curves' roots are thousands: a first run would spend 3 s compiling one with numba's
+    own sort)."""
+    lo = points.min(axis=0)
+    hi = points.max(axis=0)
     ext = hi - lo
     m = points.shape[0]
-    big = max(ext[0], ext[1], ext[2])
+    big = float(max(ext[0], ext[1], ext[2]))
     if big <= 0.0:
         big = 1.0
     vol = 1.0
     for a in range(3):
-        vol *= max(ext[a], big * 1e-3)
+        vol *= max(float(ext[a]), big * 1e-3)
     cell = max((vol / m) ** (1.0 / 3.0) * 1.5, big / 256.0 * (1.0 + 1e-9))
-    dims = np.empty(3, dtype=np.int64)
-    for a in range(3):
-        dims[a] = int(ext[a] / cell) + 1
-    key = np.empty(m, dtype=np.int64)
-    for i in range(m):
-        c0 = min(int((points[i, 0] - lo[0]) / cell), dims[0] - 1)
-        c1 = min(int((points[i, 1] - lo[1]) / cell), dims[1] - 1)
-        c2 = min(int((points[i, 2] - lo[2]) / cell), dims[2] - 1)
-        key[i] = c0 + dims[0] * (c1 + dims[1] * c2)
-    order = np.argsort(key, kind="mergesort")
-    ncell = dims[0] * dims[1] * dims[2]
-    start = np.zeros(ncell + 1, dtype=np.int64)
-    for i in range(m):
-        start[key[i] + 1] += 1
-    for c in range(ncell):
-        start[c + 1] += start[c]
+    dims = np.array([int(ext[a] / cell) + 1 for a in range(3)], dtype=np.int64)
+    c = np.minimum(((points - lo) / cell).astype(np.int64), dims - 1)
+    key = c[:, 0] + dims[0] * (c[:, 1] + dims[1] * c[:, 2])
+    order = np.argsort(key, kind="stable")
+    start = np.zeros(int(np.prod(dims)) + 1, dtype=np.int64)
+    np.cumsum(np.bincount(key, minlength=start.shape[0] - 1), out=start[1:])
     return lo, cell, dims, order, start
 
 
