@@ -107,7 +107,9 @@ def power_tables(shininess: float) -> tuple[np.ndarray, np.ndarray]:
     return tables, ranges
 
 
-@njit(cache=True, forceinline=True)
+# numba's inlining, not LLVM's (`forceinline`): inside the parfor's loop body the LLVM-inlined
+# helper shaded 35 % slower (bench/render.py's groom: 0.39-0.41 s against 0.28-0.31 s)
+@njit(cache=True, inline="always")
 def _power(x, p, k, tables, ranges):
     """x^p for x over table k's cutoff (linear in its table, or pow where it has none)."""
     if ranges[k, 1] == 0.0:
