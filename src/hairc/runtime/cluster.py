@@ -21,6 +21,7 @@ from numba import njit
 
 from hairc import ir
 from hairc.runtime import parallel
+from hairc.runtime.kernel_ops import min2
 from hairc.runtime.noise import cell_index
 from hairc.runtime.strands import Strands
 
@@ -86,14 +87,14 @@ def _pull(
         px = np.float64(points[k, 0])
         py = np.float64(points[k, 1])
         pz = np.float64(points[k, 2])
-        q = min(ra + (k - a), rlast)
+        q = min2(ra + (k - a), rlast)
         gx = np.float64(points[q, 0]) - px
         gy = np.float64(points[q, 1]) - py
         gz = np.float64(points[q, 2]) - pz
         f = amount * weight[k - a]
         if by_distance:
             gap = math.sqrt(gx * gx + gy * gy + gz * gz)
-            f = min(f, gap) / gap if gap > 0.0 else 0.0
+            f = min2(f, gap) / gap if gap > 0.0 else 0.0
         out[k, 0] = px + f * gx
         out[k, 1] = py + f * gy
         out[k, 2] = pz + f * gz

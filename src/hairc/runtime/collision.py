@@ -21,6 +21,7 @@ import numpy as np
 from numba import njit
 
 from hairc.runtime import parallel
+from hairc.runtime.kernel_ops import as_int, max2, min2
 from hairc.runtime.mesh import TriangleMesh
 
 _SAMPLE_SPACING = 0.3  # cells: the angular spacing of surface samples when rasterizing
@@ -48,9 +49,9 @@ def _cell(px, py, pz, res):
     """(row, col, r) of the direction of p (relative to the centre)."""
     r = math.sqrt(px * px + py * py + pz * pz)
     delta = math.pi / res
-    cos_t = min(max(py / r, -1.0), 1.0) if r > 0.0 else 1.0
-    row = min(int(math.acos(cos_t) / delta), res - 1)
-    col = min(max(int((math.atan2(px, pz) + math.pi) / delta), 0), 2 * res - 1)
+    cos_t = min2(max2(py / r, -1.0), 1.0) if r > 0.0 else 1.0
+    row = min2(as_int(math.acos(cos_t) / delta), res - 1)
+    col = min2(max2(as_int((math.atan2(px, pz) + math.pi) / delta), 0), 2 * res - 1)
     return row, col, r
 
 
@@ -60,15 +61,15 @@ def _lower_bound_distance(ax, ay, az, bx, by, bz, cx, cy, cz):
     ux, uy, uz = bx - ax, by - ay, bz - az
     vx, vy, vz = cx - ax, cy - ay, cz - az
     wx, wy, wz = cx - bx, cy - by, cz - bz
-    longest = math.sqrt(max(ux * ux + uy * uy + uz * uz, vx * vx + vy * vy + vz * vz))
-    longest = max(longest, math.sqrt(wx * wx + wy * wy + wz * wz))
+    longest = math.sqrt(max2(ux * ux + uy * uy + uz * uz, vx * vx + vy * vy + vz * vz))
+    longest = max2(longest, math.sqrt(wx * wx + wy * wy + wz * wz))
     nx, ny, nz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
     nn = math.sqrt(nx * nx + ny * ny + nz * nz)
     plane = abs(nx * ax + ny * ay + nz * az) / nn if nn > 0.0 else 0.0
     ra = math.sqrt(ax * ax + ay * ay + az * az)
     rb = math.sqrt(bx * bx + by * by + bz * bz)
     rc = math.sqrt(cx * cx + cy * cy + cz * cz)
-    return max(plane, min(ra, rb, rc) - longest), longest, max(ra, rb, rc)
+    return max2(plane, min2(min2(ra, rb), rc) - longest), longest, max2(max2(ra, rb), rc)
 
 
 @njit(**parallel.KERNEL)
@@ -94,9 +95,9 @@ def _rasterize(lo, hi, vertices, faces, centre, res, maps):
             cy = vertices[i2, 1] - centre[1]
             cz = vertices[i2, 2] - centre[2]
             r_lb, longest, r_max = _lower_bound_distance(ax, ay, az, bx, by, bz, cx, cy, cz)
-            r_lb = max(r_lb, 1e-6 * r_max, 1e-12)
-            n = int(math.ceil(longest / (_SAMPLE_SPACING * delta * r_lb)))
-            n = min(max(n, 1), _MAX_SUBDIVISION)
+            r_lb = max2(max2(r_lb, 1e-6 * r_max), 1e-12)
+            n = as_int(math.ceil(longest / (_SAMPLE_SPACING * delta * r_lb)))
+            n = min2(max2(n, 1), _MAX_SUBDIVISION)
             for i in range(n + 1):
                 s = i / n
                 for j in range(n + 1 - i):
@@ -125,13 +126,13 @@ def _dilate(lo, hi, raw, spacing, row_max, out):
         t_hi = theta + (1.0 + spacing) * delta
         half = cols
         if t_lo > 0.0 and t_hi < math.pi:
-            arg = math.sin(0.5 * spacing * delta) / min(math.sin(t_lo), math.sin(t_hi))
+            arg = math.sin(0.5 * spacing * delta) / min2(math.sin(t_lo), math.sin(t_hi))
             if arg < 1.0:
-                half = int(math.floor(1.5 + 2.0 * math.asin(arg) / delta))
-        for ii in range(max(0, i - 1), min(res, i + 2)):
+                half = as_int(math.floor(1.5 + 2.0 * math.asin(arg) / delta))
+        for ii in range(max2(0, i - 1), min2(res, i + 2)):
             if 2 * half + 1 >= cols:
                 for j in range(cols):
-                    out[i, j] = max(out[i, j], row_max[ii])
+                    out[i, j] = max2(out[i, j], row_max[ii])
                 continue
             for j in range(cols):
                 best = out[i, j]
@@ -199,7 +200,7 @@ def depth_lookup(dx: float, dy: float, dz: float, rad: float, depth: np.ndarray)
     v = (math.atan2(dx, dz) + math.pi) * res / math.pi - 0.5
     i0f = math.floor(u)
     fu = u - i0f
-    i0 = int(i0f)
+    i0 = as_int(i0f)
     i1 = i0 + 1
     if i0 < 0:
         i0 = 0
@@ -211,7 +212,7 @@ def depth_lookup(dx: float, dy: float, dz: float, rad: float, depth: np.ndarray)
         i0 = res - 1
     j0f = math.floor(v)
     fv = v - j0f
-    j0 = int(j0f) % cols
+    j0 = as_int(j0f) % cols
     j1 = (j0 + 1) % cols
     return (1.0 - fu) * ((1.0 - fv) * depth[i0, j0] + fv * depth[i0, j1]) + fu * (
         (1.0 - fv) * depth[i1, j0] + fv * depth[i1, j1]
@@ -278,11 +279,11 @@ def _cell_bound(dx: float, dy: float, dz: float, rad: float, bound: np.ndarray) 
     if s == 0.0:
         return np.inf
     c = dy / rad
-    c = min(max(c, -1.0), 1.0)
+    c = min2(max2(c, -1.0), 1.0)
     rows = bound.shape[0]
     cols = bound.shape[1]
-    i = min(int((c + 1.0) * 0.5 * rows), rows - 1)
-    j = min(max(int((_pseudo_angle(dx, dz) + 2.0) * 0.25 * cols), 0), cols - 1)
+    i = min2(as_int((c + 1.0) * 0.5 * rows), rows - 1)
+    j = min2(max2(as_int((_pseudo_angle(dx, dz) + 2.0) * 0.25 * cols), 0), cols - 1)
     return bound[i, j]
 
 
@@ -474,7 +475,7 @@ def _face_boxes_range(lo, hi, vertices, faces, centre, res, box):
         r_lb, longest, r_max = _lower_bound_distance(
             p[0, 0], p[0, 1], p[0, 2], p[1, 0], p[1, 1], p[1, 2], p[2, 0], p[2, 1], p[2, 2]
         )
-        r_lb = max(r_lb, 1e-6 * r_max, 1e-12)
+        r_lb = max2(max2(r_lb, 1e-6 * r_max), 1e-12)
         full = False
         theta_lo = math.pi
         theta_hi = 0.0
@@ -501,8 +502,8 @@ def _face_boxes_range(lo, hi, vertices, faces, centre, res, box):
             ey = p[b, 1] - p[a, 1]
             ez = p[b, 2] - p[a, 2]
             length = math.sqrt(ex * ex + ey * ey + ez * ez)
-            m = int(math.ceil(length / (0.5 * delta * r_lb)))
-            m = min(max(m, 8), 4096)
+            m = as_int(math.ceil(length / (0.5 * delta * r_lb)))
+            m = min2(max2(m, 8), 4096)
             for k in range(m):
                 s = k / m
                 x = p[a, 0] + s * ex
@@ -514,9 +515,9 @@ def _face_boxes_range(lo, hi, vertices, faces, centre, res, box):
                     theta_lo = 0.0
                     theta_hi = math.pi
                     continue
-                theta = math.acos(min(max(y / r, -1.0), 1.0))
-                theta_lo = min(theta_lo, theta)
-                theta_hi = max(theta_hi, theta)
+                theta = math.acos(min2(max2(y / r, -1.0), 1.0))
+                theta_lo = min2(theta_lo, theta)
+                theta_hi = max2(theta_hi, theta)
                 phi = math.atan2(x, z)
                 if first:
                     unwrapped = phi
@@ -526,20 +527,20 @@ def _face_boxes_range(lo, hi, vertices, faces, centre, res, box):
                     step -= 2.0 * math.pi * math.floor((step + math.pi) / (2.0 * math.pi))
                     unwrapped += step
                 phi_prev = phi
-                phi_lo = min(phi_lo, unwrapped)
-                phi_hi = max(phi_hi, unwrapped)
+                phi_lo = min2(phi_lo, unwrapped)
+                phi_hi = max2(phi_hi, unwrapped)
         if theta_lo < 4.0 * delta or theta_hi > math.pi - 4.0 * delta:
             full = True
         if phi_hi - phi_lo > math.pi:
             full = True
-        row0 = max(int(theta_lo / delta) - 1, 0)
-        row1 = min(int(theta_hi / delta) + 1, res - 1)
+        row0 = max2(as_int(theta_lo / delta) - 1, 0)
+        row1 = min2(as_int(theta_hi / delta) + 1, res - 1)
         if full:
             col0 = 0
             ncol = cols
         else:
-            col0 = int(math.floor((phi_lo + math.pi) / delta)) - 1
-            ncol = min(int(math.floor((phi_hi + math.pi) / delta)) + 1 - col0 + 1, cols)
+            col0 = as_int(math.floor((phi_lo + math.pi) / delta)) - 1
+            ncol = min2(as_int(math.floor((phi_hi + math.pi) / delta)) + 1 - col0 + 1, cols)
         box[t, 0] = row0
         box[t, 1] = row1
         box[t, 2] = col0

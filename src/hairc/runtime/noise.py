@@ -30,6 +30,7 @@ from numba import njit
 
 from hairc import ir
 from hairc.runtime import parallel
+from hairc.runtime.kernel_ops import max2
 from hairc.runtime.streams import Seed, seed_sequence, substream
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
@@ -155,7 +156,7 @@ def _perlin3_kernel(lo, hi, points, k0, k1, k2, out):
             h = _mix(h ^ (np.uint64(i2 + c2) * _GOLDEN + k2))
             z = np.float64(h >> np.uint64(40)) * (2.0 / 2.0**24) - 1.0
             angle = np.float64(h & np.uint64(0xFFFFFF)) * (2.0 * math.pi / 2.0**24)
-            r = math.sqrt(max(1.0 - z * z, 0.0))
+            r = math.sqrt(max2(1.0 - z * z, 0.0))
             dot = r * math.cos(angle) * (f0 - c0) + r * math.sin(angle) * (f1 - c1) + z * (f2 - c2)
             w = (s0 if c0 == 1 else 1.0 - s0) * (s1 if c1 == 1 else 1.0 - s1)
             w = w * (s2 if c2 == 1 else 1.0 - s2)

@@ -35,6 +35,7 @@ from hairc import ir
 from hairc.errors import BudgetError
 from hairc.ir.presets import preset_waves
 from hairc.runtime import parallel
+from hairc.runtime.kernel_ops import max2, min2
 from hairc.runtime.noise import curl_parameters
 from hairc.runtime.strands import Strands
 
@@ -214,7 +215,7 @@ def _strand_basis(
     for j in range(m):  # contiguous rows only: vectorisable
         dx, dy, dz = buf[0, j], buf[1, j], buf[2, j]
         dn2 = dx * dx + dy * dy + dz * dz
-        iz = _ONE32 / math.sqrt(max(dn2, _TINY32))  # z == 0 exactly where D == 0
+        iz = _ONE32 / math.sqrt(max2(dn2, _TINY32))  # z == 0 exactly where D == 0
         zx, zy, zz = dx * iz, dy * iz, dz * iz
         ux = soa[0, j] - cx0
         uy = soa[1, j] - cy0
@@ -223,7 +224,7 @@ def _strand_basis(
         cy = uz * zx - ux * zz
         cz = ux * zy - uy * zx
         cn2 = cx * cx + cy * cy + cz * cz
-        ic = _ONE32 / math.sqrt(max(cn2, _TINY32))
+        ic = _ONE32 / math.sqrt(max2(cn2, _TINY32))
         buf[0, j], buf[1, j], buf[2, j] = zx, zy, zz
         buf[3, j], buf[4, j], buf[5, j] = cx * ic, cy * ic, cz * ic
         buf[6, j] = cn2
@@ -302,7 +303,7 @@ def _next_axis(buf: np.ndarray, j0: int, j1: int) -> None:
         lx, ly, lz = _any_perpendicular(t1x, t1y, t1z)
     rx, ry, rz = lx, ly, lz
     if cn2 > _SINE_LOW2 * un2:
-        e = min((math.sqrt(cn2 / un2) - SINE_LOW) / (SINE_HIGH - SINE_LOW), 1.0)
+        e = min2((math.sqrt(cn2 / un2) - SINE_LOW) / (SINE_HIGH - SINE_LOW), 1.0)
         w = e * e * (3.0 - 2.0 * e)  # smoothstep
         mx, my, mz = lx + w * (ux - lx), ly + w * (uy - ly), lz + w * (uz - lz)
         mn = math.sqrt(mx * mx + my * my + mz * mz)
@@ -379,7 +380,7 @@ def _strand_emit(
         out[k, 0] = np.float64(points[k, 0]) + dx * xx + dy * yx
         out[k, 1] = np.float64(points[k, 1]) + dx * xy + dy * yy
         out[k, 2] = np.float64(points[k, 2]) + dx * xz + dy * yz
-        big = max(big, abs(dx) + abs(dy))
+        big = max2(big, abs(dx) + abs(dy))
         poison += dx * 0.0 + dy * 0.0
     return big if poison == 0.0 else math.inf
 
@@ -427,7 +428,7 @@ def _offset_kernel(
             _wave_fill(yp, i, tt, m, w[1])
         else:
             w[1, :m] = 0.0
-        big = max(big, _strand_emit(points, a, m, buf, w, out))
+        big = max2(big, _strand_emit(points, a, m, buf, w, out))
         if want_frames:
             for j in range(m):
                 k = a + j

@@ -23,6 +23,7 @@ from hairc import ir
 from hairc.errors import InputError
 from hairc.runtime import parallel
 from hairc.runtime.collision import RayGrid, build_ray_grid, outermost_hits
+from hairc.runtime.kernel_ops import as_int, max2, min2
 from hairc.runtime.mesh import TriangleMesh
 
 EDGE_SAMPLES = 32  # points per contour edge of the densified region polygon
@@ -251,7 +252,7 @@ def _even_odd(lo, hi, qx, qy, px, py, y0, height, start, items, out):
         y = qy[i]
         if y < y0 or y > y0 + height:
             continue
-        b = min(int((y - y0) / height * bands), bands - 1)
+        b = min2(as_int((y - y0) / height * bands), bands - 1)
         inside = False
         for q in range(start[b], start[b + 1]):
             k = items[q]
@@ -321,13 +322,13 @@ def _candidate_range(lo, hi, vx, vy, faces, px, py, out):
     m = px.shape[0]
     step = 0.0
     for k in range(m):
-        step = max(step, math.hypot(px[(k + 1) % m] - px[k], py[(k + 1) % m] - py[k]))
+        step = max2(step, math.hypot(px[(k + 1) % m] - px[k], py[(k + 1) % m] - py[k]))
     for t in range(lo, hi):
-        x0 = min(vx[faces[t, 0]], vx[faces[t, 1]], vx[faces[t, 2]])
-        x1 = max(vx[faces[t, 0]], vx[faces[t, 1]], vx[faces[t, 2]])
-        y0 = min(vy[faces[t, 0]], vy[faces[t, 1]], vy[faces[t, 2]])
-        y1 = max(vy[faces[t, 0]], vy[faces[t, 1]], vy[faces[t, 2]])
-        grow = 0.5 * step + 0.25 * max(x1 - x0, y1 - y0) + 1e-9
+        x0 = min2(min2(vx[faces[t, 0]], vx[faces[t, 1]]), vx[faces[t, 2]])
+        x1 = max2(max2(vx[faces[t, 0]], vx[faces[t, 1]]), vx[faces[t, 2]])
+        y0 = min2(min2(vy[faces[t, 0]], vy[faces[t, 1]]), vy[faces[t, 2]])
+        y1 = max2(max2(vy[faces[t, 0]], vy[faces[t, 1]]), vy[faces[t, 2]])
+        grow = 0.5 * step + 0.25 * max2(x1 - x0, y1 - y0) + 1e-9
         x0 -= grow
         x1 += grow
         y0 -= grow
@@ -557,7 +558,7 @@ def _close_pairs(points, radius):
                     if ix + dx < 0 or iy + dy < 0:
                         continue
                     base = ((ix + dx) << 42) | ((iy + dy) << 21)
-                    target = base | max(iz - 1, 0)
+                    target = base | max2(iz - 1, 0)
                     q = ptr[col]
                     while q < m and sk[q] < target:
                         q += 1
@@ -620,9 +621,9 @@ def _dart_throw(points, n, radius, shrink):
 
 @njit(cache=True, forceinline=True)
 def _cell_key(p, lo, inv):
-    ix = int((p[0] - lo[0]) * inv)
-    iy = int((p[1] - lo[1]) * inv)
-    iz = int((p[2] - lo[2]) * inv)
+    ix = as_int((p[0] - lo[0]) * inv)
+    iy = as_int((p[1] - lo[1]) * inv)
+    iz = as_int((p[2] - lo[2]) * inv)
     return (ix << 42) | (iy << 21) | iz
 
 

@@ -22,6 +22,7 @@ from hairc import ir
 from hairc.errors import InputError
 from hairc.runtime import parallel
 from hairc.runtime.formats import read_strands
+from hairc.runtime.kernel_ops import as_int, max2, min2
 
 _DUPLICATE = 1e-12  # metres: consecutive control points closer than this are merged
 
@@ -193,21 +194,21 @@ def _grid_build(points: np.ndarray) -> tuple:
 @njit(**parallel.KERNEL)
 def _nearest(a, b, points, queries, lo, cell, dims, order, start, out):
     """out[q]: the nearest point of each query a..b-1, in the grid `_grid_build` made."""
-    kmax = max(dims[0], dims[1], dims[2])
+    kmax = max2(max2(dims[0], dims[1]), dims[2])
     for q in range(a, b):
         qx, qy, qz = queries[q, 0], queries[q, 1], queries[q, 2]
         c = np.empty(3, dtype=np.int64)
         for a in range(3):
-            v = int(math.floor((queries[q, a] - lo[a]) / cell))
-            c[a] = min(max(v, 0), dims[a] - 1)
+            v = as_int(math.floor((queries[q, a] - lo[a]) / cell))
+            c[a] = min2(max2(v, 0), dims[a] - 1)
         best = np.inf
         best_i = -1
         for k in range(kmax + 1):
-            for i2 in range(max(c[2] - k, 0), min(c[2] + k, dims[2] - 1) + 1):
-                for i1 in range(max(c[1] - k, 0), min(c[1] + k, dims[1] - 1) + 1):
+            for i2 in range(max2(c[2] - k, 0), min2(c[2] + k, dims[2] - 1) + 1):
+                for i1 in range(max2(c[1] - k, 0), min2(c[1] + k, dims[1] - 1) + 1):
                     edge = abs(i2 - c[2]) == k or abs(i1 - c[1]) == k
-                    lo0 = max(c[0] - k, 0)
-                    hi0 = min(c[0] + k, dims[0] - 1)
+                    lo0 = max2(c[0] - k, 0)
+                    hi0 = min2(c[0] + k, dims[0] - 1)
                     i0 = lo0
                     while i0 <= hi0:
                         if edge or abs(i0 - c[0]) == k:

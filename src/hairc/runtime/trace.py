@@ -46,6 +46,7 @@ from hairc.ir.falloffs import IP_MAX_VALUE, IP_MIN_DISTANCE
 from hairc.runtime import parallel
 from hairc.runtime.collision import depth_bound, push_out_point
 from hairc.runtime.fields import PackedField, exclusive_owners, pack_field
+from hairc.runtime.kernel_ops import as_int, max2, min2
 from hairc.runtime.strands import Strands
 from hairc.runtime.sweeps import PackedSweep
 
@@ -168,7 +169,7 @@ def _local_vector(
             gain *= math.sin(2.0 * math.pi * theta_y / p2 + p3)
         return x * gain, y * gain, z * gain, r
     if k in (_LINE, _COMB, _LINEAR_CURRENT):
-        ez = z - min(max(z, -p0), p0)  # offset from the nearest point of the segment
+        ez = z - min2(max2(z, -p0), p0)  # offset from the nearest point of the segment
         r = math.sqrt(x * x + y * y + ez * ez)
         if k == _COMB:
             return 0.0, 0.0, 1.0, r
@@ -184,7 +185,7 @@ def _local_vector(
             n = math.sqrt(ox * ox + oy * oy + oz * oz)
             return ox / n, oy / n, oz / n, math.sqrt(x * x + y * y + z * z)
         ramp = math.pi / p3
-        s = min(max(z / ramp, 0.0), 1.0)
+        s = min2(max2(z / ramp, 0.0), 1.0)
         ds = 1.0 / ramp if 0.0 < z < ramp else 0.0
         t = p3 * z + p4
         st, ct, s2, c2 = math.sin(t), math.cos(t), math.sin(2.0 * t), math.cos(2.0 * t)
@@ -433,7 +434,7 @@ def _trace_one(
         points[base, 2] = rz
     n_fixed = 0
     if not adaptive:
-        n_fixed = max(int(math.ceil(length / h_fixed - 1e-9)), 1)
+        n_fixed = max2(as_int(math.ceil(length / h_fixed - 1e-9)), 1)
     px, py, pz = rx, ry, rz
     dx, dy, dz = nx, ny, nz
     qx, qy, qz = rx, ry, rz
@@ -452,7 +453,7 @@ def _trace_one(
         iy = math.floor((qy - g_lo[1]) / g_cell)
         iz = math.floor((qz - g_lo[2]) / g_cell)
         if 0 <= ix < g_dims[0] and 0 <= iy < g_dims[1] and 0 <= iz < g_dims[2]:
-            cell = int(ix) + g_dims[0] * (int(iy) + g_dims[1] * int(iz))
+            cell = as_int(ix) + g_dims[0] * (as_int(iy) + g_dims[1] * as_int(iz))
             n_cell = g_start[cell + 1] - g_start[cell]
         fx = 0.0
         fy = 0.0
@@ -507,10 +508,10 @@ def _trace_one(
             continue
         if phase == 1 and adaptive:
             cosang = dx * ex + dy * ey + dz * ez
-            cosang = min(max(cosang, -1.0), 1.0)
+            cosang = min2(max2(cosang, -1.0), 1.0)
             ang = math.acos(cosang)
             if ang > tol and h > h_min and trial < _TRIALS - 1:
-                h = max(h * max(0.9 * tol / ang, 0.2), h_min)
+                h = max2(h * max2(0.9 * tol / ang, 0.2), h_min)
                 trial += 1
                 if midpoint:
                     qx, qy, qz = px + 0.5 * h * dx, py + 0.5 * h * dy, pz + 0.5 * h * dz
@@ -520,8 +521,8 @@ def _trace_one(
                     qx, qy, qz = px + h * dx, py + h * dy, pz + h * dz
                     s_q = s + h
                 continue
-            grow = 2.0 if ang <= 0.5 * tol else min(0.9 * tol / ang, 2.0)
-            h_next = min(max(h * grow if grow > 1.0 else h, h_min), h_max)
+            grow = 2.0 if ang <= 0.5 * tol else min2(0.9 * tol / ang, 2.0)
+            h_next = min2(max2(h * grow if grow > 1.0 else h, h_min), h_max)
         if phase == 1 and collide:
             ox, oy, oz = push_out_point(qx, qy, qz, centre, depth, bound, margin, outside)
             if ox != qx or oy != qy or oz != qz:
@@ -558,7 +559,7 @@ def _trace_one(
             remaining = length - s
             if remaining <= 1e-12 * length or remaining < _MIN_SEGMENT:
                 break
-            h = min(h_next, remaining)
+            h = min2(h_next, remaining)
         else:
             remaining = length - s
             if steps >= n_fixed or remaining <= 1e-12 * length or remaining < _MIN_SEGMENT:

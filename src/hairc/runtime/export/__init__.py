@@ -21,6 +21,7 @@ from hairc.files import check_folder
 from hairc.ir import formats, presets
 from hairc.runtime import parallel
 from hairc.runtime.colour import srgb_to_linear, strand_colours, strand_widths
+from hairc.runtime.kernel_ops import max2, min2
 from hairc.runtime.strands import Strands
 from hairc.runtime.streams import stage
 
@@ -52,7 +53,7 @@ def _colours_unorm16(lo, hi, colours, per_vertex, offsets, out):
         for i in range(offsets[s], offsets[s + 1]):
             row = colours[i] if per_vertex else colours[s]
             for k in range(3):
-                v = min(max(row[k], 0.0), 1.0)
+                v = min2(max2(row[k], 0.0), 1.0)
                 out[i, k] = np.uint16(v * 65535.0 + 0.5)
             out[i, 3] = 65535
 

@@ -18,6 +18,7 @@ from hairc import __version__
 from hairc.errors import OutputError
 from hairc.files import atomic_path
 from hairc.runtime import parallel
+from hairc.runtime.kernel_ops import as_int
 from hairc.runtime.mesh import TriangleMesh
 from hairc.runtime.strands import Strands
 
@@ -51,14 +52,14 @@ def _put_int(buf, pos, n):
 @njit(cache=True)
 def _fixed(v):
     """(negative, units) of v rounded to DECIMALS places; -0 prints as 0."""
-    units = int(round(abs(v) * _SCALE))
+    units = as_int(round(abs(v) * _SCALE))
     return v < 0.0 and units > 0, units
 
 
 @njit(cache=True)
 def _fixed_len(v):
     negative, units = _fixed(v)
-    return int(negative) + _int_len(units // _SCALE) + 1 + DECIMALS
+    return as_int(negative) + _int_len(units // _SCALE) + 1 + DECIMALS
 
 
 @njit(cache=True)

@@ -16,6 +16,7 @@ from numba import njit
 
 from hairc.runtime.colour import srgb_to_linear
 from hairc.runtime.figures import font
+from hairc.runtime.kernel_ops import as_int, max2, min2
 
 Colour = Sequence[float]  # sRGB-encoded 0..1
 
@@ -121,10 +122,10 @@ def _segments_coverage(segments, width, out):
     half = 0.5 * width
     for s in range(segments.shape[0]):
         ax, ay, bx, by = segments[s, 0], segments[s, 1], segments[s, 2], segments[s, 3]
-        lo_x = int(max(np.floor(min(ax, bx) - half - 1.0), 0))
-        hi_x = int(min(np.ceil(max(ax, bx) + half + 1.0), w - 1))
-        lo_y = int(max(np.floor(min(ay, by) - half - 1.0), 0))
-        hi_y = int(min(np.ceil(max(ay, by) + half + 1.0), h - 1))
+        lo_x = as_int(max2(np.floor(min2(ax, bx) - half - 1.0), 0))
+        hi_x = as_int(min2(np.ceil(max2(ax, bx) + half + 1.0), w - 1))
+        lo_y = as_int(max2(np.floor(min2(ay, by) - half - 1.0), 0))
+        hi_y = as_int(min2(np.ceil(max2(ay, by) + half + 1.0), h - 1))
         ex, ey = bx - ax, by - ay
         ee = ex * ex + ey * ey
         for i in range(lo_y, hi_y + 1):
@@ -133,7 +134,7 @@ def _segments_coverage(segments, width, out):
                 px = j + 0.5
                 t = 0.0
                 if ee > 0.0:
-                    t = min(max(((px - ax) * ex + (py - ay) * ey) / ee, 0.0), 1.0)
+                    t = min2(max2(((px - ax) * ex + (py - ay) * ey) / ee, 0.0), 1.0)
                 dx = px - (ax + t * ex)
                 dy = py - (ay + t * ey)
                 c = half + 0.5 - np.sqrt(dx * dx + dy * dy)

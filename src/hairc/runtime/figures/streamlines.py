@@ -20,6 +20,8 @@ import math
 import numpy as np
 from numba import njit
 
+from hairc.runtime.kernel_ops import as_int, max2, min2
+
 
 @njit(cache=True)
 def _direction(fx, fy, valid, x, y):
@@ -28,14 +30,14 @@ def _direction(fx, fy, valid, x, y):
     h, w = fx.shape
     if not (0.0 <= x < w and 0.0 <= y < h):
         return 0.0, 0.0, False
-    if not valid[int(y), int(x)]:
+    if not valid[as_int(y), as_int(x)]:
         return 0.0, 0.0, False
-    gx = min(max(x - 0.5, 0.0), w - 1.0)
-    gy = min(max(y - 0.5, 0.0), h - 1.0)
-    j0 = min(int(gx), w - 2) if w > 1 else 0
-    i0 = min(int(gy), h - 2) if h > 1 else 0
-    j1 = min(j0 + 1, w - 1)
-    i1 = min(i0 + 1, h - 1)
+    gx = min2(max2(x - 0.5, 0.0), w - 1.0)
+    gy = min2(max2(y - 0.5, 0.0), h - 1.0)
+    j0 = min2(as_int(gx), w - 2) if w > 1 else 0
+    i0 = min2(as_int(gy), h - 2) if h > 1 else 0
+    j1 = min2(j0 + 1, w - 1)
+    i1 = min2(i0 + 1, h - 1)
     tx = gx - j0
     ty = gy - i0
     vx = (fx[i0, j0] * (1 - tx) + fx[i0, j1] * tx) * (1 - ty) + (
@@ -54,11 +56,11 @@ def _direction(fx, fy, valid, x, y):
 def _too_close(x, y, dist, line, arc, skip, px, py, pline, parc, alive, cell_head, nxt, cs, gw, gh):
     """Whether a live point of another line, or of `line` more than `skip` steps of arc away,
     lies within `dist` of (x, y)."""
-    ci = int(x / cs)
-    cj = int(y / cs)
+    ci = as_int(x / cs)
+    cj = as_int(y / cs)
     d2 = dist * dist
-    for a in range(max(ci - 1, 0), min(ci + 2, gw)):
-        for b in range(max(cj - 1, 0), min(cj + 2, gh)):
+    for a in range(max2(ci - 1, 0), min2(ci + 2, gw)):
+        for b in range(max2(cj - 1, 0), min2(cj + 2, gh)):
             k = cell_head[b * gw + a]
             while k >= 0:
                 if alive[pline[k]] and (pline[k] != line or abs(parc[k] - arc) > skip):
@@ -74,8 +76,8 @@ def _too_close(x, y, dist, line, arc, skip, px, py, pline, parc, alive, cell_hea
 def _trace(fx, fy, valid, d_sep, d_test, step, min_length, max_points):
     h, w = fx.shape
     cs = d_sep
-    gw = int(w / cs) + 1
-    gh = int(h / cs) + 1
+    gw = as_int(w / cs) + 1
+    gh = as_int(h / cs) + 1
     cell_head = np.full(gw * gh, -1, dtype=np.int64)
     px = np.empty(max_points)
     py = np.empty(max_points)
@@ -87,13 +89,13 @@ def _trace(fx, fy, valid, d_sep, d_test, step, min_length, max_points):
     line_start = np.empty(max_points + 1, dtype=np.int64)
     line_end = np.empty(max_points + 1, dtype=np.int64)
     n_lines = 0
-    skip = int(math.ceil(3.0 * d_test / step)) + 2
-    per_line = int(2.0 * (w + h) * 4 / step) + 4  # no line is longer than this
+    skip = as_int(math.ceil(3.0 * d_test / step)) + 2
+    per_line = as_int(2.0 * (w + h) * 4 / step) + 4  # no line is longer than this
     queue_line = 0  # the finished line whose sides are being seeded
     queue_pos = 0
     raster = 0
-    nrx = int(w / d_sep) + 1
-    nry = int(h / d_sep) + 1
+    nrx = as_int(w / d_sep) + 1
+    nry = as_int(h / d_sep) + 1
     while True:
         # ---- the next seed: beside a finished line, else from the raster --------------
         found = False
@@ -102,7 +104,7 @@ def _trace(fx, fy, valid, d_sep, d_test, step, min_length, max_points):
         while not found and queue_line < n_lines:
             a = line_start[queue_line]
             b = line_end[queue_line]
-            stride = max(int(d_sep / step), 1)
+            stride = max2(as_int(d_sep / step), 1)
             k = a + queue_pos // 2 * stride
             if k >= b:
                 queue_line += 1
@@ -110,10 +112,10 @@ def _trace(fx, fy, valid, d_sep, d_test, step, min_length, max_points):
                 continue
             side = 1.0 if queue_pos % 2 == 0 else -1.0
             queue_pos += 1
-            k2 = min(k + 1, b - 1)
+            k2 = min2(k + 1, b - 1)
             if parc[k2] < 0 <= parc[k]:  # the forward part ends at k: the backward starts next
                 k2 = k
-            k1 = max(k2 - 1, a)
+            k1 = max2(k2 - 1, a)
             tx = px[k2] - px[k1]
             ty = py[k2] - py[k1]
             tn = math.sqrt(tx * tx + ty * ty)
@@ -149,7 +151,7 @@ def _trace(fx, fy, valid, d_sep, d_test, step, min_length, max_points):
             arc = 0
             if sense > 0:  # the seed itself, once
                 px[n_pts], py[n_pts], pline[n_pts], parc[n_pts] = x, y, line, 0
-                ci = int(x / cs) + gw * int(y / cs)
+                ci = as_int(x / cs) + gw * as_int(y / cs)
                 nxt[n_pts] = cell_head[ci]
                 cell_head[ci] = n_pts
                 n_pts += 1
@@ -176,7 +178,7 @@ def _trace(fx, fy, valid, d_sep, d_test, step, min_length, max_points):
                               cell_head, nxt, cs, gw, gh):  # fmt: skip
                     break
                 px[n_pts], py[n_pts], pline[n_pts], parc[n_pts] = nx_, ny_, line, signed
-                ci = int(nx_ / cs) + gw * int(ny_ / cs)
+                ci = as_int(nx_ / cs) + gw * as_int(ny_ / cs)
                 nxt[n_pts] = cell_head[ci]
                 cell_head[ci] = n_pts
                 n_pts += 1

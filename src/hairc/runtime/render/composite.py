@@ -11,6 +11,7 @@ import numpy as np
 from numba import njit
 
 from hairc.runtime import parallel
+from hairc.runtime.kernel_ops import as_int, max2, min2
 from hairc.runtime.render.shadows import _hair_transmittance, _head_soft_lit, _light_coords
 
 FILTERS = ("box", "tent")
@@ -141,8 +142,8 @@ def _tent_rows(lo, hi, src, factor, out):
     for y in range(lo, hi):
         for x in range(n_out):
             centre = (x + 0.5) * factor
-            i_lo = max(0, int(math.floor(centre - factor)))
-            i_hi = min(n_in - 1, int(math.ceil(centre + factor)))
+            i_lo = max2(0, as_int(math.floor(centre - factor)))
+            i_hi = min2(n_in - 1, as_int(math.ceil(centre + factor)))
             for ch in range(nc):
                 s = 0.0
                 wsum = 0.0

@@ -60,6 +60,7 @@ from hairc.runtime.colour import (
     strand_colours,
     strand_widths,
 )
+from hairc.runtime.kernel_ops import as_int, max2, min2
 from hairc.runtime.mesh import TriangleMesh
 from hairc.runtime.strands import Strands
 from hairc.runtime.streams import substream
@@ -376,7 +377,7 @@ def _put_number(buf, at, value, decimals, signed):
     right-aligned with leading zeros, so every line of the file has the same length."""
     scale = 10**decimals
     negative = value < 0.0
-    q = int(math.floor(abs(value) * scale + 0.5))
+    q = as_int(math.floor(abs(value) * scale + 0.5))
     whole = q // scale
     frac = q - whole * scale
     end = at + _FIELD
@@ -401,7 +402,7 @@ def _format_curves(lo, hi, points, radii, offsets, members, starts, buf):
         b = offsets[s + 1]
         at = starts[m]
         for k in range(b - a + 2):  # the root and the tip twice
-            i = a + min(max(k - 1, 0), b - a - 1)
+            i = a + min2(max2(k - 1, 0), b - a - 1)
             for c in range(3):
                 _put_number(buf, at + c * (_FIELD + 1), points[i, c], _POSITION_DECIMALS, True)
                 buf[at + c * (_FIELD + 1) + _FIELD] = 32

@@ -18,6 +18,7 @@ from numba import njit
 
 from hairc.runtime import parallel
 from hairc.runtime.camera import NEAR
+from hairc.runtime.kernel_ops import as_int, max2, min2
 
 BAND_ROWS = 32  # rows of the supersampled image per raster band
 DEPTH_BUCKETS = 2048  # front-to-back ordering resolution within a band
@@ -59,19 +60,19 @@ def _raster_head(lo, hi, sx, sy, sz, faces, order, band_rows, depth, tri, bary):
     for k in range(lo, hi):
         band = order[k]
         r0 = band * band_rows
-        r1 = min(height, r0 + band_rows)
+        r1 = min2(height, r0 + band_rows)
         for f in range(faces.shape[0]):
             a = faces[f, 0]
             b = faces[f, 1]
             c = faces[f, 2]
             if sz[a] <= NEAR or sz[b] <= NEAR or sz[c] <= NEAR:
                 continue
-            y_lo = max(r0, int(math.ceil(min(sy[a], sy[b], sy[c]) - 0.5)))
-            y_hi = min(r1 - 1, int(math.floor(max(sy[a], sy[b], sy[c]) - 0.5)))
+            y_lo = max2(r0, as_int(math.ceil(min2(min2(sy[a], sy[b]), sy[c]) - 0.5)))
+            y_hi = min2(r1 - 1, as_int(math.floor(max2(max2(sy[a], sy[b]), sy[c]) - 0.5)))
             if y_lo > y_hi:
                 continue
-            x_lo = max(0, int(math.ceil(min(sx[a], sx[b], sx[c]) - 0.5)))
-            x_hi = min(width - 1, int(math.floor(max(sx[a], sx[b], sx[c]) - 0.5)))
+            x_lo = max2(0, as_int(math.ceil(min2(min2(sx[a], sx[b]), sx[c]) - 0.5)))
+            x_hi = min2(width - 1, as_int(math.floor(max2(max2(sx[a], sx[b]), sx[c]) - 0.5)))
             if x_lo > x_hi:
                 continue
             area = _edge(sx[a], sy[a], sx[b], sy[b], sx[c], sy[c])
@@ -104,9 +105,9 @@ def _head_tiles(lo, hi, depth, tile, out):
     for tr in range(lo, hi):
         for tc in range(out.shape[1]):
             m = 0.0
-            for y in range(tr * tile, min((tr + 1) * tile, height)):
-                for x in range(tc * tile, min((tc + 1) * tile, width)):
-                    m = max(m, depth[y, x])
+            for y in range(tr * tile, min2((tr + 1) * tile, height)):
+                for x in range(tc * tile, min2((tc + 1) * tile, width)):
+                    m = max2(m, depth[y, x])
             out[tr, tc] = m
 
 
@@ -125,7 +126,7 @@ def _project_segments(lo, hi, points, offsets, order, widths, view, image, tiles
     height = image[4]
     zmin = image[5]
     zscale = image[6]
-    nbuckets = int(image[7])
+    nbuckets = as_int(image[7])
     tile_rows = tiles.shape[0]
     tile_cols = tiles.shape[1]
     for k in range(lo, hi):
@@ -158,18 +159,18 @@ def _project_segments(lo, hi, points, offsets, order, widths, view, image, tiles
             y0 = proj[i, 1]
             y1 = proj[i + 1, 1]
             pad = _pad(proj, i)
-            if max(x0, x1) + pad < 0.0 or min(x0, x1) - pad >= width:
+            if max2(x0, x1) + pad < 0.0 or min2(x0, x1) - pad >= width:
                 continue
-            if max(y0, y1) + pad < 0.0 or min(y0, y1) - pad >= height:
+            if max2(y0, y1) + pad < 0.0 or min2(y0, y1) - pad >= height:
                 continue
             same_x = points[i, 0] == points[i + 1, 0]
             if same_x and points[i, 1] == points[i + 1, 1] and points[i, 2] == points[i + 1, 2]:
                 continue  # zero length: no tangent
-            near = min(z0, z1) - HAIR_DEPTH_BIAS
-            c_lo = max(int(min(x0, x1) - pad) // _TILE, 0)
-            c_hi = min(int(max(x0, x1) + pad) // _TILE, tile_cols - 1)
-            r_lo = max(int(min(y0, y1) - pad) // _TILE, 0)
-            r_hi = min(int(max(y0, y1) + pad) // _TILE, tile_rows - 1)
+            near = min2(z0, z1) - HAIR_DEPTH_BIAS
+            c_lo = max2(as_int(min2(x0, x1) - pad) // _TILE, 0)
+            c_hi = min2(as_int(max2(x0, x1) + pad) // _TILE, tile_cols - 1)
+            r_lo = max2(as_int(min2(y0, y1) - pad) // _TILE, 0)
+            r_hi = min2(as_int(max2(y0, y1) + pad) // _TILE, tile_rows - 1)
             hidden = True
             for tr in range(r_lo, r_hi + 1):
                 for tc in range(c_lo, c_hi + 1):
@@ -177,18 +178,18 @@ def _project_segments(lo, hi, points, offsets, order, widths, view, image, tiles
                         hidden = False
             if hidden:
                 continue
-            bucket = int((0.5 * (z0 + z1) - zmin) * zscale)
-            seg_key[i] = min(max(bucket, 0), nbuckets - 1)
+            bucket = as_int((0.5 * (z0 + z1) - zmin) * zscale)
+            seg_key[i] = min2(max2(bucket, 0), nbuckets - 1)
 
 
 # ---------------------------------------------------------------- binning to bands
 @njit(cache=True)
 def _band_range(y0, y1, pad, height, band_rows):
     """The bands a segment's rows touch, `pad` rows beyond its ends (a wide hair)."""
-    r_lo = int(math.floor(min(y0, y1) - pad))
-    r_hi = int(math.floor(max(y0, y1) + pad))
-    r_lo = max(r_lo, 0)
-    r_hi = min(r_hi, height - 1)
+    r_lo = as_int(math.floor(min2(y0, y1) - pad))
+    r_hi = as_int(math.floor(max2(y0, y1) + pad))
+    r_lo = max2(r_lo, 0)
+    r_hi = min2(r_hi, height - 1)
     return r_lo // band_rows, r_hi // band_rows
 
 
@@ -196,7 +197,7 @@ def _band_range(y0, y1, pad, height, band_rows):
 def _pad(proj, i):
     """Pixels a segment may cover beyond its centre line: half its widest coverage across the
     line (at most sqrt(2) x its width) plus one; 0 for the paper's one-pixel lines."""
-    w = max(proj[i, 3], proj[i + 1, 3]) * 1.4142136
+    w = max2(proj[i, 3], proj[i + 1, 3]) * 1.4142136
     return 0.0 if w <= 1.0 else 0.5 * w + 1.0
 
 
@@ -293,13 +294,13 @@ def _draw_segment(acc, head_depth, r0, r1, x0, y0, z0, w0, x1, y1, z1, w1, cr, c
             return
         step = math.sqrt(1.0 + (dy / dx) * (dy / dx))  # hair length per column
         if dx > 0.0:
-            c_lo = int(math.ceil(x0 - 0.5))
-            c_hi = int(math.ceil(x1 - 0.5)) - 1
+            c_lo = as_int(math.ceil(x0 - 0.5))
+            c_hi = as_int(math.ceil(x1 - 0.5)) - 1
         else:
-            c_lo = int(math.floor(x1 - 0.5)) + 1
-            c_hi = int(math.floor(x0 - 0.5))
-        c_lo = max(c_lo, 0)
-        c_hi = min(c_hi, width - 1)
+            c_lo = as_int(math.floor(x1 - 0.5)) + 1
+            c_hi = as_int(math.floor(x0 - 0.5))
+        c_lo = max2(c_lo, 0)
+        c_hi = min2(c_hi, width - 1)
         inv = 1.0 / dx
         for c in range(c_lo, c_hi + 1):
             t = (c + 0.5 - x0) * inv
@@ -307,26 +308,26 @@ def _draw_segment(acc, head_depth, r0, r1, x0, y0, z0, w0, x1, y1, z1, w1, cr, c
             cover = (w0 + t * (w1 - w0)) * step
             z = z0 + t * (z1 - z0)
             if cover <= 1.0:
-                r = int(math.floor(y))
+                r = as_int(math.floor(y))
                 if r0 <= r < r1:
                     _fragment(acc, head_depth, r, c, z, cover, cr, cg, cb)
                 continue
             lo = y - 0.5 * cover
             hi = y + 0.5 * cover
-            for r in range(max(int(math.floor(lo)), r0), min(int(math.floor(hi)) + 1, r1)):
-                alpha = min(hi, r + 1.0) - max(lo, float(r))
+            for r in range(max2(as_int(math.floor(lo)), r0), min2(as_int(math.floor(hi)) + 1, r1)):
+                alpha = min2(hi, r + 1.0) - max2(lo, float(r))
                 if alpha > 0.0:
                     _fragment(acc, head_depth, r, c, z, alpha, cr, cg, cb)
     else:
         step = math.sqrt(1.0 + (dx / dy) * (dx / dy))
         if dy > 0.0:
-            r_lo = int(math.ceil(y0 - 0.5))
-            r_hi = int(math.ceil(y1 - 0.5)) - 1
+            r_lo = as_int(math.ceil(y0 - 0.5))
+            r_hi = as_int(math.ceil(y1 - 0.5)) - 1
         else:
-            r_lo = int(math.floor(y1 - 0.5)) + 1
-            r_hi = int(math.floor(y0 - 0.5))
-        r_lo = max(r_lo, r0)
-        r_hi = min(r_hi, r1 - 1)
+            r_lo = as_int(math.floor(y1 - 0.5)) + 1
+            r_hi = as_int(math.floor(y0 - 0.5))
+        r_lo = max2(r_lo, r0)
+        r_hi = min2(r_hi, r1 - 1)
         inv = 1.0 / dy
         for r in range(r_lo, r_hi + 1):
             t = (r + 0.5 - y0) * inv
@@ -334,14 +335,16 @@ def _draw_segment(acc, head_depth, r0, r1, x0, y0, z0, w0, x1, y1, z1, w1, cr, c
             cover = (w0 + t * (w1 - w0)) * step
             z = z0 + t * (z1 - z0)
             if cover <= 1.0:
-                c = int(math.floor(x))
+                c = as_int(math.floor(x))
                 if 0 <= c < width:
                     _fragment(acc, head_depth, r, c, z, cover, cr, cg, cb)
                 continue
             lo = x - 0.5 * cover
             hi = x + 0.5 * cover
-            for c in range(max(int(math.floor(lo)), 0), min(int(math.floor(hi)) + 1, width)):
-                alpha = min(hi, c + 1.0) - max(lo, float(c))
+            for c in range(
+                max2(as_int(math.floor(lo)), 0), min2(as_int(math.floor(hi)) + 1, width)
+            ):
+                alpha = min2(hi, c + 1.0) - max2(lo, float(c))
                 if alpha > 0.0:
                     _fragment(acc, head_depth, r, c, z, alpha, cr, cg, cb)
 
@@ -386,7 +389,7 @@ def _raster_hair(lo, hi, proj, seg_rgb, entries, band_start, order, band_rows, h
     for k in range(lo, hi):
         band = order[k]
         r0 = band * band_rows
-        r1 = min(height, r0 + band_rows)
+        r1 = min2(height, r0 + band_rows)
         for e in range(band_start[band], band_start[band + 1]):
             i = entries[e]
             _draw_segment(
@@ -416,10 +419,10 @@ def _splat_dots(sx, sy, z, colours, radius, tolerance, depth, acc):
     for i in range(sx.shape[0]):
         if z[i] <= NEAR:
             continue
-        y_lo = max(0, int(math.floor(sy[i] - radius)))
-        y_hi = min(height - 1, int(math.ceil(sy[i] + radius)))
-        x_lo = max(0, int(math.floor(sx[i] - radius)))
-        x_hi = min(width - 1, int(math.ceil(sx[i] + radius)))
+        y_lo = max2(0, as_int(math.floor(sy[i] - radius)))
+        y_hi = min2(height - 1, as_int(math.ceil(sy[i] + radius)))
+        x_lo = max2(0, as_int(math.floor(sx[i] - radius)))
+        x_hi = min2(width - 1, as_int(math.ceil(sx[i] + radius)))
         for y in range(y_lo, y_hi + 1):
             for x in range(x_lo, x_hi + 1):
                 dx = x + 0.5 - sx[i]

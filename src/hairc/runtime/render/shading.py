@@ -25,6 +25,7 @@ from numba import njit, prange
 
 from hairc import ir
 from hairc.runtime.colour import srgb_to_linear
+from hairc.runtime.kernel_ops import as_int, max2
 
 
 # ---------------------------------------------------------------- Kajiya-Kay [10]
@@ -115,7 +116,7 @@ def _power(x, p, k, tables, ranges):
     if ranges[k, 1] == 0.0:
         return x**p
     f = (x - ranges[k, 0]) * ranges[k, 1]
-    i = int(f)
+    i = as_int(f)
     if i >= tables.shape[1] - 1:
         return 1.0
     return tables[k, i] + (f - i) * (tables[k, i + 1] - tables[k, i])
@@ -157,7 +158,7 @@ def _shade_segments(
     tinted = shading[3]
     cos2 = math.cos(2.0 * shading[4])
     sin2 = math.sin(2.0 * shading[4])
-    shininess2 = max(1.0, shininess / 4.0)
+    shininess2 = max2(1.0, shininess / 4.0)
     n_lights = lights.shape[0]
     # below these a highlight is under 1e-5 of its peak: 0
     spec_cutoff = ranges[0, 0]
@@ -179,7 +180,7 @@ def _shade_segments(
             vz = ez - 0.5 * (points[i, 2] + points[i + 1, 2])
             vn = math.sqrt(vx * vx + vy * vy + vz * vz)
             tv = (tx * vx + ty * vy + tz * vz) / vn
-            sv = math.sqrt(max(0.0, 1.0 - tv * tv))
+            sv = math.sqrt(max2(0.0, 1.0 - tv * tv))
             if colour_per_vertex:
                 br = 0.5 * (colours[i, 0] + colours[i + 1, 0])
                 bg = 0.5 * (colours[i, 1] + colours[i + 1, 1])
@@ -188,7 +189,7 @@ def _shade_segments(
                 br = colours[s, 0]
                 bg = colours[s, 1]
                 bb = colours[s, 2]
-            peak = max(br, bg, bb)
+            peak = max2(max2(br, bg), bb)
             if peak > 0.0:
                 hr = tinted * br / peak
                 hg = tinted * bg / peak
@@ -202,7 +203,7 @@ def _shade_segments(
             bl = bb * ambient
             for li in range(n_lights):
                 tl = tx * lights[li, 0] + ty * lights[li, 1] + tz * lights[li, 2]
-                sl = math.sqrt(max(0.0, 1.0 - tl * tl))
+                sl = math.sqrt(max2(0.0, 1.0 - tl * tl))
                 cone = sl * sv - tl * tv  # cos of the angle to the cone of mirror directions
                 spec = 0.0
                 if cone > spec_cutoff:

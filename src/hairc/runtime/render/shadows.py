@@ -19,6 +19,7 @@ from numba import njit
 
 from hairc.runtime import memo, parallel
 from hairc.runtime.bounds import bounds
+from hairc.runtime.kernel_ops import as_int, max2, min2
 from hairc.runtime.mesh import TriangleMesh
 from hairc.runtime.render.raster import _edge, spatial_order
 
@@ -83,11 +84,11 @@ def _shadow_first_depth(lo, hi, points, offsets, order, basis, frame, out):
                 ya = (va - v0) * inv_texel
                 xb = (ub - u0) * inv_texel
                 yb = (vb - v0) * inv_texel
-                pieces = int(math.sqrt((xb - xa) ** 2 + (yb - ya) ** 2)) + 1
+                pieces = as_int(math.sqrt((xb - xa) ** 2 + (yb - ya) ** 2)) + 1
                 for p in range(pieces):
                     t = (p + 0.5) / pieces
-                    tx = int(xa + t * (xb - xa))
-                    ty = int(ya + t * (yb - ya))
+                    tx = as_int(xa + t * (xb - xa))
+                    ty = as_int(ya + t * (yb - ya))
                     if 0 <= tx < res and 0 <= ty < res:
                         d = da + t * (db - da)
                         if d < out[c, ty, tx]:
@@ -104,9 +105,9 @@ def _shadow_dilate_first(lo, hi, src, out):
     for y in range(lo, hi):
         for x in range(res):
             m = np.inf
-            for j in range(max(0, y - 1), min(res, y + 2)):
-                for i in range(max(0, x - 1), min(res, x + 2)):
-                    m = min(m, src[j, i])
+            for j in range(max2(0, y - 1), min2(res, y + 2)):
+                for i in range(max2(0, x - 1), min2(res, x + 2)):
+                    m = min2(m, src[j, i])
             out[y, x, _FIRST] = m
 
 
@@ -136,16 +137,16 @@ def _shadow_deposit(lo, hi, points, offsets, order, widths, basis, frame, first,
                 xb = (ub - u0) * inv_texel
                 yb = (vb - v0) * inv_texel
                 length = math.sqrt((xb - xa) ** 2 + (yb - ya) ** 2)  # in texels
-                pieces = int(length) + 1
+                pieces = as_int(length) + 1
                 # a texel's coverage: width x length / texel^2, split over the pieces
                 cover = 0.5 * (widths[i - 1] + widths[i]) * inv_texel * length / pieces
                 for p in range(pieces):
                     t = (p + 0.5) / pieces
-                    tx = int(xa + t * (xb - xa))
-                    ty = int(ya + t * (yb - ya))
+                    tx = as_int(xa + t * (xb - xa))
+                    ty = as_int(ya + t * (yb - ya))
                     if 0 <= tx < res and 0 <= ty < res:
                         rel = da + t * (db - da) - first[ty, tx]
-                        layer = min(int(math.sqrt(max(rel, 0.0) * inv_delta)), layers - 1)
+                        layer = min2(as_int(math.sqrt(max2(rel, 0.0) * inv_delta)), layers - 1)
                         out[c, ty, tx, layer] += cover
                 ua, va, da = ub, vb, db
 
@@ -182,8 +183,8 @@ def _shadow_blur_rows(lo, hi, chunks, out):
     layers = chunks.shape[3]
     for y in range(lo, hi):
         for x in range(res):
-            xl = max(x - 1, 0)
-            xr = min(x + 1, res - 1)
+            xl = max2(x - 1, 0)
+            xr = min2(x + 1, res - 1)
             for k in range(layers):
                 v = 0.0
                 for c in range(nch):
@@ -200,7 +201,7 @@ def _shadow_blur_cols_accumulate(lo, hi, maps):
     of a row lies together in memory, so the walk reads it in order)."""
     res = maps.shape[0]
     n = maps.shape[2]
-    bands = min(res, 16)
+    bands = min2(res, 16)
     for band in range(lo, hi):
         x0 = band * res // bands
         x1 = (band + 1) * res // bands
@@ -209,7 +210,7 @@ def _shadow_blur_cols_accumulate(lo, hi, maps):
             for k in range(n):
                 prev[x - x0, k] = maps[0, x, k]
         for y in range(res):
-            below = min(y + 1, res - 1)
+            below = min2(y + 1, res - 1)
             for x in range(x0, x1):
                 run = 0.0
                 maps[y, x, _LAYERS] = 1.0
@@ -248,10 +249,10 @@ def _head_shadow_depth(verts, faces, basis, u0, v0, texel, out):
         area = _edge(tu[a], tv[a], tu[b], tv[b], tu[c], tv[c])
         if abs(area) < 1e-12:
             continue
-        x_lo = max(0, int(math.ceil(min(tu[a], tu[b], tu[c]) - 0.5)))
-        x_hi = min(res - 1, int(math.floor(max(tu[a], tu[b], tu[c]) - 0.5)))
-        y_lo = max(0, int(math.ceil(min(tv[a], tv[b], tv[c]) - 0.5)))
-        y_hi = min(res - 1, int(math.floor(max(tv[a], tv[b], tv[c]) - 0.5)))
+        x_lo = max2(0, as_int(math.ceil(min2(min2(tu[a], tu[b]), tu[c]) - 0.5)))
+        x_hi = min2(res - 1, as_int(math.floor(max2(max2(tu[a], tu[b]), tu[c]) - 0.5)))
+        y_lo = max2(0, as_int(math.ceil(min2(min2(tv[a], tv[b]), tv[c]) - 0.5)))
+        y_hi = min2(res - 1, as_int(math.floor(max2(max2(tv[a], tv[b]), tv[c]) - 0.5)))
         for y in range(y_lo, y_hi + 1):
             py = y + 0.5
             for x in range(x_lo, x_hi + 1):
@@ -272,12 +273,12 @@ def _layer_light(rec, d, inv_delta, last_start, depth, layers):
     interpolated linearly inside its layer."""
     # layer k spans [k, k + 1) of sqrt(depth behind the first hair / delta); the last layer
     # takes everything deeper, interpolated linearly to the far side of the scene
-    rel = max(d - rec[_FIRST], 0.0)
-    kf = math.sqrt(min(rel * inv_delta, float(layers * layers)))
-    layer = min(int(kf), layers - 1)
+    rel = max2(d - rec[_FIRST], 0.0)
+    kf = math.sqrt(min2(rel * inv_delta, float(layers * layers)))
+    layer = min2(as_int(kf), layers - 1)
     frac = kf - layer
     if layer == layers - 1:
-        frac = min((rel - last_start) / max(depth - last_start, 1e-12), 1.0)
+        frac = min2((rel - last_start) / max2(depth - last_start, 1e-12), 1.0)
     t0 = rec[_LAYERS + layer]
     return t0 + frac * (rec[_LAYERS + 1 + layer] - t0)
 
@@ -289,8 +290,8 @@ def _bilinear_cell(u, v, light, sh_frame):
     the indices: the maps keep an empty margin)."""
     fx = (u - sh_frame[light, 0]) * sh_frame[light, 4] - 0.5
     fy = (v - sh_frame[light, 1]) * sh_frame[light, 4] - 0.5
-    ix = int(math.floor(fx))
-    iy = int(math.floor(fy))
+    ix = as_int(math.floor(fx))
+    iy = as_int(math.floor(fy))
     return ix, iy, fx - ix, fy - iy
 
 
@@ -316,10 +317,10 @@ def _head_lit(u, v, d, bias, light, sh_frame, sh_head):
     ix, iy, wx, wy = _bilinear_cell(u, v, light, sh_frame)
     total = 0.0
     for dy in range(2):
-        ty = min(max(iy + dy, 0), res - 1)
+        ty = min2(max2(iy + dy, 0), res - 1)
         wgt_y = wy if dy == 1 else 1.0 - wy
         for dx in range(2):
-            tx = min(max(ix + dx, 0), res - 1)
+            tx = min2(max2(ix + dx, 0), res - 1)
             if d <= sh_head[light, ty, tx] + bias:
                 total += wgt_y * (wx if dx == 1 else 1.0 - wx)
     return total
@@ -341,7 +342,7 @@ def _head_soft_lit(x, y, z, nx, ny, nz, light, sh_basis, head_frame, sh_head, di
         dv = radius * disc[k, 1]
         cap = 3.0 * math.sqrt(du * du + dv * dv)
         rise = -(nu * du + nv * dv) / nw if nw < -1e-6 else cap
-        rise = min(max(rise, -cap), cap)
+        rise = min2(max2(rise, -cap), cap)
         lit += _head_lit(u + du, v + dv, d + rise, texel, light, head_frame, sh_head)
     return lit / disc.shape[0]
 
@@ -357,10 +358,10 @@ def _hair_transmittance(u, v, d, light, sh_frame, sh_maps):
     ix, iy, wx, wy = _bilinear_cell(u, v, light, sh_frame)
     total = 0.0
     for dy in range(2):
-        ty = min(max(iy + dy, 0), res - 1)
+        ty = min2(max2(iy + dy, 0), res - 1)
         wgt_y = wy if dy == 1 else 1.0 - wy
         for dx in range(2):
-            tx = min(max(ix + dx, 0), res - 1)
+            tx = min2(max2(ix + dx, 0), res - 1)
             rec = sh_maps[light, ty, tx]
             total += (
                 wgt_y
