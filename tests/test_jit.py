@@ -366,3 +366,40 @@ def test_a_cached_kernel_loads_and_runs_without_numbas_compiler_refresh(tmp_path
     (_, _, hits_first, refreshes_first), (_, _, hits_second, refreshes_second) = runs
     assert hits_first == 0 and refreshes_first > 0  # compiled
     assert hits_second == 1 and refreshes_second == 0  # loaded: no refresh
+
+
+def test_every_part_a_stage_waits_for_is_a_warm_up_part() -> None:
+    """GIVEN the runtime's `jit.ahead(part)` calls (a stage waiting for the second process)
+    and the parts the commands' second processes and `make`'s warm-up are given THEN each of
+    them names a warm-up part, a render's second process has every part a stage waits for, a
+    build's every part but the renderer's, and the warm-up's second half every part but the
+    grow (a part missing from a list is compiled in the command's own process, not ahead)."""
+    import ast
+    import inspect
+
+    from hairc import cli, warmup
+
+    waited = set()
+    for path in (jit.PACKAGE / "runtime").rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if (
+                isinstance(node, ast.Call)
+                and ast.unparse(node.func) in ("jit.ahead", "ahead")
+                and node.args
+                and isinstance(node.args[0], ast.Constant)
+            ):
+                waited.add(node.args[0].value)
+    assert {"noise", "curl", "cluster", "collide", "render"} <= waited
+    given = [
+        call.args[0].value
+        for call in ast.walk(ast.parse(inspect.getsource(cli)))
+        if isinstance(call, ast.Call) and ast.unparse(call.func) == "_compile_ahead" and call.args
+    ]
+    render = inspect.signature(cli._compile_ahead).parameters["parts"].default
+    assert inspect.signature(jit.compile_ahead).parameters["part"].default == render
+    (build,) = given
+    for parts in (render, build, *warmup.PARTS):
+        assert set(parts.split(",")) <= set(warmup._PART), parts
+    assert set(render.split(",")) == waited
+    assert set(build.split(",")) == waited - {"render"}
+    assert set(warmup.PARTS[1].split(",")) >= waited

@@ -538,7 +538,7 @@ def cmd_build(opts: argparse.Namespace) -> int:
     _binary_output(opts)
     style, stages = _stages(opts, "build", "write")
     fmt = _runtime(api.check_export, opts.output, opts.format)  # before any work
-    with _compile_ahead("curl,cluster"), stages:
+    with _compile_ahead("noise,curl,cluster,collide"), stages:
         groom = _runtime(lambda: api.grow(style, on_stage=stages.done))
         with stages.timed("write"):
             _runtime(api.export, groom, opts.output, fmt)
@@ -567,13 +567,15 @@ def cmd_render(opts: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _compile_ahead(parts: str = "cluster,render,curl"):
+def _compile_ahead(parts: str = "noise,cluster,render,collide,curl"):
     """On a cache without the kernels, the later stages' (the curls' and clustering's, the
     renderer's) compile in a second process while this one compiles the earlier ones (the
     scalp's, the tracer's), and a stage waits for its part there, or takes it when the second
-    process has not begun it (`jit.CompileAhead`). A render's second process leaves the curls
-    for last: the tracer's kernels take this one about as long as the clustering's and the
-    renderer's take the second, so this one takes the curls on when it gets there."""
+    process has not begun it (`jit.CompileAhead`). A render's second process takes the small
+    parts first (the noise, the clustering), then the renderer, and leaves the curls for last:
+    the tracer's kernels take this one about as long as the renderer's take the second, so
+    this one takes the curls on when it gets there, and the push out after them ("collide")
+    goes to whichever process is free first."""
     from .runtime.jit import compile_ahead
 
     return compile_ahead(parts)

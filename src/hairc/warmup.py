@@ -3,20 +3,21 @@
     python -m hairc.warmup
 
 A fresh machine has an empty kernel cache, and numba compiles each kernel the first time a
-command calls it: a first `hairc render` on 2 cores spends most of 18-20 s there
+command calls it: a first `hairc render` on 2 cores spends most of 15-16 s there
 (bench/kernels.py lists the kernels and their seconds). This compiles them ahead, saying so,
 in two processes at once (numba compiles on one thread): one grows small grooms of three
 styles that reach every stage of growing (the fixed-step and midpoint tracers with collision,
 imported sweeps, curls, clustering) and writes them as cyHair; the other takes a straight
 synthetic groom on a sphere (the later stages' kernels take the same argument types whatever
 the groom) through the renderer ("render") and the glTF and OBJ writers ("export"), then the
-curls ("curl") and clustering ("cluster"): by then the growing half has compiled most of
-those, and a kernel already in the cache is loaded, not compiled again. Both fill the same
-cache that every later command reads (`jit.cache_root()`). The built-in head's model is not
-among them: its mesh ships built (`runtime/head_model.py`), and its kernels compile only
-where that module changed. `--part` takes parts joined by commas, run in order; with
-`--progress FILE` (a command's second process, `jit.CompileAhead`: "cluster,render,curl"
-beside `hairc render`, "curl,cluster" beside `hairc build`) it takes each part before
+curls' noise ("noise"), the curls ("curl"), clustering ("cluster") and the push out of the
+head after them ("collide"): by then the growing half has compiled most of those, and a
+kernel already in the cache is loaded, not compiled again. Both fill the same cache that
+every later command reads (`jit.cache_root()`). The built-in head's model is not among them:
+its mesh ships built (`runtime/head_model.py`), and its kernels compile only where that
+module changed. `--part` takes parts joined by commas, run in order; with `--progress FILE`
+(a command's second process, `jit.CompileAhead`: "noise,cluster,render,collide,curl" beside
+`hairc render`, "noise,curl,cluster,collide" beside `hairc build`) it takes each part before
 beginning it (`jit.claim`) and skips one the command has taken, and adds each part's name
 to FILE when it is done."""
 
@@ -30,7 +31,10 @@ import sys
 import tempfile
 import time
 
-PARTS = ("grow", "render,export,curl,cluster")  # the two processes' parts (see the module doc)
+PARTS = (
+    "grow",
+    "render,export,noise,curl,cluster,collide",
+)  # the two processes' parts (see the module doc)
 GROW_STYLES = ("stdlib:default", "stdlib:rollers", "stdlib:curly_tips")  # the sweeps' last
 
 
@@ -96,20 +100,40 @@ def _straight_groom():
     return Groom(style, _sphere(), np.zeros(3), strands)
 
 
-def _curl(folder: str) -> None:
-    """The curls' and noise's kernels and the push out of the head after them (stdlib:default's
-    waves and locks), on the straight groom."""
-    import numpy as np
-
-    from hairc.runtime.collision import SphericalDepthMap
-    from hairc.runtime.offset import offset_strands
-    from hairc.runtime.pipeline import collide_after_offsets, stage
+def _noise(folder: str) -> None:
+    """The curls' noise kernels (stdlib:default's noise scales and locks), on the straight
+    groom's roots."""
+    from hairc.runtime.noise import curl_parameters
+    from hairc.runtime.pipeline import stage
 
     groom = _straight_groom()
     style = groom.style
+    curl_parameters(style.curl, groom.strands.root_map, stage(style.seed, "curl"))
+
+
+def _curl(folder: str) -> None:
+    """The curls' and noise's kernels (stdlib:default's waves and locks), on the straight
+    groom."""
+    import numpy as np
+
+    from hairc.runtime.offset import offset_strands
+    from hairc.runtime.pipeline import stage
+
+    groom = _straight_groom()
+    style = groom.style
+    offset_strands(groom.strands, style.curl, np.zeros(3), stage(style.seed, "curl"))
+
+
+def _collide(folder: str) -> None:
+    """The push out of the head after the curls and clustering, on the straight groom."""
+    import numpy as np
+
+    from hairc.runtime.collision import SphericalDepthMap
+    from hairc.runtime.pipeline import collide_after_offsets
+
+    groom = _straight_groom()
     depth = SphericalDepthMap(np.zeros(3), np.full((32, 64), 0.09, dtype=np.float32))
-    strands = offset_strands(groom.strands, style.curl, np.zeros(3), stage(style.seed, "curl"))
-    collide_after_offsets(strands, depth, style.collision.margin)
+    collide_after_offsets(groom.strands, depth, groom.style.collision.margin)
 
 
 def _cluster(folder: str) -> None:
@@ -136,7 +160,10 @@ def _export(folder: str) -> None:
         write_groom(groom, os.path.join(folder, "warmup" + ext), None)
 
 
-_PART = {"grow": _grow, "curl": _curl, "cluster": _cluster, "render": _render, "export": _export}
+_PART = {
+    "grow": _grow, "noise": _noise, "curl": _curl, "cluster": _cluster, "collide": _collide,
+    "render": _render, "export": _export,
+}  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> int:

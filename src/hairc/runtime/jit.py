@@ -434,7 +434,7 @@ def ahead(part: str) -> None:
         _AHEAD.wait_for(part)
 
 
-def compile_ahead(part: str = "cluster,render,curl") -> CompileAhead:
+def compile_ahead(part: str = "noise,cluster,render,collide,curl") -> CompileAhead:
     """A `CompileAhead` for the warm-up's parts `part` (joined by commas, in the order the
     command needs them), listening while its `with` block runs."""
     return CompileAhead(part)

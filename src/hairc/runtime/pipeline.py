@@ -140,10 +140,12 @@ def _head_and_fit(style: ir.Style) -> tuple[TriangleMesh, tuple | None]:
 
 def _offsets(strands: Strands, style: ir.Style, frame, depth) -> Strands:
     """§4: curls and clustering, and the vertices they moved into the head pushed out."""
-    jit.ahead("curl")  # a first run: its kernels from the second process (jit.CompileAhead)
+    jit.ahead("noise")  # a first run: their kernels from the second process (jit.CompileAhead)
+    jit.ahead("curl")
     strands = curl_and_cluster(strands, style, frame.centroid)
     moved = style.curl is not None or (style.cluster is not None and style.cluster.amount > 0)
     if depth is not None and moved:
+        jit.ahead("collide")
         strands = collide_after_offsets(strands, depth, style.collision.margin)
     return strands
 

@@ -1,0 +1,65 @@
+"""runtime/kernel_ops.py: the kernels' max, min and int give Python's answers, bit for bit."""
+
+from __future__ import annotations
+
+import itertools
+import math
+import struct
+
+import numpy as np
+from numba import njit
+
+from hairc.runtime.kernel_ops import as_int, max2, min2
+
+_FLOATS = (0.0, -0.0, 1.5, -2.5, 1e300, -1e-300, math.inf, -math.inf, math.nan)
+_INTS = (0, 1, -7, 2**40)
+
+
+@njit(cache=False)
+def _ours(a, b):
+    return max2(a, b), min2(a, b), max2(max2(a, b), 0.5), min2(min2(a, b), 0.5)
+
+
+@njit(cache=False)
+def _numbas(a, b):
+    return max(a, b), min(a, b), max(a, b, 0.5), min(a, b, 0.5)
+
+
+@njit(cache=False)
+def _ints(x):
+    return as_int(x), int(x)
+
+
+def _bits(values) -> list:
+    return [struct.pack("<d", v) if isinstance(v, float) else (type(v), v) for v in values]
+
+
+def test_max2_and_min2_are_pythons_max_and_min_to_the_bit() -> None:
+    """GIVEN pairs of floats (signed zeros, infinities, NaN in either place), ints and a
+    float32 with a float64 WHEN max2 and min2 (and max2(max2(a, b), c), the three-argument
+    form) run in a kernel THEN each gives the bits Python's max and min give in Python and
+    numba's builtins give in a kernel, of the same type (NaN only where Python returns it:
+    max(1.5, nan) is 1.5, max(nan, 1.5) is nan; max(-0.0, 0.0) is -0.0)."""
+    pairs = list(itertools.product(_FLOATS, _FLOATS)) + list(itertools.product(_INTS, _INTS))
+    pairs += [(1.5, 3), (3, 1.5), (-0.0, 0)]
+    for a, b in pairs:
+        ours = _ours(a, b)
+        python = (max(a, b), min(a, b), max(a, b, 0.5), min(a, b, 0.5))
+        assert _bits(ours) == _bits(_numbas(a, b)), (a, b)
+        assert _bits(ours) == _bits(tuple(type(o)(p) for o, p in zip(ours, python, strict=True))), (
+            a,
+            b,
+        )
+        assert [type(o) for o in ours] == [type(o) for o in _numbas(a, b)]
+    for a, b in ((np.float32(0.1), 0.1), (0.1, np.float32(0.1)), (np.float32(-0.0), 0.0)):
+        # a float32 with a float64: both widened to float64 (numpy's own scalars compare
+        # in float32 in Python, so only numba's builtins are the reference here)
+        assert _bits(_ours(a, b)) == _bits(_numbas(a, b)), (a, b)
+
+
+def test_as_int_truncates_as_int_does() -> None:
+    """GIVEN floats either side of zero, a float32, a boolean and ints WHEN as_int runs in a
+    kernel THEN it gives Python's int(x): truncation toward zero, an int unchanged, True 1."""
+    for x in (2.7, -2.7, 0.5, -0.5, 1e15 + 0.5, np.float32(3.99), True, False, 7, -(2**40)):
+        ours, numbas = _ints(x)
+        assert ours == numbas == int(x), x
