@@ -6,11 +6,16 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from hairc.runtime.kernel_ops import empty
+
 
 @njit(cache=True)
 def _bounds(points):
-    lo = np.full(3, np.inf)
-    hi = np.full(3, -np.inf)
+    lo = empty(3, np.float64)
+    hi = empty(3, np.float64)
+    for k in range(3):
+        lo[k] = np.inf
+        hi[k] = -np.inf
     for i in range(points.shape[0]):
         for k in range(3):
             v = points[i, k]

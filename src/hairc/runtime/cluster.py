@@ -21,7 +21,7 @@ from numba import njit
 
 from hairc import ir
 from hairc.runtime import parallel
-from hairc.runtime.kernel_ops import min2
+from hairc.runtime.kernel_ops import empty, min2
 from hairc.runtime.noise import cell_index
 from hairc.runtime.strands import Strands
 
@@ -114,7 +114,9 @@ def _cluster_kernel(
     longest: int,
 ) -> None:
     """Strands lo..hi-1 (a chunk of parallel.over); `longest` the most vertices of any."""
-    weight = np.ones(longest)
+    weight = empty(longest, np.float64)
+    for j in range(longest):
+        weight[j] = 1.0
     for i in range(lo, hi):
         a = offsets[i]
         b = offsets[i + 1]

@@ -21,7 +21,7 @@ import numpy as np
 from numba import njit
 
 from hairc.runtime import parallel
-from hairc.runtime.kernel_ops import as_int, max2, min2
+from hairc.runtime.kernel_ops import as_int, empty, max2, min2
 from hairc.runtime.mesh import TriangleMesh
 
 _SAMPLE_SPACING = 0.3  # cells: the angular spacing of surface samples when rasterizing
@@ -468,7 +468,7 @@ def _face_boxes_range(lo, hi, vertices, faces, centre, res, box):
     delta = math.pi / res
     cols = 2 * res
     for t in range(lo, hi):
-        p = np.empty((3, 3))
+        p = empty((3, 3), np.float64)
         for k in range(3):
             for a in range(3):
                 p[k, a] = vertices[faces[t, k], a] - centre[a]

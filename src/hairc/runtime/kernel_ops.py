@@ -1,11 +1,13 @@
-"""Python's `max`, `min` and `int` for hairc's kernels, lowered in place.
+"""Python's `max`, `min` and `int` and numpy's `empty` and `zeros` for hairc's kernels,
+lowered in place.
 
-numba implements the builtins `max`, `min` and `int` as overloads: each signature a kernel
-calls them with (float64 and float64, float32 and float64, int64 and int64, ...) is compiled
-as a function of its own, about 30 ms each, in every process that compiles a kernel; hairc's
-kernels call them with about 40 signatures, a second of a first run. These are numba
-intrinsics that emit the same instructions at the call site (numba's own `do_minmax` and
-cast), so they give the same bits and compile nothing:
+numba implements the builtins `max`, `min` and `int` and numpy's array constructors as
+overloads: each signature a kernel calls them with (float64 and float64, float32 and
+float64, int64 and int64, a 2-tuple shape and float32, ...) is compiled as a function of its
+own, 30-60 ms each, in every process that compiles a kernel; hairc's kernels call them with
+about 50 signatures, 1.5-2 s of a first run's compiling. These are numba intrinsics that emit
+the same instructions at the call site (numba's own `do_minmax`, cast and array allocation),
+so they give the same bits and compile nothing:
 
 - `max2(a, b)`, `min2(a, b)`: Python's `max(a, b)` and `min(a, b)` of two numbers: both cast
   to their unified type, the first returned unless the second is greater (less), so a NaN
@@ -13,6 +15,8 @@ cast), so they give the same bits and compile nothing:
   `max(a, b, c)` is `max2(max2(a, b), c)` (numba's reduces the same way).
 - `as_int(x)`: Python's `int(x)` of a number: an integer unchanged, a float or a boolean
   truncated to intp.
+- `empty(shape, dtype)`, `zeros(shape, dtype)`: numpy's `np.empty(shape, dtype)` and
+  `np.zeros(shape, dtype)` (C order; the dtype is not optional).
 
 They run only inside kernels (numba types them); Python code keeps the builtins.
 """
@@ -21,10 +25,12 @@ from __future__ import annotations
 
 import operator
 
-from numba.core import types
+from numba.core import cgutils, types
 from numba.core.typing import signature
+from numba.core.typing.npydecl import parse_dtype, parse_shape
 from numba.cpython.builtins import do_minmax
 from numba.extending import intrinsic
+from numba.np.arrayobj import _empty_nd_impl, _parse_shape
 
 
 def _pairwise(cmpop):
@@ -60,3 +66,44 @@ def as_int(typingctx, x):
         return context.cast(builder, args[0], sig.args[0], sig.return_type)
 
     return signature(result, x), codegen
+
+
+def _array_of(shape, dtype) -> types.Array | None:
+    nb_dtype = parse_dtype(dtype)
+    ndim = parse_shape(shape)
+    if nb_dtype is None or ndim is None:
+        return None
+    return types.Array(nb_dtype, ndim, "C")
+
+
+def _allocate(context, builder, sig, args):
+    shapes = _parse_shape(context, builder, sig.args[0], args[0])
+    return _empty_nd_impl(context, builder, sig.return_type, shapes)
+
+
+@intrinsic
+def empty(typingctx, shape, dtype):
+    """numpy's np.empty(shape, dtype), in a kernel."""
+    result = _array_of(shape, dtype)
+    if result is None:
+        return None
+
+    def codegen(context, builder, sig, args):
+        return _allocate(context, builder, sig, args)._getvalue()
+
+    return signature(result, shape, dtype), codegen
+
+
+@intrinsic
+def zeros(typingctx, shape, dtype):
+    """numpy's np.zeros(shape, dtype), in a kernel."""
+    result = _array_of(shape, dtype)
+    if result is None:
+        return None
+
+    def codegen(context, builder, sig, args):
+        ary = _allocate(context, builder, sig, args)
+        cgutils.memset(builder, ary.data, builder.mul(ary.itemsize, ary.nitems), 0)
+        return ary._getvalue()
+
+    return signature(result, shape, dtype), codegen

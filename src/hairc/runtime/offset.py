@@ -35,7 +35,7 @@ from hairc import ir
 from hairc.errors import BudgetError
 from hairc.ir.presets import preset_waves
 from hairc.runtime import parallel
-from hairc.runtime.kernel_ops import max2, min2
+from hairc.runtime.kernel_ops import empty, max2, min2, zeros
 from hairc.runtime.noise import curl_parameters
 from hairc.runtime.strands import Strands
 
@@ -401,10 +401,10 @@ def _offset_kernel(
 ) -> float:
     """Strands lo..hi-1: basis, frames, waves, offsets (§4.2); `longest` the most vertices of
     any strand (the scratch rows). Returns their largest |offset|."""
-    soa = np.empty((3, longest), dtype=np.float32)
-    buf = np.empty((8, longest), dtype=np.float32)
-    tt = np.empty(longest)
-    w = np.zeros((2, longest))
+    soa = empty((3, longest), np.float32)
+    buf = empty((8, longest), np.float32)
+    tt = empty(longest, np.float64)
+    w = zeros((2, longest), np.float64)
     big = 0.0
     for i in range(lo, hi):
         a = offsets[i]

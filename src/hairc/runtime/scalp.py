@@ -23,7 +23,7 @@ from hairc import ir
 from hairc.errors import InputError
 from hairc.runtime import parallel
 from hairc.runtime.collision import RayGrid, build_ray_grid, outermost_hits
-from hairc.runtime.kernel_ops import as_int, max2, min2
+from hairc.runtime.kernel_ops import as_int, empty, max2, min2, zeros
 from hairc.runtime.mesh import TriangleMesh
 
 EDGE_SAMPLES = 32  # points per contour edge of the densified region polygon
@@ -522,29 +522,29 @@ def _close_pairs(points, radius):
     3 x 3 columns of cells around a point is scanned from a pointer that only moves forward
     (the columns' keys grow with the sorted order)."""
     m = points.shape[0]
-    lo = np.empty(3)
+    lo = empty(3, np.float64)
     for a in range(3):
         lo[a] = points[:, a].min()
     inv = 1.0 / radius
-    keys = np.empty(m, dtype=np.int64)
+    keys = empty(m, np.int64)
     for i in range(m):
         keys[i] = _cell_key(points[i], lo, inv)
     order = np.argsort(keys, kind="mergesort")
     sk = keys[order]
     p = points[order]
     r2 = radius * radius
-    counts = np.zeros(m + 1, dtype=np.int64)
+    counts = zeros(m + 1, np.int64)
     start = counts
-    nbr = np.empty(0, dtype=np.int64)
-    dist2 = np.empty(0)
+    nbr = empty(0, np.int64)
+    dist2 = empty(0, np.float64)
     fill = counts
     for sweep in range(2):  # count, then fill
         if sweep == 1:
             start = np.cumsum(counts)
             fill = start[:-1].copy()
-            nbr = np.empty(start[-1], dtype=np.int64)
-            dist2 = np.empty(start[-1])
-        ptr = np.zeros(9, dtype=np.int64)
+            nbr = empty(start[-1], np.int64)
+            dist2 = empty(start[-1], np.float64)
+        ptr = zeros(9, np.int64)
         mask = (1 << 21) - 1
         for s in range(m):
             ix = sk[s] >> 42
@@ -588,11 +588,11 @@ def _dart_throw(points, n, radius, shrink):
     n, shrink the radius and walk the rest again. Returns n candidate indices."""
     m = points.shape[0]
     order, start, nbr, dist2 = _close_pairs(points, radius)
-    rank = np.empty(m, dtype=np.int64)
+    rank = empty(m, np.int64)
     for s in range(m):
         rank[order[s]] = s
-    taken = np.zeros(m, dtype=np.bool_)  # by sorted position
-    chosen = np.empty(n, dtype=np.int64)
+    taken = zeros(m, np.bool_)  # by sorted position
+    chosen = empty(n, np.int64)
     count = 0
     r2 = radius * radius
     passes = 0

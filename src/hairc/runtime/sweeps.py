@@ -22,7 +22,7 @@ from hairc import ir
 from hairc.errors import InputError
 from hairc.runtime import parallel
 from hairc.runtime.formats import read_strands
-from hairc.runtime.kernel_ops import as_int, max2, min2
+from hairc.runtime.kernel_ops import as_int, empty, max2, min2
 
 _DUPLICATE = 1e-12  # metres: consecutive control points closer than this are merged
 
@@ -197,7 +197,7 @@ def _nearest(a, b, points, queries, lo, cell, dims, order, start, out):
     kmax = max2(max2(dims[0], dims[1]), dims[2])
     for q in range(a, b):
         qx, qy, qz = queries[q, 0], queries[q, 1], queries[q, 2]
-        c = np.empty(3, dtype=np.int64)
+        c = empty(3, np.int64)
         for a in range(3):
             v = as_int(math.floor((queries[q, a] - lo[a]) / cell))
             c[a] = min2(max2(v, 0), dims[a] - 1)

@@ -20,7 +20,7 @@ import math
 import numpy as np
 from numba import njit
 
-from hairc.runtime.kernel_ops import as_int, max2, min2
+from hairc.runtime.kernel_ops import as_int, empty, max2, min2, zeros
 
 
 @njit(cache=True)
@@ -78,16 +78,18 @@ def _trace(fx, fy, valid, d_sep, d_test, step, min_length, max_points):
     cs = d_sep
     gw = as_int(w / cs) + 1
     gh = as_int(h / cs) + 1
-    cell_head = np.full(gw * gh, -1, dtype=np.int64)
-    px = np.empty(max_points)
-    py = np.empty(max_points)
-    pline = np.empty(max_points, dtype=np.int64)
-    parc = np.empty(max_points, dtype=np.int64)
-    nxt = np.empty(max_points, dtype=np.int64)
-    alive = np.zeros(max_points, dtype=np.bool_)
+    cell_head = empty(gw * gh, np.int64)
+    for c in range(gw * gh):
+        cell_head[c] = -1
+    px = empty(max_points, np.float64)
+    py = empty(max_points, np.float64)
+    pline = empty(max_points, np.int64)
+    parc = empty(max_points, np.int64)
+    nxt = empty(max_points, np.int64)
+    alive = zeros(max_points, np.bool_)
     n_pts = 0
-    line_start = np.empty(max_points + 1, dtype=np.int64)
-    line_end = np.empty(max_points + 1, dtype=np.int64)
+    line_start = empty(max_points + 1, np.int64)
+    line_end = empty(max_points + 1, np.int64)
     n_lines = 0
     skip = as_int(math.ceil(3.0 * d_test / step)) + 2
     per_line = as_int(2.0 * (w + h) * 4 / step) + 4  # no line is longer than this

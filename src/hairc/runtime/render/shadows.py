@@ -19,7 +19,7 @@ from numba import njit
 
 from hairc.runtime import memo, parallel
 from hairc.runtime.bounds import bounds
-from hairc.runtime.kernel_ops import as_int, max2, min2
+from hairc.runtime.kernel_ops import as_int, empty, max2, min2
 from hairc.runtime.mesh import TriangleMesh
 from hairc.runtime.render.raster import _edge, spatial_order
 
@@ -205,7 +205,7 @@ def _shadow_blur_cols_accumulate(lo, hi, maps):
     for band in range(lo, hi):
         x0 = band * res // bands
         x1 = (band + 1) * res // bands
-        prev = np.empty((x1 - x0, n))
+        prev = empty((x1 - x0, n), np.float64)
         for x in range(x0, x1):
             for k in range(n):
                 prev[x - x0, k] = maps[0, x, k]
@@ -234,9 +234,9 @@ def _head_shadow_depth(verts, faces, basis, u0, v0, texel, out):
     `out` holds inf where nothing is drawn yet)."""
     res = out.shape[0]
     nv = verts.shape[0]
-    tu = np.empty(nv)
-    tv = np.empty(nv)
-    td = np.empty(nv)
+    tu = empty(nv, np.float64)
+    tv = empty(nv, np.float64)
+    td = empty(nv, np.float64)
     for i in range(nv):
         u, v, d = _light_coords(verts[i, 0], verts[i, 1], verts[i, 2], basis)
         tu[i] = (u - u0) / texel
