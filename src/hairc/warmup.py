@@ -187,7 +187,7 @@ def main(argv: list[str] | None = None) -> int:
 
     where = cache_root() / "numba"
     print(
-        f"hairc: compiling its kernels for this machine, once (about half a minute on 2 cores; "
+        f"hairc: compiling its kernels for this machine, once (about 20 s on 2 cores; "
         f"cached in {where})",
         flush=True,
     )
