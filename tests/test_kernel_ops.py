@@ -1,4 +1,5 @@
-"""runtime/kernel_ops.py: the kernels' max, min and int give Python's answers, bit for bit."""
+"""runtime/kernel_ops.py: the kernels' max, min and int give Python's answers, bit for bit, and
+their empty and zeros numpy's arrays."""
 
 from __future__ import annotations
 
@@ -7,9 +8,10 @@ import math
 import struct
 
 import numpy as np
+import pytest
 from numba import njit
 
-from hairc.runtime.kernel_ops import as_int, max2, min2
+from hairc.runtime.kernel_ops import as_int, empty, max2, min2, zeros
 
 _FLOATS = (0.0, -0.0, 1.5, -2.5, 1e300, -1e-300, math.inf, -math.inf, math.nan)
 _INTS = (0, 1, -7, 2**40)
@@ -63,3 +65,32 @@ def test_as_int_truncates_as_int_does() -> None:
     for x in (2.7, -2.7, 0.5, -0.5, 1e15 + 0.5, np.float32(3.99), True, False, 7, -(2**40)):
         ours, numbas = _ints(x)
         assert ours == numbas == int(x), x
+
+
+@njit(cache=False)
+def _allocated(n):
+    return (
+        empty((3, n), np.float32), empty(n, np.int64), zeros((2, n), np.float64),
+        zeros(n + 1, np.bool_), zeros(n, np.int64),
+    )  # fmt: skip
+
+
+@njit(cache=False)
+def _negative(n):
+    return empty(n, np.float64)
+
+
+def test_empty_and_zeros_make_numpys_arrays() -> None:
+    """GIVEN shapes as an int and as tuples and float32, float64, int64 and bool dtypes WHEN
+    empty and zeros run in a kernel THEN they return C-ordered arrays of those shapes and
+    dtypes, the zeros all zero (every byte: memset), writable; a negative size
+    raises numpy's error, as np.empty in a kernel does."""
+    a, b, c, d, e = _allocated(5)
+    assert (a.shape, a.dtype, b.shape, b.dtype) == ((3, 5), np.float32, (5,), np.int64)
+    assert (c.shape, c.dtype, d.shape, d.dtype) == ((2, 5), np.float64, (6,), np.bool_)
+    for x in (a, b, c, d, e):
+        assert x.flags.c_contiguous and x.flags.writeable
+    assert not c.any() and not d.any() and not e.any()
+    assert c.tobytes() == bytes(c.nbytes)
+    with pytest.raises(ValueError, match="negative dimensions"):
+        _negative(-1)
