@@ -21,7 +21,7 @@ from numba import njit
 
 from hairc import ir
 from hairc.runtime import parallel
-from hairc.runtime.kernel_ops import empty, min2
+from hairc.runtime.kernel_ops import HELPER, empty, min2
 from hairc.runtime.noise import cell_index
 from hairc.runtime.strands import Strands
 
@@ -50,7 +50,7 @@ def representatives(
     return rep
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**HELPER, error_model="numpy")
 def _arc_fraction(points: np.ndarray, a: int, b: int, tt: np.ndarray) -> None:
     """tt[j] = arc length of vertex a + j from the root / the strand's length (0 if none)."""
     m = b - a
@@ -69,7 +69,7 @@ def _arc_fraction(points: np.ndarray, a: int, b: int, tt: np.ndarray) -> None:
         tt[j] *= scale
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**HELPER, error_model="numpy")
 def _pull(
     points: np.ndarray,
     a: int,

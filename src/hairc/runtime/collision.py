@@ -21,7 +21,7 @@ import numpy as np
 from numba import njit
 
 from hairc.runtime import parallel
-from hairc.runtime.kernel_ops import as_int, empty, max2, min2
+from hairc.runtime.kernel_ops import HELPER, as_int, empty, max2, min2
 from hairc.runtime.mesh import TriangleMesh
 
 _SAMPLE_SPACING = 0.3  # cells: the angular spacing of surface samples when rasterizing
@@ -55,7 +55,7 @@ def _cell(px, py, pz, res):
     return row, col, r
 
 
-@njit(cache=True)
+@njit(**HELPER)
 def _lower_bound_distance(ax, ay, az, bx, by, bz, cx, cy, cz):
     """A lower bound on the distance from the origin to triangle abc, and its longest edge."""
     ux, uy, uz = bx - ax, by - ay, bz - az
@@ -229,7 +229,7 @@ BOUND_COLS = 128
 _BOUND_SLACK = 1e-9  # relative: a bilinear blend's rounding never exceeds its largest value by it
 
 
-@njit(cache=True, forceinline=True)
+@njit(**HELPER, forceinline=True)
 def _pseudo_angle(dx: float, dz: float) -> float:
     """A number in [-2, 2] increasing with atan2(dx, dz) (|dx| + |dz| > 0): dx / (|dx| + |dz|)
     in front (dz >= 0), folded past +-1 behind."""
@@ -272,7 +272,7 @@ def depth_bound(depth: np.ndarray) -> np.ndarray:
     return bound * (1.0 + _BOUND_SLACK)
 
 
-@njit(cache=True, forceinline=True)
+@njit(**HELPER, forceinline=True)
 def _cell_bound(dx: float, dy: float, dz: float, rad: float, bound: np.ndarray) -> float:
     """The bound of the cell of direction d (|d| = rad > 0); inf at the poles' axis itself."""
     s = abs(dx) + abs(dz)
@@ -287,7 +287,7 @@ def _cell_bound(dx: float, dy: float, dz: float, rad: float, bound: np.ndarray) 
     return bound[i, j]
 
 
-@njit(cache=True, forceinline=True)
+@njit(**HELPER, forceinline=True)
 def push_out_point(
     px: float,
     py: float,
@@ -436,7 +436,7 @@ class RayGrid:
     cell_faces: np.ndarray
 
 
-@njit(cache=True)
+@njit(**HELPER)
 def _ray_triangle(ox, oy, oz, dx, dy, dz, ax, ay, az, bx, by, bz, cx, cy, cz):
     """Möller-Trumbore: the ray parameter t of the hit (or -1 when none), both sides."""
     e1x, e1y, e1z = bx - ax, by - ay, bz - az

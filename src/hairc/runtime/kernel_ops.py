@@ -19,6 +19,13 @@ so they give the same bits and compile nothing:
   `np.zeros(shape, dtype)` (C order; the dtype is not optional).
 
 They run only inside kernels (numba types them); Python code keeps the builtins.
+
+`HELPER` are the options of a kernel's helper, a function only other kernels call: numba
+makes every function it compiles callable from Python and from C too, lowering, optimising
+and emitting machine code for a CPython wrapper (unboxing each argument) and a C wrapper
+beside it; a helper's callers link its code, not its wrappers, so it goes without them
+(`no_cpython_wrapper`, `no_cfunc_wrapper`: 5-10 % of a first run's compiling). Python
+cannot call such a helper; a function that tests or Python code call keeps plain options.
 """
 
 from __future__ import annotations
@@ -31,6 +38,8 @@ from numba.core.typing.npydecl import parse_dtype, parse_shape
 from numba.cpython.builtins import do_minmax
 from numba.extending import intrinsic
 from numba.np.arrayobj import _empty_nd_impl, _parse_shape
+
+HELPER = {"cache": True, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
 
 
 def _pairwise(cmpop):

@@ -30,7 +30,7 @@ from numba import njit
 
 from hairc import ir
 from hairc.runtime import parallel
-from hairc.runtime.kernel_ops import max2
+from hairc.runtime.kernel_ops import HELPER, max2
 from hairc.runtime.streams import Seed, seed_sequence, substream
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
@@ -119,7 +119,7 @@ def perlin3(points: np.ndarray, seed: Seed) -> np.ndarray:
     return out
 
 
-@njit(cache=True, forceinline=True)
+@njit(**HELPER, forceinline=True)
 def _mix(z):
     """The splitmix64 finaliser of one uint64 (wrapping arithmetic)."""
     z = (z ^ (z >> np.uint64(30))) * _MIX1

@@ -35,7 +35,7 @@ from hairc import ir
 from hairc.errors import BudgetError
 from hairc.ir.presets import preset_waves
 from hairc.runtime import parallel
-from hairc.runtime.kernel_ops import empty, max2, min2, zeros
+from hairc.runtime.kernel_ops import HELPER, empty, max2, min2, zeros
 from hairc.runtime.noise import curl_parameters
 from hairc.runtime.strands import Strands
 
@@ -105,6 +105,7 @@ dished = PRESETS["dished"]
 # (tangents, UP axes, arc length, waves) runs in branch-free loops and only the frame chain
 # is sequential. error_model="numpy": no ZeroDivisionError checks (divisors are guarded).
 _JIT = {"cache": True, "error_model": "numpy"}
+_HELPER = {**HELPER, "error_model": "numpy"}  # called only from the offsets kernel
 _SINE_LOW2 = SINE_LOW * SINE_LOW
 _SINE_HIGH2 = SINE_HIGH * SINE_HIGH
 _TINY32 = np.float32(1e-30)
@@ -145,7 +146,7 @@ def fast_sin(x: float) -> float:
     return -v if quadrant >= 2.0 else v
 
 
-@njit(**_JIT)
+@njit(**_HELPER)
 def _active(p: np.ndarray, i: int) -> bool:
     """Whether row i offsets at all (a zero Mag and bias give Wave == 0)."""
     return (p[i, _A] != 0.0 or p[i, _B] != 0.0 or p[i, _C] != 0.0 or p[i, _D] != 0.0) or p[
@@ -153,7 +154,7 @@ def _active(p: np.ndarray, i: int) -> bool:
     ] != 0.0
 
 
-@njit(**_JIT)
+@njit(**_HELPER)
 def _wave_fill(p: np.ndarray, i: int, tt: np.ndarray, m: int, w: np.ndarray) -> None:
     """w[j] = Wave(tt[j]) - Wave(0) for j < m, Eq. (4), (5) with row i of p. The sine and
     each magnitude term are separate loops (vectorisable; zero terms skipped: exp is dear)."""
@@ -186,7 +187,7 @@ def _wave_fill(p: np.ndarray, i: int, tt: np.ndarray, m: int, w: np.ndarray) -> 
     w[0] = 0.0  # the root: exactly no offset
 
 
-@njit(**_JIT)
+@njit(**_HELPER)
 def _strand_basis(
     points: np.ndarray,
     a: int,
@@ -239,7 +240,7 @@ def _strand_basis(
         tt[j] += tt[j - 1]
 
 
-@njit(**_JIT)
+@njit(**_HELPER)
 def _any_perpendicular(zx: float, zy: float, zz: float) -> tuple[float, float, float]:
     """A unit vector perpendicular to z: the world axis least aligned with z, projected."""
     ex, ey, ez = 1.0, 0.0, 0.0
@@ -255,7 +256,7 @@ def _any_perpendicular(zx: float, zy: float, zz: float) -> tuple[float, float, f
     return ex / n, ey / n, ez / n
 
 
-@njit(**_JIT)
+@njit(**_HELPER)
 def _next_axis(buf: np.ndarray, j0: int, j1: int) -> None:
     """Set buf[3:6, j1] (the UP axis there) to the frame axis x at vertex j1, from the frame
     axis at its neighbour j0. Going forwards (j1 > j0): where the UP frame is well defined and
@@ -320,7 +321,7 @@ def _next_axis(buf: np.ndarray, j0: int, j1: int) -> None:
     buf[3, j1], buf[4, j1], buf[5, j1] = rx, ry, rz
 
 
-@njit(**_JIT)
+@njit(**_HELPER)
 def _strand_frames(buf: np.ndarray, m: int) -> None:
     """Turn buf[3:6] (UP axes) into frame axes x: fill vanishing tangents from their
     neighbours, pick the anchor (the first vertex whose UP frame is well defined, else the
@@ -360,7 +361,7 @@ def _strand_frames(buf: np.ndarray, m: int) -> None:
         _next_axis(buf, j + 1, j)  # backwards: transported only
 
 
-@njit(**_JIT)
+@njit(**_HELPER)
 def _strand_emit(
     points: np.ndarray, a: int, m: int, buf: np.ndarray, w: np.ndarray, out: np.ndarray
 ) -> float:

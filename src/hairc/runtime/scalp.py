@@ -23,7 +23,7 @@ from hairc import ir
 from hairc.errors import InputError
 from hairc.runtime import parallel
 from hairc.runtime.collision import RayGrid, build_ray_grid, outermost_hits
-from hairc.runtime.kernel_ops import as_int, empty, max2, min2, zeros
+from hairc.runtime.kernel_ops import HELPER, as_int, empty, max2, min2, zeros
 from hairc.runtime.mesh import TriangleMesh
 
 EDGE_SAMPLES = 32  # points per contour edge of the densified region polygon
@@ -515,7 +515,7 @@ def allocate(hairs: int, regions: tuple[ir.Region, ...], areas: np.ndarray) -> n
     return counts
 
 
-@njit(cache=True)
+@njit(**HELPER)
 def _close_pairs(points, radius):
     """The candidates sorted by grid cell (cell size `radius`), and CSR lists, in that sorted
     order, of the candidates closer than `radius` to each, with squared distances. Each of the
@@ -619,7 +619,7 @@ def _dart_throw(points, n, radius, shrink):
     return chosen
 
 
-@njit(cache=True, forceinline=True)
+@njit(**HELPER, forceinline=True)
 def _cell_key(p, lo, inv):
     ix = as_int((p[0] - lo[0]) * inv)
     iy = as_int((p[1] - lo[1]) * inv)

@@ -46,7 +46,7 @@ from hairc.ir.falloffs import IP_MAX_VALUE, IP_MIN_DISTANCE
 from hairc.runtime import parallel
 from hairc.runtime.collision import depth_bound, push_out_point
 from hairc.runtime.fields import PackedField, exclusive_owners, pack_field
-from hairc.runtime.kernel_ops import as_int, max2, min2
+from hairc.runtime.kernel_ops import HELPER, as_int, max2, min2
 from hairc.runtime.strands import Strands
 from hairc.runtime.sweeps import PackedSweep
 
@@ -125,7 +125,7 @@ def falloff_factor(code: int, p0: float, p1: float, p2: float, p3: float, r: flo
     return p0 * math.exp(-r / scale)
 
 
-@njit(cache=True, forceinline=True)
+@njit(**HELPER, forceinline=True)
 def _circulation(
     ux: float, uy: float, uz: float, tx: float, ty: float, tz: float, ct: float, st: float
 ) -> tuple[float, float, float]:
@@ -139,7 +139,7 @@ def _circulation(
     return ct * cx / n + st * tx, ct * cy / n + st * ty, ct * cz / n + st * tz
 
 
-@njit(cache=True, forceinline=True)
+@njit(**HELPER, forceinline=True)
 def _local_vector(
     k: int,
     x: float,
@@ -238,7 +238,7 @@ def _local_vector(
     return ox, oy, oz, r
 
 
-@njit(cache=True, forceinline=True)
+@njit(**HELPER, forceinline=True)
 def _primitive_at(
     m, qx, qy, qz, kind, strength, params, frame, fo_start, fo_count, fo_code, fo_param
 ):  # fmt: skip
@@ -319,7 +319,7 @@ def field_at_packed(
 
 
 # ---------------------------------------------------------------- kernel helpers
-@njit(cache=True)
+@njit(**HELPER)
 def _slide(
     px: float,
     py: float,
@@ -373,7 +373,7 @@ def _slide(
     return ox, oy, oz
 
 
-@njit(cache=True, forceinline=True)
+@njit(**HELPER, forceinline=True)
 def _sweep_tangent(
     s: float, a: int, b: int, k: int, arc: np.ndarray, tan: np.ndarray, pts: np.ndarray
 ) -> tuple[float, float, float, int]:
@@ -401,7 +401,7 @@ def _sweep_tangent(
     return tx / n, ty / n, tz / n, k
 
 
-@njit(cache=True)
+@njit(**HELPER)
 def _trace_one(
     i, write, base, points, roots, normals, lengths, regions,
     adaptive, h_fixed, tol, h_min, h_max, max_steps, pliability, midpoint,

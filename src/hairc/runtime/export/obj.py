@@ -18,7 +18,7 @@ from hairc import __version__
 from hairc.errors import OutputError
 from hairc.files import atomic_path
 from hairc.runtime import parallel
-from hairc.runtime.kernel_ops import as_int
+from hairc.runtime.kernel_ops import HELPER, as_int
 from hairc.runtime.mesh import TriangleMesh
 from hairc.runtime.strands import Strands
 
@@ -26,7 +26,7 @@ DECIMALS = 6
 _SCALE = 10**DECIMALS
 
 
-@njit(cache=True)
+@njit(**HELPER)
 def _int_len(n):
     length = 1
     while n >= 10:
@@ -35,7 +35,7 @@ def _int_len(n):
     return length
 
 
-@njit(cache=True)
+@njit(**HELPER)
 def _put_int(buf, pos, n):
     """Write the decimal digits of n >= 0 at pos; return the position after them."""
     end = pos + _int_len(n)
@@ -49,20 +49,20 @@ def _put_int(buf, pos, n):
     return end
 
 
-@njit(cache=True)
+@njit(**HELPER)
 def _fixed(v):
     """(negative, units) of v rounded to DECIMALS places; -0 prints as 0."""
     units = as_int(round(abs(v) * _SCALE))
     return v < 0.0 and units > 0, units
 
 
-@njit(cache=True)
+@njit(**HELPER)
 def _fixed_len(v):
     negative, units = _fixed(v)
     return as_int(negative) + _int_len(units // _SCALE) + 1 + DECIMALS
 
 
-@njit(cache=True)
+@njit(**HELPER)
 def _put_fixed(buf, pos, v):
     negative, units = _fixed(v)
     if negative:

@@ -20,10 +20,10 @@ import math
 import numpy as np
 from numba import njit
 
-from hairc.runtime.kernel_ops import as_int, empty, max2, min2, zeros
+from hairc.runtime.kernel_ops import HELPER, as_int, empty, max2, min2, zeros
 
 
-@njit(cache=True)
+@njit(**HELPER)
 def _direction(fx, fy, valid, x, y):
     """The unit field direction at (x, y) (bilinear between pixel centres), or (0, 0, False)
     off the picture, at an invalid pixel, or where the field vanishes."""
@@ -52,7 +52,7 @@ def _direction(fx, fy, valid, x, y):
     return vx / n, vy / n, True
 
 
-@njit(cache=True)
+@njit(**HELPER)
 def _too_close(x, y, dist, line, arc, skip, px, py, pline, parc, alive, cell_head, nxt, cs, gw, gh):
     """Whether a live point of another line, or of `line` more than `skip` steps of arc away,
     lies within `dist` of (x, y)."""

@@ -60,7 +60,7 @@ from hairc.runtime.colour import (
     strand_colours,
     strand_widths,
 )
-from hairc.runtime.kernel_ops import as_int, max2, min2
+from hairc.runtime.kernel_ops import HELPER, as_int, max2, min2
 from hairc.runtime.mesh import TriangleMesh
 from hairc.runtime.strands import Strands
 from hairc.runtime.streams import substream
@@ -371,7 +371,7 @@ _FIELD = 13  # characters of one number
 _LINE = 4 * _FIELD + 3 + 1  # four numbers, three spaces, a newline
 
 
-@njit(cache=True)
+@njit(**HELPER)
 def _put_number(buf, at, value, decimals, signed):
     """Write `value` fixed-point at buf[at:at + _FIELD]: [sign] integer digits '.' decimals,
     right-aligned with leading zeros, so every line of the file has the same length."""
