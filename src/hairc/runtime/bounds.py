@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from hairc.runtime.kernel_ops import empty
+from hairc.runtime.kernel_ops import ENTRY, empty
 
 
-@njit(cache=True)
+@njit(**ENTRY)
 def _bounds(points):
     lo = empty(3, np.float64)
     hi = empty(3, np.float64)

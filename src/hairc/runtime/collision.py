@@ -21,7 +21,7 @@ import numpy as np
 from numba import njit
 
 from hairc.runtime import parallel
-from hairc.runtime.kernel_ops import HELPER, as_int, empty, max2, min2
+from hairc.runtime.kernel_ops import ENTRY, HELPER, as_int, empty, max2, min2
 from hairc.runtime.mesh import TriangleMesh
 
 _SAMPLE_SPACING = 0.3  # cells: the angular spacing of surface samples when rasterizing
@@ -44,7 +44,7 @@ class SphericalDepthMap:
 
 
 # ---------------------------------------------------------------- building the map
-@njit(cache=True)
+@njit(**ENTRY)
 def _cell(px, py, pz, res):
     """(row, col, r) of the direction of p (relative to the centre)."""
     r = math.sqrt(px * px + py * py + pz * pz)
@@ -185,7 +185,7 @@ def _depth_map(
 # ---------------------------------------------------------------- lookups
 # One bilinear lookup and one push-out, inlined into the tracer's kernels and the array
 # functions below alike (jit.KernelCacheLocator recompiles the tracer when they change).
-@njit(cache=True, forceinline=True)
+@njit(**ENTRY, forceinline=True)
 def depth_lookup(dx: float, dy: float, dz: float, rad: float, depth: np.ndarray) -> float:
     """The bilinear depth in direction d (|d| = rad > 0) from the centre: wraps in azimuth,
     clamps to the first and last rows at the poles."""

@@ -20,12 +20,14 @@ so they give the same bits and compile nothing:
 
 They run only inside kernels (numba types them); Python code keeps the builtins.
 
-`HELPER` are the options of a kernel's helper, a function only other kernels call: numba
-makes every function it compiles callable from Python and from C too, lowering, optimising
-and emitting machine code for a CPython wrapper (unboxing each argument) and a C wrapper
-beside it; a helper's callers link its code, not its wrappers, so it goes without them
-(`no_cpython_wrapper`, `no_cfunc_wrapper`: 5-10 % of a first run's compiling). Python
-cannot call such a helper; a function that tests or Python code call keeps plain options.
+`ENTRY` and `HELPER` are the options of hairc's kernels (cached on disk, `jit.py`). numba
+makes every function it compiles callable from Python and from C, lowering, optimising and
+emitting machine code for a CPython wrapper (unboxing each argument) and a C wrapper (for
+`cfunc`-style calls) beside it. Nothing calls a hairc kernel from C, so no kernel has the C
+wrapper (`ENTRY`, a kernel Python calls, and `parallel.KERNEL`); a helper, a function only
+other kernels call, has neither (`HELPER`): its callers link its code, not its wrappers.
+Together 10-15 % of a first run's compiling. Python cannot call a helper; a function that
+tests or Python code call takes `ENTRY`.
 """
 
 from __future__ import annotations
@@ -39,7 +41,8 @@ from numba.cpython.builtins import do_minmax
 from numba.extending import intrinsic
 from numba.np.arrayobj import _empty_nd_impl, _parse_shape
 
-HELPER = {"cache": True, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
+ENTRY = {"cache": True, "no_cfunc_wrapper": True}  # a kernel Python calls
+HELPER = {**ENTRY, "no_cpython_wrapper": True}  # a function only other kernels call
 
 
 def _pairwise(cmpop):

@@ -35,7 +35,7 @@ from hairc import ir
 from hairc.errors import BudgetError
 from hairc.ir.presets import preset_waves
 from hairc.runtime import parallel
-from hairc.runtime.kernel_ops import HELPER, empty, max2, min2, zeros
+from hairc.runtime.kernel_ops import ENTRY, HELPER, empty, max2, min2, zeros
 from hairc.runtime.noise import curl_parameters
 from hairc.runtime.strands import Strands
 
@@ -104,7 +104,7 @@ dished = PRESETS["dished"]
 # Per strand, in three phases over a per-chunk scratch buffer, so the per-vertex work
 # (tangents, UP axes, arc length, waves) runs in branch-free loops and only the frame chain
 # is sequential. error_model="numpy": no ZeroDivisionError checks (divisors are guarded).
-_JIT = {"cache": True, "error_model": "numpy"}
+_JIT = {**ENTRY, "error_model": "numpy"}
 _HELPER = {**HELPER, "error_model": "numpy"}  # called only from the offsets kernel
 _SINE_LOW2 = SINE_LOW * SINE_LOW
 _SINE_HIGH2 = SINE_HIGH * SINE_HIGH

@@ -35,10 +35,12 @@ import numba
 import numpy as np
 from numba.np.ufunc import parallel as _numba_parallel
 
+from hairc.runtime.kernel_ops import ENTRY
+
 # How every kernel that `over` runs is compiled: with numpy's error model, as numba compiled
 # a prange body (a division by zero gives inf or NaN, with no check to branch on in the
-# loop), cached, and releasing the GIL.
-KERNEL: dict[str, Any] = {"cache": True, "nogil": True, "error_model": "numpy"}
+# loop), cached (`kernel_ops.ENTRY`), and releasing the GIL.
+KERNEL: dict[str, Any] = {**ENTRY, "nogil": True, "error_model": "numpy"}
 
 # Chunks per thread: enough that the last chunk's thread does not leave the other idle for long,
 # few enough that dispatching a kernel (about 20-50 us for the tracer's 46 arguments) stays noise.

@@ -23,7 +23,7 @@ from hairc import ir
 from hairc.errors import InputError
 from hairc.runtime import parallel
 from hairc.runtime.collision import RayGrid, build_ray_grid, outermost_hits
-from hairc.runtime.kernel_ops import HELPER, as_int, empty, max2, min2, zeros
+from hairc.runtime.kernel_ops import ENTRY, HELPER, as_int, empty, max2, min2, zeros
 from hairc.runtime.mesh import TriangleMesh
 
 EDGE_SAMPLES = 32  # points per contour edge of the densified region polygon
@@ -581,7 +581,7 @@ def _close_pairs(points, radius):
     return order, start, nbr, dist2
 
 
-@njit(cache=True)
+@njit(**ENTRY)
 def _dart_throw(points, n, radius, shrink):
     """Blue noise (random sequential adsorption): walk the candidates in their (random) order,
     accepting one when no accepted candidate lies within the radius; when a pass ends short of

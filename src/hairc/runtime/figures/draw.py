@@ -16,7 +16,7 @@ from numba import njit
 
 from hairc.runtime.colour import srgb_to_linear
 from hairc.runtime.figures import font
-from hairc.runtime.kernel_ops import as_int, max2, min2
+from hairc.runtime.kernel_ops import ENTRY, as_int, max2, min2
 
 Colour = Sequence[float]  # sRGB-encoded 0..1
 
@@ -114,7 +114,7 @@ def dilate(coverage: np.ndarray, radius: int) -> np.ndarray:
 
 
 # ---------------------------------------------------------------- lines and discs
-@njit(cache=True)
+@njit(**ENTRY)
 def _segments_coverage(segments, width, out):
     """Max-accumulate the coverage of capsules of `width` about segments (S, 4) of
     (x0, y0, x1, y1): 1 within width / 2 of the segment, falling to 0 over one pixel."""

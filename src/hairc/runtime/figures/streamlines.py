@@ -20,7 +20,7 @@ import math
 import numpy as np
 from numba import njit
 
-from hairc.runtime.kernel_ops import HELPER, as_int, empty, max2, min2, zeros
+from hairc.runtime.kernel_ops import ENTRY, HELPER, as_int, empty, max2, min2, zeros
 
 
 @njit(**HELPER)
@@ -72,7 +72,7 @@ def _too_close(x, y, dist, line, arc, skip, px, py, pline, parc, alive, cell_hea
     return False
 
 
-@njit(cache=True)
+@njit(**ENTRY)
 def _trace(fx, fy, valid, d_sep, d_test, step, min_length, max_points):
     h, w = fx.shape
     cs = d_sep

@@ -18,7 +18,7 @@ from numba import njit
 
 from hairc.runtime import parallel
 from hairc.runtime.camera import NEAR
-from hairc.runtime.kernel_ops import HELPER, as_int, max2, min2
+from hairc.runtime.kernel_ops import ENTRY, HELPER, as_int, max2, min2
 
 BAND_ROWS = 32  # rows of the supersampled image per raster band
 DEPTH_BUCKETS = 2048  # front-to-back ordering resolution within a band
@@ -349,7 +349,7 @@ def _draw_segment(acc, head_depth, r0, r1, x0, y0, z0, w0, x1, y1, z1, w1, cr, c
                     _fragment(acc, head_depth, r, c, z, alpha, cr, cg, cb)
 
 
-@njit(cache=True)
+@njit(**ENTRY)
 def _draw_polyline(acc, head_depth, px, width_px, rgb):
     for i in range(px.shape[0] - 1):
         _draw_segment(
@@ -412,7 +412,7 @@ def _raster_hair(lo, hi, proj, seg_rgb, entries, band_start, order, band_rows, h
 
 
 # ---------------------------------------------------------------- dots (figures)
-@njit(cache=True)
+@njit(**ENTRY)
 def _splat_dots(sx, sy, z, colours, radius, tolerance, depth, acc):
     height = acc.shape[0]
     width = acc.shape[1]

@@ -25,7 +25,7 @@ from numba import njit, prange
 
 from hairc import ir
 from hairc.runtime.colour import srgb_to_linear
-from hairc.runtime.kernel_ops import as_int, max2
+from hairc.runtime.kernel_ops import ENTRY, as_int, max2
 
 
 # ---------------------------------------------------------------- Kajiya-Kay [10]
@@ -127,7 +127,7 @@ def _power(x, p, k, tables, ranges):
 # kernel over chunks (`parallel.over`) it ran 1.6-1.8x slower on one thread (bench/render.py's
 # groom: 1.0-1.2 s against 0.6-0.8 s), with numpy's error model and with its arrays marked
 # as not overlapping alike; the parfor's second typing costs about a second of a first run.
-@njit(parallel=True, cache=True)
+@njit(**ENTRY, parallel=True)
 def _shade_segments(
     points,
     offsets,
