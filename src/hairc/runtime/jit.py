@@ -12,12 +12,14 @@ runtime command never fails for want of a writable cache.
 
 `install()` runs once, when `hairc.runtime` is imported, before any kernel is defined; so does
 `announce_compiles()`, which says once on a terminal's stderr that the kernels are compiling
-(a first run, or the first after an update, spends tens of seconds there; loading them from
-the cache is quiet). `compile_ahead(parts)` has a command compile the kernels of its later
-stages (the curls' and clustering's, the renderer's) in a second process while it compiles
-the earlier ones (the scalp's, the tracer's) itself, and `ahead(part)` has it wait for the
-second process's part before the stage that needs it (numba compiles on one thread;
-`hairc.warmup` has the parts).
+(a first run, or the first after an update, spends 10-15 s there; loading them from the cache
+is quiet). `compile_ahead(parts)` has a command compile the kernels of its later stages (the
+curls' noise, the clustering's, the renderer's, the push out after the curls) in a second
+process while it compiles the earlier ones (the scalp's, the tracer's) itself, and
+`ahead(part)` has it wait for the second process's part before the stage that needs it, or
+take the part itself when the second process has not begun it (`claim`: numba compiles on
+one thread; `hairc.warmup` has the parts). The kernels' options and the intrinsics they call
+instead of numba's compiled builtins are in `kernel_ops.py`.
 """
 
 from __future__ import annotations
@@ -279,7 +281,7 @@ class CompileAnnouncer(event.Listener):
         root = KernelCacheLocator.root or cache_root()
         self.stream.write(
             "hairc: compiling its kernels for this machine (a first run, or the first after an "
-            f"update: about half a minute, once; then cached in {root / 'numba'})\n"
+            f"update: about 15 s, once; then cached in {root / 'numba'})\n"
         )
         self.stream.flush()
 
