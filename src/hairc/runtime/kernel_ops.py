@@ -36,10 +36,11 @@ import operator
 
 from numba.core import cgutils, types
 from numba.core.typing import signature
-from numba.core.typing.npydecl import parse_dtype, parse_shape
-from numba.cpython.builtins import do_minmax
 from numba.extending import intrinsic
-from numba.np.arrayobj import _empty_nd_impl, _parse_shape
+
+# numba's modules with the code they emit (numba.np.arrayobj, numba.cpython.builtins) are
+# imported where a kernel compiles, not here: a command whose kernels are all cached loads
+# them without (25-45 ms a process)
 
 ENTRY = {"cache": True, "no_cfunc_wrapper": True}  # a kernel Python calls
 HELPER = {**ENTRY, "no_cpython_wrapper": True}  # a function only other kernels call
@@ -54,6 +55,8 @@ def _pairwise(cmpop):
             return None
 
         def codegen(context, builder, sig, args):
+            from numba.cpython.builtins import do_minmax
+
             return do_minmax(context, builder, list(sig.args), list(args), cmpop)
 
         return signature(unified, a, b), codegen
@@ -81,6 +84,8 @@ def as_int(typingctx, x):
 
 
 def _array_of(shape, dtype) -> types.Array | None:
+    from numba.core.typing.npydecl import parse_dtype, parse_shape
+
     nb_dtype = parse_dtype(dtype)
     ndim = parse_shape(shape)
     if nb_dtype is None or ndim is None:
@@ -89,6 +94,8 @@ def _array_of(shape, dtype) -> types.Array | None:
 
 
 def _allocate(context, builder, sig, args):
+    from numba.np.arrayobj import _empty_nd_impl, _parse_shape
+
     shapes = _parse_shape(context, builder, sig.args[0], args[0])
     return _empty_nd_impl(context, builder, sig.return_type, shapes)
 
