@@ -93,36 +93,27 @@ def _array_of(shape, dtype) -> types.Array | None:
     return types.Array(nb_dtype, ndim, "C")
 
 
-def _allocate(context, builder, sig, args):
-    from numba.np.arrayobj import _empty_nd_impl, _parse_shape
+def _constructor(zeroed: bool):
+    def typer(typingctx, shape, dtype):
+        result = _array_of(shape, dtype)
+        if result is None:
+            return None
 
-    shapes = _parse_shape(context, builder, sig.args[0], args[0])
-    return _empty_nd_impl(context, builder, sig.return_type, shapes)
+        def codegen(context, builder, sig, args):
+            from numba.np.arrayobj import _empty_nd_impl, _parse_shape
+
+            shapes = _parse_shape(context, builder, sig.args[0], args[0])
+            ary = _empty_nd_impl(context, builder, sig.return_type, shapes)
+            if zeroed:
+                cgutils.memset(builder, ary.data, builder.mul(ary.itemsize, ary.nitems), 0)
+            return ary._getvalue()
+
+        return signature(result, shape, dtype), codegen
+
+    return typer
 
 
-@intrinsic
-def empty(typingctx, shape, dtype):
-    """numpy's np.empty(shape, dtype), in a kernel."""
-    result = _array_of(shape, dtype)
-    if result is None:
-        return None
-
-    def codegen(context, builder, sig, args):
-        return _allocate(context, builder, sig, args)._getvalue()
-
-    return signature(result, shape, dtype), codegen
-
-
-@intrinsic
-def zeros(typingctx, shape, dtype):
-    """numpy's np.zeros(shape, dtype), in a kernel."""
-    result = _array_of(shape, dtype)
-    if result is None:
-        return None
-
-    def codegen(context, builder, sig, args):
-        ary = _allocate(context, builder, sig, args)
-        cgutils.memset(builder, ary.data, builder.mul(ary.itemsize, ary.nitems), 0)
-        return ary._getvalue()
-
-    return signature(result, shape, dtype), codegen
+empty = intrinsic(_constructor(zeroed=False))
+empty.__doc__ = "numpy's np.empty(shape, dtype), in a kernel."
+zeros = intrinsic(_constructor(zeroed=True))
+zeros.__doc__ = "numpy's np.zeros(shape, dtype), in a kernel."
