@@ -94,3 +94,47 @@ def test_empty_and_zeros_make_numpys_arrays() -> None:
     assert c.tobytes() == bytes(c.nbytes)
     with pytest.raises(ValueError, match="negative dimensions"):
         _negative(-1)
+
+
+_FALLBACK = r"""
+import numba.cpython.builtins as numbas
+
+saved = numbas.do_minmax
+del numbas.do_minmax  # a numba that moved it, while kernel_ops is imported
+from hairc.runtime.kernel_ops import as_int, empty, max2, min2, zeros
+
+numbas.do_minmax = saved  # numba's own max and min lower with it
+import numpy as np
+from numba import njit
+
+assert (max2, min2, as_int, empty, zeros) == (max, min, int, np.empty, np.zeros)
+
+
+@njit(cache=False)
+def f(n):
+    a = zeros(n, np.float64)
+    b = empty((2, n), np.float32)
+    b[:] = 1.5
+    return max2(max2(a[0], -1.0), 0.5) + min2(b[1, 0], 2.0) + as_int(2.7), a.dtype == b.dtype
+
+
+print(f(3)[0])
+"""
+
+
+def test_a_numba_without_the_internals_gets_the_builtins(tmp_path) -> None:
+    """GIVEN a numba whose internal code the intrinsics emit has moved WHEN kernel_ops is
+    imported THEN max2, min2, as_int, empty and zeros are Python's and numpy's own (numba
+    compiles them per signature as before) and a kernel calling them gives the same answer."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    src = Path(__file__).resolve().parents[1] / "src"
+    env = dict(os.environ, PYTHONPATH=str(src), HAIRC_CACHE_DIR=str(tmp_path))
+    run = subprocess.run(
+        [sys.executable, "-c", _FALLBACK], env=env, capture_output=True, text=True, timeout=300
+    )
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.strip() == "4.0"  # 0.5 + 1.5 + 2

@@ -34,13 +34,17 @@ from __future__ import annotations
 
 import operator
 
+import numpy as np
 from numba.core import cgutils, types
 from numba.core.typing import signature
 from numba.extending import intrinsic
 
-# numba's modules with the code they emit (numba.np.arrayobj, numba.cpython.builtins) are
-# imported where a kernel compiles, not here: a command whose kernels are all cached loads
-# them without (25-45 ms a process)
+try:  # numba's own code for these (internal: a numba that moved it gets the builtins below)
+    from numba.core.typing.npydecl import parse_dtype, parse_shape
+    from numba.cpython.builtins import do_minmax
+    from numba.np.arrayobj import _empty_nd_impl, _parse_shape
+except ImportError:  # a numba without them
+    do_minmax = None
 
 ENTRY = {"cache": True, "no_cfunc_wrapper": True}  # a kernel Python calls
 HELPER = {**ENTRY, "no_cpython_wrapper": True}  # a function only other kernels call
@@ -55,8 +59,6 @@ def _pairwise(cmpop):
             return None
 
         def codegen(context, builder, sig, args):
-            from numba.cpython.builtins import do_minmax
-
             return do_minmax(context, builder, list(sig.args), list(args), cmpop)
 
         return signature(unified, a, b), codegen
@@ -84,8 +86,6 @@ def as_int(typingctx, x):
 
 
 def _array_of(shape, dtype) -> types.Array | None:
-    from numba.core.typing.npydecl import parse_dtype, parse_shape
-
     nb_dtype = parse_dtype(dtype)
     ndim = parse_shape(shape)
     if nb_dtype is None or ndim is None:
@@ -100,8 +100,6 @@ def _constructor(zeroed: bool):
             return None
 
         def codegen(context, builder, sig, args):
-            from numba.np.arrayobj import _empty_nd_impl, _parse_shape
-
             shapes = _parse_shape(context, builder, sig.args[0], args[0])
             ary = _empty_nd_impl(context, builder, sig.return_type, shapes)
             if zeroed:
@@ -117,3 +115,7 @@ empty = intrinsic(_constructor(zeroed=False))
 empty.__doc__ = "numpy's np.empty(shape, dtype), in a kernel."
 zeros = intrinsic(_constructor(zeroed=True))
 zeros.__doc__ = "numpy's np.zeros(shape, dtype), in a kernel."
+
+
+if do_minmax is None:  # numba's builtins, compiled per signature as before
+    max2, min2, as_int, empty, zeros = max, min, int, np.empty, np.zeros
