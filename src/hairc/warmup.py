@@ -31,10 +31,7 @@ import sys
 import tempfile
 import time
 
-PARTS = (
-    "grow",
-    "render,export,noise,curl,cluster,collide",
-)  # the two processes' parts (see the module doc)
+PARTS = ("grow", "render,export,noise,curl,cluster,collide")  # the two processes' parts
 GROW_STYLES = ("stdlib:default", "stdlib:rollers", "stdlib:curly_tips")  # the sweeps' last
 
 
@@ -112,8 +109,8 @@ def _noise(folder: str) -> None:
 
 
 def _curl(folder: str) -> None:
-    """The curls' and noise's kernels (stdlib:default's waves and locks), on the straight
-    groom."""
+    """The curls' kernels (stdlib:default's waves; the noise's load from the cache when its
+    part ran first), on the straight groom."""
     import numpy as np
 
     from hairc.runtime.offset import offset_strands

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from hairc.runtime import parallel
+from hairc.runtime import csr, parallel
 from hairc.runtime.kernel_ops import ENTRY, HELPER, as_int, empty, max2, min2
 from hairc.runtime.mesh import TriangleMesh
 
@@ -563,14 +563,12 @@ def _bin(box: np.ndarray, res: int) -> tuple[np.ndarray, np.ndarray]:
     box = np.asarray(box, dtype=np.int64)
     width = np.maximum(box[:, 3], 0)
     per = np.maximum(box[:, 1] - box[:, 0] + 1, 0) * width  # the cells a triangle touches
-    tri = np.repeat(np.arange(box.shape[0], dtype=np.int32), per)
-    k = np.arange(tri.shape[0]) - np.repeat(np.cumsum(per) - per, per)  # the entry in its box
-    width = np.repeat(np.maximum(width, 1), per)
-    row = np.repeat(box[:, 0], per) + k // width
-    cell = row * cols + (np.repeat(box[:, 2] + cols, per) + k % width) % cols
-    start = np.zeros(res * cols + 1, dtype=np.int64)
-    np.cumsum(np.bincount(cell, minlength=res * cols), out=start[1:])
-    return start, tri[np.argsort(cell, kind="stable")]  # stable: a cell's in ascending order
+    tri, k = csr.spread(per, np.int32)  # k: the entry in the triangle's box
+    width = np.maximum(width, 1)[tri]
+    row = box[tri, 0] + k // width
+    cell = row * cols + (box[tri, 2] + cols + k % width) % cols
+    start, order = csr.group(cell, res * cols)  # stable: a cell's in ascending order
+    return start, tri[order]
 
 
 def build_ray_grid(mesh: TriangleMesh, centre: np.ndarray, resolution: int = 256) -> RayGrid:

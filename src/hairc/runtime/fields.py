@@ -28,7 +28,7 @@ from numba import njit
 from hairc import ir
 from hairc.ir.falloffs import evaluate_falloff, factor_records, support_radius
 from hairc.ir.primitives import N_PACKED
-from hairc.runtime import parallel
+from hairc.runtime import csr, parallel
 
 N_PARAMS = N_PACKED  # packed parameters per primitive
 
@@ -257,8 +257,7 @@ def exclusive_owners(packed: PackedField, roots: np.ndarray, regions: np.ndarray
         return out
     order = np.argsort(packed.group, kind="stable")
     order = order[packed.group[order] >= 0]
-    start = np.zeros(g + 1, dtype=np.int64)
-    np.cumsum(np.bincount(packed.group[order], minlength=g), out=start[1:])
+    start = csr.starts(packed.group[order], g)
     origins = np.ascontiguousarray(packed.frame[:, 9:12])
     parallel.over(
         len(pts), _nearest_members, pts, np.ascontiguousarray(regions, dtype=np.int64), origins,
@@ -345,7 +344,5 @@ def support_grid(centre: np.ndarray, radius: np.ndarray, use: np.ndarray) -> Sup
     ids = np.concatenate(ids_list)
     prims = np.concatenate(prim_list)
     order = np.lexsort((prims, ids))
-    ncell = int(dims.prod())
-    start = np.zeros(ncell + 1, dtype=np.int64)
-    np.cumsum(np.bincount(ids, minlength=ncell), out=start[1:])
+    start = csr.starts(ids, int(dims.prod()))
     return SupportGrid(lo=lo, cell=cell, dims=dims, start=start, index=prims[order])

@@ -21,7 +21,7 @@ from numba import njit
 
 from hairc import ir
 from hairc.errors import InputError
-from hairc.runtime import parallel
+from hairc.runtime import csr, parallel
 from hairc.runtime.collision import RayGrid, build_ray_grid, outermost_hits
 from hairc.runtime.kernel_ops import ENTRY, HELPER, as_int, empty, max2, min2, zeros
 from hairc.runtime.mesh import TriangleMesh
@@ -234,11 +234,9 @@ def _edge_bands(px: np.ndarray, py: np.ndarray, bands: int) -> tuple:
     lo = np.minimum(((np.minimum(ya, yb) - y0) / height * bands).astype(np.int64), bands - 1)
     hi = np.minimum(((np.maximum(ya, yb) - y0) / height * bands).astype(np.int64), bands - 1)
     per = np.maximum(hi - lo + 1, 0)
-    edge = np.repeat(np.arange(px.shape[0], dtype=np.int64), per)
-    band = np.repeat(lo, per) + np.arange(edge.shape[0]) - np.repeat(np.cumsum(per) - per, per)
-    start = np.zeros(bands + 1, dtype=np.int64)
-    np.cumsum(np.bincount(band, minlength=bands), out=start[1:])
-    return y0, height, start, edge[np.argsort(band, kind="stable")]
+    edge, k = csr.spread(per)
+    start, order = csr.group(lo[edge] + k, bands)
+    return y0, height, start, edge[order]
 
 
 @njit(**parallel.KERNEL)

@@ -20,7 +20,7 @@ from numba import njit
 
 from hairc import ir
 from hairc.errors import InputError
-from hairc.runtime import parallel
+from hairc.runtime import csr, parallel
 from hairc.runtime.formats import read_strands
 from hairc.runtime.kernel_ops import as_int, empty, max2, min2
 
@@ -185,9 +185,7 @@ def _grid_build(points: np.ndarray) -> tuple:
     dims = np.array([int(ext[a] / cell) + 1 for a in range(3)], dtype=np.int64)
     c = np.minimum(((points - lo) / cell).astype(np.int64), dims - 1)
     key = c[:, 0] + dims[0] * (c[:, 1] + dims[1] * c[:, 2])
-    order = np.argsort(key, kind="stable")
-    start = np.zeros(int(np.prod(dims)) + 1, dtype=np.int64)
-    np.cumsum(np.bincount(key, minlength=start.shape[0] - 1), out=start[1:])
+    start, order = csr.group(key, int(np.prod(dims)))
     return lo, cell, dims, order, start
 
 

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hairc import ir
+from hairc.runtime import csr
 from hairc.runtime.colour import srgb_to_linear
 from hairc.runtime.figures import (
     Figure,
@@ -318,8 +319,8 @@ def section_inside(segments: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
     n = np.maximum(last - first, 0)
     if not n.sum():
         return inside
-    which = np.repeat(np.arange(len(seg)), n)
-    rows = first[which] + (np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n))
+    which, k = csr.spread(n)
+    rows = first[which] + k
     yc = rows + 0.5
     dy = y1[which] - y0[which]
     x = x0[which] + (yc - y0[which]) * (x1[which] - x0[which]) / np.where(dy != 0, dy, 1.0)
