@@ -292,3 +292,67 @@ def test_a_heads_depth_map_and_ray_grid_are_kept_by_their_inputs(tmp_path, monke
     start, items = collision._bin(box, 32)
     assert np.array_equal(grid.cell_start, start) and np.array_equal(grid.cell_faces, items)
     memo.clear()
+
+
+def test_the_shipped_depth_map_and_ray_grid_are_the_built_in_heads(tmp_path, monkeypatch) -> None:
+    """GIVEN the depth map and ray grid hairc ships for the built-in head (memo.SHIPPED) WHEN
+    a style on the built-in head grows with the default settings, in a process with an empty
+    store, THEN both are read from it, building neither (an edit of collision.py or of the
+    head must write it again), and kept on disk as a build is; they equal fresh builds byte
+    for byte; without the file, or with a torn one, they are built."""
+    from hairc.compiler.pipeline import compile_target
+    from hairc.runtime import collision, jit, memo
+    from hairc.runtime.head import SHIPPED_MEMO_KINDS
+    from hairc.runtime.pipeline import grow
+    from hairc.runtime.scalp import VISIBILITY_RESOLUTION, scalp_frame
+
+    monkeypatch.setattr(jit.KernelCacheLocator, "root", tmp_path)
+    memo.clear()
+    built: list[str] = []
+
+    def no_build(name, real):
+        def build(*args):
+            built.append(name)
+            return real(*args)
+
+        return build
+
+    monkeypatch.setattr(collision, "_depth_map", no_build("depth", collision._depth_map))
+    monkeypatch.setattr(collision, "_face_boxes", no_build("raygrid", collision._face_boxes))
+    style = compile_target("stdlib:default", settings=["hairs=20"]).style
+    grow(style)
+    assert built == [], (
+        f"{memo.SHIPPED.name} lacks the built-in head's {built}: run "
+        "`python -m hairc.runtime.head --write-memo` and commit it"
+    )
+    assert sorted(n.split("-")[0] for n in memo.shipped_names()) == sorted(SHIPPED_MEMO_KINDS)
+    monkeypatch.undo()
+    monkeypatch.setattr(jit.KernelCacheLocator, "root", tmp_path)
+
+    mesh = builtin_head()
+    centre = scalp_frame(mesh).centroid
+    v = np.ascontiguousarray(mesh.vertices, np.float64)
+    f = np.ascontiguousarray(mesh.faces, np.int64)
+    fresh = collision._depth_map(v, f, centre, style.collision.resolution).depth
+    start, items = collision._bin(
+        collision._face_boxes(v, f, centre, VISIBILITY_RESOLUTION), VISIBILITY_RESOLUTION
+    )
+    memo.clear()
+    depth = build_depth_map(mesh, centre, style.collision.resolution).depth
+    grid = collision.build_ray_grid(mesh, centre, VISIBILITY_RESOLUTION)
+    assert depth.tobytes() == fresh.tobytes() and not depth.flags.writeable
+    assert grid.cell_start.tobytes() == start.tobytes()
+    assert grid.cell_faces.tobytes() == items.tobytes()
+    for kind in SHIPPED_MEMO_KINDS:  # read from the shipped file, then kept on disk
+        (kept,) = (tmp_path / "heads").glob(f"{kind}-*.npz")
+        assert kept.stem in memo.shipped_names()
+        kept.unlink()
+
+    (tmp_path / "torn.npz").write_bytes(memo.SHIPPED.read_bytes()[:5000])
+    for stand_in in (tmp_path / "missing.npz", tmp_path / "torn.npz"):
+        monkeypatch.setattr(memo, "SHIPPED", stand_in)
+        memo.clear()
+        assert memo.shipped_names() == frozenset()
+        again = build_depth_map(mesh, centre, style.collision.resolution).depth
+        assert again.tobytes() == fresh.tobytes()
+    memo.clear()

@@ -390,16 +390,12 @@ def test_every_part_a_stage_waits_for_is_a_warm_up_part() -> None:
             ):
                 waited.add(node.args[0].value)
     assert {"noise", "curl", "cluster", "collide", "render"} <= waited
-    given = [
-        call.args[0].value
-        for call in ast.walk(ast.parse(inspect.getsource(cli)))
-        if isinstance(call, ast.Call) and ast.unparse(call.func) == "_compile_ahead" and call.args
-    ]
-    render = inspect.signature(cli._compile_ahead).parameters["parts"].default
-    assert inspect.signature(jit.compile_ahead).parameters["part"].default == render
-    (build,) = given
-    for parts in (render, build, *warmup.PARTS):
+    assert inspect.signature(jit.compile_ahead).parameters["part"].default == cli.AHEAD_RENDER
+    renders = (cli.AHEAD_RENDER, cli.AHEAD_RENDER_BUILTIN_HEAD)
+    for parts in (*renders, cli.AHEAD_BUILD, *warmup.PARTS):
         assert set(parts.split(",")) <= set(warmup._PART), parts
-    assert set(render.split(",")) == waited
-    assert set(build.split(",")) == waited - {"render"}
+    for render in renders:
+        assert set(render.split(",")) == waited
+        assert len(render.split(",")) == len(waited)
+    assert set(cli.AHEAD_BUILD.split(",")) == waited - {"render"}
     assert set(warmup.PARTS[1].split(",")) >= waited

@@ -538,7 +538,7 @@ def cmd_build(opts: argparse.Namespace) -> int:
     _binary_output(opts)
     style, stages = _stages(opts, "build", "write")
     fmt = _runtime(api.check_export, opts.output, opts.format)  # before any work
-    with _compile_ahead("noise,curl,cluster,collide"), stages:
+    with _compile_ahead(AHEAD_BUILD), stages:
         groom = _runtime(lambda: api.grow(style, on_stage=stages.done))
         with stages.timed("write"):
             _runtime(api.export, groom, opts.output, fmt)
@@ -559,7 +559,8 @@ def cmd_render(opts: argparse.Namespace) -> int:
     style, stages = _stages(opts, "render", "render")
     # the picture's path, the image budget, Mitsuba and its samples: before any work
     spp = _runtime(api.check_render, style, opts.output, opts.engine, opts.spp)
-    with _compile_ahead() if opts.engine == "builtin" else contextlib.nullcontext(), stages:
+    ahead = _compile_ahead(_render_parts(style)) if opts.engine == "builtin" else None
+    with ahead or contextlib.nullcontext(), stages:
         groom = _runtime(lambda: api.grow(style, on_stage=stages.done))
         with stages.timed("render"):
             _runtime(lambda: api.render(groom, opts.output, engine=opts.engine, spp=spp))
@@ -567,15 +568,28 @@ def cmd_render(opts: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _compile_ahead(parts: str = "noise,cluster,render,collide,curl"):
+# The second process's parts (`_compile_ahead`), in its order. A render's takes the small
+# parts first, then the renderer (about 10-12 s of compiling on 2 cores), and leaves the
+# curls for last: this process compiles the tracer meanwhile (5-6 s) and takes the curls on
+# when it gets there (3 s), and what is left goes to whichever process is free first. On the
+# built-in head this process compiles no depth map or ray grid (`memo.SHIPPED`: 2-2.5 s
+# less), so it takes the clustering too.
+AHEAD_BUILD = "noise,curl,cluster,collide"
+AHEAD_RENDER = "noise,cluster,render,collide,curl"
+AHEAD_RENDER_BUILTIN_HEAD = "noise,render,cluster,collide,curl"
+
+
+def _render_parts(style) -> str:
+    from . import ir
+
+    return AHEAD_RENDER_BUILTIN_HEAD if isinstance(style.head, ir.BuiltinHead) else AHEAD_RENDER
+
+
+def _compile_ahead(parts: str):
     """On a cache without the kernels, the later stages' (the curls' and clustering's, the
     renderer's) compile in a second process while this one compiles the earlier ones (the
     scalp's, the tracer's), and a stage waits for its part there, or takes it when the second
-    process has not begun it (`jit.CompileAhead`). A render's second process takes the small
-    parts first (the noise, the clustering), then the renderer, and leaves the curls for last:
-    the tracer's kernels take this one about as long as the renderer's take the second, so
-    this one takes the curls on when it gets there, and the push out after them ("collide")
-    goes to whichever process is free first."""
+    process has not begun it (`jit.CompileAhead`); `parts` is one of the `AHEAD_*` lists."""
     from .runtime.jit import compile_ahead
 
     return compile_ahead(parts)
@@ -631,7 +645,7 @@ def cmd_demo(opts: argparse.Namespace) -> int:
     _report(result.diagnostics, result.sources)
     if result.style is None:
         return _failure(result)
-    with _compile_ahead():
+    with _compile_ahead(_render_parts(result.style)):
         done = _runtime(demo, result.style, opts.output_dir)
     t = done.timings
     print(

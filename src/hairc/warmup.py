@@ -15,11 +15,12 @@ head after them ("collide"): by then the growing half has compiled most of those
 kernel already in the cache is loaded, not compiled again. Both fill the same cache that
 every later command reads (`jit.cache_root()`). The built-in head's model is not among them:
 its mesh ships built (`runtime/head_model.py`), and its kernels compile only where that
-module changed. `--part` takes parts joined by commas, run in order; with `--progress FILE`
-(a command's second process, `jit.CompileAhead`: "noise,cluster,render,collide,curl" beside
-`hairc render`, "noise,curl,cluster,collide" beside `hairc build`) it takes each part before
-beginning it (`jit.claim`) and skips one the command has taken, and adds each part's name
-to FILE when it is done."""
+module changed; nor do the built-in head's depth map and ray grid need theirs (they ship
+built too, `memo.SHIPPED`), so the growing half compiles those kernels on a sphere after
+the styles, for heads of the users' own ("head"). `--part` takes parts joined by commas, run
+in order; with `--progress FILE` (a command's second process, `jit.CompileAhead`: the
+`cli.AHEAD_*` lists) it takes each part before beginning it (`jit.claim`) and skips one the
+command has taken, and adds each part's name to FILE when it is done."""
 
 from __future__ import annotations
 
@@ -31,7 +32,7 @@ import sys
 import tempfile
 import time
 
-PARTS = ("grow", "render,export,noise,curl,cluster,collide")  # the two processes' parts
+PARTS = ("grow,head", "render,export,noise,curl,cluster,collide")  # the two processes' parts
 GROW_STYLES = ("stdlib:default", "stdlib:rollers", "stdlib:curly_tips")  # the sweeps' last
 
 
@@ -143,6 +144,19 @@ def _cluster(folder: str) -> None:
     cluster_strands(groom.strands, style.cluster, stage(style.seed, "cluster"))
 
 
+def _head(folder: str) -> None:
+    """The depth map's and ray grid's kernels, for a head of the user's own (a style on the
+    built-in head reads its depth map and ray grid from `memo.SHIPPED` and compiles none of
+    them), on the sphere."""
+    import numpy as np
+
+    from hairc.runtime.collision import build_depth_map, build_ray_grid
+
+    mesh = _sphere()
+    build_depth_map(mesh, np.zeros(3), 32)
+    build_ray_grid(mesh, np.zeros(3), 32)
+
+
 def _render(folder: str) -> None:
     from hairc.runtime.pipeline import render_groom
 
@@ -158,8 +172,8 @@ def _export(folder: str) -> None:
 
 
 _PART = {
-    "grow": _grow, "noise": _noise, "curl": _curl, "cluster": _cluster, "collide": _collide,
-    "render": _render, "export": _export,
+    "grow": _grow, "head": _head, "noise": _noise, "curl": _curl, "cluster": _cluster,
+    "collide": _collide, "render": _render, "export": _export,
 }  # fmt: skip
 
 

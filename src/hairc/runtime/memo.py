@@ -8,11 +8,18 @@ from a small store in the process, else from `cache_root()/heads/KIND-DIGEST.npz
 them and stores them in both. The digest covers the key's arrays and numbers and the source of
 the module that builds them (`code`), so a change to that code builds them anew. A torn,
 foreign or unwritable file is only slower; the arrays returned are read-only, and every caller
-gets the same values as from `build()` itself, byte for byte."""
+gets the same values as from `build()` itself, byte for byte.
+
+Before it builds them it looks in the store hairc ships (`SHIPPED`): the built-in head's depth
+map and ray grid, whose builds compile kernels a first run would otherwise spend about 2 s on
+(`hairc.runtime.head.write_shipped_memo` writes it: `python -m hairc.runtime.head --write-memo`;
+its entries are named by the same digest, so a change to the code that builds them, or to the
+head, misses them and builds anew, and a test says the file is out of date)."""
 
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
 import os
 import tempfile
@@ -49,6 +56,7 @@ class Kept(OrderedDict):
         return value
 
 
+SHIPPED = Path(__file__).with_name("builtin_head_memo.npz")
 LIVE_ENTRIES = 24  # results kept in the process (a few heads' depth maps and grids)
 DISK_ENTRIES = 64  # files kept on disk for each kind; the least recently used go first
 
@@ -82,17 +90,83 @@ def arrays(
 ) -> dict[str, np.ndarray]:
     """`build()`'s named arrays for `key` (see the module doc); `code` is the path of the
     module whose code `build` runs."""
-    name = f"{kind}-{digest(_code_digest(code), *key)}"
+    name = entry_name(kind, key, code)
+    if _RECORD is not None and kind in _RECORD[0]:
+        _RECORD[1][name] = found = {k: np.ascontiguousarray(v) for k, v in build().items()}
+        return found
     found = _LIVE.fetch(name)
     if found is None:
         found = _read(name)
         if found is None:
-            found = {k: np.ascontiguousarray(v) for k, v in build().items()}
+            # the shipped file is compressed (3x slower to read): kept on disk after
+            found = _shipped(name) or {k: np.ascontiguousarray(v) for k, v in build().items()}
             _write(name, kind, found)
         for part in found.values():
             part.flags.writeable = False
         _LIVE.keep(name, found)
     return found
+
+
+def entry_name(kind: str, key: tuple, code: str) -> str:
+    """The name `arrays` keeps `kind`'s arrays for `key` under (in the process, on disk and
+    in `SHIPPED`)."""
+    return f"{kind}-{digest(_code_digest(code), *key)}"
+
+
+_RECORD: tuple[frozenset[str], dict[str, dict[str, np.ndarray]]] | None = None
+
+
+@contextlib.contextmanager
+def recording(kinds: tuple[str, ...]):
+    """Within the block, `arrays` of these kinds builds its arrays anew (nothing read, nothing
+    kept) and adds them to the dict yielded, by entry name: what `write_shipped` ships."""
+    global _RECORD
+    made: dict[str, dict[str, np.ndarray]] = {}
+    outer, _RECORD = _RECORD, (frozenset(kinds), made)
+    try:
+        yield made
+    finally:
+        _RECORD = outer
+
+
+def write_shipped(made: dict[str, dict[str, np.ndarray]], path: Path = SHIPPED) -> None:
+    """Write `recording`'s entries to `path` (compressed; whole or not at all)."""
+    members = {f"{name}/{part}": a for name, parts in made.items() for part, a in parts.items()}
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz.tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            np.savez_compressed(f, **members)
+        os.chmod(tmp, 0o644)  # package data: readable by all, as the sources are
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def shipped_names() -> frozenset[str]:
+    """The entries `SHIPPED` holds (none when it is missing or not whole)."""
+    return _names(SHIPPED)
+
+
+@functools.cache
+def _names(path: Path) -> frozenset[str]:
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return frozenset(member.rsplit("/", 1)[0] for member in data.files)
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile):
+        return frozenset()
+
+
+def _shipped(name: str) -> dict[str, np.ndarray] | None:
+    if name not in shipped_names():
+        return None
+    try:
+        with np.load(SHIPPED, allow_pickle=False) as data:
+            prefix = name + "/"
+            return {m.removeprefix(prefix): data[m] for m in data.files if m.startswith(prefix)}
+    except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile):
+        return None
 
 
 def clear() -> None:
