@@ -530,8 +530,9 @@ def build_shadow_maps(
                       chunk_first)  # fmt: skip
         parallel.over(res, _shadow_dilate_first, chunk_first.min(axis=0), maps[light], grain=8)
         parallel.over(res, _zero, chunks, grain=8)
+        first = np.ascontiguousarray(maps[light, ..., _FIRST])  # 4 MB, not strided over 75
         parallel.over(SHADOW_CHUNKS, _shadow_deposit, pts, offs, order, widths, b, frame[light],
-                      maps[light, ..., _FIRST], chunks)  # fmt: skip
+                      first, chunks)  # fmt: skip
         parallel.over(res, _shadow_blur_rows, chunks, maps[light], grain=8)
         parallel.over(min(res, 16), _shadow_blur_cols_accumulate, maps[light])
         if segment_shadows is not None:
