@@ -323,7 +323,7 @@ def test_the_shipped_depth_map_and_ray_grid_are_the_built_in_heads(tmp_path, mon
     grow(style)
     assert built == [], (
         f"{memo.SHIPPED.name} lacks the built-in head's {built}: run "
-        "`python -m hairc.runtime.head --write-memo` and commit it"
+        "`.venv/bin/python tools/ship_head_memo.py` and commit it"
     )
     assert sorted(n.split("-")[0] for n in memo.shipped_names()) == sorted(SHIPPED_MEMO_KINDS)
     monkeypatch.undo()
@@ -356,3 +356,27 @@ def test_the_shipped_depth_map_and_ray_grid_are_the_built_in_heads(tmp_path, mon
         again = build_depth_map(mesh, centre, style.collision.resolution).depth
         assert again.tobytes() == fresh.tobytes()
     memo.clear()
+
+
+def test_the_shipped_head_memo_tool_rewrites_the_file_byte_for_byte(tmp_path, monkeypatch) -> None:
+    """GIVEN tools/ship_head_memo.py WHEN it checks the shipped file, and writes it again to
+    another path THEN the check passes and the file written is the one hairc ships, byte for
+    byte (the build is deterministic, the archive dated alike); another argument is a usage
+    error."""
+    import importlib.util
+    from pathlib import Path
+
+    from hairc.runtime import jit, memo
+
+    monkeypatch.setattr(jit.KernelCacheLocator, "root", tmp_path)
+    path = Path(__file__).resolve().parents[1] / "tools" / "ship_head_memo.py"
+    spec = importlib.util.spec_from_file_location("ship_head_memo", path)
+    tool = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tool)
+    assert tool.main(["--check"]) == 0
+    assert tool.main(["--nonsense"]) == 2
+    shipped = memo.SHIPPED.read_bytes()
+    monkeypatch.setattr(memo, "SHIPPED", tmp_path / "again.npz")
+    assert tool.main(["--check"]) == 1  # no file there
+    assert tool.main([]) == 0
+    assert (tmp_path / "again.npz").read_bytes() == shipped

@@ -51,11 +51,11 @@ def builtin_head() -> TriangleMesh:
 SHIPPED_MEMO_KINDS = ("depth", "raygrid")  # the head's arrays whose builds compile kernels
 
 
-def write_shipped_memo() -> list[str]:
-    """Build the built-in head's depth map and ray grid as a style with the default
+def shipped_memo_entries() -> dict[str, dict[str, np.ndarray]]:
+    """The built-in head's depth map and ray grid, built anew, as a style with the default
     settings grows on it (the scalp frame's centroid, `ir.Collision().resolution` and the
-    roots' `VISIBILITY_RESOLUTION`) and ship them (`memo.SHIPPED`), so that a first run
-    compiles none of their kernels. Returns the entries written."""
+    roots' `VISIBILITY_RESOLUTION`), by `memo` entry name: what hairc ships (`memo.SHIPPED`,
+    written by tools/ship_head_memo.py), so that a first run compiles none of their kernels."""
     from hairc.runtime import memo
     from hairc.runtime.collision import build_depth_map, build_ray_grid
     from hairc.runtime.scalp import VISIBILITY_RESOLUTION, scalp_frame
@@ -65,8 +65,7 @@ def write_shipped_memo() -> list[str]:
     with memo.recording(SHIPPED_MEMO_KINDS) as made:
         build_depth_map(mesh, centre, ir.Collision().resolution)
         build_ray_grid(mesh, centre, VISIBILITY_RESOLUTION)
-    memo.write_shipped(made)
-    return sorted(made)
+    return made
 
 
 def _head_cache() -> Path:
@@ -372,27 +371,3 @@ def load_head(head: ir.Head) -> TriangleMesh:
     m = _matrix(head.transform)
     vertices, faces = _apply(vertices, faces, m[:3, :3] * head.scale, m[:3, 3])
     return TriangleMesh(vertices=vertices, faces=faces, scalp=None)
-
-
-def main(argv: list[str] | None = None) -> int:
-    import argparse
-
-    from hairc.runtime import memo
-
-    ap = argparse.ArgumentParser(
-        prog="python -m hairc.runtime.head",
-        description="Ship the built-in head's depth map and ray grid (`memo.SHIPPED`); run "
-        "after a change to runtime/collision.py or to the head (the tests say when).",
-    )
-    ap.add_argument("--write-memo", action="store_true", help=f"write {memo.SHIPPED.name}")
-    args = ap.parse_args(argv)
-    if not args.write_memo:
-        ap.print_help()
-        return 2
-    names = write_shipped_memo()
-    print(f"wrote {memo.SHIPPED} ({', '.join(names)})")
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

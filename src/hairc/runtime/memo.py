@@ -12,7 +12,7 @@ gets the same values as from `build()` itself, byte for byte.
 
 Before it builds them it looks in the store hairc ships (`SHIPPED`): the built-in head's depth
 map and ray grid, whose builds compile kernels a first run would otherwise spend about 2 s on
-(`hairc.runtime.head.write_shipped_memo` writes it: `python -m hairc.runtime.head --write-memo`;
+(`tools/ship_head_memo.py` writes it, from `hairc.runtime.head.shipped_memo_entries`;
 its entries are named by the same digest, so a change to the code that builds them, or to the
 head, misses them and builds anew, and a test says the file is out of date)."""
 
@@ -129,8 +129,10 @@ def recording(kinds: tuple[str, ...]):
         _RECORD = outer
 
 
-def write_shipped(made: dict[str, dict[str, np.ndarray]], path: Path = SHIPPED) -> None:
-    """Write `recording`'s entries to `path` (compressed; whole or not at all)."""
+def write_shipped(made: dict[str, dict[str, np.ndarray]], path: Path | None = None) -> None:
+    """Write `recording`'s entries to `path` (default `SHIPPED`; compressed, whole or not at
+    all)."""
+    path = SHIPPED if path is None else path
     members = {f"{name}/{part}": a for name, parts in made.items() for part, a in parts.items()}
     fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz.tmp")
     try:
