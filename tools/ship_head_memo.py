@@ -12,6 +12,8 @@ their entries are named by a digest of both, so the old file no longer serves a 
 from __future__ import annotations
 
 import sys
+import tempfile
+from pathlib import Path
 
 import numpy as np
 
@@ -20,17 +22,15 @@ from hairc.runtime.head import shipped_memo_entries
 
 
 def _same(made: dict[str, dict[str, np.ndarray]]) -> bool:
-    try:
-        with np.load(memo.SHIPPED, allow_pickle=False) as shipped:
-            members = {
-                f"{name}/{part}": a for name, parts in made.items() for part, a in parts.items()
-            }
-            return sorted(shipped.files) == sorted(members) and all(
-                shipped[m].dtype == a.dtype and np.array_equal(shipped[m], a)
-                for m, a in members.items()
-            )
-    except OSError:
-        return False
+    """Whether `made`, written, is the shipped file byte for byte (the writing is
+    deterministic: the archive's members are dated alike)."""
+    with tempfile.TemporaryDirectory() as folder:
+        again = Path(folder) / memo.SHIPPED.name
+        memo.write_shipped(made, again)
+        try:
+            return again.read_bytes() == memo.SHIPPED.read_bytes()
+        except OSError:
+            return False
 
 
 def main(argv: list[str]) -> int:

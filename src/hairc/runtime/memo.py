@@ -132,18 +132,11 @@ def recording(kinds: tuple[str, ...]):
 def write_shipped(made: dict[str, dict[str, np.ndarray]], path: Path | None = None) -> None:
     """Write `recording`'s entries to `path` (default `SHIPPED`; compressed, whole or not at
     all)."""
-    path = SHIPPED if path is None else path
+    from hairc.files import atomic_path
+
     members = {f"{name}/{part}": a for name, parts in made.items() for part, a in parts.items()}
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz.tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez_compressed(f, **members)
-        os.chmod(tmp, 0o644)  # package data: readable by all, as the sources are
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
+    with atomic_path(SHIPPED if path is None else path) as tmp, open(tmp, "wb") as f:
+        np.savez_compressed(f, **members)
 
 
 def shipped_names() -> frozenset[str]:
