@@ -138,3 +138,83 @@ def test_a_numba_without_the_internals_gets_the_builtins(tmp_path) -> None:
     )
     assert run.returncode == 0, run.stderr
     assert run.stdout.strip() == "4.0"  # 0.5 + 1.5 + 2
+
+
+# ---------------------------------------------------------------- reference counting
+def _nrt_calls(dispatcher) -> int:
+    """How many calls to numba's reference counting the optimised code of every compiled
+    signature of `dispatcher` (and the helpers linked into it) makes."""
+    text = "".join(dispatcher.inspect_asm().values())
+    return sum(text.count(name) for name in ("NRT_incref", "NRT_decref"))
+
+
+def _kernels(options_kernel: dict, options_helper: dict):
+    """A kernel over a range that hands an array to a helper at every index, as the tracer
+    hands the depth map to push_out_point, compiled with the given options (not cached)."""
+
+    @njit(**{**options_helper, "cache": False})
+    def helper(table, k):
+        return table[k % table.shape[0]] * 2.0
+
+    @njit(**{**options_kernel, "cache": False})
+    def kernel(lo, hi, table, out):
+        for k in range(lo, hi):
+            out[k] = helper(table, k)
+
+    return kernel
+
+
+def test_kernels_and_helpers_hand_arrays_on_without_reference_counting() -> None:
+    """GIVEN a kernel compiled with parallel.KERNEL that passes an array to a helper compiled
+    with kernel_ops.HELPER at every index WHEN it runs THEN it computes what the same code with
+    numba's default reference counting computes, and its machine code makes no call to the
+    reference counting, where the default code makes one at every index (the check can fail:
+    the default kernel has the calls)."""
+    from hairc.runtime import parallel
+    from hairc.runtime.kernel_ops import HELPER
+
+    ours = _kernels(parallel.KERNEL, HELPER)
+    counted = _kernels({"nogil": True}, {"no_cfunc_wrapper": True})
+    table = np.arange(7, dtype=np.float64)
+    a, b = np.zeros(20), np.ones(20)
+    ours(0, 20, table, a)
+    counted(0, 20, table, b)
+    assert np.array_equal(a, b) and a[8] == 2.0
+    assert _nrt_calls(counted) > 0
+    assert _nrt_calls(ours) == 0
+
+
+def test_an_allocating_kernel_keeps_reference_counting() -> None:
+    """GIVEN parallel.KERNEL_NRT and kernel_ops.HELPER_NRT, for the kernels that allocate
+    scratch WHEN a kernel allocates an array and a helper returns one THEN they compile and
+    give numpy's values; a kernel under parallel.KERNEL that allocates is refused at compile
+    time (no reference counting, no allocation), not run."""
+    from numba.core.errors import NumbaError
+
+    from hairc.runtime import parallel
+    from hairc.runtime.kernel_ops import HELPER_NRT
+
+    @njit(**{**HELPER_NRT, "cache": False})
+    def ramp(n):
+        r = empty(n, np.float64)
+        for k in range(n):
+            r[k] = k
+        return r
+
+    def with_helper(lo, hi, out):
+        scratch = ramp(hi - lo)
+        for k in range(lo, hi):
+            out[k] = scratch[k - lo] + lo
+
+    def allocating(lo, hi, out):
+        scratch = empty(hi - lo, np.float64)
+        for k in range(lo, hi):
+            scratch[k - lo] = k
+            out[k] = scratch[k - lo]
+
+    for body in (with_helper, allocating):
+        out = np.zeros(6)
+        njit(**{**parallel.KERNEL_NRT, "cache": False})(body)(0, 6, out)
+        assert np.array_equal(out, np.arange(6.0))
+    with pytest.raises(NumbaError):
+        njit(**{**parallel.KERNEL, "cache": False})(allocating)(0, 6, np.zeros(6))

@@ -100,7 +100,7 @@ def _pull(
         out[k, 2] = pz + f * gz
 
 
-@njit(**parallel.KERNEL)
+@njit(**parallel.KERNEL_NRT)
 def _cluster_kernel(
     lo: int,
     hi: int,
@@ -113,10 +113,17 @@ def _cluster_kernel(
     out: np.ndarray,
     longest: int,
 ) -> None:
-    """Strands lo..hi-1 (a chunk of parallel.over); `longest` the most vertices of any."""
+    """Strands lo..hi-1 (a chunk of parallel.over); `longest` the most vertices of any. The
+    scratch is allocated here, the strands walked by `_cluster_strands` (no reference
+    counting: kernel_ops)."""
     weight = empty(longest, np.float64)
     for j in range(longest):
         weight[j] = 1.0
+    _cluster_strands(lo, hi, points, offsets, rep, by_distance, amount, grow, out, weight)
+
+
+@njit(**HELPER, error_model="numpy")
+def _cluster_strands(lo, hi, points, offsets, rep, by_distance, amount, grow, out, weight):
     for i in range(lo, hi):
         a = offsets[i]
         b = offsets[i + 1]

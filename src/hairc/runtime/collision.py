@@ -21,7 +21,7 @@ import numpy as np
 from numba import njit
 
 from hairc.runtime import csr, parallel
-from hairc.runtime.kernel_ops import ENTRY, HELPER, as_int, empty, max2, min2
+from hairc.runtime.kernel_ops import ENTRY, HELPER, NO_NRT, as_int, empty, max2, min2
 from hairc.runtime.mesh import TriangleMesh
 
 _SAMPLE_SPACING = 0.3  # cells: the angular spacing of surface samples when rasterizing
@@ -185,7 +185,7 @@ def _depth_map(
 # ---------------------------------------------------------------- lookups
 # One bilinear lookup and one push-out, inlined into the tracer's kernels and the array
 # functions below alike (jit.KernelCacheLocator recompiles the tracer when they change).
-@njit(**ENTRY, forceinline=True)
+@njit(**ENTRY, **NO_NRT, forceinline=True)
 def depth_lookup(dx: float, dy: float, dz: float, rad: float, depth: np.ndarray) -> float:
     """The bilinear depth in direction d (|d| = rad > 0) from the centre: wraps in azimuth,
     clamps to the first and last rows at the poles."""
@@ -461,7 +461,7 @@ def _ray_triangle(ox, oy, oz, dx, dy, dz, ax, ay, az, bx, by, bz, cx, cy, cz):
     return (e2x * qx + e2y * qy + e2z * qz) * inv
 
 
-@njit(**parallel.KERNEL)
+@njit(**parallel.KERNEL_NRT)
 def _face_boxes_range(lo, hi, vertices, faces, centre, res, box):
     """Per triangle lo..hi-1: first row, last row, first column and column count of the cells
     its projection can touch (edges sampled at half a cell; one cell of margin)."""

@@ -28,6 +28,17 @@ wrapper (`ENTRY`, a kernel Python calls, and `parallel.KERNEL`); a helper, a fun
 other kernels call, has neither (`HELPER`): its callers link its code, not its wrappers.
 Together 10-15 % of a first run's compiling. Python cannot call a helper; a function that
 tests or Python code call takes `ENTRY`.
+
+A helper, and a kernel that `parallel.over` runs, is compiled without numba's reference
+counting (`NO_NRT`): with it, every array handed to a helper (the depth map to
+`push_out_point`, the packed field to `_primitive_at`) is an atomic increment and decrement
+of the array's count at each call, once a vertex or a step, and the two threads' counts of
+one array share a cache line: the tracer took 1.4x, the push out of the head 1.5x as long
+(docs/PERFORMANCE.md, "Reference counting, ninth round"). Without it a function can neither allocate an array nor return one
+(numba then refuses to compile it): those few (`HELPER_NRT`, `parallel.KERNEL_NRT`) keep it
+and hand their loops to a helper that has none. Every helper says which it is, as numba
+would otherwise compile a helper with the reference counting of the first kernel that calls
+it.
 """
 
 from __future__ import annotations
@@ -47,7 +58,9 @@ except ImportError:  # a numba without them
     do_minmax = None
 
 ENTRY = {"cache": True, "no_cfunc_wrapper": True}  # a kernel Python calls
-HELPER = {**ENTRY, "no_cpython_wrapper": True}  # a function only other kernels call
+NO_NRT = {"_nrt": False}  # no reference counting: allocates no array, returns none
+HELPER = {**ENTRY, "no_cpython_wrapper": True, **NO_NRT}  # a function only kernels call
+HELPER_NRT = {**ENTRY, "no_cpython_wrapper": True, "_nrt": True}  # one that allocates
 
 
 def _pairwise(cmpop):

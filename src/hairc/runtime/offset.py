@@ -386,7 +386,7 @@ def _strand_emit(
     return big if poison == 0.0 else math.inf
 
 
-@njit(**parallel.KERNEL)
+@njit(**parallel.KERNEL_NRT)
 def _offset_kernel(
     lo: int,
     hi: int,
@@ -401,11 +401,21 @@ def _offset_kernel(
     longest: int,
 ) -> float:
     """Strands lo..hi-1: basis, frames, waves, offsets (§4.2); `longest` the most vertices of
-    any strand (the scratch rows). Returns their largest |offset|."""
+    any strand (the scratch rows). Returns their largest |offset|. The scratch is allocated
+    here, the strands walked by `_offset_strands` (no reference counting: kernel_ops)."""
     soa = empty((3, longest), np.float32)
     buf = empty((8, longest), np.float32)
     tt = empty(longest, np.float64)
     w = zeros((2, longest), np.float64)
+    return _offset_strands(
+        lo, hi, points, offsets, centroid, xp, yp, out, frames, want_frames, soa, buf, tt, w
+    )
+
+
+@njit(**_HELPER)
+def _offset_strands(
+    lo, hi, points, offsets, centroid, xp, yp, out, frames, want_frames, soa, buf, tt, w
+):  # fmt: skip
     big = 0.0
     for i in range(lo, hi):
         a = offsets[i]

@@ -35,12 +35,15 @@ import numba
 import numpy as np
 from numba.np.ufunc import parallel as _numba_parallel
 
-from hairc.runtime.kernel_ops import ENTRY
+from hairc.runtime.kernel_ops import ENTRY, NO_NRT
 
 # How every kernel that `over` runs is compiled: with numpy's error model, as numba compiled
 # a prange body (a division by zero gives inf or NaN, with no check to branch on in the
-# loop), cached (`kernel_ops.ENTRY`), and releasing the GIL.
-KERNEL: dict[str, Any] = {**ENTRY, "nogil": True, "error_model": "numpy"}
+# loop), cached (`kernel_ops.ENTRY`), releasing the GIL, and without reference counting
+# (`kernel_ops.NO_NRT`: as a prange body's arrays have none).
+KERNEL: dict[str, Any] = {**ENTRY, "nogil": True, "error_model": "numpy", **NO_NRT}
+# A kernel that allocates scratch arrays (its loop a helper without reference counting)
+KERNEL_NRT: dict[str, Any] = {**KERNEL, "_nrt": True}
 
 # Chunks per thread: enough that the last chunk's thread does not leave the other idle for long,
 # few enough that dispatching a kernel (about 20-50 us for the tracer's 46 arguments) stays noise.

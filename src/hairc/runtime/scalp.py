@@ -23,7 +23,7 @@ from hairc import ir
 from hairc.errors import InputError
 from hairc.runtime import csr, parallel
 from hairc.runtime.collision import RayGrid, build_ray_grid, outermost_hits
-from hairc.runtime.kernel_ops import ENTRY, HELPER, as_int, empty, max2, min2, zeros
+from hairc.runtime.kernel_ops import ENTRY, HELPER, HELPER_NRT, as_int, empty, max2, min2, zeros
 from hairc.runtime.mesh import TriangleMesh
 
 EDGE_SAMPLES = 32  # points per contour edge of the densified region polygon
@@ -513,7 +513,7 @@ def allocate(hairs: int, regions: tuple[ir.Region, ...], areas: np.ndarray) -> n
     return counts
 
 
-@njit(**HELPER)
+@njit(**HELPER_NRT)
 def _close_pairs(points, radius):
     """The candidates sorted by grid cell (cell size `radius`), and CSR lists, in that sorted
     order, of the candidates closer than `radius` to each, with squared distances. Each of the

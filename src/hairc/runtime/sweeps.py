@@ -189,7 +189,7 @@ def _grid_build(points: np.ndarray) -> tuple:
     return lo, cell, dims, order, start
 
 
-@njit(**parallel.KERNEL)
+@njit(**parallel.KERNEL_NRT)
 def _nearest(a, b, points, queries, lo, cell, dims, order, start, out):
     """out[q]: the nearest point of each query a..b-1, in the grid `_grid_build` made."""
     kmax = max2(max2(dims[0], dims[1]), dims[2])

@@ -46,7 +46,7 @@ from hairc.ir.falloffs import IP_MAX_VALUE, IP_MIN_DISTANCE
 from hairc.runtime import parallel
 from hairc.runtime.collision import depth_bound, push_out_point
 from hairc.runtime.fields import PackedField, exclusive_owners, pack_field
-from hairc.runtime.kernel_ops import ENTRY, HELPER, as_int, max2, min2
+from hairc.runtime.kernel_ops import ENTRY, HELPER, NO_NRT, as_int, max2, min2
 from hairc.runtime.strands import Strands
 from hairc.runtime.sweeps import PackedSweep
 
@@ -102,7 +102,7 @@ class TraceResult(NamedTuple):
 # (`forceinline`: LLVM's alwaysinline), not numba (`inline="always"` types and lowers the
 # helper's body again inside every caller: the tracer then compiled in 12.7 s, now 7.2 s, on
 # a first run). As ordinary calls, left to LLVM's judgement, they traced 1.4-1.7x slower.
-@njit(**ENTRY, forceinline=True)
+@njit(**ENTRY, **NO_NRT, forceinline=True)
 def falloff_factor(code: int, p0: float, p1: float, p2: float, p3: float, r: float) -> float:
     """One factor record at r (the scalar twin of `evaluate_falloff`)."""
     if code == _FO_CONSTANT:

@@ -193,7 +193,7 @@ def _shadow_blur_rows(lo, hi, chunks, out):
                 out[y, x, _LAYERS + 1 + k] = v
 
 
-@njit(**parallel.KERNEL)
+@njit(**parallel.KERNEL_NRT)
 def _shadow_blur_cols_accumulate(lo, hi, maps):
     """In place: the tent along y, then prefix sums over the layers (the coverage in front
     of each layer) turned into the light left there; parallel over bands of columns, each
