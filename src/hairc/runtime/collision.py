@@ -44,7 +44,7 @@ class SphericalDepthMap:
 
 
 # ---------------------------------------------------------------- building the map
-@njit(**ENTRY)
+@njit(**ENTRY, **NO_NRT)
 def _cell(px, py, pz, res):
     """(row, col, r) of the direction of p (relative to the centre)."""
     r = math.sqrt(px * px + py * py + pz * pz)

@@ -33,12 +33,13 @@ A helper, and a kernel that `parallel.over` runs, is compiled without numba's re
 counting (`NO_NRT`): with it, every array handed to a helper (the depth map to
 `push_out_point`, the packed field to `_primitive_at`) is an atomic increment and decrement
 of the array's count at each call, once a vertex or a step, and the two threads' counts of
-one array share a cache line: the tracer took 1.4x, the push out of the head 1.5x as long
-(docs/PERFORMANCE.md, "Reference counting, ninth round"). Without it a function can neither allocate an array nor return one
-(numba then refuses to compile it): those few (`HELPER_NRT`, `parallel.KERNEL_NRT`) keep it
-and hand their loops to a helper that has none. Every helper says which it is, as numba
-would otherwise compile a helper with the reference counting of the first kernel that calls
-it.
+one array share a cache line: the tracer took 1.8x, the push out of the head 1.5x as long
+(docs/PERFORMANCE.md, "Reference counting, ninth round"). Without it a function can
+allocate no array (numba refuses to compile one that does) and must return none: the few
+that allocate (`HELPER_NRT`, `parallel.KERNEL_NRT`) keep it and hand their loops to a
+helper that has none. Every helper, and every kernel Python calls that kernels call too,
+says which it is: numba compiles a function that does not with the reference counting of
+the first kernel that calls it.
 """
 
 from __future__ import annotations

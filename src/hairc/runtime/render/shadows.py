@@ -19,7 +19,7 @@ from numba import njit
 
 from hairc.runtime import memo, parallel
 from hairc.runtime.bounds import bounds
-from hairc.runtime.kernel_ops import ENTRY, HELPER, as_int, empty, max2, min2
+from hairc.runtime.kernel_ops import ENTRY, HELPER, NO_NRT, as_int, empty, max2, min2
 from hairc.runtime.mesh import TriangleMesh
 from hairc.runtime.render.raster import _edge, spatial_order
 
@@ -309,7 +309,7 @@ def _transmittance(x, y, z, light, sh_basis, sh_frame, sh_maps, head_frame, sh_h
     return lit * _hair_transmittance(u, v, d, light, sh_frame, sh_maps)
 
 
-@njit(**ENTRY)
+@njit(**ENTRY, **NO_NRT)
 def _head_lit(u, v, d, bias, light, sh_frame, sh_head):
     """The head's shadow test at light coordinates (u, v, d), bilinear over four texels:
     the fraction of them whose head (`ShadowMaps.head`) lies no nearer than d - bias."""
