@@ -110,13 +110,13 @@ def test_a_call_from_a_helper_thread_runs_inline() -> None:
 def test_no_runtime_kernel_uses_numba_parfors() -> None:
     """GIVEN the runtime's sources WHEN their kernels' decorators are read THEN none asks for
     numba's parfors (`parallel=True`) and none loops with prange, but the built-in head's model
-    (head_model.py, whose kernels run only where its mesh is rebuilt) and the shading (one
-    kernel, much slower as a serial one, render/shading.py says why): a parfor kernel types its
+    (head_model.py, whose kernels run only where its mesh is rebuilt): a parfor kernel types its
     loop twice and lowers it through the parfor passes, about a third of a first run's
-    compiling; `parallel.over` runs a serial kernel over chunks instead."""
+    compiling; `parallel.over` runs a serial kernel over chunks instead (without reference
+    counting, kernel_ops.NO_NRT, as fast as a prange body: the shading was the last)."""
     offenders = []
     for path in sorted(RUNTIME.rglob("*.py")):
-        if path.name in ("head_model.py", "shading.py"):  # shading.py: see _shade_segments
+        if path.name == "head_model.py":
             continue
         tree = ast.parse(path.read_text(encoding="utf-8"))
         for node in ast.walk(tree):

@@ -343,9 +343,9 @@ def render(
         shading = np.array([settings.ambient, settings.specular, settings.shininess,
                             settings.tinted_specular, settings.tinted_shift])  # fmt: skip
         tables, ranges = power_tables(float(settings.shininess))
-        _shade_segments(points, offsets, order, colours, per_vertex, frame.view, lights,
-                        shading, use_shadows, seg_buf, seg_key, seg_buf, tables,
-                        ranges)  # fmt: skip
+        parallel.over(len(order), _shade_segments, points, offsets, order, colours,
+                      per_vertex, frame.view, lights, shading, use_shadows, seg_buf, seg_key,
+                      seg_buf, tables, ranges, grain=16)  # fmt: skip
         clock.lap("shading")
         entries, band_start = bin_segments(proj, seg_key, frame.h, frame.band_rows)
         clock.lap("binning")

@@ -21,11 +21,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from hairc import ir
+from hairc.runtime import parallel
 from hairc.runtime.colour import srgb_to_linear
-from hairc.runtime.kernel_ops import ENTRY, as_int, max2
+from hairc.runtime.kernel_ops import ENTRY, NO_NRT, as_int, max2
 
 
 # ---------------------------------------------------------------- Kajiya-Kay [10]
@@ -108,9 +109,7 @@ def power_tables(shininess: float) -> tuple[np.ndarray, np.ndarray]:
     return tables, ranges
 
 
-# numba's inlining, not LLVM's (`forceinline`): inside the parfor's loop body the LLVM-inlined
-# helper shaded 35 % slower (bench/render.py's groom: 0.39-0.41 s against 0.28-0.31 s)
-@njit(cache=True, inline="always")
+@njit(**ENTRY, **NO_NRT, forceinline=True)  # the tests call it too
 def _power(x, p, k, tables, ranges):
     """x^p for x over table k's cutoff (linear in its table, or pow where it has none)."""
     if ranges[k, 1] == 0.0:
@@ -123,12 +122,10 @@ def _power(x, p, k, tables, ranges):
 
 
 # ---------------------------------------------------------------- per segment shading
-# The one kernel left on numba's parfors (runtime/parallel.py has the others): as a serial
-# kernel over chunks (`parallel.over`) it ran 1.6-1.8x slower on one thread (bench/render.py's
-# groom: 1.0-1.2 s against 0.6-0.8 s), with numpy's error model and with its arrays marked
-# as not overlapping alike; the parfor's second typing costs about a second of a first run.
-@njit(**ENTRY, parallel=True)
+@njit(**parallel.KERNEL)
 def _shade_segments(
+    lo,
+    hi,
     points,
     offsets,
     order,
@@ -144,13 +141,14 @@ def _shade_segments(
     tables,
     ranges,
 ):
-    """Per drawn segment and light: base x (ambient + sum of sin(T, L) x light x shadow) +
-    (specular x KK + tinted_specular x tint x TRT) x light x shadow, KK = cos(theta_i +
-    theta_o)^shininess (Kajiya-Kay [10]) and TRT = cos(theta_i + theta_o - 2 shift)^(shininess
-    / 4), T the segment's tangent (root to tip), V towards the eye from its midpoint;
-    shading = (ambient, specular, shininess, tinted_specular, tinted_shift); shadow[i, light]
-    with shadows (it may be seg_rgb itself: row i is read before it is written); the two
-    powers from `power_tables(shininess)`'s `tables` and `ranges`."""
+    """The strands order[lo:hi] (parallel.over): per drawn segment and light: base x (ambient
+    + sum of sin(T, L) x light x shadow) + (specular x KK + tinted_specular x tint x TRT) x
+    light x shadow, KK = cos(theta_i + theta_o)^shininess (Kajiya-Kay [10]) and TRT =
+    cos(theta_i + theta_o - 2 shift)^(shininess / 4), T the segment's tangent (root to tip), V
+    towards the eye from its midpoint; shading = (ambient, specular, shininess,
+    tinted_specular, tinted_shift); shadow[i, light] with shadows (it may be seg_rgb itself:
+    row i is read before it is written); the two powers from `power_tables(shininess)`'s
+    `tables` and `ranges`."""
     ex, ey, ez = view[0, 0], view[0, 1], view[0, 2]
     ambient = shading[0]
     specular = shading[1]
@@ -163,7 +161,7 @@ def _shade_segments(
     # below these a highlight is under 1e-5 of its peak: 0
     spec_cutoff = ranges[0, 0]
     spec_cutoff2 = ranges[1, 0]
-    for k in prange(order.shape[0]):
+    for k in range(lo, hi):
         s = order[k]
         for i in range(offsets[s], offsets[s + 1] - 1):
             if seg_key[i] < 0:
