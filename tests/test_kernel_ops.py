@@ -218,3 +218,55 @@ def test_an_allocating_kernel_keeps_reference_counting() -> None:
         assert np.array_equal(out, np.arange(6.0))
     with pytest.raises(NumbaError):
         njit(**{**parallel.KERNEL, "cache": False})(allocating)(0, 6, np.zeros(6))
+
+
+_ALLOCATING = {
+    *("empty", "zeros", "empty_like", "zeros_like", "full", "ones", "array", "copy", "astype"),
+    *("arange", "concatenate", "cumsum", "argsort", "unique", "stack"),
+}
+
+
+def _counts(decorators: list[str]) -> bool:
+    """Whether a kernel so decorated keeps numba's reference counting."""
+    text = " ".join(decorators)
+    if "_NRT" in text.replace("NO_NRT", ""):
+        return True  # parallel.KERNEL_NRT, kernel_ops.HELPER_NRT
+    return not any(word in text for word in ("KERNEL", "HELPER", "NO_NRT"))
+
+
+def test_no_kernel_without_reference_counting_allocates_or_calls_one_that_does() -> None:
+    """GIVEN every numba function of the runtime, read from its source WHEN those compiled
+    without reference counting (parallel.KERNEL, kernel_ops.HELPER and NO_NRT) are looked
+    through THEN none allocates an array (numba would refuse it, but only when that kernel
+    first compiles, perhaps on a user's machine) and none calls a function that keeps the
+    counting (HELPER_NRT: an array it returned would never be freed)."""
+    import ast
+    from pathlib import Path
+
+    import hairc.runtime
+
+    functions = {}
+    for path in sorted(Path(hairc.runtime.__file__).parent.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.FunctionDef):
+                decorators = [ast.unparse(d) for d in node.decorator_list]
+                if any("njit" in d for d in decorators):
+                    functions[node.name] = (path.name, decorators, node)
+    assert len(functions) > 100  # the runtime's kernels were found
+    counting = {name for name, (_, decorators, _) in functions.items() if _counts(decorators)}
+    assert "_close_pairs" in counting and "_offset_kernel" in counting
+    assert "_trace_range" not in counting and "push_out_point" not in counting
+    offenders = []
+    for name, (file, _, node) in functions.items():
+        if name in counting:
+            continue
+        for call in ast.walk(node):
+            if not isinstance(call, ast.Call):
+                continue
+            func = call.func
+            called = func.attr if isinstance(func, ast.Attribute) else getattr(func, "id", "")
+            if called in _ALLOCATING:
+                offenders.append(f"{file}:{call.lineno} {name} allocates ({ast.unparse(func)})")
+            elif called in counting and called in functions:
+                offenders.append(f"{file}:{call.lineno} {name} calls {called} (counting)")
+    assert offenders == []

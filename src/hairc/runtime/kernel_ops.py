@@ -39,7 +39,9 @@ allocate no array (numba refuses to compile one that does) and must return none:
 that allocate (`HELPER_NRT`, `parallel.KERNEL_NRT`) keep it and hand their loops to a
 helper that has none. Every helper, and every kernel Python calls that kernels call too,
 says which it is: numba compiles a function that does not with the reference counting of
-the first kernel that calls it.
+the first kernel that calls it (tests/test_kernel_ops.py reads every kernel's source for
+allocations and calls that break these rules). A numba without the `_nrt` option compiles
+every kernel with the counting, as before.
 """
 
 from __future__ import annotations
@@ -48,6 +50,7 @@ import operator
 
 import numpy as np
 from numba.core import cgutils, types
+from numba.core.cpu import CPUTargetOptions
 from numba.core.typing import signature
 from numba.extending import intrinsic
 
@@ -59,9 +62,12 @@ except ImportError:  # a numba without them
     do_minmax = None
 
 ENTRY = {"cache": True, "no_cfunc_wrapper": True}  # a kernel Python calls
-NO_NRT = {"_nrt": False}  # no reference counting: allocates no array, returns none
+# no reference counting: allocates no array, returns none (a numba without the option counts)
+_COUNTING = "_nrt" if hasattr(CPUTargetOptions, "_nrt") else None
+NO_NRT = {_COUNTING: False} if _COUNTING else {}
+WITH_NRT = {_COUNTING: True} if _COUNTING else {}
 HELPER = {**ENTRY, "no_cpython_wrapper": True, **NO_NRT}  # a function only kernels call
-HELPER_NRT = {**ENTRY, "no_cpython_wrapper": True, "_nrt": True}  # one that allocates
+HELPER_NRT = {**ENTRY, "no_cpython_wrapper": True, **WITH_NRT}  # one that allocates
 
 
 def _pairwise(cmpop):

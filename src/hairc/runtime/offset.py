@@ -35,7 +35,7 @@ from hairc import ir
 from hairc.errors import BudgetError
 from hairc.ir.presets import preset_waves
 from hairc.runtime import parallel
-from hairc.runtime.kernel_ops import ENTRY, HELPER, empty, max2, min2, zeros
+from hairc.runtime.kernel_ops import ENTRY, HELPER, NO_NRT, empty, max2, min2, zeros
 from hairc.runtime.noise import curl_parameters
 from hairc.runtime.strands import Strands
 
@@ -133,7 +133,7 @@ _C5 = 2.08757232129817482790e-09
 _C6 = -1.13596475577881948265e-11
 
 
-@njit(**_JIT)
+@njit(**_JIT, **NO_NRT)  # the helpers and the tests call it
 def fast_sin(x: float) -> float:
     """sin(x) for |x| <= _SIN_RANGE (see above; larger |x| gives wrong values)."""
     n = math.floor(x * _INV_PIO2 + 0.5)

@@ -35,7 +35,7 @@ import numba
 import numpy as np
 from numba.np.ufunc import parallel as _numba_parallel
 
-from hairc.runtime.kernel_ops import ENTRY, NO_NRT
+from hairc.runtime.kernel_ops import ENTRY, NO_NRT, WITH_NRT
 
 # How every kernel that `over` runs is compiled: with numpy's error model, as numba compiled
 # a prange body (a division by zero gives inf or NaN, with no check to branch on in the
@@ -43,7 +43,7 @@ from hairc.runtime.kernel_ops import ENTRY, NO_NRT
 # (`kernel_ops.NO_NRT`: as a prange body's arrays have none).
 KERNEL: dict[str, Any] = {**ENTRY, "nogil": True, "error_model": "numpy", **NO_NRT}
 # A kernel that allocates scratch arrays (its loop a helper without reference counting)
-KERNEL_NRT: dict[str, Any] = {**KERNEL, "_nrt": True}
+KERNEL_NRT: dict[str, Any] = {**KERNEL, **WITH_NRT}
 
 # Chunks per thread: enough that the last chunk's thread does not leave the other idle for long,
 # few enough that dispatching a kernel (about 20-50 us for the tracer's 46 arguments) stays noise.
