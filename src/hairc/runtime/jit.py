@@ -178,6 +178,7 @@ def _stamp(path: Path) -> str:
 
 
 _STAMPS: dict[Path, str] = {}
+_ENSURED: set[str] = set()  # cache folders found writable in this process
 
 
 class KernelCacheLocator(caching._CacheLocator):
@@ -186,11 +187,8 @@ class KernelCacheLocator(caching._CacheLocator):
     root: Path | None = None
 
     def __init__(self, py_func, py_file):
-        self._py_file = Path(py_file).resolve()
+        self._py_file, self._cache_path = _places(py_file)
         self._lineno = py_func.__code__.co_firstlineno
-        root = KernelCacheLocator.root or cache_root()
-        KernelCacheLocator.root = root
-        self._cache_path = str(root / "numba" / self.get_suitable_cache_subpath(py_file))
 
     def get_cache_path(self) -> str:
         return self._cache_path
@@ -207,15 +205,32 @@ class KernelCacheLocator(caching._CacheLocator):
 
     @classmethod
     def from_function(cls, py_func, py_file):
-        path = Path(py_file).resolve()
-        if not path.is_file() or PACKAGE not in path.parents:
+        if not _is_hairc_file(py_file):
             return None  # not hairc's: numba's own locators take it
         self = cls(py_func, py_file)
-        try:
-            self.ensure_cache_path()
-        except OSError:
-            return None
+        if self._cache_path not in _ENSURED:  # once a folder a process (a file made and removed)
+            try:
+                self.ensure_cache_path()
+            except OSError:
+                return None
+            _ENSURED.add(self._cache_path)
         return self
+
+
+@functools.cache
+def _is_hairc_file(py_file: str) -> bool:
+    path = Path(py_file).resolve()
+    return path.is_file() and PACKAGE in path.parents
+
+
+@functools.cache
+def _places(py_file: str) -> tuple[Path, str]:
+    """(the resolved source file, its kernels' cache folder): once a file a process, as numba
+    asks for every kernel."""
+    root = KernelCacheLocator.root or cache_root()
+    KernelCacheLocator.root = root
+    subpath = KernelCacheLocator.get_suitable_cache_subpath(py_file)
+    return Path(py_file).resolve(), str(root / "numba" / subpath)
 
 
 _NUMBA_LOCATORS = "UserProvidedCacheLocator, InTreeCacheLocator, UserWideCacheLocator, " \
