@@ -186,8 +186,8 @@ class KernelCacheLocator(caching._CacheLocator):
 
     root: Path | None = None
 
-    def __init__(self, py_func, py_file):
-        self._py_file, self._cache_path = _places(py_file)
+    def __init__(self, py_func, places: tuple[Path, str]):
+        self._py_file, self._cache_path = places
         self._lineno = py_func.__code__.co_firstlineno
 
     def get_cache_path(self) -> str:
@@ -205,9 +205,10 @@ class KernelCacheLocator(caching._CacheLocator):
 
     @classmethod
     def from_function(cls, py_func, py_file):
-        if not _is_hairc_file(py_file):
+        places = _places(py_file)
+        if places is None:
             return None  # not hairc's: numba's own locators take it
-        self = cls(py_func, py_file)
+        self = cls(py_func, places)
         if self._cache_path not in _ENSURED:  # once a folder a process (a file made and removed)
             try:
                 self.ensure_cache_path()
@@ -218,19 +219,15 @@ class KernelCacheLocator(caching._CacheLocator):
 
 
 @functools.cache
-def _is_hairc_file(py_file: str) -> bool:
+def _places(py_file: str) -> tuple[Path, str] | None:
+    """(the resolved source file, its kernels' cache folder), None for a file not hairc's:
+    once a file a process, as numba asks for every kernel."""
     path = Path(py_file).resolve()
-    return path.is_file() and PACKAGE in path.parents
-
-
-@functools.cache
-def _places(py_file: str) -> tuple[Path, str]:
-    """(the resolved source file, its kernels' cache folder): once a file a process, as numba
-    asks for every kernel."""
+    if not path.is_file() or PACKAGE not in path.parents:
+        return None
     root = KernelCacheLocator.root or cache_root()
     KernelCacheLocator.root = root
-    subpath = KernelCacheLocator.get_suitable_cache_subpath(py_file)
-    return Path(py_file).resolve(), str(root / "numba" / subpath)
+    return path, str(root / "numba" / KernelCacheLocator.get_suitable_cache_subpath(py_file))
 
 
 _NUMBA_LOCATORS = "UserProvidedCacheLocator, InTreeCacheLocator, UserWideCacheLocator, " \

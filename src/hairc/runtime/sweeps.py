@@ -193,12 +193,12 @@ def _grid_build(points: np.ndarray) -> tuple:
 def _nearest(a, b, points, queries, lo, cell, dims, order, start, out):
     """out[q]: the nearest point of each query a..b-1, in the grid `_grid_build` made."""
     kmax = max2(max2(dims[0], dims[1]), dims[2])
+    c = empty(3, np.int64)  # the query's cell
     for q in range(a, b):
         qx, qy, qz = queries[q, 0], queries[q, 1], queries[q, 2]
-        c = empty(3, np.int64)
-        for a in range(3):
-            v = as_int(math.floor((queries[q, a] - lo[a]) / cell))
-            c[a] = min2(max2(v, 0), dims[a] - 1)
+        for axis in range(3):
+            v = as_int(math.floor((queries[q, axis] - lo[axis]) / cell))
+            c[axis] = min2(max2(v, 0), dims[axis] - 1)
         best = np.inf
         best_i = -1
         for k in range(kmax + 1):
