@@ -21,7 +21,9 @@ Errors are collected; a failed statement is skipped and the next one evaluated.
 How: each expression is compiled once per evaluator into a closure (`Evaluator.expr`, the
 `_compile_*` methods), which a repeat body's iterations and a component's uses run again; the
 rules above are those of the general methods the closures fall back on (`_binop`, `_arith`,
-`_unary`, `_unbound_name`, builtins.FUNCTIONS), and of `_statement` for the statements."""
+`_unary`, `_unbound_name`, builtins.FUNCTIONS), and of `_statement` for the statements. A
+repeat is first given to repeats.RepeatBatch, which evaluates its body over all its iterations
+at once with the same float operations (the same bits), or gives it back with nothing changed."""
 
 from __future__ import annotations
 
@@ -51,6 +53,7 @@ from .builtins import (
     EvalError,
     mat_mul,
 )
+from .repeats import RepeatBatch
 from .resolve import LANDMARK_POINTS, ModuleInfo, find_component, find_style
 from .schema import MAX_REPEAT, SCHEMAS
 from .values import (
@@ -96,6 +99,7 @@ class _Scope:
 _Closure = Callable[[_Scope], Value]  # an expression compiled (Evaluator.expr)
 CONSTANTS = {"true": True, "false": False}
 MAX_COMPONENT_DEPTH = 16  # components inside components, at most this deep (E0214)
+BATCH_REPEATS = True  # a repeat's body over all its iterations at once (repeats.py)
 
 
 class _OverBudget(Exception):
@@ -127,6 +131,7 @@ class Evaluator:
         self.expansions: list[tuple[Span, Span]] = []
         self._index_base: tuple[int, ...] = ()  # the repeat indices at the enclosing use
         self._compiled: dict[int, tuple[ast.Expr, _Closure]] = {}  # id(node) -> (node, closure)
+        self._unbatched: set[int] = set()  # ids of the repeats RepeatBatch gave back
 
     # ------------------------------------------------------------ entry point
     def evaluate_style(
@@ -335,36 +340,8 @@ class Evaluator:
                     "fewer fields, or fewer repeats of them",
                 )
                 raise _OverBudget  # stop the whole style: every later field is over too
-            name = self._part_name(stmt.name)
             self._begin(style, prefix + ("fields", stmt.name), indices)
-            value = self.expr(stmt.value, scope)
-            if self._local_regions:
-                value = _local_domain(value, self._local_regions[-1])
-            fields = self._container_at(container, ("fields",), stmt.span)
-            assert isinstance(fields, Record)
-            key = (id(fields), name)
-            if len(indices) > len(self._index_base):  # in a repeat (of this expansion)
-                existing = fields.entries.get(name)
-                if key not in self._repeat_first or not isinstance(existing, ListV):
-                    self._repeat_first.add(key)
-                    self._assigned.add(key)
-                    fields.entries[name] = ListV((value,), stmt.span)
-                else:
-                    fields.entries[name] = ListV(existing.items + (value,), existing.span)
-            else:
-                if key in self._assigned:
-                    self.diags.error(
-                        codes.DEFINED_TWICE,
-                        f"field '{name}' is declared twice in this style",
-                        stmt.name_span,
-                        "give the second `use` its own `as NAME`"
-                        if self._prefix
-                        else "give each primitive its own name",
-                    )
-                    return
-                self._assigned.add(key)
-                fields.entries[name] = value
-            fields.entry_spans[name] = stmt.name_span
+            self._add_field(stmt, self.expr(stmt.value, scope), container, indices)
         elif isinstance(stmt, ast.Repeat):
             self._begin(style, prefix + ("repeat",), indices)
             count = self.expr(stmt.count, scope)
@@ -419,6 +396,10 @@ class Evaluator:
                 raise _OverBudget
             outer, self._repeats = self._repeats, total
             try:
+                if n and BATCH_REPEATS and id(stmt) not in self._unbatched:
+                    if RepeatBatch(self, scope, style, prefix).run(stmt, n, container, indices):
+                        return
+                    self._unbatched.add(id(stmt))  # not tried again (a nested one's next turn)
                 for i in range(n):
                     inner = scope.child()
                     if stmt.var:
@@ -429,6 +410,40 @@ class Evaluator:
 
         elif isinstance(stmt, ast.Use):
             self._use(stmt, container, scope, style, indices)
+
+    def _add_field(
+        self, stmt: ast.FieldDecl, value: Value, container: Record | Obj, indices: tuple[int, ...]
+    ) -> None:
+        """A field statement's primitive, evaluated, added to the style's fields: to the list
+        of its name in a repeat, else under its name."""
+        name = self._part_name(stmt.name)
+        if self._local_regions:
+            value = _local_domain(value, self._local_regions[-1])
+        fields = self._container_at(container, ("fields",), stmt.span)
+        assert isinstance(fields, Record)
+        key = (id(fields), name)
+        if len(indices) > len(self._index_base):  # in a repeat (of this expansion)
+            existing = fields.entries.get(name)
+            if key not in self._repeat_first or not isinstance(existing, ListV):
+                self._repeat_first.add(key)
+                self._assigned.add(key)
+                fields.entries[name] = ListV((value,), stmt.span)
+            else:
+                fields.entries[name] = ListV(existing.items + (value,), existing.span)
+        else:
+            if key in self._assigned:
+                self.diags.error(
+                    codes.DEFINED_TWICE,
+                    f"field '{name}' is declared twice in this style",
+                    stmt.name_span,
+                    "give the second `use` its own `as NAME`"
+                    if self._prefix
+                    else "give each primitive its own name",
+                )
+                return
+            self._assigned.add(key)
+            fields.entries[name] = value
+        fields.entry_spans[name] = stmt.name_span
 
     # ------------------------------------------------------------ components
     def _part_name(self, name: str) -> str:
@@ -1100,8 +1115,12 @@ class Evaluator:
             style, path, indices = self._stream
             suffix = "".join(f"[{i}]" for i in indices)
             self._stream = f"{style}/{'.'.join(path)}{suffix}"
-        key = f"{self.seed}|{self._stream}|{self._draws}".encode()
         self._draws += 1
+        return self._seeded(self._stream, self._draws - 1)
+
+    def _seeded(self, stream: str, draw: int) -> random.Random:
+        """The generator seeded for the draw of this ordinal in this stream."""
+        key = f"{self.seed}|{stream}|{draw}".encode()
         # seeding sets the whole state (gauss's spare draw too): one generator serves every draw
         self._random.seed(int.from_bytes(hashlib.blake2b(key, digest_size=8).digest(), "little"))
         return self._random
