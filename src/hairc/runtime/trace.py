@@ -446,6 +446,16 @@ def _trace_one(
     trial = 0
     phase = 0
     while True:
+        if phase == 1 and collide and not adaptive:
+            # a fixed step's end point tested against the head before its direction is
+            # evaluated: one pushed out is not accepted where it was, so the direction there
+            # would never be used (the direction at the point it slides to is)
+            ox, oy, oz = push_out_point(qx, qy, qz, centre, depth, bound, margin, outside)
+            if ox != qx or oy != qy or oz != qz:
+                qx, qy, qz = _slide(
+                    px, py, pz, ox, oy, oz, dx, dy, dz, h, centre, depth, bound, margin, outside
+                )
+                phase = 2  # the pushed vertex: its own direction, below
         # ---- the growth direction at q (arc length s_q), §3.4 ----------------------
         n_cell = 0
         cell = 0
@@ -523,7 +533,7 @@ def _trace_one(
                 continue
             grow = 2.0 if ang <= 0.5 * tol else min2(0.9 * tol / ang, 2.0)
             h_next = min2(max2(h * grow if grow > 1.0 else h, h_min), h_max)
-        if phase == 1 and collide:
+        if phase == 1 and collide and adaptive:  # (a fixed step's is tested above)
             ox, oy, oz = push_out_point(qx, qy, qz, centre, depth, bound, margin, outside)
             if ox != qx or oy != qy or oz != qz:
                 qx, qy, qz = _slide(
