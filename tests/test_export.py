@@ -14,7 +14,7 @@ import pygltflib
 import pytest
 from pxr import Usd, UsdGeom, UsdValidation
 
-from hairc import ir
+from hairc import files, ir
 from hairc.errors import OutputError
 from hairc.runtime.camera import preset_camera
 from hairc.runtime.colour import srgb_to_linear, strand_colours, strand_widths
@@ -24,6 +24,7 @@ from hairc.runtime.export.gltf import write_gltf
 from hairc.runtime.export.obj import write_obj
 from hairc.runtime.export.usd import write_usd
 from hairc.runtime.formats import read_strands
+from hairc.runtime.formats.cyhair import write_cyhair
 from hairc.runtime.mesh import TriangleMesh
 from hairc.runtime.strands import Strands
 from meshes import uv_sphere
@@ -297,6 +298,83 @@ def test_glb_failing_mid_write_leaves_no_file(tmp_path, monkeypatch):
     with pytest.raises(OutputError, match="No space left"):
         write_gltf(tmp_path / "full.glb", groom(), cube(), settings())
     assert list(tmp_path.iterdir()) == []
+
+
+def _fallocate_calls(monkeypatch, result: int = 0, code: int = 0) -> list[tuple]:
+    """files.reserve's libc fallocate replaced: its calls recorded, with each call the size
+    of the file it was made on (nothing may be written before the blocks are asked for)."""
+    import ctypes
+    import os
+
+    calls: list[tuple] = []
+
+    def fake(fd, mode, offset, size):
+        calls.append((mode, offset, size, os.fstat(fd).st_size))
+        ctypes.set_errno(code)
+        return result
+
+    monkeypatch.setattr(files, "_fallocate", lambda: fake)
+    return calls
+
+
+def test_a_large_output_asks_for_its_blocks_before_writing(tmp_path, monkeypatch):
+    """GIVEN a cyHair groom of 1.2 MB and a small one of 12 KB WHEN written THEN the large
+    file's blocks are asked for at once, all of its bytes before one is written, and it reads
+    back the same; the small one writes without asking."""
+    calls = _fallocate_calls(monkeypatch)
+    big = np.random.default_rng(1).normal(size=(100_000, 3)).astype(np.float32)
+    offsets = np.arange(0, 100_001, 100)
+    write_cyhair(tmp_path / "big.hair", big, offsets)
+    size = (tmp_path / "big.hair").stat().st_size
+    assert calls == [(0, 0, size, 0)]
+    points, back = read_strands(tmp_path / "big.hair")
+    np.testing.assert_array_equal(points, big)
+    np.testing.assert_array_equal(back, offsets)
+    write_cyhair(tmp_path / "small.hair", big[:1000], offsets[:11])
+    assert len(calls) == 1
+
+
+def test_reserve_allocates_the_blocks_it_is_asked_for(tmp_path):
+    """GIVEN an empty file on this machine's filesystem WHEN 3 GB + 5 bytes are reserved for it
+    (a size past 32 bits: the call's arguments are 64-bit) THEN the call succeeds and the file
+    is that long (skipped where the filesystem has no fallocate or no room)."""
+    import ctypes
+    import errno
+    import os
+
+    call = files._fallocate()
+    if call is None:
+        pytest.skip("no fallocate on this system")
+    path = tmp_path / "reserved"
+    size = 3 * 1024**3 + 5
+    with open(path, "wb") as f:
+        result = call(f.fileno(), 0, 0, size)
+        code = ctypes.get_errno()
+    if result != 0 and code in (errno.EOPNOTSUPP, errno.ENOSPC):
+        pytest.skip(f"this filesystem cannot reserve 3 GB here: {os.strerror(code)}")
+    assert result == 0, os.strerror(code)
+    assert os.stat(path).st_size == size
+
+
+def test_a_disk_too_full_for_an_output_fails_before_writing_it(tmp_path, monkeypatch):
+    """GIVEN a previous output and a disk that has no room for the new one (fallocate: ENOSPC)
+    WHEN it is written THEN OutputError names the full disk, nothing new remains in the folder
+    and the previous output is whole; on a filesystem without fallocate (EOPNOTSUPP) the
+    file is written all the same."""
+    import errno
+
+    target = tmp_path / "x.hair"
+    target.write_bytes(b"previous")
+    big = np.zeros((100_000, 3), np.float32)
+    offsets = np.arange(0, 100_001, 100)
+    _fallocate_calls(monkeypatch, -1, errno.ENOSPC)
+    with pytest.raises(OutputError, match="No space left"):
+        write_cyhair(target, big, offsets)
+    assert [p.name for p in tmp_path.iterdir()] == ["x.hair"]
+    assert target.read_bytes() == b"previous"
+    _fallocate_calls(monkeypatch, -1, errno.EOPNOTSUPP)
+    write_cyhair(target, big, offsets)
+    np.testing.assert_array_equal(read_strands(target)[0], big)
 
 
 # ---------------------------------------------------------------- dispatch

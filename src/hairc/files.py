@@ -7,8 +7,11 @@ the file."""
 from __future__ import annotations
 
 import contextlib
+import errno
+import functools
 import os
 import stat
+import sys
 import tempfile
 from collections.abc import Iterable, Iterator
 from pathlib import Path
@@ -48,13 +51,58 @@ def atomic_path(path: str | os.PathLike[str], suffix: str | None = None) -> Iter
 
 
 def write_atomic(path: str | os.PathLike[str], data: bytes | str | Iterable[bytes]) -> None:
-    """Write text (UTF-8), bytes or a sequence of byte chunks atomically (OutputError)."""
+    """Write text (UTF-8), bytes or a sequence of byte chunks atomically (OutputError). A
+    file of a known size of at least RESERVE_BYTES has its blocks allocated before it is
+    written (`reserve`)."""
     if isinstance(data, str):
         data = data.encode("utf-8")
     chunks = [data] if isinstance(data, (bytes, bytearray, memoryview)) else data
+    size = None
+    if isinstance(chunks, (list, tuple)):
+        size = sum(memoryview(chunk).nbytes for chunk in chunks)
     with atomic_path(path) as tmp, open(tmp, "wb") as f:
+        if size is not None and size >= RESERVE_BYTES:
+            reserve(f.fileno(), size)
         for chunk in chunks:
             f.write(chunk)
+
+
+RESERVE_BYTES = 1 << 20
+
+
+def reserve(fd: int, size: int) -> None:
+    """Allocate an empty file's blocks for `size` bytes before writing it (Linux's fallocate):
+    a disk too full for it fails at once (OSError), before anything is written, and the
+    writes land in blocks already allocated. On ext4 a 276 MB groom then writes in 0.05-0.09 s
+    instead of 0.15-0.5 s, most of that the delayed allocation of the blocks and, when the
+    file replaces the previous output, the release of that file's (docs/PERFORMANCE.md).
+    Nothing happens where the system or the filesystem has no fallocate (no emulation by
+    writing zeros, as posix_fallocate would do)."""
+    call = _fallocate()
+    if call is None or call(fd, 0, 0, size) == 0:
+        return
+    import ctypes
+
+    code = ctypes.get_errno()
+    if code in (errno.EOPNOTSUPP, errno.ENOSYS, errno.EINVAL, errno.EPERM):
+        return  # this filesystem allocates as it writes
+    raise OSError(code, os.strerror(code))
+
+
+@functools.cache
+def _fallocate():
+    """libc's fallocate(fd, mode, offset, len), or None where there is none."""
+    if not sys.platform.startswith("linux"):
+        return None
+    import ctypes
+
+    try:
+        call = ctypes.CDLL(None, use_errno=True).fallocate
+    except (OSError, AttributeError):
+        return None
+    call.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_int64, ctypes.c_int64]
+    call.restype = ctypes.c_int
+    return call
 
 
 MAX_INPUT_BYTES = 2 * 1024**3  # the largest mesh, strand or IR file hairc reads
