@@ -320,7 +320,7 @@ class RepeatBatch:
         if len(counts) != 1 or any(
             not isinstance(s, (ast.FieldDecl, ast.Let, ast.Repeat)) for s in stmt.body
         ):
-            raise _Abandon  # no iterations to run it in, or counts that differ between them
+            raise _Abandon  # counts that differ between iterations, or a statement to expand
         (count,) = counts
         if level.total * count > MAX_REPEAT:
             raise _Abandon
