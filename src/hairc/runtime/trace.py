@@ -414,7 +414,8 @@ def _trace_one(
     """Trace strand i; write its vertices from points[base] when `write`; return the number
     of steps taken. The growth direction is evaluated at one place in the loop; `phase` says
     what for: 0 the root, 1 a trial end point, 2 a vertex pushed out of the head, 3 the middle
-    of a step (`midpoint`: the step then follows the direction there, second-order)."""
+    of a step (`midpoint`: the step then follows the direction there, second-order); 4 marks an
+    adaptive step's end point its step control took, tested against the head next."""
     rx, ry, rz = roots[i, 0], roots[i, 1], roots[i, 2]
     nx, ny, nz = normals[i, 0], normals[i, 1], normals[i, 2]
     length = lengths[i]
@@ -445,102 +446,104 @@ def _trace_one(
     steps = 0
     trial = 0
     phase = 0
+    ex, ey, ez = nx, ny, nz
     while True:
-        if phase == 1 and collide and not adaptive:
-            # a fixed step's end point tested against the head before its direction is
-            # evaluated: one pushed out is not accepted where it was, so the direction there
-            # would never be used (the direction at the point it slides to is)
+        evaluate = True
+        if collide and (phase == 4 or (phase == 1 and not adaptive)):
+            # a step's end point tested against the head: a fixed step's before its direction
+            # is evaluated, an adaptive one's once its step control took it (phase 4, the
+            # direction there evaluated). One pushed out slides on and takes the direction
+            # where it lands: the direction where it was pushed from is never used
             ox, oy, oz = push_out_point(qx, qy, qz, centre, depth, bound, margin, outside)
             if ox != qx or oy != qy or oz != qz:
                 qx, qy, qz = _slide(
                     px, py, pz, ox, oy, oz, dx, dy, dz, h, centre, depth, bound, margin, outside
                 )
                 phase = 2  # the pushed vertex: its own direction, below
-        # ---- the growth direction at q (arc length s_q), §3.4 ----------------------
-        n_cell = 0
-        cell = 0
-        ix = math.floor((qx - g_lo[0]) / g_cell)
-        iy = math.floor((qy - g_lo[1]) / g_cell)
-        iz = math.floor((qz - g_lo[2]) / g_cell)
-        if 0 <= ix < g_dims[0] and 0 <= iy < g_dims[1] and 0 <= iz < g_dims[2]:
-            cell = as_int(ix) + g_dims[0] * (as_int(iy) + g_dims[1] * as_int(iz))
-            n_cell = g_start[cell + 1] - g_start[cell]
-        fx = 0.0
-        fy = 0.0
-        fz = 0.0
-        # the region's unbounded primitives, the bounded ones of q's cell, then the strand's
-        # owner of each exclusive group: the exclusive ones are in neither list, so 273
-        # rollers cost what one does (§6)
-        for j in range(n_global + n_cell + n_groups):
-            if j < n_global:
-                m = glo_idx[glo_off[g] + j]
+            elif phase == 4:
+                phase = 1
+                evaluate = False  # its direction is the one evaluated there
+        if evaluate:
+            # ---- the growth direction at q (arc length s_q), §3.4 ----------------------
+            n_cell = 0
+            cell = 0
+            ix = math.floor((qx - g_lo[0]) / g_cell)
+            iy = math.floor((qy - g_lo[1]) / g_cell)
+            iz = math.floor((qz - g_lo[2]) / g_cell)
+            if 0 <= ix < g_dims[0] and 0 <= iy < g_dims[1] and 0 <= iz < g_dims[2]:
+                cell = as_int(ix) + g_dims[0] * (as_int(iy) + g_dims[1] * as_int(iz))
+                n_cell = g_start[cell + 1] - g_start[cell]
+            fx = 0.0
+            fy = 0.0
+            fz = 0.0
+            # the region's unbounded primitives, the bounded ones of q's cell, then the strand's
+            # owner of each exclusive group: the exclusive ones are in neither list, so 273
+            # rollers cost what one does (§6)
+            for j in range(n_global + n_cell + n_groups):
+                if j < n_global:
+                    m = glo_idx[glo_off[g] + j]
+                else:
+                    if j < n_global + n_cell:
+                        m = g_idx[g_start[cell] + j - n_global]
+                        if group[m] >= 0 or not domain[m, g]:
+                            continue
+                    else:
+                        m = owner[i, j - n_global - n_cell]
+                        if m < 0:
+                            continue
+                    rad = sphere_radius[m]
+                    ex = qx - sphere_centre[m, 0]
+                    ey = qy - sphere_centre[m, 1]
+                    ez = qz - sphere_centre[m, 2]
+                    if not math.isinf(rad) and ex * ex + ey * ey + ez * ez >= rad * rad:
+                        continue  # outside its support sphere the primitive is exactly 0
+                vx, vy, vz = _primitive_at(
+                    m, qx, qy, qz, kind, strength, params, frame, fo_start, fo_count, fo_code,
+                    fo_param,
+                )  # fmt: skip
+                fx += vx
+                fy += vy
+                fz += vz
+            if sweep_on:
+                tx, ty, tz, ck = _sweep_tangent(s_q, ca, cb, ck, c_arc, c_tan, c_pts)
             else:
-                if j < n_global + n_cell:
-                    m = g_idx[g_start[cell] + j - n_global]
-                    if group[m] >= 0 or not domain[m, g]:
-                        continue
-                else:
-                    m = owner[i, j - n_global - n_cell]
-                    if m < 0:
-                        continue
-                rad = sphere_radius[m]
-                ex = qx - sphere_centre[m, 0]
-                ey = qy - sphere_centre[m, 1]
-                ez = qz - sphere_centre[m, 2]
-                if not math.isinf(rad) and ex * ex + ey * ey + ez * ez >= rad * rad:
-                    continue  # outside its support sphere the primitive is exactly 0
-            vx, vy, vz = _primitive_at(
-                m, qx, qy, qz, kind, strength, params, frame, fo_start, fo_count, fo_code,
-                fo_param,
-            )  # fmt: skip
-            fx += vx
-            fy += vy
-            fz += vz
-        if sweep_on:
-            tx, ty, tz, ck = _sweep_tangent(s_q, ca, cb, ck, c_arc, c_tan, c_pts)
-        else:
-            tx, ty, tz = nx, ny, nz
-        ex = pliability * fx + (1.0 - pliability) * tx
-        ey = pliability * fy + (1.0 - pliability) * ty
-        ez = pliability * fz + (1.0 - pliability) * tz
-        en = math.sqrt(ex * ex + ey * ey + ez * ez)
-        if en > 1e-300:
-            ex, ey, ez = ex / en, ey / en, ez / en
-        elif phase == 0:
-            ex, ey, ez = tx, ty, tz
-        else:
-            ex, ey, ez = dx, dy, dz  # no direction here: keep the previous one
-        # ---- what it was evaluated for ---------------------------------------------
-        if phase == 3:  # the middle of the step: take the whole step along its direction
-            qx, qy, qz = px + h * ex, py + h * ey, pz + h * ez
-            s_q = s + h
-            phase = 1
-            continue
-        if phase == 1 and adaptive:
-            cosang = dx * ex + dy * ey + dz * ez
-            cosang = min2(max2(cosang, -1.0), 1.0)
-            ang = math.acos(cosang)
-            if ang > tol and h > h_min and trial < _TRIALS - 1:
-                h = max2(h * max2(0.9 * tol / ang, 0.2), h_min)
-                trial += 1
-                if midpoint:
-                    qx, qy, qz = px + 0.5 * h * dx, py + 0.5 * h * dy, pz + 0.5 * h * dz
-                    s_q = s + 0.5 * h
-                    phase = 3
-                else:
-                    qx, qy, qz = px + h * dx, py + h * dy, pz + h * dz
-                    s_q = s + h
+                tx, ty, tz = nx, ny, nz
+            ex = pliability * fx + (1.0 - pliability) * tx
+            ey = pliability * fy + (1.0 - pliability) * ty
+            ez = pliability * fz + (1.0 - pliability) * tz
+            en = math.sqrt(ex * ex + ey * ey + ez * ez)
+            if en > 1e-300:
+                ex, ey, ez = ex / en, ey / en, ez / en
+            elif phase == 0:
+                ex, ey, ez = tx, ty, tz
+            else:
+                ex, ey, ez = dx, dy, dz  # no direction here: keep the previous one
+            # ---- what it was evaluated for ---------------------------------------------
+            if phase == 3:  # the middle of the step: take the whole step along its direction
+                qx, qy, qz = px + h * ex, py + h * ey, pz + h * ez
+                s_q = s + h
+                phase = 1
                 continue
-            grow = 2.0 if ang <= 0.5 * tol else min2(0.9 * tol / ang, 2.0)
-            h_next = min2(max2(h * grow if grow > 1.0 else h, h_min), h_max)
-        if phase == 1 and collide and adaptive:  # (a fixed step's is tested above)
-            ox, oy, oz = push_out_point(qx, qy, qz, centre, depth, bound, margin, outside)
-            if ox != qx or oy != qy or oz != qz:
-                qx, qy, qz = _slide(
-                    px, py, pz, ox, oy, oz, dx, dy, dz, h, centre, depth, bound, margin, outside
-                )
-                phase = 2
-                continue  # the pushed vertex needs its own direction
+            if phase == 1 and adaptive:
+                cosang = dx * ex + dy * ey + dz * ez
+                cosang = min2(max2(cosang, -1.0), 1.0)
+                ang = math.acos(cosang)
+                if ang > tol and h > h_min and trial < _TRIALS - 1:
+                    h = max2(h * max2(0.9 * tol / ang, 0.2), h_min)
+                    trial += 1
+                    if midpoint:
+                        qx, qy, qz = px + 0.5 * h * dx, py + 0.5 * h * dy, pz + 0.5 * h * dz
+                        s_q = s + 0.5 * h
+                        phase = 3
+                    else:
+                        qx, qy, qz = px + h * dx, py + h * dy, pz + h * dz
+                        s_q = s + h
+                    continue
+                grow = 2.0 if ang <= 0.5 * tol else min2(0.9 * tol / ang, 2.0)
+                h_next = min2(max2(h * grow if grow > 1.0 else h, h_min), h_max)
+                if collide:
+                    phase = 4  # taken: the head's test next (at the top)
+                    continue
         if phase > 0:  # accept the step
             if phase == 2:
                 # a pushed vertex may have jumped (past an ear's silhouette, say): count the
