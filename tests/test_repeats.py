@@ -122,6 +122,17 @@ def test_a_nested_count_that_varies_is_given_back():
     assert _same_both_ways("s.hair", text)[0] is False
 
 
+def test_an_expression_the_batch_does_not_know_is_given_back(monkeypatch):
+    """GIVEN a batch that does not know one kind of expression (as a kind added to the language
+    later would be) WHEN a repeat body holds one THEN the repeat is given back and compiles as
+    iteration by iteration."""
+    from hairc.compiler import ast, repeats
+
+    monkeypatch.delitem(repeats._VALUE, ast.Unary)
+    text = "style s { repeat 3 as i { field f = point_charge(strength: -i) } }"
+    assert _same_both_ways("s.hair", text) == [False]
+
+
 @pytest.mark.parametrize(("outer", "batched"), [(50, True), (100, False)])
 def test_the_primitive_limit_is_checked_as_iteration_by_iteration(outer, batched):
     """GIVEN nested repeats of 60 fields each: 50 of them (3,000 primitives) and 100 (6,000,

@@ -345,7 +345,10 @@ class RepeatBatch:
 
     # ------------------------------------------------------------ expressions
     def value(self, e: ast.Expr) -> _B:
-        return _VALUE[type(e)](self, e)
+        method = _VALUE.get(type(e))
+        if method is None:  # an expression this batch does not know: the evaluator's
+            raise _Abandon
+        return method(self, e)
 
     def _literal(self, e: ast.Number | ast.ColourLit) -> _B:
         from .evaluate import _colour, _number
