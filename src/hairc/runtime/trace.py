@@ -401,6 +401,15 @@ def _sweep_tangent(
     return tx / n, ty / n, tz / n, k
 
 
+@njit(**HELPER, forceinline=True)
+def _trial(px, py, pz, dx, dy, dz, s, h, midpoint):
+    """Where a step of h from p along d is evaluated next: (q, its arc length, the phase): its
+    middle (phase 3) with the midpoint integrator, else its end (phase 1)."""
+    if midpoint:
+        return px + 0.5 * h * dx, py + 0.5 * h * dy, pz + 0.5 * h * dz, s + 0.5 * h, 3
+    return px + h * dx, py + h * dy, pz + h * dz, s + h, 1
+
+
 @njit(**HELPER)
 def _trace_one(
     i, write, base, points, roots, normals, lengths, regions,
@@ -531,13 +540,7 @@ def _trace_one(
                 if ang > tol and h > h_min and trial < _TRIALS - 1:
                     h = max2(h * max2(0.9 * tol / ang, 0.2), h_min)
                     trial += 1
-                    if midpoint:
-                        qx, qy, qz = px + 0.5 * h * dx, py + 0.5 * h * dy, pz + 0.5 * h * dz
-                        s_q = s + 0.5 * h
-                        phase = 3
-                    else:
-                        qx, qy, qz = px + h * dx, py + h * dy, pz + h * dz
-                        s_q = s + h
+                    qx, qy, qz, s_q, phase = _trial(px, py, pz, dx, dy, dz, s, h, midpoint)
                     continue
                 grow = 2.0 if ang <= 0.5 * tol else min2(0.9 * tol / ang, 2.0)
                 h_next = min2(max2(h * grow if grow > 1.0 else h, h_min), h_max)
@@ -579,14 +582,7 @@ def _trace_one(
                 break
             h = h_fixed if steps < n_fixed - 1 and remaining > h_fixed else remaining
         trial = 0
-        if midpoint:
-            qx, qy, qz = px + 0.5 * h * dx, py + 0.5 * h * dy, pz + 0.5 * h * dz
-            s_q = s + 0.5 * h
-            phase = 3
-        else:
-            qx, qy, qz = px + h * dx, py + h * dy, pz + h * dz
-            s_q = s + h
-            phase = 1
+        qx, qy, qz, s_q, phase = _trial(px, py, pz, dx, dy, dz, s, h, midpoint)
     return steps
 
 
