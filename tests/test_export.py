@@ -334,6 +334,15 @@ def test_a_large_output_asks_for_its_blocks_before_writing(tmp_path, monkeypatch
     assert len(calls) == 1
 
 
+def test_a_large_glb_asks_for_its_blocks_before_writing(tmp_path, monkeypatch):
+    """GIVEN a groom whose .glb is over 1 MiB WHEN written THEN its blocks are asked for once,
+    the file's whole size, before its first byte."""
+    calls = _fallocate_calls(monkeypatch)
+    write_gltf(tmp_path / "big.glb", groom(n=20_000), cube(), settings())
+    assert calls == [(0, 0, (tmp_path / "big.glb").stat().st_size, 0)]
+    assert calls[0][2] > files.RESERVE_BYTES
+
+
 def test_reserve_allocates_the_blocks_it_is_asked_for(tmp_path):
     """GIVEN an empty file on this machine's filesystem WHEN 3 GB + 5 bytes are reserved for it
     (a size past 32 bits: the call's arguments are 64-bit) THEN the call succeeds and the file

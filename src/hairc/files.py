@@ -71,11 +71,12 @@ RESERVE_BYTES = 1 << 20
 
 
 def reserve(fd: int, size: int) -> None:
-    """Allocate an empty file's blocks for `size` bytes before writing it (Linux's fallocate):
-    a disk too full for it fails at once (OSError), before anything is written, and the
-    writes land in blocks already allocated. On ext4 a 276 MB groom then writes in 0.05-0.09 s
-    instead of 0.15-0.5 s, most of that the delayed allocation of the blocks and, when the
-    file replaces the previous output, the release of that file's (docs/PERFORMANCE.md).
+    """Allocate an empty file's blocks for `size` bytes before writing it (Linux's fallocate;
+    write_atomic's large files and the .glb writer call it): a disk too full for it fails at
+    once (OSError), before anything is written, and the writes land in blocks already
+    allocated. On ext4 a 276 MB groom then writes in 0.05-0.09 s instead of 0.15-0.5 s, most
+    of that the delayed allocation of the blocks and, when the file replaces the previous
+    output, the release of that file's (docs/PERFORMANCE.md).
     Nothing happens where the system or the filesystem has no fallocate (no emulation by
     writing zeros, as posix_fallocate would do)."""
     call = _fallocate()

@@ -22,7 +22,7 @@ import pygltflib as gl
 
 from hairc import __version__, ir
 from hairc.errors import OutputError
-from hairc.files import atomic_path
+from hairc.files import RESERVE_BYTES, atomic_path, reserve
 from hairc.runtime.bounds import bounds
 from hairc.runtime.export import (
     head_colour,
@@ -228,6 +228,8 @@ def _write_glb(f: Any, doc: gl.GLTF2, blob: _Blob, target: str) -> None:
             hint="export fewer hairs, or write USD",
             path=target,
         )
+    if total >= RESERVE_BYTES:
+        reserve(f.fileno(), total)  # a full disk fails here, before a byte is written
     f.write(struct.pack("<III", _GLB_MAGIC, 2, total))
     f.write(struct.pack("<II", len(text), _JSON_CHUNK))
     f.write(text)
