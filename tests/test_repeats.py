@@ -90,6 +90,16 @@ def test_every_script_with_a_repeat_compiles_the_same_both_ways(path):
     _same_both_ways(path)
 
 
+def test_every_stdlib_style_compiles_the_same_both_ways():
+    """GIVEN every standard style, those whose repeats are inside the components they use
+    (the ringlets' 234 rollers) among them WHEN compiled both ways THEN the same, and the
+    ringlets' repeat ran batched inside its component."""
+    from hairc.compiler.resolve import stdlib_names
+
+    runs = {name: _same_both_ways(f"stdlib:{name}") for name in stdlib_names()}
+    assert runs["ringlets"] == [True]
+
+
 def test_an_error_at_one_iteration_is_reported_as_iteration_by_iteration_reports_it():
     """GIVEN a repeat whose fifth iteration divides by zero and whose body reads a module let
     that is an error WHEN compiled THEN the batch gave the repeat back and the diagnostics are
