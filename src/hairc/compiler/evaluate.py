@@ -1113,8 +1113,7 @@ class Evaluator:
     def _rng(self) -> random.Random:
         if not isinstance(self._stream, str):
             style, path, indices = self._stream
-            suffix = "".join(f"[{i}]" for i in indices)
-            self._stream = f"{style}/{'.'.join(path)}{suffix}"
+            self._stream = stream_head(style, path) + stream_suffix(indices)
         self._draws += 1
         return self._seeded(self._stream, self._draws - 1)
 
@@ -1130,6 +1129,16 @@ class Evaluator:
 
     def _gauss(self, mean: float, std: float) -> float:
         return self._rng().gauss(mean, std)
+
+
+def stream_head(style: str, path: tuple[str, ...]) -> str:
+    """A statement's random stream, before the repeat indices: `style/path.to.it`."""
+    return f"{style}/{'.'.join(path)}"
+
+
+def stream_suffix(indices: tuple[int, ...]) -> str:
+    """The repeat indices a random stream ends with: `[2][7]`."""
+    return "".join(f"[{i}]" for i in indices)
 
 
 _COMPILE: dict[type, Callable[[Evaluator, Any], _Closure]] = {

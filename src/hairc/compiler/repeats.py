@@ -205,20 +205,23 @@ class _Level:
         keys: list[tuple[int, ...]],
         parent: _Level | None,
         factor: int,
+        total: int,
     ):
+        from .evaluate import stream_suffix
+
         self.n = len(indices)
         self.indices = indices
         self.keys = keys
-        self.suffixes = ["".join(f"[{i}]" for i in ix) for ix in indices]
+        self.suffixes = [stream_suffix(ix) for ix in indices]
         self.names: dict[str, _B] = {}
         self.parent = parent
         self.factor = factor  # iterations per iteration of the parent
-        self.total = len(indices)  # for the repeat limit (nested counts multiply)
+        self.total = total  # the body's runs with the repeats around it (the repeat limit)
 
     def nested(self, position: int, count: int) -> _Level:
         indices = [ix + (j,) for ix in self.indices for j in range(count)]
         keys = [k + (position, j) for k in self.keys for j in range(count)]
-        return _Level(indices, keys, self, count)
+        return _Level(indices, keys, self, count, self.total * count)
 
 
 # (place in the evaluation order, the field, its value, its repeat indices), or for a nested
@@ -243,10 +246,8 @@ class RepeatBatch:
         reported, memo = len(diags.items), dict(ev._let_memo)
         saved = (ev._stream, ev._draws)
         try:
-            level = _Level(
-                [indices + (i,) for i in range(count)], [(i,) for i in range(count)], None, 1
-            )
-            level.total = ev._repeats
+            iterations = [indices + (i,) for i in range(count)]
+            level = _Level(iterations, [(i,) for i in range(count)], None, 1, ev._repeats)
             if stmt.var:
                 level.names[stmt.var] = _Nums(
                     [float(i) for i in range(count)], SCALAR, stmt.span, True
@@ -289,7 +290,9 @@ class RepeatBatch:
 
     # ------------------------------------------------------------ statements
     def _begin(self, level: _Level, path: tuple[str, ...]) -> None:
-        head = f"{self.style}/{'.'.join(self.prefix + path)}"
+        from .evaluate import stream_head
+
+        head = stream_head(self.style, self.prefix + path)
         self.streams = [head + s for s in level.suffixes]
         self.draws = 0
 
@@ -325,7 +328,6 @@ class RepeatBatch:
         if level.total * count > MAX_REPEAT:
             raise _Abandon
         inner = level.nested(position, count)
-        inner.total = level.total * count
         made = sum(isinstance(s, ast.FieldDecl) for s in stmt.body) * inner.total
         self.events += [(k + (position,), None, made, ()) for k in level.keys]
         if stmt.var:
