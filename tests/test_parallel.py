@@ -107,6 +107,32 @@ def test_a_call_from_a_helper_thread_runs_inline() -> None:
     assert helper == [1]  # inline on the helper: one chunk
 
 
+def test_the_helpers_hold_nothing_of_a_call_once_it_returns() -> None:
+    """GIVEN arrays handed to a kernel that runs on the helper threads too WHEN the call has
+    returned and the caller lets them go THEN they are freed (no helper keeps the last call's
+    arguments while it waits for the next: a groom's 270 MB of points would stay in memory,
+    and the next stage's arrays would take fresh pages instead of reusing them)."""
+    import gc
+    import weakref
+
+    if parallel.threads() < 2:
+        pytest.skip("needs numba's 2 threads (NUMBA_NUM_THREADS=1 here)")
+    x = np.arange(16_000.0)
+    out = np.zeros_like(x)
+    seen: list[str] = []
+
+    def rows(lo, hi, x, out):
+        seen.append(threading.current_thread().name)
+        return _square_rows(lo, hi, x, out)
+
+    parallel.over(len(x), rows, x, out, grain=100)
+    assert any(name.startswith("hairc-kernel") for name in seen)  # a helper ran chunks
+    gone = [weakref.ref(x), weakref.ref(out)]
+    del x, out
+    gc.collect()
+    assert [ref() is None for ref in gone] == [True, True]
+
+
 def test_no_runtime_kernel_uses_numba_parfors() -> None:
     """GIVEN the runtime's sources WHEN their kernels' decorators are read THEN none asks for
     numba's parfors (`parallel=True`) and none loops with prange, but the built-in head's model

@@ -171,3 +171,36 @@ def test_runtime_failures_exit_3_without_a_traceback(
     err = capsys.readouterr().err
     assert "max_steps" in err and "Traceback" not in err
     assert not out.exists()
+
+
+def test_a_groom_holds_at_most_two_point_arrays_while_it_grows() -> None:
+    """GIVEN a style with curls, clustering and collision (four stages that each write a
+    groom's points anew) WHEN it grows THEN, from the trace's end on, the memory in use never
+    rises by more than about one more array of its points: each stage's input is freed once
+    the next has its output (before: trace, offsets, clustering and the push all alive at
+    once, three arrays more), and at the end only the final points are left."""
+    import gc
+    import tracemalloc
+
+    style = compile_target("stdlib:default", settings=["hairs=3000"]).style
+    assert style.curl is not None and style.cluster is not None and style.collision.enabled
+    grow(style)  # kernels loaded, the built-in head kept: only the groom's arrays are new
+    gc.collect()
+    marks: dict[str, int] = {}
+
+    def on_stage(name: str, seconds: float) -> None:
+        if name == "trace":
+            marks["trace"] = tracemalloc.get_traced_memory()[0]
+            tracemalloc.reset_peak()
+
+    tracemalloc.start()
+    try:
+        groom = grow(style, on_stage=on_stage)
+        gc.collect()
+        now, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    points = groom.strands.points.nbytes
+    assert points > 3_000_000  # large enough that the stages' small arrays do not count
+    assert peak - marks["trace"] < 1.6 * points  # 1.3 here; 3.0 with every array kept
+    assert now - marks["trace"] < 0.4 * points  # the trace's points gone, the final ones kept

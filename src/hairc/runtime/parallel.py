@@ -66,15 +66,28 @@ class _Worker(threading.Thread):
     def run(self) -> None:
         _in_worker.flag = True
         while True:
-            kernel, cut, claim, args, done = self.jobs.get()
-            mine = []
-            try:
-                for k in claim:
-                    mine.append((k, kernel(int(cut[k]), int(cut[k + 1]), *args)))
-                done.put((mine, None))
-            except BaseException as error:  # handed to the caller, raised there
-                claim.stop = True
-                done.put((None, error))
+            job = self.jobs.get()
+            done = job[-1]
+            outcome = _chunks(*job[:-1])
+            # hold nothing of the call while waiting for the next, and let go of it before
+            # the caller hears back: its arrays (a groom's 270 MB of points) are freed as soon
+            # as the caller lets them go, and the next stage's arrays reuse their pages
+            del job
+            done.put(outcome)
+            del outcome, done
+
+
+def _chunks(kernel: Callable[..., Any], cut: np.ndarray, claim: _Claims, args: tuple) -> tuple:
+    """A helper's part of a call: ([(chunk, value)], None), or (None, the error) after which
+    the other threads start no chunk."""
+    mine = []
+    try:
+        for k in claim:
+            mine.append((k, kernel(int(cut[k]), int(cut[k + 1]), *args)))
+    except BaseException as error:  # handed to the caller, raised there
+        claim.stop = True
+        return None, error
+    return mine, None
 
 
 class _Claims:

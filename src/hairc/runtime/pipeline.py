@@ -111,9 +111,13 @@ def grow(
         sweep,
         root_map,
     ))  # fmt: skip
-    strands = traced.strands
     lap("trace")
-    strands = run("offset+cluster", lambda: _offsets(traced.strands, style, frame, depth))
+    # the traced strands are handed on, not held here: each stage's points are freed once
+    # the next has its own (a cached trace's stay in the cache), so a groom's arrays are at
+    # most two at a time and the next stage's allocation reuses the pages just freed
+    handed = [traced.strands]
+    del traced
+    strands = run("offset+cluster", lambda: _offsets(handed, style, frame, depth))
     lap("offset+cluster")
     if fitted is None:
         return Groom(style, head, frame.centroid, strands, timings)
@@ -138,11 +142,13 @@ def _head_and_fit(style: ir.Style) -> tuple[TriangleMesh, tuple | None]:
     return world_head, _fit(style, world_head)
 
 
-def _offsets(strands: Strands, style: ir.Style, frame, depth) -> Strands:
-    """§4: curls and clustering, and the vertices they moved into the head pushed out."""
+def _offsets(handed: list[Strands], style: ir.Style, frame, depth) -> Strands:
+    """§4: curls and clustering, and the vertices they moved into the head pushed out, on the
+    strands `handed` holds (taken from it: each step's input is let go once the next step has
+    its output, so a groom's points are at most two arrays at a time)."""
     jit.ahead("noise")  # a first run: their kernels from the second process (jit.CompileAhead)
     jit.ahead("curl")
-    strands = curl_and_cluster(strands, style, frame.centroid)
+    strands = curl_and_cluster(handed, style, frame.centroid)
     moved = style.curl is not None or (style.cluster is not None and style.cluster.amount > 0)
     if depth is not None and moved:
         jit.ahead("collide")
@@ -202,10 +208,13 @@ def check_inputs(style: ir.Style) -> None:
         check(painted)
 
 
-def curl_and_cluster(strands: Strands, style: ir.Style, centroid: np.ndarray) -> Strands:
+def curl_and_cluster(handed: list[Strands], style: ir.Style, centroid: np.ndarray) -> Strands:
+    """The offset stage (§4.2) and then the clustering (§4.4) of the strands `handed` holds
+    (taken from it, as `_offsets`)."""
     from .cluster import cluster_strands
     from .offset import offset_strands
 
+    strands = handed.pop()
     if strands.count:
         strands = offset_strands(strands, style.curl, centroid, stage(style.seed, "curl"))
         jit.ahead("cluster")  # a first run: as "curl" in `_offsets`
