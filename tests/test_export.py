@@ -491,3 +491,70 @@ def test_the_cli_builds_the_new_formats(tmp_path):
     assert 100 < n <= 150
     assert len(read_strands(tmp_path / "a.tfx")[1]) - 1 == n
     assert len(read_strands(tmp_path / "b.bin", "usc")[1]) - 1 == n
+
+
+class _Recording:
+    """A binary file that records the size of every write it is handed."""
+
+    def __init__(self, f):
+        self.f = f
+        self.sizes: list[int] = []
+
+    def write(self, data) -> int:
+        self.sizes.append(memoryview(data).nbytes)
+        return self.f.write(data)
+
+
+def test_a_large_array_is_written_in_pieces_no_larger_than_the_limit(tmp_path):
+    """GIVEN 2.5 MiB of points, a 3-byte header and an empty array WHEN written by
+    write_pieces THEN no write(2) is handed more than WRITE_PIECE bytes (Linux fills larger
+    writes with folios of up to 2 MiB, slow to touch first on virtual machines), the pieces
+    follow one another and the file holds the bytes in order."""
+    rng = np.random.default_rng(2)
+    points = rng.normal(size=(2 * files.WRITE_PIECE * 5 // 12 + 7, 3)).astype(np.float32)
+    path = tmp_path / "pieces.bin"
+    with open(path, "wb") as raw:
+        f = _Recording(raw)
+        for data in (b"abc", points, np.zeros(0, np.uint8)):
+            files.write_pieces(f, data)
+    assert max(f.sizes) <= files.WRITE_PIECE
+    assert f.sizes[0] == 3 and sum(f.sizes) == 3 + points.nbytes
+    assert f.sizes[1:-2] == [files.WRITE_PIECE] * (len(f.sizes) - 3)  # whole pieces, the rest last
+    assert path.read_bytes() == b"abc" + points.tobytes()
+
+
+def test_large_outputs_reach_the_file_in_pieces(tmp_path, monkeypatch):
+    """GIVEN a cyHair groom and a .glb of over 1 MiB WHEN written THEN each reaches its file
+    in writes of at most WRITE_PIECE bytes, and reads back whole."""
+    import builtins
+
+    sizes: list[int] = []
+    real_open = builtins.open
+
+    def recording_open(file, mode="r", *args, **kwargs):
+        f = real_open(file, mode, *args, **kwargs)
+        if "w" in mode and "b" in mode:
+            write = f.write
+
+            def counted(data):
+                sizes.append(memoryview(data).nbytes)
+                return write(data)
+
+            f.write = counted
+        return f
+
+    monkeypatch.setattr(builtins, "open", recording_open)
+    big = np.random.default_rng(3).normal(size=(200_000, 3)).astype(np.float32)
+    offsets = np.arange(0, 200_001, 100)
+    write_cyhair(tmp_path / "big.hair", big, offsets)
+    assert sum(sizes) == (tmp_path / "big.hair").stat().st_size > 2 * files.WRITE_PIECE
+    assert max(sizes) <= files.WRITE_PIECE
+    monkeypatch.setattr(builtins, "open", real_open)
+    points, back = read_strands(tmp_path / "big.hair")
+    np.testing.assert_array_equal(points, big)
+    np.testing.assert_array_equal(back, offsets)
+    monkeypatch.setattr(builtins, "open", recording_open)
+    sizes.clear()
+    write_gltf(tmp_path / "big.glb", groom(n=20_000), cube(), settings())
+    assert sum(sizes) == (tmp_path / "big.glb").stat().st_size > 2 * files.WRITE_PIECE
+    assert max(sizes) <= files.WRITE_PIECE

@@ -15,8 +15,12 @@ import sys
 import tempfile
 from collections.abc import Iterable, Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING, BinaryIO
 
 from .errors import InputError, OutputError
+
+if TYPE_CHECKING:
+    import numpy as np
 
 
 def check_folder(path: str | os.PathLike[str]) -> None:
@@ -64,10 +68,27 @@ def write_atomic(path: str | os.PathLike[str], data: bytes | str | Iterable[byte
         if size is not None and size >= RESERVE_BYTES:
             reserve(f.fileno(), size)
         for chunk in chunks:
-            f.write(chunk)
+            write_pieces(f, chunk)
 
 
 RESERVE_BYTES = 1 << 20
+# The most bytes handed to one write(2). Linux (6.x) gives a write's new page-cache pages in
+# folios as large as the write, up to 2 MiB; on this project's machines (virtual machines that
+# hand freed memory back to their host) such a folio costs 3-6x as much to fill the first time
+# as small ones: a 631 MB groom written in one call 0.79-0.81 s, in 2-16 MiB pieces 0.58-0.86 s,
+# in 64-256 KiB pieces 0.12-0.16 s (docs/PERFORMANCE.md). A few thousand calls cost nothing.
+WRITE_PIECE = 1 << 17
+
+
+def write_pieces(f: BinaryIO, data: bytes | bytearray | memoryview | np.ndarray) -> None:
+    """Write a bytes-like object (a C-contiguous array's bytes) to an open binary file in
+    pieces of at most WRITE_PIECE bytes."""
+    view = memoryview(data).cast("B")
+    if view.nbytes <= WRITE_PIECE:
+        f.write(view)
+        return
+    for start in range(0, view.nbytes, WRITE_PIECE):
+        f.write(view[start : start + WRITE_PIECE])
 
 
 def reserve(fd: int, size: int) -> None:

@@ -22,7 +22,7 @@ import pygltflib as gl
 
 from hairc import __version__, ir
 from hairc.errors import OutputError
-from hairc.files import RESERVE_BYTES, atomic_path, reserve
+from hairc.files import RESERVE_BYTES, atomic_path, reserve, write_pieces
 from hairc.runtime.bounds import bounds
 from hairc.runtime.export import (
     head_colour,
@@ -60,7 +60,7 @@ class _Blob:
 
     def write(self, f: Any) -> None:
         for part in self.parts:
-            f.write(memoryview(part).cast("B"))
+            write_pieces(f, part)
 
     def tobytes(self) -> bytes:
         return b"".join(memoryview(p).cast("B").tobytes() for p in self.parts)

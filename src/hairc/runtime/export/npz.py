@@ -20,7 +20,7 @@ import zipfile
 
 import numpy as np
 
-from hairc.files import atomic_path
+from hairc.files import atomic_path, write_pieces
 
 _EPOCH = (1980, 1, 1, 0, 0, 0)  # the earliest time a zip entry can hold
 
@@ -66,4 +66,4 @@ def write_npz(path: str | os.PathLike[str], strands, region_names: tuple[str, ..
     }
     data = npz_bytes(arrays)
     with atomic_path(path) as tmp, open(tmp, "wb") as f:
-        f.write(data)
+        write_pieces(f, data)

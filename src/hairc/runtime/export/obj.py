@@ -16,7 +16,7 @@ from numba import njit
 
 from hairc import __version__
 from hairc.errors import OutputError
-from hairc.files import atomic_path
+from hairc.files import atomic_path, write_pieces
 from hairc.runtime import parallel
 from hairc.runtime.kernel_ops import HELPER, as_int
 from hairc.runtime.mesh import TriangleMesh
@@ -171,7 +171,7 @@ def write_obj(
     try:
         with atomic_path(target) as tmp, open(tmp, "wb") as f:
             for block in blocks:
-                f.write(block if isinstance(block, bytes) else memoryview(block))
+                write_pieces(f, block)
             size = f.tell()
     except OSError as err:
         raise OutputError(f"cannot write the file: {err.strerror or err}", path=target) from err
