@@ -3,7 +3,8 @@ versions of hairc, taken alternately (this machine's speed drifts by up to 2x fr
 or one process, to the next: only runs minutes apart compare).
 
     git worktree add /tmp/before REV                        # the code to compare against
-    .venv/bin/python bench/compare.py /tmp/before [--rounds 2] [--hairs 50000] [STYLE ...]
+    .venv/bin/python bench/compare.py /tmp/before [--rounds 2] [--hairs 50000] [--pause 3]
+                                      [STYLE ...]
 
 For each round and each style it runs
 
@@ -25,7 +26,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from styles import _process  # one `hairc build` process, timed (bench/styles.py)
+from styles import PAUSE_HELP, _process  # one `hairc build` process, timed (bench/styles.py)
 
 HERE = Path(__file__).resolve().parents[1] / "src"
 
@@ -36,6 +37,7 @@ def main(argv: list[str]) -> int:
     parser.add_argument("styles", nargs="*")
     parser.add_argument("--rounds", type=int, default=2)
     parser.add_argument("--hairs", type=int, default=50_000)
+    parser.add_argument("--pause", type=float, default=0.0, help=PAUSE_HELP)
     opts = parser.parse_intermixed_args(argv)
     before = (opts.before / "src").resolve()
     if not (before / "hairc" / "__init__.py").is_file():
@@ -53,12 +55,13 @@ def main(argv: list[str]) -> int:
             for style in styles:
                 for name, src in versions.items():
                     runs.setdefault((style, name), []).append(
-                        _process(style, opts.hairs, outs[name], src)
+                        _process(style, opts.hairs, outs[name], src, opts.pause)
                     )
                 if not filecmp.cmp(outs["before"], outs["after"], shallow=False):
                     print(f"note: {style}: the two versions wrote different files")
     print(f"# hairc build stdlib:STYLE --hairs {opts.hairs}, whole process, {opts.rounds} "
-          f"rounds alternating; before: {opts.before}")  # fmt: skip
+          f"rounds alternating, {opts.pause:g} s pause before each; "
+          f"before: {opts.before}")  # fmt: skip
     print("| style | before, runs | after, runs | before, faster | after, faster | change "
           "| peak RSS before / after |")  # fmt: skip
     print("|---|---|---|---|---|---|---|")

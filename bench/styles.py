@@ -1,6 +1,6 @@
 """Benchmark what a user feels: every stdlib style at 50,000 hairs, end to end, as a process.
 
-    .venv/bin/python bench/styles.py [--hairs 50000] [STYLE ...]
+    .venv/bin/python bench/styles.py [--hairs 50000] [--pause 3] [STYLE ...]
 
 For each style (default: the whole standard library, `hairc styles`) it runs
 
@@ -30,12 +30,21 @@ from pathlib import Path
 BLENDER_US_PER_POINT = 19.0 / (50_000 * 300) * 1e6  # issue 12's measurement
 TARGET_S = {"rollers": 3.0}  # the others: 2 s
 HAIRC = Path(sys.executable).with_name("hairc")
+PAUSE_HELP = (
+    "seconds to wait before each build process (default 0: one right after another). This "
+    "project's machines are virtual machines that hand memory freed back to their host about "
+    "2 s later, and a page the host took back costs 3-10x as much to touch again: with a "
+    "pause of 3 s each build starts as on a machine left idle, touching fresh pages"
+)
 
 
-def _process(style: str, hairs: int, out: Path, src: Path | None = None) -> tuple[float, float]:
+def _process(
+    style: str, hairs: int, out: Path, src: Path | None = None, pause: float = 0.0
+) -> tuple[float, float]:
     """(wall seconds, peak RSS MiB) of one `hairc build` process (os.wait4: its own rusage):
     the installed `hairc`, or with `src` the hairc in that folder (first on PYTHONPATH, its
-    own bytecode read; bench/compare.py)."""
+    own bytecode read; bench/compare.py); started `pause` seconds after the call (PAUSE_HELP)."""
+    time.sleep(pause)
     command = ["build", f"stdlib:{style}", "--hairs", str(hairs), "-o", str(out)]
     env = None
     if src is None:
@@ -90,6 +99,7 @@ def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("styles", nargs="*")
     parser.add_argument("--hairs", type=int, default=50_000)
+    parser.add_argument("--pause", type=float, default=0.0, help=PAUSE_HELP)
     opts = parser.parse_args(argv)
     from hairc.compiler.resolve import stdlib_names
 
@@ -97,7 +107,7 @@ def main(argv: list[str]) -> int:
     columns = ("compile", "head", "scalp", "collision", "shearing", "sweeps", "trace",
                "offset+cluster")  # fmt: skip
     print(f"# hairc build stdlib:STYLE --hairs {opts.hairs} -o x.hair, whole process "
-          f"({os.cpu_count()} cores)")  # fmt: skip
+          f"({os.cpu_count()} cores, {opts.pause:g} s pause before each)")  # fmt: skip
     print("| style | points | process | peak RSS | " + " | ".join(columns)
           + " | us/point | Blender / hairc | target |")  # fmt: skip
     print("|---" * (len(columns) + 7) + "|")
@@ -105,7 +115,7 @@ def main(argv: list[str]) -> int:
         out = Path(tmp) / "x.hair"
         _process(styles[0], 1000, out)  # warm the kernel cache and the file system
         for style in styles:
-            wall, rss = _process(style, opts.hairs, out)
+            wall, rss = _process(style, opts.hairs, out, pause=opts.pause)
             stages, points = _stages(style, opts.hairs)
             us = wall / points * 1e6
             target = TARGET_S.get(style, 2.0)
