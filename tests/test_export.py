@@ -558,3 +558,63 @@ def test_large_outputs_reach_the_file_in_pieces(tmp_path, monkeypatch):
     write_gltf(tmp_path / "big.glb", groom(n=20_000), cube(), settings())
     assert sum(sizes) == (tmp_path / "big.glb").stat().st_size > 2 * files.WRITE_PIECE
     assert max(sizes) <= files.WRITE_PIECE
+
+
+@pytest.mark.parametrize("block", [7, 64, 1 << 18])
+def test_a_cyhair_groom_made_block_by_block_is_the_whole_arrays_file(tmp_path, monkeypatch, block):
+    """GIVEN a groom of strands of 5..12 vertices, with the render's taper and seeded colour
+    jitter, and blocks of at least 7, 64 or 2^18 points WHEN `hairc build`'s cyHair writer
+    writes it (each vertex's width and colour made for a block of whole strands at a time)
+    THEN the file is byte for byte the one written from the whole arrays (strand_widths, and
+    each strand's colour at every vertex), and no fill is asked for more than a block and a
+    strand of points."""
+    from hairc.runtime.formats import cyhair
+
+    monkeypatch.setattr(cyhair, "BLOCK_POINTS", block)
+    strands = groom(n=300, seed=5)
+    render = settings()
+    g = SimpleNamespace(strands=strands, head=cube(), style=SimpleNamespace(seed=4, render=render))
+    sizes: list[int] = []
+    real = cyhair._filled
+
+    def counted(fill, offsets, width):
+        for part in real(fill, offsets, width):
+            sizes.append(part.nbytes // (4 * width))
+            yield part
+
+    monkeypatch.setattr(cyhair, "_filled", counted)
+    write_groom(g, tmp_path / "blocks.hair")
+    colours = strand_colours(strands, render, np.random.default_rng(write_groom_seed(4)))
+    whole = np.repeat(colours, np.diff(strands.offsets), axis=0)
+    write_cyhair(tmp_path / "whole.hair", strands.points, strands.offsets,
+                 thickness=strand_widths(strands, render), colour=whole)  # fmt: skip
+    assert (tmp_path / "blocks.hair").read_bytes() == (tmp_path / "whole.hair").read_bytes()
+    v = strands.points.shape[0]
+    assert sum(sizes) == 2 * v  # thickness, then colours
+    assert max(sizes) <= min(block, v) + 12
+    assert len(sizes) >= (4 if block < v else 2)  # more than one block where they are small
+
+
+def write_groom_seed(seed: int):
+    """The colour stream write_groom gives a style of this seed (the render's)."""
+    from hairc.runtime.streams import stage
+
+    return stage(seed, "render")
+
+
+def test_an_output_made_as_it_is_written_is_reserved_and_checked_against_its_size(
+    tmp_path, monkeypatch
+):
+    """GIVEN chunks made as they are written (an iterator) and their total WHEN written THEN
+    the total is reserved before the first byte and the file is whole; a total that the
+    chunks do not add up to fails (a reserve would have padded the file with zeros) and
+    leaves no file."""
+    calls = _fallocate_calls(monkeypatch)
+    parts = [np.full(files.RESERVE_BYTES // 4, k, np.float32) for k in range(3)]
+    size = sum(p.nbytes for p in parts)
+    files.write_atomic(tmp_path / "made.bin", iter(parts), size=size)
+    assert calls == [(0, 0, size, 0)]
+    assert (tmp_path / "made.bin").read_bytes() == b"".join(p.tobytes() for p in parts)
+    with pytest.raises(ValueError, match="announced"):
+        files.write_atomic(tmp_path / "short.bin", iter(parts[:2]), size=size)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["made.bin"]

@@ -54,14 +54,16 @@ def atomic_path(path: str | os.PathLike[str], suffix: str | None = None) -> Iter
             os.unlink(tmp)
 
 
-def write_atomic(path: str | os.PathLike[str], data: bytes | str | Iterable[bytes]) -> None:
+def write_atomic(
+    path: str | os.PathLike[str], data: bytes | str | Iterable[bytes], size: int | None = None
+) -> None:
     """Write text (UTF-8), bytes or a sequence of byte chunks atomically (OutputError). A
     file of a known size of at least RESERVE_BYTES has its blocks allocated before it is
-    written (`reserve`)."""
+    written (`reserve`): a list's or tuple's size is summed, an iterator's (chunks made as
+    they are written) is `size`."""
     if isinstance(data, str):
         data = data.encode("utf-8")
     chunks = [data] if isinstance(data, (bytes, bytearray, memoryview)) else data
-    size = None
     if isinstance(chunks, (list, tuple)):
         size = sum(memoryview(chunk).nbytes for chunk in chunks)
     with atomic_path(path) as tmp, open(tmp, "wb") as f:
@@ -69,6 +71,8 @@ def write_atomic(path: str | os.PathLike[str], data: bytes | str | Iterable[byte
             reserve(f.fileno(), size)
         for chunk in chunks:
             write_pieces(f, chunk)
+        if size is not None and f.tell() != size:  # a blocks' reserve would extend the file
+            raise ValueError(f"wrote {f.tell()} bytes where {size} were announced")
 
 
 RESERVE_BYTES = 1 << 20

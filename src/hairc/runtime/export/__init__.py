@@ -82,9 +82,14 @@ def vertex_colours(colours: np.ndarray, per_vertex: bool, offsets: np.ndarray) -
     if per_vertex:
         return colours
     out = np.empty((int(offsets[-1]), 3), dtype=np.float32)
+    _vertex_colours_into(colours, offsets, out)
+    return out
+
+
+def _vertex_colours_into(colours: np.ndarray, offsets: np.ndarray, out: np.ndarray) -> None:
+    """out (V, 3) = each strand's colour (N, 3) at each of its vertices."""
     offs = np.ascontiguousarray(offsets, dtype=np.int64)
     parallel.over(len(offs) - 1, _vertex_colours, colours, offs, out, grain=64)
-    return out
 
 
 @njit(**parallel.KERNEL)
@@ -133,17 +138,37 @@ def _obj(groom: Any, path: str, seed: Any) -> None:
 
 
 def _cyhair(groom: Any, path: str, seed: Any) -> None:
+    """cyHair with every vertex's width and colour, made block by block as the file is written
+    (`vertex_widths` and `vertex_colours` over each block's strands: the same values, without
+    holding 16 bytes a point more than the groom)."""
     from hairc.runtime.formats.cyhair import write_cyhair
 
     strands, settings = groom.strands, groom.style.render
     colours, per_vertex = strand_base_colours(strands, settings, seed)
-    write_cyhair(
-        path,
-        strands.points,
-        strands.offsets,
-        thickness=vertex_widths(strands, settings),
-        colour=vertex_colours(colours, per_vertex, strands.offsets),
-    )
+    offsets = np.ascontiguousarray(strands.offsets, dtype=np.int64)
+
+    def block(s0: int, s1: int) -> Strands:
+        a, b = int(offsets[s0]), int(offsets[s1])
+        return Strands(
+            points=strands.points[a:b],
+            offsets=offsets[s0 : s1 + 1] - a,
+            region=strands.region[s0:s1],
+            root_normal=strands.root_normal[s0:s1],
+            root_map=strands.root_map[s0:s1],
+            width=None if strands.width is None else strands.width[a:b],
+        )
+
+    def widths(s0: int, s1: int, out: np.ndarray) -> None:
+        out[:] = vertex_widths(block(s0, s1), settings)
+
+    def colour(s0: int, s1: int, out: np.ndarray) -> None:
+        a, b = int(offsets[s0]), int(offsets[s1])
+        if per_vertex:
+            out[:] = colours[a:b]
+        else:
+            _vertex_colours_into(colours[s0:s1], offsets[s0 : s1 + 1] - a, out)
+
+    write_cyhair(path, strands.points, strands.offsets, thickness=widths, colour=colour)
 
 
 def _usc(groom: Any, path: str, seed: Any) -> None:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import struct
+from collections.abc import Callable, Iterator
 
 import numpy as np
 
@@ -26,6 +27,11 @@ HAS_COLOURS = 16
 MAX_POINTS_PER_STRAND = 65536  # uint16 segment counts
 
 CyHair = tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None, np.ndarray | None]
+# A per-point array, or what makes it a block of whole strands at a time: fill(s0, s1, out)
+# writes the values of strands s0..s1-1's points into `out` (float32, (points, width)), so a
+# groom's thickness and colours (16 bytes a point) need never be held whole while it is written
+PerPoint = np.ndarray | Callable[[int, int, np.ndarray], None]
+BLOCK_POINTS = 1 << 18  # points a fill makes at a time, at least (whole strands)
 
 
 def read_cyhair(path: str | os.PathLike[str]) -> CyHair:
@@ -91,14 +97,15 @@ def write_cyhair(
     path: str | os.PathLike[str],
     points: np.ndarray,
     offsets: np.ndarray,
-    thickness: np.ndarray | None = None,
-    transparency: np.ndarray | None = None,
-    colour: np.ndarray | None = None,
+    thickness: PerPoint | None = None,
+    transparency: PerPoint | None = None,
+    colour: PerPoint | None = None,
     info: bytes = b"hairc",
 ) -> None:
     """Write a cyHair file atomically. When every strand has the same number of points the
-    segments array is left out (the header's default count says it). OutputError when a strand
-    has no point or more than 65,536, or `info` exceeds 88 bytes."""
+    segments array is left out (the header's default count says it). Each per-point array may
+    be given as its fill (`PerPoint`), called block by block as the file is written. OutputError
+    when a strand has no point or more than 65,536, or `info` exceeds 88 bytes."""
     pts, offs = check_curves(points, offsets)
     counts = np.diff(offs)
     if np.any(counts < 1) or np.any(counts > MAX_POINTS_PER_STRAND):
@@ -112,14 +119,14 @@ def write_cyhair(
     v = len(pts)
     uniform = len(counts) > 0 and bool(np.all(counts == counts[0]))
     flags = HAS_POINTS
-    chunks: list[
-        bytes | np.ndarray
-    ] = []  # the arrays themselves (uint8 views): no copy of the groom
+    # (the array itself as a uint8 view, no copy of the groom; or a fill's blocks, as they
+    # are made) and its bytes
+    chunks: list[tuple[np.ndarray | Iterator[np.ndarray], int]] = []
     default_seg = int(counts[0] - 1) if uniform else 0
     if not uniform:
         flags |= HAS_SEGMENTS
-        chunks.append((counts - 1).astype("<u2").tobytes())
-    chunks.append(np.ascontiguousarray(pts, dtype="<f4").reshape(-1).view(np.uint8))
+        chunks.append(((counts - 1).astype("<u2").view(np.uint8), 2 * len(counts)))
+    chunks.append((np.ascontiguousarray(pts, dtype="<f4").reshape(-1).view(np.uint8), 12 * v))
     for bit, arr, width in (
         (HAS_THICKNESS, thickness, 1),
         (HAS_TRANSPARENCY, transparency, 1),
@@ -127,12 +134,46 @@ def write_cyhair(
     ):
         if arr is None:
             continue
+        flags |= bit
+        if callable(arr):
+            chunks.append((_filled(arr, offs, width), 4 * v * width))
+            continue
         a = np.ascontiguousarray(arr, dtype="<f4")
         if a.size != v * width:
             raise ValueError(f"per-point array of {a.size} values for {v} points x {width}")
-        flags |= bit
-        chunks.append(a.reshape(-1).view(np.uint8))
+        chunks.append((a.reshape(-1).view(np.uint8), 4 * v * width))
     header = HEADER.pack(
         SIGNATURE, len(counts), v, flags, default_seg, 1.0, 0.0, 1.0, 1.0, 1.0, info
     )
-    write_atomic(path, [header, *chunks])
+    size = HEADER.size + sum(nbytes for _, nbytes in chunks)
+    write_atomic(path, _each(header, [chunk for chunk, _ in chunks]), size=size)
+
+
+def _each(
+    header: bytes, chunks: list[np.ndarray | Iterator[np.ndarray]]
+) -> Iterator[bytes | np.ndarray]:
+    """The file's chunks in order, a fill's blocks as they are made."""
+    yield header
+    for chunk in chunks:
+        if isinstance(chunk, Iterator):
+            yield from chunk
+        else:
+            yield chunk
+
+
+def _filled(
+    fill: Callable[[int, int, np.ndarray], None], offsets: np.ndarray, width: int
+) -> Iterator[np.ndarray]:
+    """A per-point array's bytes from its fill, whole strands of at least BLOCK_POINTS points
+    at a time (the last fewer) in one buffer: each block is written before the next is made."""
+    n = offsets.shape[0] - 1
+    longest = int(np.max(np.diff(offsets), initial=0))
+    buffer = np.empty((BLOCK_POINTS + longest, width), dtype="<f4")
+    s0 = 0
+    while s0 < n:
+        s1 = max(int(np.searchsorted(offsets, offsets[s0] + BLOCK_POINTS, side="left")), s0 + 1)
+        s1 = min(s1, n)
+        block = buffer[: int(offsets[s1] - offsets[s0])]
+        fill(s0, s1, block if width > 1 else block.reshape(-1))
+        yield block.reshape(-1).view(np.uint8)
+        s0 = s1
