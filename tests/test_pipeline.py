@@ -173,12 +173,14 @@ def test_runtime_failures_exit_3_without_a_traceback(
     assert not out.exists()
 
 
-def test_a_groom_holds_at_most_two_point_arrays_while_it_grows() -> None:
-    """GIVEN a style with curls, clustering and collision (four stages that each write a
-    groom's points anew) WHEN it grows THEN, from the trace's end on, the memory in use never
-    rises by more than about one more array of its points: each stage's input is freed once
-    the next has its output (before: trace, offsets, clustering and the push all alive at
-    once, three arrays more), and at the end only the final points are left."""
+def test_a_groom_moves_its_points_in_place_after_the_trace() -> None:
+    """GIVEN a style with curls, clustering and collision (three steps after the trace that
+    each move a groom's points) WHEN it grows without a stage cache THEN, from the trace's end
+    on, the memory in use never rises by as much as half an array of its points: the traced
+    strands are nobody else's, and each step moves their points in place (before: a new array
+    a step, all alive at once, three arrays more; then one at a time, 1.3 more), and at the
+    end only the final points are left. (Through a cache each step writes a new array, the
+    cached trace unchanged: test_stage_cache.py.)"""
     import gc
     import tracemalloc
 
@@ -202,5 +204,5 @@ def test_a_groom_holds_at_most_two_point_arrays_while_it_grows() -> None:
         tracemalloc.stop()
     points = groom.strands.points.nbytes
     assert points > 3_000_000  # large enough that the stages' small arrays do not count
-    assert peak - marks["trace"] < 1.6 * points  # 1.3 here; 3.0 with every array kept
-    assert now - marks["trace"] < 0.4 * points  # the trace's points gone, the final ones kept
+    assert peak - marks["trace"] < 0.5 * points  # 0.30 here
+    assert now - marks["trace"] < 0.2 * points  # the final points are the trace's own

@@ -21,7 +21,7 @@ from numba import njit
 
 from hairc import ir
 from hairc.runtime import parallel
-from hairc.runtime.kernel_ops import HELPER, empty, min2
+from hairc.runtime.kernel_ops import HELPER, empty, min2, same_rows
 from hairc.runtime.noise import cell_index
 from hairc.runtime.strands import Strands
 
@@ -112,25 +112,30 @@ def _cluster_kernel(
     grow: bool,
     out: np.ndarray,
     longest: int,
+    same: bool,
 ) -> None:
-    """Strands lo..hi-1 (a chunk of parallel.over); `longest` the most vertices of any. The
-    scratch is allocated here, the strands walked by `_cluster_strands` (no reference
+    """Strands lo..hi-1 (a chunk of parallel.over); `longest` the most vertices of any;
+    `same`: `out` is `points` (in place is the same: a strand reads its own points before
+    writing them and the representatives', which never move; unmoved rows are not copied).
+    The scratch is allocated here, the strands walked by `_cluster_strands` (no reference
     counting: kernel_ops)."""
     weight = empty(longest, np.float64)
     for j in range(longest):
         weight[j] = 1.0
-    _cluster_strands(lo, hi, points, offsets, rep, by_distance, amount, grow, out, weight)
+    _cluster_strands(lo, hi, points, offsets, rep, by_distance, amount, grow, out, weight, same)
 
 
 @njit(**HELPER, error_model="numpy")
-def _cluster_strands(lo, hi, points, offsets, rep, by_distance, amount, grow, out, weight):
+def _cluster_strands(lo, hi, points, offsets, rep, by_distance, amount, grow, out, weight, same):
     for i in range(lo, hi):
         a = offsets[i]
         b = offsets[i + 1]
+        r = rep[i]
+        if same and r == i:
+            continue
         out[a, 0] = points[a, 0]  # the root never moves
         out[a, 1] = points[a, 1]
         out[a, 2] = points[a, 2]
-        r = rep[i]
         if r == i:
             for k in range(a + 1, b):
                 out[k, 0] = points[k, 0]
@@ -146,8 +151,10 @@ def cluster_strands(
     strands: Strands,
     cluster: ir.Cluster | None,
     seed: int | np.random.SeedSequence | np.random.Generator,
+    out: np.ndarray | None = None,
 ) -> Strands:
-    """§4.4: pull each cell's strands towards its representative (see the module doc); no
+    """§4.4: pull each cell's strands towards its representative (see the module doc), into
+    `out` (float32 (V, 3): the input's own points for in place; None: a new array); no
     clustering (None) or a zero pull returns the input."""
     if cluster is None:
         return strands
@@ -157,11 +164,11 @@ def cluster_strands(
         return strands
     rep = representatives(strands.root_map, cluster.rings, cluster.sectors, seed)
     points = np.ascontiguousarray(strands.points, dtype=np.float32)
-    out = np.empty_like(points)
+    out = np.empty_like(points) if out is None else out
     offsets = np.ascontiguousarray(strands.offsets, dtype=np.int64)
     parallel.over(
         strands.count, _cluster_kernel, points, offsets, rep, cluster.mode == "distance",
         float(cluster.amount), bool(cluster.grow), out, max(int(np.diff(offsets).max()), 1),
-        grain=16,
+        same_rows(out, points), grain=16,
     )  # fmt: skip
     return strands.with_points(out)

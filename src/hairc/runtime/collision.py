@@ -21,7 +21,7 @@ import numpy as np
 from numba import njit
 
 from hairc.runtime import csr, parallel
-from hairc.runtime.kernel_ops import ENTRY, HELPER, NO_NRT, as_int, empty, max2, min2
+from hairc.runtime.kernel_ops import ENTRY, HELPER, NO_NRT, as_int, empty, max2, min2, same_rows
 from hairc.runtime.mesh import TriangleMesh
 
 _SAMPLE_SPACING = 0.3  # cells: the angular spacing of surface samples when rasterizing
@@ -344,9 +344,11 @@ def _push_many(lo, hi, depth, bound, centre, points, margin, outside, out):
 
 
 @njit(**parallel.KERNEL)
-def _push_strands(lo, hi, depth, bound, centre, points, offsets, margin, outside, out):
+def _push_strands(lo, hi, depth, bound, centre, points, offsets, margin, outside, out, same):
     """`_push_many` over float32 strands, their roots kept, written as float32 into `out`: the
-    arithmetic is push_out's (float64 per point), without its float64 copies of the groom."""
+    arithmetic is push_out's (float64 per point), without its float64 copies of the groom.
+    `same`: `out` is `points` (each point read before it is written; rows beyond the head's
+    reach are not copied)."""
     outside2 = outside * outside
     for s in range(lo, hi):
         a = offsets[s]
@@ -361,6 +363,8 @@ def _push_strands(lo, hi, depth, bound, centre, points, offsets, margin, outside
             dy = py - centre[1]
             dz = pz - centre[2]
             if dx * dx + dy * dy + dz * dz > outside2:
+                if same:
+                    continue
                 out[k, 0] = points[k, 0]
                 out[k, 1] = points[k, 1]
                 out[k, 2] = points[k, 2]
@@ -372,18 +376,23 @@ def _push_strands(lo, hi, depth, bound, centre, points, offsets, margin, outside
 
 
 def push_out_strands(
-    depth_map: SphericalDepthMap, points: np.ndarray, offsets: np.ndarray, margin: float
+    depth_map: SphericalDepthMap,
+    points: np.ndarray,
+    offsets: np.ndarray,
+    margin: float,
+    out: np.ndarray | None = None,
 ) -> np.ndarray:
     """float32 (V, 3): `push_out` of every vertex but each strand's root (offsets: int64
-    (N + 1,)), equal to it rounded to float32 (the points are float32 strands)."""
+    (N + 1,)), equal to it rounded to float32 (the points are float32 strands); into `out`
+    where given (`points` itself for in place), else a new array."""
     p = np.ascontiguousarray(points, dtype=np.float32).reshape(-1, 3)
-    out = np.empty_like(p)
+    out = np.empty_like(p) if out is None else out
     depth = _depth64(depth_map)
     outside = float(depth.max()) + float(margin) if depth.size else 0.0
     offsets = np.ascontiguousarray(offsets, dtype=np.int64)
     parallel.over(
         len(offsets) - 1, _push_strands, depth, depth_bound(depth), _centre(depth_map), p,
-        offsets, float(margin), outside, out, grain=16,
+        offsets, float(margin), outside, out, same_rows(out, p), grain=16,
     )  # fmt: skip
     return out
 

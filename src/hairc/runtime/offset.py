@@ -35,7 +35,7 @@ from hairc import ir
 from hairc.errors import BudgetError
 from hairc.ir.presets import preset_waves
 from hairc.runtime import parallel
-from hairc.runtime.kernel_ops import ENTRY, HELPER, NO_NRT, empty, max2, min2, zeros
+from hairc.runtime.kernel_ops import ENTRY, HELPER, NO_NRT, empty, max2, min2, same_rows, zeros
 from hairc.runtime.noise import curl_parameters
 from hairc.runtime.strands import Strands
 
@@ -399,22 +399,25 @@ def _offset_kernel(
     frames: np.ndarray,
     want_frames: bool,
     longest: int,
+    same: bool,
 ) -> float:
     """Strands lo..hi-1: basis, frames, waves, offsets (§4.2); `longest` the most vertices of
-    any strand (the scratch rows). Returns their largest |offset|. The scratch is allocated
-    here, the strands walked by `_offset_strands` (no reference counting: kernel_ops)."""
+    any strand (the scratch rows); `same`: `out` is `points` (a strand's points are read before
+    its rows are written, so in place is the same; unmoved rows are not copied). Returns their
+    largest |offset|. The scratch is allocated here, the strands walked by `_offset_strands`
+    (no reference counting: kernel_ops)."""
     soa = empty((3, longest), np.float32)
     buf = empty((8, longest), np.float32)
     tt = empty(longest, np.float64)
     w = zeros((2, longest), np.float64)
     return _offset_strands(
-        lo, hi, points, offsets, centroid, xp, yp, out, frames, want_frames, soa, buf, tt, w
+        lo, hi, points, offsets, centroid, xp, yp, out, frames, want_frames, soa, buf, tt, w, same
     )
 
 
 @njit(**_HELPER)
 def _offset_strands(
-    lo, hi, points, offsets, centroid, xp, yp, out, frames, want_frames, soa, buf, tt, w
+    lo, hi, points, offsets, centroid, xp, yp, out, frames, want_frames, soa, buf, tt, w, same
 ):  # fmt: skip
     big = 0.0
     for i in range(lo, hi):
@@ -424,6 +427,8 @@ def _offset_strands(
         ax = _active(xp, i)
         ay = _active(yp, i)
         if not (ax or ay or want_frames):
+            if same:
+                continue
             for k in range(a, b):
                 out[k, 0] = points[k, 0]
                 out[k, 1] = points[k, 1]
@@ -464,6 +469,7 @@ def _run(
     y_params: ir.Wave | np.ndarray,
     centroid: np.ndarray,
     want_frames: bool,
+    out: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, float]:
     n = strands.count
     xp = param_rows(x_params, n)
@@ -471,12 +477,13 @@ def _run(
     points = np.ascontiguousarray(strands.points, dtype=np.float32)
     offsets = np.ascontiguousarray(strands.offsets, dtype=np.int64)
     c = np.ascontiguousarray(np.asarray(centroid, dtype=np.float32).reshape(3))
-    out = np.empty_like(points)
+    out = np.empty_like(points) if out is None else out
     frames = np.zeros((points.shape[0] if want_frames else 0, 9), dtype=np.float64)
     longest = max(int(np.diff(offsets).max()), 1) if n else 1
     worst = parallel.over(
-        n, _offset_kernel, points, offsets, c, xp, yp, out, frames, want_frames, longest, grain=16
-    )
+        n, _offset_kernel, points, offsets, c, xp, yp, out, frames, want_frames, longest,
+        same_rows(out, points), grain=16,
+    )  # fmt: skip
     return out, frames, float(max(worst, default=0.0))
 
 
@@ -492,19 +499,22 @@ def apply_offsets(
     x_params: ir.Wave | np.ndarray,
     y_params: ir.Wave | np.ndarray,
     centroid: np.ndarray,
+    out: np.ndarray | None = None,
 ) -> Strands:
     """§4.2: move every vertex by (Wave_x(t) - Wave_x(0)) x + (Wave_y(t) - Wave_y(0)) y in its
     local frame, t its arc length along the sweep; roots stay fixed.
 
     `x_params`, `y_params`: an ir.Wave for all strands, or float64 (N, 12) per strand
-    (ir.OFFSET_PARAMS order). Raises BudgetError when an offset exceeds MAX_OFFSET metres."""
+    (ir.OFFSET_PARAMS order). `out`: where the moved points go (float32 (V, 3), the input's
+    own points for in place), else a new array. Raises BudgetError when an offset exceeds
+    MAX_OFFSET metres (`out` then holds what was computed)."""
     if strands.count == 0:
         return strands
     xp = param_rows(x_params, strands.count)
     yp = param_rows(y_params, strands.count)
     if not (np.any(xp[:, [_A, _B, _C, _D, _BIAS]]) or np.any(yp[:, [_A, _B, _C, _D, _BIAS]])):
         return strands
-    out, _, worst = _run(strands, xp, yp, centroid, False)
+    out, _, worst = _run(strands, xp, yp, centroid, False, out)
     if not worst <= MAX_OFFSET:
         raise BudgetError(
             f"the curl offset function reaches {worst:.3g} m, beyond the {MAX_OFFSET:g} m limit",
@@ -519,10 +529,11 @@ def offset_strands(
     curl: ir.Curl | None,
     centroid: np.ndarray,
     seed: int | np.random.SeedSequence | np.random.Generator,
+    out: np.ndarray | None = None,
 ) -> Strands:
     """The offset stage (§4.1-§4.3): per-strand parameters from `curl` and its multi-scale
-    noise (noise.curl_parameters), applied to the sweeps. No curl (None, or every parameter
-    zero): the input itself."""
+    noise (noise.curl_parameters), applied to the sweeps (into `out`, as `apply_offsets`).
+    No curl (None, or every parameter zero): the input itself."""
     if curl is None:
         return strands
     x_params, y_params = curl_parameters(curl, strands.root_map, seed)
@@ -531,7 +542,7 @@ def offset_strands(
 
         k = sample(curl.amount, strands.root_map[:, 0], strands.root_map[:, 1])[:, None]
         x_params, y_params = (_scaled_magnitudes(q, k) for q in (x_params, y_params))
-    return apply_offsets(strands, x_params, y_params, centroid)
+    return apply_offsets(strands, x_params, y_params, centroid, out)
 
 
 def _scaled_magnitudes(params: np.ndarray, k: np.ndarray) -> np.ndarray:

@@ -112,12 +112,14 @@ def grow(
         root_map,
     ))  # fmt: skip
     lap("trace")
-    # the traced strands are handed on, not held here: each stage's points are freed once
-    # the next has its own (a cached trace's stay in the cache), so a groom's arrays are at
-    # most two at a time and the next stage's allocation reuses the pages just freed
+    # the traced strands are handed on, not held here: without a cache nothing else has
+    # them, and the offsets, the clustering and the push move their points in place (one
+    # array of the groom's points in all, no page of it touched anew); a cached trace's stay
+    # as they are, each later step's points a new array, freed once the next has its own
     handed = [traced.strands]
     del traced
-    strands = run("offset+cluster", lambda: _offsets(handed, style, frame, depth))
+    own = cache is None
+    strands = run("offset+cluster", lambda: _offsets(handed, style, frame, depth, own))
     lap("offset+cluster")
     if fitted is None:
         return Groom(style, head, frame.centroid, strands, timings)
@@ -142,17 +144,18 @@ def _head_and_fit(style: ir.Style) -> tuple[TriangleMesh, tuple | None]:
     return world_head, _fit(style, world_head)
 
 
-def _offsets(handed: list[Strands], style: ir.Style, frame, depth) -> Strands:
+def _offsets(handed: list[Strands], style: ir.Style, frame, depth, own: bool) -> Strands:
     """§4: curls and clustering, and the vertices they moved into the head pushed out, on the
     strands `handed` holds (taken from it: each step's input is let go once the next step has
-    its output, so a groom's points are at most two arrays at a time)."""
+    its output, so a groom's points are at most two arrays at a time); `own`: nothing else
+    holds them, and each step moves their points in place (the same values)."""
     jit.ahead("noise")  # a first run: their kernels from the second process (jit.CompileAhead)
     jit.ahead("curl")
-    strands = curl_and_cluster(handed, style, frame.centroid)
+    strands = curl_and_cluster(handed, style, frame.centroid, own)
     moved = style.curl is not None or (style.cluster is not None and style.cluster.amount > 0)
     if depth is not None and moved:
         jit.ahead("collide")
-        strands = collide_after_offsets(strands, depth, style.collision.margin)
+        strands = collide_after_offsets(strands, depth, style.collision.margin, own)
     return strands
 
 
@@ -208,26 +211,33 @@ def check_inputs(style: ir.Style) -> None:
         check(painted)
 
 
-def curl_and_cluster(handed: list[Strands], style: ir.Style, centroid: np.ndarray) -> Strands:
+def curl_and_cluster(
+    handed: list[Strands], style: ir.Style, centroid: np.ndarray, own: bool = False
+) -> Strands:
     """The offset stage (§4.2) and then the clustering (§4.4) of the strands `handed` holds
-    (taken from it, as `_offsets`)."""
+    (taken from it, and moved in place when `own`, as `_offsets`)."""
     from .cluster import cluster_strands
     from .offset import offset_strands
 
     strands = handed.pop()
     if strands.count:
-        strands = offset_strands(strands, style.curl, centroid, stage(style.seed, "curl"))
+        out = strands.points if own else None
+        strands = offset_strands(strands, style.curl, centroid, stage(style.seed, "curl"), out)
         jit.ahead("cluster")  # a first run: as "curl" in `_offsets`
-        strands = cluster_strands(strands, style.cluster, stage(style.seed, "cluster"))
+        out = strands.points if own else None
+        strands = cluster_strands(strands, style.cluster, stage(style.seed, "cluster"), out)
     return strands
 
 
-def collide_after_offsets(strands: Strands, depth, margin: float) -> Strands:
+def collide_after_offsets(strands: Strands, depth, margin: float, own: bool = False) -> Strands:
     """Curls and clustering move vertices sideways; push any that went into the head back
-    out (§3.2's depth map), roots excepted, so no output vertex lies inside the head."""
+    out (§3.2's depth map), roots excepted, so no output vertex lies inside the head; in
+    place when `own` (nothing else holds the strands)."""
     from .collision import push_out_strands
 
-    return strands.with_points(push_out_strands(depth, strands.points, strands.offsets, margin))
+    out = strands.points if own else None
+    pushed = push_out_strands(depth, strands.points, strands.offsets, margin, out)
+    return strands if pushed is strands.points else strands.with_points(pushed)
 
 
 def _smallest_step(style: ir.Style) -> float:
