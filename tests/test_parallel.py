@@ -123,6 +123,7 @@ def test_the_helpers_hold_nothing_of_a_call_once_it_returns() -> None:
 
     def rows(lo, hi, x, out):
         seen.append(threading.current_thread().name)
+        time.sleep(0.005)  # the GIL let go: the helper claims chunks too
         return _square_rows(lo, hi, x, out)
 
     parallel.over(len(x), rows, x, out, grain=100)
