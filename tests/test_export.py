@@ -506,7 +506,7 @@ class _Recording:
 
 
 def test_a_large_array_is_written_in_pieces_no_larger_than_the_limit(tmp_path):
-    """GIVEN 2.5 MiB of points, a 3-byte header and an empty array WHEN written by
+    """GIVEN 10 pieces and some of points, a 3-byte header and an empty array WHEN written by
     write_pieces THEN no write(2) is handed more than WRITE_PIECE bytes (Linux fills larger
     writes with folios of up to 2 MiB, slow to touch first on virtual machines), the pieces
     follow one another and the file holds the bytes in order."""
@@ -533,7 +533,9 @@ def test_large_outputs_reach_the_file_in_pieces(tmp_path, monkeypatch):
 
     def recording_open(file, mode="r", *args, **kwargs):
         f = real_open(file, mode, *args, **kwargs)
-        if "w" in mode and "b" in mode:
+        # the outputs' own files only (beside them: atomic_path's temporary), not the kernel
+        # cache's that numba writes when a first run compiles the writers' kernels
+        if "w" in mode and "b" in mode and Path(str(file)).parent == tmp_path:
             write = f.write
 
             def counted(data):

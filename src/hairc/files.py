@@ -78,10 +78,11 @@ def write_atomic(
 RESERVE_BYTES = 1 << 20
 # The most bytes handed to one write(2). Linux (6.x) gives a write's new page-cache pages in
 # folios as large as the write, up to 2 MiB; on this project's machines (virtual machines that
-# hand freed memory back to their host) such a folio costs 3-6x as much to fill the first time
-# as small ones: a 631 MB groom written in one call 0.79-0.81 s, in 2-16 MiB pieces 0.58-0.86 s,
-# in 64-256 KiB pieces 0.12-0.16 s (docs/PERFORMANCE.md). A few thousand calls cost nothing.
-WRITE_PIECE = 1 << 17
+# hand freed memory back to their host) a large folio costs several times as much to fill the
+# first time as small ones: a new 631 MB file (braid's cyHair) in one write 0.72-0.81 s, in
+# 1-2 MiB pieces 0.72-0.86 s, 128-256 KiB 0.12-0.87 s from one minute to the next, 64 KiB
+# 0.14-0.36 s, 32 KiB 0.20 s (bench/memory.py, docs/PERFORMANCE.md). 10,000 calls cost ~15 ms.
+WRITE_PIECE = 1 << 16
 
 
 def write_pieces(f: BinaryIO, data: bytes | bytearray | memoryview | np.ndarray) -> None:
