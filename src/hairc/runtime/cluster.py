@@ -21,8 +21,9 @@ from numba import njit
 
 from hairc import ir
 from hairc.runtime import parallel
-from hairc.runtime.kernel_ops import HELPER, empty, min2, same_rows
+from hairc.runtime.kernel_ops import HELPER, empty, min2
 from hairc.runtime.noise import cell_index
+from hairc.runtime.pages import same_rows
 from hairc.runtime.strands import Strands
 
 MODES = ("fraction", "distance")

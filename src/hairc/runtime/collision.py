@@ -21,8 +21,9 @@ import numpy as np
 from numba import njit
 
 from hairc.runtime import csr, parallel
-from hairc.runtime.kernel_ops import ENTRY, HELPER, NO_NRT, as_int, empty, max2, min2, same_rows
+from hairc.runtime.kernel_ops import ENTRY, HELPER, NO_NRT, as_int, empty, max2, min2
 from hairc.runtime.mesh import TriangleMesh
+from hairc.runtime.pages import same_rows
 
 _SAMPLE_SPACING = 0.3  # cells: the angular spacing of surface samples when rasterizing
 _MAX_SUBDIVISION = 1024  # samples per triangle edge, at most (triangles very near the centre)

@@ -139,13 +139,3 @@ zeros.__doc__ = "numpy's np.zeros(shape, dtype), in a kernel."
 
 if do_minmax is None:  # numba's builtins, compiled per signature as before
     max2, min2, as_int, empty, zeros = max, min, int, np.empty, np.zeros
-
-
-def same_rows(out: np.ndarray, points: np.ndarray) -> bool:
-    """Whether `out` is `points`' own memory, row for row (a kernel given both then works in
-    place: `out is points` is not enough, a reshape is another object over the same rows)."""
-    return (
-        out.shape == points.shape
-        and out.strides == points.strides
-        and out.__array_interface__["data"][0] == points.__array_interface__["data"][0]
-    )

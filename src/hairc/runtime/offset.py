@@ -35,8 +35,9 @@ from hairc import ir
 from hairc.errors import BudgetError
 from hairc.ir.presets import preset_waves
 from hairc.runtime import parallel
-from hairc.runtime.kernel_ops import ENTRY, HELPER, NO_NRT, empty, max2, min2, same_rows, zeros
+from hairc.runtime.kernel_ops import ENTRY, HELPER, NO_NRT, empty, max2, min2, zeros
 from hairc.runtime.noise import curl_parameters
+from hairc.runtime.pages import same_rows
 from hairc.runtime.strands import Strands
 
 # Indices into a parameter row (ir.OFFSET_PARAMS order).

@@ -47,6 +47,7 @@ from hairc.runtime import parallel
 from hairc.runtime.collision import depth_bound, push_out_point
 from hairc.runtime.fields import PackedField, exclusive_owners, pack_field
 from hairc.runtime.kernel_ops import ENTRY, HELPER, NO_NRT, as_int, max2, min2
+from hairc.runtime.pages import fresh_array
 from hairc.runtime.strands import Strands
 from hairc.runtime.sweeps import PackedSweep
 
@@ -746,7 +747,8 @@ def trace_strands(
         steps = np.minimum(needed, int(style.max_steps))
     offsets = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(steps + 1, out=offsets[1:])
-    points = np.empty((int(offsets[-1]), 3), dtype=np.float32)  # the kernel writes every row
+    # the kernel writes every row, in order: small pages (runtime/pages.py)
+    points = fresh_array((int(offsets[-1]), 3), np.float32)
     written = np.zeros(n, dtype=np.int64)
     _trace_all(n, True, offsets, points, written, *common)
     if adaptive:
