@@ -8,6 +8,7 @@ import http.client
 import json
 import os
 import re
+import signal
 import socket
 import struct
 import subprocess
@@ -194,10 +195,14 @@ def _view_process(folder: Path) -> tuple[subprocess.Popen, dict[str, str]]:
     """`hairc view v.hair` on any free port in `folder`, as a process (stdout and stderr
     together, text), and the environment it runs in (this checkout's sources)."""
     env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1] / "src"))
+    # Ctrl-C as a terminal sends it (as test_watch.py): a process started in the background of
+    # a shell without job control has SIGINT ignored, its children too, and Python then
+    # installs no KeyboardInterrupt for it: the Ctrl-C test waited out --exit-after (121 s)
     proc = subprocess.Popen(
         [sys.executable, "-m", "hairc.cli", "view", "v.hair", "--port", "0", "--no-browser",
          "--exit-after", "120"],
         cwd=folder, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )  # fmt: skip
     return proc, env
 
@@ -286,8 +291,6 @@ def test_ctrl_c_stops_the_server_cleanly(tmp_path):
     """GIVEN a running `hairc view`
     WHEN it gets Ctrl-C (SIGINT)
     THEN it closes its port, says so and exits 0 without a traceback."""
-    import signal
-
     (tmp_path / "v.hair").write_text(SCRIPT)
     proc, _ = _view_process(tmp_path)
     try:
