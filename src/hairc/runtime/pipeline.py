@@ -112,14 +112,12 @@ def grow(
         root_map,
     ))  # fmt: skip
     lap("trace")
-    # the traced strands are handed on, not held here: without a cache nothing else has
-    # them, and the offsets, the clustering and the push move their points in place (one
-    # array of the groom's points in all, no page of it touched anew); a cached trace's stay
-    # as they are, each later step's points a new array, freed once the next has its own
-    handed = [traced.strands]
-    del traced
+    # without a cache nothing else has the traced strands, and the offsets, the clustering
+    # and the push move their points in place (one array of the groom's points in all, no
+    # page of it touched anew); a cached trace's stay as they are, each later step's points a
+    # new array, freed once the next has its own
     own = cache is None
-    strands = run("offset+cluster", lambda: _offsets(handed, style, frame, depth, own))
+    strands = run("offset+cluster", lambda: _offsets(traced.strands, style, frame, depth, own))
     lap("offset+cluster")
     if fitted is None:
         return Groom(style, head, frame.centroid, strands, timings)
@@ -144,14 +142,13 @@ def _head_and_fit(style: ir.Style) -> tuple[TriangleMesh, tuple | None]:
     return world_head, _fit(style, world_head)
 
 
-def _offsets(handed: list[Strands], style: ir.Style, frame, depth, own: bool) -> Strands:
-    """§4: curls and clustering, and the vertices they moved into the head pushed out, on the
-    strands `handed` holds (taken from it: each step's input is let go once the next step has
-    its output, so a groom's points are at most two arrays at a time); `own`: nothing else
-    holds them, and each step moves their points in place (the same values)."""
+def _offsets(strands: Strands, style: ir.Style, frame, depth, own: bool) -> Strands:
+    """§4: curls and clustering, and the vertices they moved into the head pushed out; `own`:
+    nothing else holds the strands, and each step moves their points in place (the same
+    values)."""
     jit.ahead("noise")  # a first run: their kernels from the second process (jit.CompileAhead)
     jit.ahead("curl")
-    strands = curl_and_cluster(handed, style, frame.centroid, own)
+    strands = curl_and_cluster(strands, style, frame.centroid, own)
     moved = style.curl is not None or (style.cluster is not None and style.cluster.amount > 0)
     if depth is not None and moved:
         jit.ahead("collide")
@@ -212,14 +209,13 @@ def check_inputs(style: ir.Style) -> None:
 
 
 def curl_and_cluster(
-    handed: list[Strands], style: ir.Style, centroid: np.ndarray, own: bool = False
+    strands: Strands, style: ir.Style, centroid: np.ndarray, own: bool = False
 ) -> Strands:
-    """The offset stage (§4.2) and then the clustering (§4.4) of the strands `handed` holds
-    (taken from it, and moved in place when `own`, as `_offsets`)."""
+    """The offset stage (§4.2) and then the clustering (§4.4), in place when `own` (as
+    `_offsets`)."""
     from .cluster import cluster_strands
     from .offset import offset_strands
 
-    strands = handed.pop()
     if strands.count:
         out = strands.points if own else None
         strands = offset_strands(strands, style.curl, centroid, stage(style.seed, "curl"), out)
