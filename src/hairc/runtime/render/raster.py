@@ -47,7 +47,7 @@ def spatial_order(points: np.ndarray, offsets: np.ndarray) -> np.ndarray:
 
 
 # ---------------------------------------------------------------- head rasteriser
-@njit(**HELPER)
+@njit(**HELPER, forceinline=True)
 def _edge(ax, ay, bx, by, px, py):
     return (bx - ax) * (py - ay) - (by - ay) * (px - ax)
 
@@ -183,7 +183,7 @@ def _project_segments(lo, hi, points, offsets, order, widths, view, image, tiles
 
 
 # ---------------------------------------------------------------- binning to bands
-@njit(**HELPER)
+@njit(**HELPER, forceinline=True)
 def _band_range(y0, y1, pad, height, band_rows):
     """The bands a segment's rows touch, `pad` rows beyond its ends (a wide hair)."""
     r_lo = as_int(math.floor(min2(y0, y1) - pad))
@@ -193,7 +193,7 @@ def _band_range(y0, y1, pad, height, band_rows):
     return r_lo // band_rows, r_hi // band_rows
 
 
-@njit(**HELPER)
+@njit(**HELPER, forceinline=True)
 def _pad(proj, i):
     """Pixels a segment may cover beyond its centre line: half its widest coverage across the
     line (at most sqrt(2) x its width) plus one; 0 for the paper's one-pixel lines."""
@@ -259,7 +259,7 @@ def _band_order(nbands: int) -> np.ndarray:
 
 
 # ---------------------------------------------------------------- hair rasteriser
-@njit(**HELPER)
+@njit(**HELPER, forceinline=True)
 def _fragment(acc, head_depth, r, c, z, alpha, cr, cg, cb):
     """Front-to-back `under` of one hair fragment: skipped where the head is in front (depth
     test; this rejects the hair behind the head first) or the pixel is already opaque."""
@@ -275,7 +275,7 @@ def _fragment(acc, head_depth, r, c, z, alpha, cr, cg, cb):
     acc[r, c, 3] = a_old + w
 
 
-@njit(**HELPER)
+@njit(**HELPER, forceinline=True)
 def _draw_segment(acc, head_depth, r0, r1, x0, y0, z0, w0, x1, y1, z1, w1, cr, cg, cb):
     """DDA over the pixel centres the segment crosses along its major axis, half-open
     (t in [0, 1)) so consecutive segments of a strand never cover a pixel twice; only rows

@@ -55,7 +55,7 @@ _LAYERS = 1
 MAP_CHANNELS = OPACITY_LAYERS + 2
 
 
-@njit(**HELPER)
+@njit(**HELPER, forceinline=True)
 def _light_coords(x, y, z, basis):
     u = x * basis[0, 0] + y * basis[0, 1] + z * basis[0, 2]
     v = x * basis[1, 0] + y * basis[1, 1] + z * basis[1, 2]
@@ -267,7 +267,7 @@ def _head_shadow_depth(verts, faces, basis, u0, v0, texel, out):
                     out[y, x] = d
 
 
-@njit(**HELPER)
+@njit(**HELPER, forceinline=True)
 def _layer_light(rec, d, inv_delta, last_start, depth, layers):
     """The light the hair leaves at depth `d` in one texel of the deep opacity map,
     interpolated linearly inside its layer."""
@@ -295,7 +295,7 @@ def _bilinear_cell(u, v, light, sh_frame):
     return ix, iy, fx - ix, fy - iy
 
 
-@njit(**HELPER)
+@njit(**HELPER, forceinline=True)
 def _transmittance(x, y, z, light, sh_basis, sh_frame, sh_maps, head_frame, sh_head):
     """The fraction of `light` reaching (x, y, z): the head's shadow (its depth map's test,
     filtered bilinearly over the four texels about the point: percentage-closer filtering, so
@@ -309,7 +309,7 @@ def _transmittance(x, y, z, light, sh_basis, sh_frame, sh_maps, head_frame, sh_h
     return lit * _hair_transmittance(u, v, d, light, sh_frame, sh_maps)
 
 
-@njit(**ENTRY, **NO_NRT)
+@njit(**ENTRY, **NO_NRT, forceinline=True)
 def _head_lit(u, v, d, bias, light, sh_frame, sh_head):
     """The head's shadow test at light coordinates (u, v, d), bilinear over four texels:
     the fraction of them whose head (`ShadowMaps.head`) lies no nearer than d - bias."""
@@ -326,7 +326,7 @@ def _head_lit(u, v, d, bias, light, sh_frame, sh_head):
     return total
 
 
-@njit(**HELPER)
+@njit(**HELPER, forceinline=True)
 def _head_soft_lit(x, y, z, nx, ny, nz, light, sh_basis, head_frame, sh_head, disc, radius):
     """The head's own shadow at a point of it with unit normal n, filtered over `disc` taps
     `radius` metres about the point (`_head_lit` at each, against the depth the receiver's
@@ -347,7 +347,7 @@ def _head_soft_lit(x, y, z, nx, ny, nz, light, sh_basis, head_frame, sh_head, di
     return lit / disc.shape[0]
 
 
-@njit(**HELPER)
+@njit(**HELPER, forceinline=True)
 def _hair_transmittance(u, v, d, light, sh_frame, sh_maps):
     """The hair's transmittance alone at light coordinates (u, v, d), bilinear."""
     inv_delta = sh_frame[light, 5]
