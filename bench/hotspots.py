@@ -141,7 +141,7 @@ def main(argv: list[str] | None = None) -> int:
         record = ["perf", "record", "-q", "-k", "CLOCK_MONOTONIC", "-F", "1999", "-o", data]
         run = subprocess.run([*record, *child], env=env)
         if run.returncode != 0:
-            print(f"bench/hotspots.py: the profiled child failed ({run.returncode})", file=sys.stderr)
+            print(f"bench/hotspots.py: the child failed ({run.returncode})", file=sys.stderr)
             return 1
         script = subprocess.run(["perf", "script", "-i", data, "-F", "time,ip,dso"],
                                 capture_output=True, text=True, check=True)  # fmt: skip
