@@ -59,7 +59,7 @@ else:
 once()  # compiles: every kernel's object code is in memory
 import importlib
 from numba.core.registry import CPUDispatcher
-functions = []
+functions, objects = [], []
 for name in modules:
     module = importlib.import_module("hairc.runtime." + name)
     for attr in dir(module):
@@ -72,7 +72,8 @@ for name in modules:
                 obj = library.serialize_using_object_code()[2][0]
             except RuntimeError:  # loaded from a cache: no object code
                 continue
-            path = f"{folder}/{name}.{attr}.{len(obj)}.o"
+            path = f"{folder}/{name}.{attr}.{len(objects)}.o"
+            objects.append(path)
             with open(path, "wb") as f:
                 f.write(obj)
             table = subprocess.run(["objdump", "-t", path], capture_output=True, text=True)

@@ -397,3 +397,38 @@ def test_support_grid_lists_every_primitive_that_can_act_at_a_point():
     for j in range(273):
         vec = primitive_field(prims[j], pts[sample], np.zeros(3))
         assert np.all(vec[~listed[:, j]] == 0.0)
+
+
+def test_a_uniform_field_with_constant_falloffs_is_packed_as_its_own_vector():
+    """GIVEN uniform fields whose falloffs are constant factors (rotated, a product of two
+    constants, a zero direction) beside a uniform field with a smooth falloff and a point charge
+    WHEN the tracer's `constant_vectors` packs them
+    THEN exactly the constant ones are marked, each with the very vector the kernel's
+    `_primitive_at` gives at any point, bit for bit (the tracer adds it instead)."""
+    from hairc.runtime.trace import constant_vectors
+
+    one = fo.ConstantFalloff(value=1.0)
+    still = rigid(0.0, (0, 1, 0), (0.0, 0.0, 0.0))
+
+    def uniform(direction, strength=1.0, falloff=one, transform=still):
+        return ir.PRIMITIVES["uniform_field"](
+            name="u", direction=direction, strength=strength, falloff=falloff,
+            transform=transform, domain=("all",),
+        )  # fmt: skip
+
+    prims = [
+        uniform((0.3, -1.0, 0.2), 0.7, transform=rigid(0.9, (1, -1, 2), (0.01, 0.02, 0.03))),
+        uniform((0.0, -1.0, 0.0), -1.3, ir.ProductFalloff(
+            factors=(fo.ConstantFalloff(value=0.3), fo.ConstantFalloff(value=1.7)))),
+        uniform((0.0, 0.0, 0.0)),
+        uniform((1.0, 0.0, 0.0), falloff=ir.SmoothFalloff(s0=1.0, s1=0.0, r0=0.05, r1=0.15)),
+        ir.PRIMITIVES["point_charge"](name="e", strength=1.0, falloff=one, transform=still,
+                                      domain=("all",)),
+    ]  # fmt: skip
+    pts = np.random.default_rng(RNG_SEED).normal(size=(300, 3)) * 0.1
+    constant, vectors = constant_vectors(pack_field(prims, np.zeros(3), ["all"]))
+    assert constant.tolist() == [True, True, True, False, False]
+    for m in range(3):
+        alone = field_at_packed(pack_field([prims[m]], np.zeros(3), ["all"]), pts)
+        assert np.array_equal(alone, np.broadcast_to(vectors[m], alone.shape))
+    assert np.abs(vectors[0]).max() > 0.1 and np.array_equal(vectors[2], np.zeros(3))

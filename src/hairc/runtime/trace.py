@@ -415,7 +415,7 @@ def _trial(px, py, pz, dx, dy, dz, s, h, midpoint):
 def _trace_one(
     i, write, base, points, roots, normals, lengths, regions,
     adaptive, h_fixed, tol, h_min, h_max, max_steps, pliability, midpoint,
-    kind, strength, params, frame, fo_start, fo_count, fo_code, fo_param,
+    kind, strength, params, frame, fo_start, fo_count, fo_code, fo_param, constant, constant_vec,
     sphere_centre, sphere_radius, domain, glo_off, glo_idx, g_lo, g_cell, g_dims, g_start, g_idx,
     group, owner,
     collide, centre, depth, bound, margin, outside,
@@ -507,10 +507,13 @@ def _trace_one(
                     ez = qz - sphere_centre[m, 2]
                     if not math.isinf(rad) and ex * ex + ey * ey + ez * ez >= rad * rad:
                         continue  # outside its support sphere the primitive is exactly 0
-                vx, vy, vz = _primitive_at(
-                    m, qx, qy, qz, kind, strength, params, frame, fo_start, fo_count, fo_code,
-                    fo_param,
-                )  # fmt: skip
+                if constant[m]:  # the same vector everywhere (`constant_vectors`)
+                    vx, vy, vz = constant_vec[m, 0], constant_vec[m, 1], constant_vec[m, 2]
+                else:
+                    vx, vy, vz = _primitive_at(
+                        m, qx, qy, qz, kind, strength, params, frame, fo_start, fo_count,
+                        fo_code, fo_param,
+                    )  # fmt: skip
                 fx += vx
                 fy += vy
                 fz += vz
@@ -591,7 +594,7 @@ def _trace_one(
 def _trace_range(
     lo, hi, write, out_offsets, points, steps_out, roots, normals, lengths, regions,
     adaptive, h_fixed, tol, h_min, h_max, max_steps, pliability, midpoint,
-    kind, strength, params, frame, fo_start, fo_count, fo_code, fo_param,
+    kind, strength, params, frame, fo_start, fo_count, fo_code, fo_param, constant, constant_vec,
     sphere_centre, sphere_radius, domain, glo_off, glo_idx, g_lo, g_cell, g_dims, g_start, g_idx,
     group, owner,
     collide, centre, depth, bound, margin, outside,
@@ -602,9 +605,9 @@ def _trace_range(
         steps_out[i] = _trace_one(
             i, write, out_offsets[i], points, roots, normals, lengths, regions,
             adaptive, h_fixed, tol, h_min, h_max, max_steps, pliability, midpoint,
-            kind, strength, params, frame, fo_start, fo_count, fo_code, fo_param,
-            sphere_centre, sphere_radius, domain, glo_off, glo_idx, g_lo, g_cell, g_dims,
-            g_start, g_idx, group, owner, collide, centre, depth, bound, margin, outside,
+            kind, strength, params, frame, fo_start, fo_count, fo_code, fo_param, constant,
+            constant_vec, sphere_centre, sphere_radius, domain, glo_off, glo_idx, g_lo, g_cell,
+            g_dims, g_start, g_idx, group, owner, collide, centre, depth, bound, margin, outside,
             sweep_on, strand_curve, c_off, c_arc, c_tan, c_pts,
         )  # fmt: skip
 
@@ -640,6 +643,34 @@ def _keep_written(
     np.cumsum(written + 1, out=new_offsets[1:])
     _move_rows_forward(points, offsets, new_offsets)
     return points[: int(new_offsets[-1])], new_offsets
+
+
+def constant_vectors(p: PackedField) -> tuple[np.ndarray, np.ndarray]:
+    """(bool (M,), float64 (M, 3)): which primitives are the same vector everywhere (a
+    uniform field whose falloffs are all constant factors) and that vector, computed with the
+    very operations `_primitive_at` does, in its order (IEEE doubles: the same bits), so that
+    the tracer adds it without evaluating the primitive at every point."""
+    m_count = p.kind.shape[0]
+    constant = np.zeros(m_count, dtype=np.bool_)
+    vectors = np.zeros((m_count, 3), dtype=np.float64)
+    for m in range(m_count):
+        falloffs = range(int(p.fo_start[m]), int(p.fo_start[m] + p.fo_count[m]))
+        if p.kind[m] != _UNIFORM or any(p.fo_code[f] != _FO_CONSTANT for f in falloffs):
+            continue
+        constant[m] = True
+        ox, oy, oz = (float(p.params[m, k]) for k in range(3))
+        if ox == 0.0 and oy == 0.0 and oz == 0.0:
+            continue
+        mag = float(p.strength[m])
+        for f in falloffs:
+            mag *= float(p.fo_param[f, 0])
+        r = [float(x) for x in p.frame[m]]
+        vectors[m] = (
+            mag * (r[12] * ox + r[13] * oy + r[14] * oz),
+            mag * (r[15] * ox + r[16] * oy + r[17] * oz),
+            mag * (r[18] * ox + r[19] * oy + r[20] * oz),
+        )
+    return constant, vectors
 
 
 # ---------------------------------------------------------------- driver
@@ -733,7 +764,8 @@ def trace_strands(
         adaptive, h_fixed, tol, h_min, h_max, int(style.max_steps), float(style.pliability),
         style.integrator == "midpoint",
         p.kind, p.strength, p.params, p.frame, p.fo_start, p.fo_count, p.fo_code, p.fo_param,
-        p.sphere_centre, p.sphere_radius, p.domain, p.global_offsets, p.global_index,
+        *constant_vectors(p), p.sphere_centre, p.sphere_radius, p.domain, p.global_offsets,
+        p.global_index,
         p.grid.lo, float(p.grid.cell), p.grid.dims, p.grid.start, p.grid.index,
         p.group, exclusive_owners(p, roots, regs),
         collide, centre, depth, bound, margin, outside, *sweep_arrays,
