@@ -59,7 +59,7 @@ else:
 once()  # compiles: every kernel's object code is in memory
 import importlib
 from numba.core.registry import CPUDispatcher
-functions, objects = [], []
+functions, objects = [], 0
 for name in modules:
     module = importlib.import_module("hairc.runtime." + name)
     for attr in dir(module):
@@ -72,8 +72,8 @@ for name in modules:
                 obj = library.serialize_using_object_code()[2][0]
             except RuntimeError:  # loaded from a cache: no object code
                 continue
-            path = f"{folder}/{name}.{attr}.{len(objects)}.o"
-            objects.append(path)
+            path = f"{folder}/{name}.{attr}.{objects}.o"
+            objects += 1
             with open(path, "wb") as f:
                 f.write(obj)
             table = subprocess.run(["objdump", "-t", path], capture_output=True, text=True)
@@ -90,14 +90,13 @@ for name in modules:
                                           symbol, module.__name__ + "." + attr])
 with open(folder + "/functions.json", "w") as f:
     json.dump(functions, f)
-t = time.perf_counter()
 start = time.clock_gettime(time.CLOCK_MONOTONIC)
 for _ in range(repeat):
     once()
 end = time.clock_gettime(time.CLOCK_MONOTONIC)
 with open(folder + "/window.json", "w") as f:
     json.dump([start, end], f)
-print(f"{repeat} runs: {time.perf_counter() - t:.2f} s", flush=True)
+print(f"{repeat} runs: {end - start:.2f} s", flush=True)
 """
 
 
@@ -193,11 +192,14 @@ def _report(samples: str, functions: list, window: list[float], lines: int) -> N
         for offset, where in zip(offsets, found, strict=False):
             by_line[where.replace(str(SRC) + "/", "")] += counter[offset]
     print("\n| source line | share | code |\n|---|---|---|")
+    sources: dict[str, list[str]] = {}
     for where, n in by_line.most_common(lines):
         file, _, number = where.rpartition(":")
         code = ""
         if number.isdigit() and (SRC / file).exists():
-            code = (SRC / file).read_text().splitlines()[int(number) - 1].strip()
+            if file not in sources:
+                sources[file] = (SRC / file).read_text().splitlines()
+            code = sources[file][int(number) - 1].strip()
         print(f"| {where} | {100 * n / total:.1f} % | `{code[:70]}` |")
 
 
