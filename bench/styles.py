@@ -39,13 +39,23 @@ PAUSE_HELP = (
 
 
 def _process(
-    style: str, hairs: int, out: Path, src: Path | None = None, pause: float = 0.0
+    style: str,
+    hairs: int,
+    out: Path,
+    src: Path | None = None,
+    pause: float = 0.0,
+    file: Path | None = None,
 ) -> tuple[float, float]:
     """(wall seconds, peak RSS MiB) of one `hairc build` process (os.wait4: its own rusage):
     the installed `hairc`, or with `src` the hairc in that folder (first on PYTHONPATH, its
-    own bytecode read; bench/compare.py); started `pause` seconds after the call (PAUSE_HELP)."""
+    own bytecode read; bench/compare.py); started `pause` seconds after the call (PAUSE_HELP).
+    With `file` (a script or compiled IR, bench/floor.py) it builds that, as it is, instead
+    of stdlib:STYLE at `hairs` hairs."""
     time.sleep(pause)
-    command = ["build", f"stdlib:{style}", "--hairs", str(hairs), "-o", str(out)]
+    if file is None:
+        command = ["build", f"stdlib:{style}", "--hairs", str(hairs), "-o", str(out)]
+    else:
+        command = ["build", str(file), "-o", str(out)]
     env = None
     if src is None:
         argv = [str(HAIRC), *command]
