@@ -1,6 +1,7 @@
 """What bounds a style's build: the style against its floor twin, as processes.
 
-    .venv/bin/python bench/floor.py [--hairs 50000] [--rounds 2] [--pause 0] [STYLE ...]
+    .venv/bin/python bench/floor.py [--hairs 50000] [--rounds 2] [--pause 0] [--split]
+                                    [STYLE ...]
 
 A style's floor twin is the style itself (its hairs, regions, lengths, step, sweeps, curl,
 clustering and output) with no field primitive and no collision: every strand grows straight
@@ -19,10 +20,13 @@ other,
 
 and prints a Markdown table of the faster run of each (the rounds alternate, as this
 machine's speed drifts from one minute to the next), the points of each, and what the field
-and the collision cost (the style less its twin). Where the twin itself takes longer than
-the style's target (bench/styles.py: 2 s, 3 s for the rollers), no field model, however
-cheap, brings the style to its target: only fewer points (a longer step, shorter or fewer
-hairs) or a cheaper pipeline would.
+and the collision cost (the style less its twin). `--split` adds two more twins to each
+round, the style with its field and no collision and the style with its collision and no
+field, and what each costs over the floor twin (the two need not add up to the style's: a
+strand the field lays onto the head is pushed and slid at every step, a straight one
+seldom). Where the twin itself takes longer than the style's target (bench/styles.py: 2 s,
+3 s for the rollers), no field model, however cheap, brings the style to its target: only
+fewer points (a longer step, shorter or fewer hairs) or a cheaper pipeline would.
 """
 
 from __future__ import annotations
@@ -36,8 +40,11 @@ from pathlib import Path
 from styles import PAUSE_HELP, TARGET_S, _process  # one `hairc build` process, timed
 
 
-def floor_twin(style: str, hairs: int) -> str:
-    """The floor twin of stdlib:STYLE at `hairs` hairs, as canonical IR JSON."""
+def floor_twin(style: str, hairs: int, field: bool = False, collision: bool = False) -> str:
+    """The floor twin of stdlib:STYLE at `hairs` hairs, as canonical IR JSON; with `field`
+    it keeps the style's field (the twin with the field alone), with `collision` the style's
+    collision (the twin with the collision alone: straight strands, as the sweep and the
+    root normals have them, pushed out of the head)."""
     from hairc.compiler.pipeline import compile_target
     from hairc.ir.codec import to_json
 
@@ -46,8 +53,10 @@ def floor_twin(style: str, hairs: int) -> str:
     twin = dataclasses.replace(
         compiled,
         name=f"{compiled.name}_floor",
-        primitives=(),
-        collision=dataclasses.replace(compiled.collision, enabled=False),
+        primitives=compiled.primitives if field else (),
+        collision=dataclasses.replace(
+            compiled.collision, enabled=compiled.collision.enabled and collision
+        ),
     )
     return to_json(twin)
 
@@ -67,36 +76,55 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--hairs", type=int, default=50_000)
     parser.add_argument("--rounds", type=int, default=2)
     parser.add_argument("--pause", type=float, default=0.0, help=PAUSE_HELP)
+    parser.add_argument(
+        "--split", action="store_true", help="also the twins with the field alone and the "
+        "collision alone (what each costs over the floor)",
+    )  # fmt: skip
     opts = parser.parse_intermixed_args(argv)
     from hairc.compiler.resolve import stdlib_names
 
     styles = opts.styles or stdlib_names()
+    twins = {"twin": (False, False)}
+    if opts.split:
+        twins |= {"field alone": (True, False), "collision alone": (False, True)}
     print(f"# each a whole `hairc build` process, the faster of {opts.rounds} alternating runs, "
           f"{opts.hairs} hairs, {opts.pause:g} s pause before each")  # fmt: skip
+    split = " | field alone | collision alone" if opts.split else ""
     print(
         "| style | points | style's process | floor twin's points | floor twin's process | "
-        "field + collision | fixed costs (1 hair) | target | the twin within it |"
+        f"field + collision{split} | fixed costs (1 hair) | target | the twin within it |"
     )
-    print("|---" * 9 + "|")
+    print("|---" * (9 + 2 * opts.split) + "|")
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "x.hair"
         _process(styles[0], 1000, out)  # warm the kernel cache and the file system
         for style in styles:
-            twin = Path(tmp) / f"{style}_floor.ir.json"
-            twin.write_text(floor_twin(style, opts.hairs), encoding="utf-8")
-            runs: dict[str, list[float]] = {"style": [], "twin": [], "fixed": []}
+            files = {}
+            for name, (field, collision) in twins.items():
+                files[name] = Path(tmp) / f"{style}_{name.replace(' ', '_')}.ir.json"
+                text = floor_twin(style, opts.hairs, field, collision)
+                files[name].write_text(text, encoding="utf-8")
+            runs: dict[str, list[float]] = {}
             points = {}
             for _ in range(opts.rounds):
-                runs["style"].append(_process(style, opts.hairs, out, pause=opts.pause)[0])
+                runs.setdefault("style", []).append(
+                    _process(style, opts.hairs, out, pause=opts.pause)[0]
+                )
                 points["style"] = _points(out)
-                runs["twin"].append(_process(style, 0, out, pause=opts.pause, file=twin)[0])
-                points["twin"] = _points(out)
-                runs["fixed"].append(_process(style, 1, out, pause=opts.pause)[0])
+                for name, file in files.items():
+                    runs.setdefault(name, []).append(
+                        _process(style, 0, out, pause=opts.pause, file=file)[0]
+                    )
+                    points[name] = _points(out)
+                runs.setdefault("fixed", []).append(_process(style, 1, out, pause=opts.pause)[0])
             best = {k: min(v) for k, v in runs.items()}
             target = TARGET_S.get(style, 2.0)
+            over = "".join(
+                f" | {best[name] - best['twin']:.2f} s" for name in twins if name != "twin"
+            )
             print(f"| {style} | {points['style'] / 1e6:.2f} M | {best['style']:.2f} s "
                   f"| {points['twin'] / 1e6:.2f} M | {best['twin']:.2f} s "
-                  f"| {best['style'] - best['twin']:.2f} s | {best['fixed']:.2f} s "
+                  f"| {best['style'] - best['twin']:.2f} s{over} | {best['fixed']:.2f} s "
                   f"| {target:g} s | {'yes' if best['twin'] <= target else 'no'} |",
                   flush=True)  # fmt: skip
     return 0
