@@ -31,9 +31,10 @@ def test_the_floor_twin_is_the_style_without_its_field_and_collision():
     twin = from_json(floor.floor_twin("default", 300))
     assert style.primitives and twin.primitives == ()
     assert style.collision.enabled and not twin.collision.enabled
-    assert dataclasses.replace(
+    restored = dataclasses.replace(
         twin, name=style.name, primitives=style.primitives, collision=style.collision
-    ) == dataclasses.replace(style)
+    )
+    assert restored == style
 
     ours, theirs = grow(twin), grow(style)
     roots = ours.strands.points[ours.strands.offsets[:-1]]
