@@ -37,37 +37,31 @@ import sys
 import tempfile
 from pathlib import Path
 
+from hairc import ir
 from styles import PAUSE_HELP, TARGET_S, _process  # one `hairc build` process, timed
 
 
-def floor_twin(style: str, hairs: int, field: bool = False, collision: bool = False) -> str:
-    """The floor twin of stdlib:STYLE at `hairs` hairs, as canonical IR JSON; with `field`
-    it keeps the style's field (the twin with the field alone), with `collision` the style's
-    collision (the twin with the collision alone: straight strands, as the sweep and the
-    root normals have them, pushed out of the head)."""
-    from hairc.compiler.pipeline import compile_target
-    from hairc.ir.codec import to_json
-
-    compiled = compile_target(f"stdlib:{style}", settings=[f"hairs={hairs}"]).style
-    assert compiled is not None, style
-    twin = dataclasses.replace(
-        compiled,
-        name=f"{compiled.name}_floor",
-        primitives=compiled.primitives if field else (),
+def floor_twin(style: ir.Style, field: bool = False, collision: bool = False) -> ir.Style:
+    """The floor twin of a compiled style; with `field` it keeps the style's field (the twin
+    with the field alone), with `collision` the style's collision (the twin with the
+    collision alone: straight strands, as the sweep and the root normals have them, pushed out
+    of the head)."""
+    return dataclasses.replace(
+        style,
+        name=f"{style.name}_floor",
+        primitives=style.primitives if field else (),
         collision=dataclasses.replace(
-            compiled.collision, enabled=compiled.collision.enabled and collision
+            style.collision, enabled=style.collision.enabled and collision
         ),
     )
-    return to_json(twin)
 
 
 def _points(path: Path) -> int:
     """The number of points of a cyHair file (its header)."""
-    import struct
+    from hairc.runtime.formats.cyhair import HEADER
 
     with open(path, "rb") as f:
-        header = f.read(12)
-    return struct.unpack("<4sII", header)[2]
+        return HEADER.unpack(f.read(HEADER.size))[2]
 
 
 def main(argv: list[str]) -> int:
@@ -81,7 +75,9 @@ def main(argv: list[str]) -> int:
         "collision alone (what each costs over the floor)",
     )  # fmt: skip
     opts = parser.parse_intermixed_args(argv)
+    from hairc.compiler.pipeline import compile_target
     from hairc.compiler.resolve import stdlib_names
+    from hairc.ir.codec import to_json
 
     styles = opts.styles or stdlib_names()
     twins = {"twin": (False, False)}
@@ -99,10 +95,12 @@ def main(argv: list[str]) -> int:
         out = Path(tmp) / "x.hair"
         _process(styles[0], 1000, out)  # warm the kernel cache and the file system
         for style in styles:
+            compiled = compile_target(f"stdlib:{style}", settings=[f"hairs={opts.hairs}"]).style
+            assert compiled is not None, style
             files = {}
             for name, (field, collision) in twins.items():
                 files[name] = Path(tmp) / f"{style}_{name.replace(' ', '_')}.ir.json"
-                text = floor_twin(style, opts.hairs, field, collision)
+                text = to_json(floor_twin(compiled, field, collision))
                 files[name].write_text(text, encoding="utf-8")
             runs: dict[str, list[float]] = {}
             points = {}

@@ -14,7 +14,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
 
 import floor  # noqa: E402
 from hairc.compiler.pipeline import compile_target  # noqa: E402
-from hairc.ir.codec import from_json  # noqa: E402
+from hairc.ir.codec import from_json, to_json  # noqa: E402
 from hairc.runtime.head import load_head  # noqa: E402
 from hairc.runtime.pipeline import grow  # noqa: E402
 from hairc.runtime.scalp import sample_roots, scalp_frame  # noqa: E402
@@ -28,7 +28,7 @@ def test_the_floor_twin_is_the_style_without_its_field_and_collision():
     has the style's roots and lengths, and each strand the ceil(length / step) steps a fixed
     step takes (the style's own strands at most as many: a collision may end one early)."""
     style = compile_target("stdlib:default", settings=["hairs=300"]).style
-    twin = from_json(floor.floor_twin("default", 300))
+    twin = from_json(to_json(floor.floor_twin(style)))
     assert style.primitives and twin.primitives == ()
     assert style.collision.enabled and not twin.collision.enabled
     restored = dataclasses.replace(
