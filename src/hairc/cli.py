@@ -302,19 +302,66 @@ def _read_ir(opts: argparse.Namespace, target: str):
         raise _Exit(EXIT_SCRIPT) from None
 
 
-def _style(opts: argparse.Namespace):
+def _style(opts: argparse.Namespace, runtime: Sequence[str] = ()):
     """The style a runtime command works on (FILE compiled, or read as IR), with every file it
-    reads checked against the command's output first (`_guard_output`)."""
+    reads checked against the command's output first (`_guard_output`). `runtime` names the
+    modules the command goes on to import: a script is then compiled in a second process
+    while this one imports them (beside.py; the same style either way)."""
     if is_ir_file(opts.file):
         style = _read_ir(opts, opts.file)
         inputs = [opts.file, *_ir_files(style)]
     else:
-        result = _compile(opts, opts.file)
-        if result.style is None:
-            raise _Exit(_failure(result))
-        style, inputs = result.style, result.inputs
+        found = None
+        if runtime:
+            from .beside import run_beside
+
+            found = run_beside(lambda: _compiled(opts, opts.file), lambda: _preload(runtime))
+        style, inputs, report, failure = found or _compiled(opts, opts.file)
+        sys.stderr.write(report)
+        if style is None:
+            raise _Exit(failure)
     _guard_output(getattr(opts, "output", None), inputs)
     return style
+
+
+def _compiled(opts: argparse.Namespace, target: str) -> tuple[Any, list[str], str, int]:
+    """(the style or None, every file it reads, its diagnostics rendered, the exit code when
+    it failed): a runtime command's compile, as plain data (`_style` gets it from a second
+    process)."""
+    from .compiler.pipeline import compile_target
+    from .diagnostics import render_all
+
+    result = compile_target(target, style=opts.style, settings=_settings(opts))
+    report = render_all(result.diagnostics, result.sources) if result.diagnostics else ""
+    failure = EXIT_OK if result.style is not None else _failure(result)
+    return result.style, result.inputs, report, failure
+
+
+# What `build` and `render` import after the compile anyway (their stages' modules): imported
+# while a second process compiles the script
+GROW_MODULES = (
+    "numpy",
+    "numba",
+    "hairc.ir.types",
+    "hairc.runtime.pipeline",
+    "hairc.runtime.export",
+    "hairc.runtime.collision",
+    "hairc.runtime.scalp",
+    "hairc.runtime.shearing",
+    "hairc.runtime.sweeps",
+    "hairc.runtime.trace",
+    "hairc.runtime.offset",
+    "hairc.runtime.cluster",
+)
+RENDER_MODULES = (*GROW_MODULES, "hairc.runtime.render", "hairc.runtime.image_io")
+
+
+def _preload(modules: Sequence[str]) -> None:
+    import importlib
+
+    for name in modules:
+        with contextlib.suppress(ImportError):  # the command's own import reports it
+            importlib.import_module(name)
 
 
 def _ir_files(style) -> list[str]:
@@ -514,14 +561,15 @@ def cmd_explain(opts: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _stages(opts: argparse.Namespace, title: str, last: str):
-    """The progress bar over a runtime command's stages (progress.py) and its compile time."""
+def _stages(opts: argparse.Namespace, title: str, last: str, modules: Sequence[str]):
+    """The progress bar over a runtime command's stages (progress.py) and its compile time;
+    `modules` as `_style`'s `runtime`."""
     import time
 
     from .progress import GROW_STAGES, Stages, wanted
 
     start = time.perf_counter()
-    style = _style(opts)  # compiled, and not written over (exit 2)
+    style = _style(opts, modules)  # compiled, and not written over (exit 2)
     stages = Stages(title, (*GROW_STAGES, last), wanted(opts.quiet))
     stages.timings["compile"] = time.perf_counter() - start
     return style, stages
@@ -536,7 +584,7 @@ def cmd_build(opts: argparse.Namespace) -> int:
     from . import api
 
     _binary_output(opts)
-    style, stages = _stages(opts, "build", "write")
+    style, stages = _stages(opts, "build", "write", GROW_MODULES)
     fmt = _runtime(api.check_export, opts.output, opts.format)  # before any work
     with _compile_ahead(AHEAD_BUILD), stages:
         groom = _runtime(lambda: api.grow(style, on_stage=stages.done))
@@ -556,7 +604,7 @@ def cmd_render(opts: argparse.Namespace) -> int:
             "are render.supersample (--set render.supersample=N)\n"
         )
         return EXIT_USAGE
-    style, stages = _stages(opts, "render", "render")
+    style, stages = _stages(opts, "render", "render", RENDER_MODULES)
     # the picture's path, the image budget, Mitsuba and its samples: before any work
     spp = _runtime(api.check_render, style, opts.output, opts.engine, opts.spp)
     ahead = _compile_ahead(_render_parts(style)) if opts.engine == "builtin" else None

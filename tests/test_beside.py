@@ -1,0 +1,152 @@
+"""beside.py: a runtime command compiles its script in a forked child while it imports the
+runtime; the child's value is the one this process would compute, and failures fall back."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from hairc import beside
+
+ROOT = Path(__file__).resolve().parent.parent
+linux_only = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="forks on Linux")
+
+
+def python(code: str, *args: str) -> subprocess.CompletedProcess:
+    """`code` in a fresh interpreter (this one has numba imported: it never forks)."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}
+    return subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(code), *args],
+        capture_output=True, text=True, env=env, timeout=300, check=False,
+    )  # fmt: skip
+
+
+def test_no_fork_once_numba_is_imported():
+    import numba  # noqa: F401 - what a process with the runtime has
+
+    assert not beside.can_fork()
+    ran = []
+    assert beside.run_beside(lambda: 1, lambda: ran.append(True)) is None
+    assert ran == [True]  # meanwhile runs all the same; the caller computes work()
+
+
+@linux_only
+def test_work_runs_in_a_child_while_meanwhile_runs_here():
+    out = python("""
+        import os, time
+        from hairc.beside import run_beside
+        here = os.getpid()
+        marks = []
+        def work():
+            time.sleep(0.3)
+            return os.getpid(), os.getppid(), [1.5, "x"]
+        def meanwhile():
+            marks.append(time.perf_counter())
+            time.sleep(0.3)
+        t = time.perf_counter()
+        pid, parent, value = run_beside(work, meanwhile)
+        took = time.perf_counter() - t
+        assert pid != here and parent == here, (pid, parent, here)
+        assert value == [1.5, "x"] and marks
+        assert took < 0.55, took  # the two sleeps overlapped
+        print("ok")
+    """)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "ok"
+
+
+@linux_only
+def test_a_failing_child_gives_none_and_leaves_no_process():
+    out = python("""
+        import os
+        from hairc.beside import run_beside
+        def boom():
+            raise RuntimeError("in the child")
+        assert run_beside(boom, lambda: None) is None
+        assert run_beside(lambda: os._exit(7), lambda: None) is None
+        assert run_beside(lambda: lambda: 0, lambda: None) is None  # cannot be pickled
+        try:
+            os.waitpid(-1, os.WNOHANG)
+        except ChildProcessError:
+            print("no child left")
+    """)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "no child left"
+    assert "in the child" not in out.stderr  # the child says nothing
+
+
+@linux_only
+def test_meanwhile_raising_kills_the_child():
+    out = python("""
+        import os, time
+        from hairc.beside import run_beside
+        def slow():
+            time.sleep(30)
+            return 1
+        def fail():
+            raise KeyError("meanwhile")
+        t = time.perf_counter()
+        try:
+            run_beside(slow, fail)
+        except KeyError:
+            pass
+        assert time.perf_counter() - t < 5
+        try:
+            os.waitpid(-1, os.WNOHANG)
+        except ChildProcessError:
+            print("killed")
+    """)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "killed"
+
+
+CLI = """
+    import sys
+    import hairc.beside as b
+    b.ENABLED = sys.argv[1] == "fork"
+    seen = []
+    run = b.run_beside
+    b.run_beside = lambda work, meanwhile: seen.append(b.can_fork()) or run(work, meanwhile)
+    from hairc.cli import main
+    code = main(sys.argv[2:])
+    sys.stderr.write(f"forked={seen}\\n")
+    sys.exit(code)
+"""
+
+
+@linux_only
+def test_build_forked_and_serial_write_the_same_bytes(tmp_path):
+    outs = {}
+    for mode in ("fork", "serial"):
+        out = tmp_path / f"{mode}.hair"
+        done = python(CLI, mode, "build", "stdlib:braid", "--hairs", "300", "-q", "-o", str(out))
+        assert done.returncode == 0, done.stderr
+        assert f"forked=[{mode == 'fork'}]" in done.stderr
+        outs[mode] = out.read_bytes()
+    assert outs["fork"] == outs["serial"]
+
+
+@linux_only
+def test_a_script_error_reads_the_same_forked_and_serial(tmp_path):
+    script = tmp_path / "bad.hair"
+    script.write_text("style s {\n  lenght = 30cm\n}\n", encoding="utf-8")
+    results = {}
+    for mode in ("fork", "serial"):
+        done = python(CLI, mode, "build", str(script), "-o", str(tmp_path / "x.hair"))
+        assert f"forked=[{mode == 'fork'}]" in done.stderr
+        results[mode] = (done.returncode, done.stderr.replace(f"forked=[{mode == 'fork'}]", ""))
+    assert results["fork"] == results["serial"]
+    code, err = results["fork"]
+    assert code == 1 and "bad.hair:2:" in err and "^" in err
+    assert not (tmp_path / "x.hair").exists()
+    bad_set = {}
+    for mode in ("fork", "serial"):
+        done = python(CLI, mode, "build", "stdlib:braid", "--set", "nosuch=1", "-o",
+                      str(tmp_path / "y.hair"))  # fmt: skip
+        bad_set[mode] = (done.returncode, done.stderr.replace(f"forked=[{mode == 'fork'}]", ""))
+    assert bad_set["fork"] == bad_set["serial"] and bad_set["fork"][0] == 2
