@@ -15,13 +15,22 @@ from hairc import beside
 
 ROOT = Path(__file__).resolve().parent.parent
 linux_only = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="forks on Linux")
+NO_CHILD_LEFT = """
+    import os
+    try:
+        os.waitpid(-1, os.WNOHANG)
+    except ChildProcessError:
+        print("no child left")
+"""
 
 
-def python(code: str, *args: str) -> subprocess.CompletedProcess:
-    """`code` in a fresh interpreter (this one has numba imported: it never forks)."""
+def python(code: str, *args: str, reaped: bool = False) -> subprocess.CompletedProcess:
+    """`code` in a fresh interpreter (this one has numba imported: it never forks); `reaped`:
+    then it prints "no child left" if it has no child process, reaped or running."""
     env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}
+    code = textwrap.dedent(code) + (textwrap.dedent(NO_CHILD_LEFT) if reaped else "")
     return subprocess.run(
-        [sys.executable, "-c", textwrap.dedent(code), *args],
+        [sys.executable, "-c", code, *args],
         capture_output=True, text=True, env=env, timeout=300, check=False,
     )  # fmt: skip
 
@@ -62,7 +71,8 @@ def test_work_runs_in_a_child_while_meanwhile_runs_here():
 
 @linux_only
 def test_a_failing_child_gives_none_and_leaves_no_process():
-    out = python("""
+    out = python(
+        """
         import os
         from hairc.beside import run_beside
         def boom():
@@ -70,11 +80,9 @@ def test_a_failing_child_gives_none_and_leaves_no_process():
         assert run_beside(boom, lambda: None) is None
         assert run_beside(lambda: os._exit(7), lambda: None) is None
         assert run_beside(lambda: lambda: 0, lambda: None) is None  # cannot be pickled
-        try:
-            os.waitpid(-1, os.WNOHANG)
-        except ChildProcessError:
-            print("no child left")
-    """)
+    """,
+        reaped=True,
+    )
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "no child left"
     assert "in the child" not in out.stderr  # the child says nothing
@@ -82,7 +90,8 @@ def test_a_failing_child_gives_none_and_leaves_no_process():
 
 @linux_only
 def test_meanwhile_raising_kills_the_child():
-    out = python("""
+    out = python(
+        """
         import os, time
         from hairc.beside import run_beside
         def slow():
@@ -96,13 +105,11 @@ def test_meanwhile_raising_kills_the_child():
         except KeyError:
             pass
         assert time.perf_counter() - t < 5
-        try:
-            os.waitpid(-1, os.WNOHANG)
-        except ChildProcessError:
-            print("killed")
-    """)
+    """,
+        reaped=True,
+    )
     assert out.returncode == 0, out.stderr
-    assert out.stdout.strip() == "killed"
+    assert out.stdout.strip() == "no child left"
 
 
 CLI = """
