@@ -166,7 +166,7 @@ def test_piped_commands_show_no_progress_and_verbose_shows_the_stages(tmp_path) 
         assert code == 0 and stdout == ""
         stages = re.findall(r"^  (\S+) +(\d+\.\d{3}) s$", stderr, re.M)
         names = [name for name, _ in stages]
-        assert names[:3] == ["compile", "head", "scalp"] and names[-2:] == [last, "total"]
+        assert names[:3] == ["compile+imports", "head", "scalp"] and names[-2:] == [last, "total"]
         assert {"collision", "shearing", "sweeps", "trace", "offset+cluster"} <= set(names)
     code, _, stderr = _cli(["build", *argv, "-q", "-v", "-o", str(tmp_path / "c.npz")])
     assert code == 2 and "not allowed with" in stderr

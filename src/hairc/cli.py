@@ -562,8 +562,9 @@ def cmd_explain(opts: argparse.Namespace) -> int:
 
 
 def _stages(opts: argparse.Namespace, title: str, last: str, modules: Sequence[str]):
-    """The progress bar over a runtime command's stages (progress.py) and its compile time;
-    `modules` as `_style`'s `runtime`."""
+    """The progress bar over a runtime command's stages (progress.py), and the seconds the
+    compile and the runtime's imports took together (they run side by side: `_style`, with
+    `modules` as its `runtime`)."""
     import time
 
     from .progress import GROW_STAGES, Stages, wanted
@@ -571,7 +572,7 @@ def _stages(opts: argparse.Namespace, title: str, last: str, modules: Sequence[s
     start = time.perf_counter()
     style = _style(opts, modules)  # compiled, and not written over (exit 2)
     stages = Stages(title, (*GROW_STAGES, last), wanted(opts.quiet))
-    stages.timings["compile"] = time.perf_counter() - start
+    stages.timings["compile+imports"] = time.perf_counter() - start
     return style, stages
 
 
