@@ -67,29 +67,27 @@ def run_beside(work: Callable[[], T], meanwhile: Callable[[], object]) -> T | No
         try:
             os.close(read_end)
             data = pickle.dumps(work(), protocol=pickle.HIGHEST_PROTOCOL)
-            with os.fdopen(write_end, "wb") as pipe:
-                pipe.write(data)
+            with os.fdopen(write_end, "wb") as sink:
+                sink.write(data)
             status = 0
         except BaseException:  # noqa: BLE001, S110 - the parent computes it again
             pass
         finally:
             os._exit(status)
     os.close(write_end)
-    done = False
+    pipe = os.fdopen(read_end, "rb")
     try:
         meanwhile()
-        with os.fdopen(read_end, "rb") as pipe:
-            data = pipe.read()
+        data = pipe.read()
         _, status = os.waitpid(pid, 0)
-        done = True
+    except BaseException:  # meanwhile() raised, or Ctrl-C: the child's work is not wanted
+        with contextlib.suppress(OSError):
+            os.kill(pid, signal.SIGKILL)
+        with contextlib.suppress(OSError):
+            os.waitpid(pid, 0)
+        raise
     finally:
-        if not done:  # meanwhile() raised (or Ctrl-C): the child's work is not wanted
-            with contextlib.suppress(OSError):
-                os.close(read_end)
-            with contextlib.suppress(OSError):
-                os.kill(pid, signal.SIGKILL)
-            with contextlib.suppress(OSError):
-                os.waitpid(pid, 0)
+        pipe.close()
     if status != 0 or not data:
         return None
     try:
