@@ -41,7 +41,7 @@ def test_no_fork_once_numba_is_imported():
     assert not beside.can_fork()
     ran = []
     assert beside.run_beside(lambda: 1, lambda: ran.append(True)) is None
-    assert ran == [True]  # meanwhile runs all the same; the caller computes work()
+    assert ran == []  # the caller computes work() and goes on as without a child
 
 
 @linux_only

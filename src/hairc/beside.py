@@ -7,7 +7,8 @@ itself, 0.15-0.3 s) and importing the runtime (numpy, numba and the kernels' mod
 run. `run_beside(work, meanwhile)` runs `work()` in a forked child while `meanwhile()` runs here,
 and returns the child's value (pickled back through a pipe). The compile is a pure function of
 its inputs, so its value is the one this process would compute, and every output the same bytes
-(tested).
+(tested). The price: a script with errors is reported once both are done (after about 0.35 s
+rather than the compile's 0.15-0.3 s); `hairc check` compiles alone.
 
 It forks only where that is safe and pays: on Linux, and only before numba is imported here
 (its worker threads and any thread of this process would not survive a fork; and a process that
@@ -46,21 +47,20 @@ def can_fork() -> bool:
 def run_beside(work: Callable[[], T], meanwhile: Callable[[], object]) -> T | None:
     """work()'s value, computed in a forked child while meanwhile() runs in this process; None
     when no child computed it (see the module's doc): the caller then calls work() itself.
-    meanwhile() runs either way, and what it raises is raised here (the child killed first)."""
+    meanwhile() runs only beside a child (where none can start, it is not run: the caller's
+    later work does it after work(), as it would without this module); what it raises is
+    raised here, the child killed first."""
     if not can_fork():
-        meanwhile()
         return None
     try:
         read_end, write_end = os.pipe()
     except OSError:
-        meanwhile()
         return None
     try:
         pid = os.fork()
     except OSError:
         os.close(read_end)
         os.close(write_end)
-        meanwhile()
         return None
     if pid == 0:  # the child: compute, send, and leave without running this process's exits
         status = 1
