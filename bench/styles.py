@@ -7,10 +7,11 @@ For each style (default: the whole standard library, `hairc styles`) it runs
     hairc build stdlib:STYLE --hairs 50000 -o OUT.hair
 
 as a subprocess (kernels from the warm cache; one warm-up build first), and reports its wall
-time and peak RSS, then grows the style once more in this process for the time of each stage
-(compile, head, scalp, depth map, lengths, sweeps, trace, offsets + clustering, and the fit
-onto the head where there is one) in a second child process, and the output's size. This
-process stays small: a child's peak RSS counts the pages of the process it was forked from.
+time and peak RSS, then compiles, grows and writes the style once more in a second child
+process for the time of each stage (compile, head, scalp, depth map, lengths, sweeps, trace,
+offsets, cluster, the collision pass after them, the write of the cyHair file), and the
+output's points. This process stays small: a child's peak RSS counts the pages of the process
+it was forked from.
 The last columns set the cost per output point against Blender 4.5's hair node groups on
 this machine (Generate, Curl, Clump and Noise: about 19 s for 50,000 strands of 300 points,
 1.27 us a point, issue 12) and the target (at most 2 s a style, 3 s for the 273-current
@@ -28,6 +29,20 @@ import time
 from pathlib import Path
 
 BLENDER_US_PER_POINT = 19.0 / (50_000 * 300) * 1e6  # issue 12's measurement
+# the table's stage columns: the pipeline's timings (and the offset stage's parts) by name
+COLUMNS = {
+    "compile": "compile",
+    "head": "head",
+    "scalp": "scalp",
+    "collision": "depth map",
+    "shearing": "lengths",
+    "sweeps": "sweeps",
+    "trace": "trace",
+    "offsets": "offsets",
+    "cluster": "cluster",
+    "collision pass": "collision pass",
+    "write": "write",
+}
 TARGET_S = {"rollers": 3.0}  # the others: 2 s
 HAIRC = Path(sys.executable).with_name("hairc")
 PAUSE_HELP = (
@@ -94,6 +109,7 @@ def _stages(style: str, hairs: int) -> tuple[dict[str, float], int]:
 
 def _stages_here(style: str, hairs: int) -> tuple[dict[str, float], int]:
     from hairc.compiler.pipeline import compile_target
+    from hairc.runtime.export import output_format, write_groom
     from hairc.runtime.pipeline import grow
 
     start = time.perf_counter()
@@ -101,7 +117,12 @@ def _stages_here(style: str, hairs: int) -> tuple[dict[str, float], int]:
     compile_s = time.perf_counter() - start
     assert compiled is not None, style
     groom = grow(compiled)
-    stages = {"compile": compile_s, **groom.timings}
+    with tempfile.TemporaryDirectory() as tmp:
+        out = str(Path(tmp) / "x.hair")
+        start = time.perf_counter()
+        write_groom(groom, out, output_format(out, None))
+        write_s = time.perf_counter() - start
+    stages = {"compile": compile_s, **groom.timings, **groom.parts, "write": write_s}
     return stages, int(groom.strands.points.shape[0])
 
 
@@ -114,13 +135,12 @@ def main(argv: list[str]) -> int:
     from hairc.compiler.resolve import stdlib_names
 
     styles = opts.styles or stdlib_names()
-    columns = ("compile", "head", "scalp", "collision", "shearing", "sweeps", "trace",
-               "offset+cluster")  # fmt: skip
     print(f"# hairc build stdlib:STYLE --hairs {opts.hairs} -o x.hair, whole process "
-          f"({os.cpu_count()} cores, {opts.pause:g} s pause before each)")  # fmt: skip
-    print("| style | points | process | peak RSS | " + " | ".join(columns)
+          f"({os.cpu_count()} cores, {opts.pause:g} s pause before each); the stages' "
+          "seconds from one more build in a process of its own")  # fmt: skip
+    print("| style | points | process | peak RSS | " + " | ".join(COLUMNS.values())
           + " | us/point | Blender / hairc | target |")  # fmt: skip
-    print("|---" * (len(columns) + 7) + "|")
+    print("|---" * (len(COLUMNS) + 7) + "|")
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "x.hair"
         _process(styles[0], 1000, out)  # warm the kernel cache and the file system
@@ -129,7 +149,7 @@ def main(argv: list[str]) -> int:
             stages, points = _stages(style, opts.hairs)
             us = wall / points * 1e6
             target = TARGET_S.get(style, 2.0)
-            cells = " | ".join(f"{stages.get(c, 0.0):.2f}" for c in columns)
+            cells = " | ".join(f"{stages.get(c, 0.0):.2f}" for c in COLUMNS)
             print(f"| {style} | {points / 1e6:.2f} M | {wall:.2f} s | {rss:.0f} MiB | {cells} "
                   f"| {us:.3f} | {BLENDER_US_PER_POINT / us:.1f}x | "
                   f"{'met' if wall <= target else f'{target:g} s'} |", flush=True)  # fmt: skip

@@ -206,3 +206,22 @@ def test_a_groom_moves_its_points_in_place_after_the_trace() -> None:
     assert points > 3_000_000  # large enough that the stages' small arrays do not count
     assert peak - marks["trace"] < 0.5 * points  # 0.30 here
     assert now - marks["trace"] < 0.2 * points  # the final points are the trace's own
+
+
+def test_the_offset_stage_times_its_parts_within_it():
+    """GIVEN a style with curls, clustering and collision
+    WHEN it is grown, then grown again through a stage cache that holds every stage
+    THEN the offset stage's parts (offsets, cluster, collision pass) are timed, each at least
+    0 and together within the stage's own seconds; a stage taken from the cache has none."""
+    from hairc.runtime.stage_cache import StageCache
+
+    style = compile_target("stdlib:bob", settings=["hairs=300"]).style
+    assert style is not None and style.curl is not None and style.cluster is not None
+    groom = grow(style)
+    assert set(groom.parts) == {"offsets", "cluster", "collision pass"}
+    assert all(t >= 0.0 for t in groom.parts.values())
+    assert sum(groom.parts.values()) <= groom.timings["offset+cluster"]
+    cache = StageCache()
+    grow(style, cache=cache)
+    again = grow(style, cache=cache)
+    assert again.parts == {} and np.array_equal(again.strands.points, groom.strands.points)

@@ -45,6 +45,9 @@ class Groom:
     centroid: np.ndarray
     strands: Strands
     timings: dict[str, float] = field(default_factory=dict)
+    # seconds of the parts of a stage: the offset stage's "offsets", "cluster" and "collision
+    # pass" (a stage taken from a cache has none); within `timings`' stages, not beside them
+    parts: dict[str, float] = field(default_factory=dict)
     # the reference head's fit onto this head (4x4, `landmarks.fit`); None: grown as written
     fit: np.ndarray | None = None
 
@@ -117,10 +120,12 @@ def grow(
     # page of it touched anew); a cached trace's stay as they are, each later step's points a
     # new array, freed once the next has its own
     own = cache is None
-    strands = run("offset+cluster", lambda: _offsets(traced.strands, style, frame, depth, own))
+    parts: dict[str, float] = {}
+    strands = run("offset+cluster", lambda: _offsets(traced.strands, style, frame, depth, own,
+                                                     parts))  # fmt: skip
     lap("offset+cluster")
     if fitted is None:
-        return Groom(style, head, frame.centroid, strands, timings)
+        return Groom(style, head, frame.centroid, strands, timings, parts=parts)
     m = fitted[0]
     normal = strands.root_normal.astype(np.float64) @ np.linalg.inv(m[:3, :3])
     normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-30)
@@ -131,7 +136,7 @@ def grow(
     )
     centroid = landmarks.apply(m, frame.centroid[None, :])[0]
     timings["fit"] = time.perf_counter() - clock
-    return Groom(style, world_head, centroid, strands, timings, m)
+    return Groom(style, world_head, centroid, strands, timings, m, parts)
 
 
 def _head_and_fit(style: ir.Style) -> tuple[TriangleMesh, tuple | None]:
@@ -142,17 +147,21 @@ def _head_and_fit(style: ir.Style) -> tuple[TriangleMesh, tuple | None]:
     return world_head, _fit(style, world_head)
 
 
-def _offsets(strands: Strands, style: ir.Style, frame, depth, own: bool) -> Strands:
+def _offsets(
+    strands: Strands, style: ir.Style, frame, depth, own: bool, parts: dict[str, float]
+) -> Strands:
     """§4: curls and clustering, and the vertices they moved into the head pushed out; `own`:
     nothing else holds the strands, and each step moves their points in place (the same
-    values)."""
+    values). `parts` receives each part's seconds (`Groom.parts`)."""
     jit.ahead("noise")  # a first run: their kernels from the second process (jit.CompileAhead)
     jit.ahead("curl")
-    strands = curl_and_cluster(strands, style, frame.centroid, own)
+    strands = curl_and_cluster(strands, style, frame.centroid, own, parts)
     moved = style.curl is not None or (style.cluster is not None and style.cluster.amount > 0)
+    start = time.perf_counter()
     if depth is not None and moved:
         jit.ahead("collide")
         strands = collide_after_offsets(strands, depth, style.collision.margin, own)
+    parts["collision pass"] = time.perf_counter() - start
     return strands
 
 
@@ -209,19 +218,29 @@ def check_inputs(style: ir.Style) -> None:
 
 
 def curl_and_cluster(
-    strands: Strands, style: ir.Style, centroid: np.ndarray, own: bool = False
+    strands: Strands,
+    style: ir.Style,
+    centroid: np.ndarray,
+    own: bool = False,
+    parts: dict[str, float] | None = None,
 ) -> Strands:
     """The offset stage (§4.2) and then the clustering (§4.4), in place when `own` (as
-    `_offsets`)."""
+    `_offsets`); `parts`, where given, receives the seconds of "offsets" and "cluster"."""
     from .cluster import cluster_strands
     from .offset import offset_strands
 
+    seconds = {"offsets": 0.0, "cluster": 0.0}
     if strands.count:
+        start = time.perf_counter()
         out = strands.points if own else None
         strands = offset_strands(strands, style.curl, centroid, stage(style.seed, "curl"), out)
+        middle = time.perf_counter()
         jit.ahead("cluster")  # a first run: as "curl" in `_offsets`
         out = strands.points if own else None
         strands = cluster_strands(strands, style.cluster, stage(style.seed, "cluster"), out)
+        seconds = {"offsets": middle - start, "cluster": time.perf_counter() - middle}
+    if parts is not None:
+        parts.update(seconds)
     return strands
 
 
