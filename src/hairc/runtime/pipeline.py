@@ -136,7 +136,7 @@ def grow(
     )
     centroid = landmarks.apply(m, frame.centroid[None, :])[0]
     timings["fit"] = time.perf_counter() - clock
-    return Groom(style, world_head, centroid, strands, timings, m, parts)
+    return Groom(style, world_head, centroid, strands, timings, parts=parts, fit=m)
 
 
 def _head_and_fit(style: ir.Style) -> tuple[TriangleMesh, tuple | None]:
