@@ -89,6 +89,20 @@ def test_a_failing_child_gives_none_and_leaves_no_process():
 
 
 @linux_only
+def test_a_process_that_ignores_sigchld_still_gets_the_value():
+    out = python("""
+        import os, signal
+        from hairc.beside import run_beside
+        signal.signal(signal.SIGCHLD, signal.SIG_IGN)  # children reaped by the system
+        assert run_beside(lambda: {"style": 3}, lambda: None) == {"style": 3}
+        assert run_beside(lambda: os._exit(1), lambda: None) is None  # sent nothing
+        print("ok")
+    """)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "ok"
+
+
+@linux_only
 def test_meanwhile_raising_kills_the_child():
     out = python(
         """

@@ -79,7 +79,10 @@ def run_beside(work: Callable[[], T], meanwhile: Callable[[], object]) -> T | No
     try:
         meanwhile()
         data = pipe.read()
-        _, status = os.waitpid(pid, 0)
+        try:
+            _, status = os.waitpid(pid, 0)
+        except ChildProcessError:  # reaped already (SIGCHLD ignored here): the data tells
+            status = 0
     except BaseException:  # meanwhile() raised, or Ctrl-C: the child's work is not wanted
         with contextlib.suppress(OSError):
             os.kill(pid, signal.SIGKILL)
