@@ -35,6 +35,13 @@ def python(code: str, *args: str, reaped: bool = False) -> subprocess.CompletedP
     )  # fmt: skip
 
 
+def prints(code: str, reaped: bool = False) -> tuple[str, str]:
+    """(stdout stripped, stderr) of `code` run by `python`, which must exit 0."""
+    out = python(code, reaped=reaped)
+    assert out.returncode == 0, out.stderr
+    return out.stdout.strip(), out.stderr
+
+
 def test_no_fork_once_numba_is_imported():
     import numba  # noqa: F401 - what a process with the runtime has
 
@@ -46,7 +53,7 @@ def test_no_fork_once_numba_is_imported():
 
 @linux_only
 def test_work_runs_in_a_child_while_meanwhile_runs_here():
-    out = python("""
+    said, _ = prints("""
         import os, time
         from hairc.beside import run_beside
         here = os.getpid()
@@ -65,47 +72,32 @@ def test_work_runs_in_a_child_while_meanwhile_runs_here():
         assert took < 0.55, took  # the two sleeps overlapped
         print("ok")
     """)
-    assert out.returncode == 0, out.stderr
-    assert out.stdout.strip() == "ok"
+    assert said == "ok"
 
 
 @linux_only
-def test_a_failing_child_gives_none_and_leaves_no_process():
-    out = python(
-        """
-        import os
+@pytest.mark.parametrize("sigchld", ["default", "ignored"])
+def test_a_failing_child_gives_none_and_leaves_no_process(sigchld):
+    """With SIGCHLD ignored too (children reaped by the system): a value still arrives."""
+    said, err = prints(f"""
+        import os, signal
         from hairc.beside import run_beside
+        if {sigchld == "ignored"}:
+            signal.signal(signal.SIGCHLD, signal.SIG_IGN)
+        assert run_beside(lambda: {{"style": 3}}, lambda: None) == {{"style": 3}}
         def boom():
             raise RuntimeError("in the child")
         assert run_beside(boom, lambda: None) is None
-        assert run_beside(lambda: os._exit(7), lambda: None) is None
+        assert run_beside(lambda: os._exit(7), lambda: None) is None  # sent nothing
         assert run_beside(lambda: lambda: 0, lambda: None) is None  # cannot be pickled
-    """,
-        reaped=True,
-    )
-    assert out.returncode == 0, out.stderr
-    assert out.stdout.strip() == "no child left"
-    assert "in the child" not in out.stderr  # the child says nothing
-
-
-@linux_only
-def test_a_process_that_ignores_sigchld_still_gets_the_value():
-    out = python("""
-        import os, signal
-        from hairc.beside import run_beside
-        signal.signal(signal.SIGCHLD, signal.SIG_IGN)  # children reaped by the system
-        assert run_beside(lambda: {"style": 3}, lambda: None) == {"style": 3}
-        assert run_beside(lambda: os._exit(1), lambda: None) is None  # sent nothing
-        print("ok")
-    """)
-    assert out.returncode == 0, out.stderr
-    assert out.stdout.strip() == "ok"
+    """, reaped=True)  # fmt: skip
+    assert said == "no child left"
+    assert "in the child" not in err  # the child says nothing
 
 
 @linux_only
 def test_meanwhile_raising_kills_the_child():
-    out = python(
-        """
+    said, _ = prints("""
         import os, time
         from hairc.beside import run_beside
         def slow():
@@ -119,11 +111,8 @@ def test_meanwhile_raising_kills_the_child():
         except KeyError:
             pass
         assert time.perf_counter() - t < 5
-    """,
-        reaped=True,
-    )
-    assert out.returncode == 0, out.stderr
-    assert out.stdout.strip() == "no child left"
+    """, reaped=True)  # fmt: skip
+    assert said == "no child left"
 
 
 CLI = """
