@@ -160,3 +160,14 @@ def test_a_script_error_reads_the_same_forked_and_serial(tmp_path):
                       str(tmp_path / "y.hair"))  # fmt: skip
         bad_set[mode] = (done.returncode, done.stderr.replace(f"forked=[{mode == 'fork'}]", ""))
     assert bad_set["fork"] == bad_set["serial"] and bad_set["fork"][0] == 2
+
+
+def test_the_modules_imported_beside_the_compile_exist():
+    """The commands' preload lists name modules that import (a preload skips one that fails,
+    so a misspelt name would only make the commands slower, silently)."""
+    import importlib
+
+    from hairc import cli
+
+    for name in {*cli.GROW_MODULES, *cli.RENDER_MODULES}:
+        importlib.import_module(name)

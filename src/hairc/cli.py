@@ -248,20 +248,27 @@ def _settings(opts: argparse.Namespace) -> list[str]:
     return settings
 
 
-def _report(diagnostics: Sequence[Any], sources: Any) -> None:
+def _rendered(diagnostics: Sequence[Any], sources: Any) -> str:
+    """The diagnostics as the command line prints them ("" for none)."""
     from .diagnostics import render_all
 
-    if diagnostics:
-        sys.stderr.write(render_all(diagnostics, sources))
+    return render_all(diagnostics, sources) if diagnostics else ""
 
 
-def _compile(opts: argparse.Namespace, target: str, all_styles: bool = False):
+def _report(diagnostics: Sequence[Any], sources: Any) -> None:
+    sys.stderr.write(_rendered(diagnostics, sources))
+
+
+def _compile(opts: argparse.Namespace, target: str, all_styles: bool = False, report: bool = True):
+    """The CompileResult of `target` with the command's --style and settings; its
+    diagnostics printed unless not `report`."""
     from .compiler.pipeline import compile_target
 
     result = compile_target(
         target, style=opts.style, settings=_settings(opts), all_styles=all_styles
     )
-    _report(result.diagnostics, result.sources)
+    if report:
+        _report(result.diagnostics, result.sources)
     return result
 
 
@@ -328,13 +335,9 @@ def _compiled(opts: argparse.Namespace, target: str) -> tuple[Any, list[str], st
     """(the style or None, every file it reads, its diagnostics rendered, the exit code when
     it failed): a runtime command's compile, as plain data (`_style` gets it from a second
     process)."""
-    from .compiler.pipeline import compile_target
-    from .diagnostics import render_all
-
-    result = compile_target(target, style=opts.style, settings=_settings(opts))
-    report = render_all(result.diagnostics, result.sources) if result.diagnostics else ""
+    result = _compile(opts, target, report=False)
     failure = EXIT_OK if result.style is not None else _failure(result)
-    return result.style, result.inputs, report, failure
+    return result.style, result.inputs, _rendered(result.diagnostics, result.sources), failure
 
 
 # What `build` and `render` import after the compile anyway (their stages' modules): imported
