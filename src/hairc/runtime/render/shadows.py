@@ -177,7 +177,9 @@ def _segment_shadows(lo, hi,
 
 @njit(**parallel.KERNEL)
 def _shadow_blur_rows(lo, hi, chunks, out):
-    """The chunks summed (in order) and filtered by a [1 2 1] / 4 tent along x per layer."""
+    """The chunks summed (in order) and filtered by a [1 2 1] / 4 tent along x per layer; each
+    row of the chunks is zeroed once read, ready for the next light's deposit (a row is read
+    only by its own row's tent)."""
     nch = chunks.shape[0]
     res = chunks.shape[1]
     layers = chunks.shape[3]
@@ -191,6 +193,8 @@ def _shadow_blur_rows(lo, hi, chunks, out):
                     v += 0.25 * chunks[c, y, xl, k] + 0.5 * chunks[c, y, x, k]
                     v += 0.25 * chunks[c, y, xr, k]
                 out[y, x, _LAYERS + 1 + k] = v
+        for c in range(nch):
+            chunks[c, y] = 0.0
 
 
 @njit(**parallel.KERNEL_NRT)
@@ -523,13 +527,13 @@ def build_shadow_maps(
         return ShadowMaps(basis, frame, maps, head_frame, head_depth)
     chunks = np.empty((SHADOW_CHUNKS, res, res, OPACITY_LAYERS), dtype=np.float32)
     chunk_first = np.empty((SHADOW_CHUNKS, res, res), dtype=np.float32)
+    parallel.over(res, _zero, chunks, grain=8)  # later lights': zeroed by _shadow_blur_rows
     for light in range(n_lights):
         b = basis[light]
         chunk_first.fill(np.inf)
         parallel.over(SHADOW_CHUNKS, _shadow_first_depth, pts, offs, order, b, frame[light],
                       chunk_first)  # fmt: skip
         parallel.over(res, _shadow_dilate_first, chunk_first.min(axis=0), maps[light], grain=8)
-        parallel.over(res, _zero, chunks, grain=8)
         first = np.ascontiguousarray(maps[light, ..., _FIRST])  # 4 MB, not strided over 75
         parallel.over(SHADOW_CHUNKS, _shadow_deposit, pts, offs, order, widths, b, frame[light],
                       first, chunks)  # fmt: skip
