@@ -15,7 +15,14 @@ from hairc.runtime import image_io
 from hairc.runtime.colour import srgb_to_linear, strand_colours, strand_widths
 from hairc.runtime.image_io import read_image, write_image
 from hairc.runtime.mesh import TriangleMesh
-from hairc.runtime.render import build_shadow_maps, downsample, kajiya_kay, line_coverage, render
+from hairc.runtime.render import (
+    build_shadow_maps,
+    downsample,
+    kajiya_kay,
+    line_coverage,
+    render,
+    shadows,
+)
 from hairc.runtime.strands import Strands
 from meshes import uv_sphere
 
@@ -387,6 +394,93 @@ def test_head_casts_shadow_and_hair_shadows_head():
     top, _ = cam.project(np.array([[0.0, 0.089, 0.005]]), s.camera, 64, 64)
     r, c = int(top[0, 1]) + 1, int(top[0, 0])  # just below the top, on the head
     assert covered[r, c, 0] < 0.8 * bare[r, c, 0]
+
+
+def _volume(n: int, vertices: int, seed: int = 3):
+    """n random wavy strands of `vertices` points in a 6 cm box: a dense groom's hair volume."""
+    rng = np.random.default_rng(seed)
+    start = rng.uniform(-0.03, 0.03, (n, 1, 3))
+    step = rng.normal(size=(n, 1, 3)) * 0.004 + rng.normal(size=(n, vertices, 3)) * 0.001
+    pts = (start + np.cumsum(step, axis=1)).astype(np.float32)
+    pts[..., 1] += CENTRE_Y
+    offsets = np.arange(0, n * vertices + 1, vertices, dtype=np.int64)
+    return pts.reshape(-1, 3), offsets, np.full(n * vertices, 20e-6, np.float32)
+
+
+def test_dense_groom_shadows_sample_every_other_strand_without_bias(monkeypatch):
+    """GIVEN a groom of SAMPLED_SHADOW_STRANDS strands (dense enough to be sampled): a sheet
+    of parallel hair covering half of the light's cross-section, and a random hair volume
+    WHEN the deep opacity maps are built from every other strand (the default) and from every
+    strand (the threshold raised)
+    THEN below the sheet both give Beer-Lambert's exp(-0.5); inside the volume the sampled
+    transmittance is the full one's within 0.004 on average (first depths from half the
+    strands would make it 0.011 darker) and 0.1 everywhere, and the sampled maps are not the
+    full ones (the sampling did happen)."""
+    n = shadows.SAMPLED_SHADOW_STRANDS
+    spacing = 0.06 / n
+    zs = -0.03 + spacing * (np.arange(n) + 0.5)
+    sheet = np.stack(
+        [np.stack([np.full(n, -0.1), np.full(n, CENTRE_Y + 0.05), zs], axis=1),
+         np.stack([np.full(n, 0.1), np.full(n, CENTRE_Y + 0.05), zs], axis=1)], axis=1
+    ).astype(np.float32).reshape(-1, 3)  # fmt: skip
+    sheet_offsets = np.arange(0, 2 * n + 1, 2, dtype=np.int64)
+    sheet_widths = np.full(2 * n, 0.5 * spacing, np.float32)
+    volume = _volume(n, 12)
+    light = np.array([[0.0, 1.0, 0.0]])
+    below = np.array([[x, CENTRE_Y, z] for x in (-0.05, 0.0, 0.05) for z in (-0.01, 0.0, 0.01)])
+    rng = np.random.default_rng(4)
+    inside = rng.uniform(-0.025, 0.025, (2000, 3)) + [0.0, CENTRE_Y, 0.0]
+    got = {}
+    for label, threshold in (("sampled", n), ("full", 10 * n)):
+        monkeypatch.setattr(shadows, "SAMPLED_SHADOW_STRANDS", threshold)
+        maps = build_shadow_maps(sheet, sheet_offsets, sheet_widths, None, light, 256)
+        np.testing.assert_allclose(maps.transmittance(below), math.exp(-0.5), atol=0.03)
+        maps = build_shadow_maps(*volume, None, light, 256)
+        got[label] = (maps.transmittance(inside), maps.maps)
+    (sampled, sampled_maps), (full, full_maps) = got["sampled"], got["full"]
+    assert 0.2 < full.mean() < 0.9  # the volume shadows itself: a test that can fail
+    assert abs(sampled.mean() - full.mean()) < 0.004
+    assert np.abs(sampled - full).max() < 0.1
+    assert not np.array_equal(sampled_maps, full_maps)
+
+
+@pytest.mark.parametrize("strands", [50, shadows.SAMPLED_SHADOW_STRANDS])
+def test_segment_shadows_read_every_segment_or_every_other_interpolated(strands):
+    """GIVEN a hair volume (sparse, then dense) and a random half of its segments drawn
+    WHEN each drawn segment's transmittance is written beside the shadow maps
+    THEN a sparse groom's drawn segments each hold the maps' transmittance at the segment's
+    midpoint and no other row is written; a dense groom's strands read every other segment
+    (the first, third, ... and the last: the maps' transmittance wherever it or a neighbour
+    is drawn) and a drawn segment between two takes their mean; rows neither drawn nor next
+    to a drawn segment are not written."""
+    vertices = 9
+    pts, offsets, widths = _volume(strands, vertices)
+    rng = np.random.default_rng(7)
+    drawn = np.where(rng.random(len(pts)) < 0.5, 0, -1).astype(np.int32)
+    drawn[offsets[1:] - 1] = -1  # a strand's last vertex starts no segment
+    out = np.full((len(pts), 3), np.nan, np.float32)
+    light = np.array([[0.3, 1.0, 0.2]]) / np.linalg.norm([0.3, 1.0, 0.2])
+    maps = build_shadow_maps(pts, offsets, widths, None, light, 128, None, out, drawn)
+    mid = 0.5 * (pts[:-1] + pts[1:]).astype(np.float64)  # summed in float32, as the kernel
+    exact = np.concatenate([maps.transmittance(mid), [np.nan]]).astype(np.float32)
+    seg = np.arange(len(pts)) - np.repeat(offsets[:-1], vertices)  # index within the strand
+    last = seg == vertices - 2
+    is_drawn = drawn >= 0
+    if strands < shadows.SAMPLED_SHADOW_STRANDS:
+        np.testing.assert_array_equal(out[is_drawn, 0], exact[is_drawn])
+        assert np.isnan(out[~is_drawn, 0]).all()
+        return
+    anchor = ((seg % 2 == 0) | last) & (seg < vertices - 1)
+    near = is_drawn | np.roll(is_drawn, 1) & (seg > 0) | np.roll(is_drawn, -1) & ~last
+    read = anchor & near
+    np.testing.assert_array_equal(out[read, 0], exact[read])
+    between = ~anchor & is_drawn
+    assert between.sum() > 1000
+    mean = 0.5 * (out[np.flatnonzero(between) - 1, 0] + out[np.flatnonzero(between) + 1, 0])
+    np.testing.assert_array_equal(out[between, 0], mean)
+    assert np.isnan(out[~read & ~between, 0]).all()
+    # interpolated where read: the mean of the two lookups is near the lookup itself
+    assert np.abs(out[between, 0] - exact[between]).mean() < 0.02
 
 
 # ---------------------------------------------------------------- attributes, determinism

@@ -42,6 +42,18 @@ _DISC = np.array(
     ]
 )  # fmt: skip
 MIN_SHADOW_RESOLUTION = 8
+# A groom of at least SAMPLED_SHADOW_STRANDS strands is dense enough to be sampled: its deep
+# opacity maps' coverage is deposited from every other strand of the spatial order at twice
+# the cover (an unbiased estimate: tens of strands cross a texel, and the tent blurs over
+# nine), and each strand reads the hair's shadow at every other segment, the ones between
+# taking the mean of their neighbours (segments are a few texels long; the shadow changes
+# over many). The first depths still come from every strand: a minimum over half of them
+# lies deeper, so the layers would start behind the hair's lit surface (1 % darker on
+# average in a test's hair volume). That halves two of the three passes over every segment
+# per light (deposit, lookups) that bound a 50,000-hair frame; a sparser groom (a preview's
+# widened strands, a test's few) keeps every strand and every lookup. docs/PERFORMANCE.md
+# compares the pictures.
+SAMPLED_SHADOW_STRANDS = 20_000
 
 
 # ---------------------------------------------------------------- deep opacity maps
@@ -112,9 +124,9 @@ def _shadow_dilate_first(lo, hi, src, out):
 
 
 @njit(**parallel.KERNEL)
-def _shadow_deposit(lo, hi, points, offsets, order, widths, basis, frame, first, out):
-    """out[c, ..., k]: the coverage (width x length across the light / texel area) of the
-    segments of chunk c of the strands in layer k of each texel (layer k starts
+def _shadow_deposit(lo, hi, points, offsets, order, widths, weight, basis, frame, first, out):
+    """out[c, ..., k]: `weight` x the coverage (width x length across the light / texel area)
+    of the segments of chunk c of the strands in layer k of each texel (layer k starts
     delta * k^2 behind `first`), in pieces at most a texel long; chunks run in parallel and
     each texel sums its chunk in strand order (deterministic: the chunks are fixed)."""
     nch = out.shape[0]
@@ -139,7 +151,7 @@ def _shadow_deposit(lo, hi, points, offsets, order, widths, basis, frame, first,
                 length = math.sqrt((xb - xa) ** 2 + (yb - ya) ** 2)  # in texels
                 pieces = as_int(length) + 1
                 # a texel's coverage: width x length / texel^2, split over the pieces
-                cover = 0.5 * (widths[i - 1] + widths[i]) * inv_texel * length / pieces
+                cover = weight * 0.5 * (widths[i - 1] + widths[i]) * inv_texel * length / pieces
                 for p in range(pieces):
                     t = (p + 0.5) / pieces
                     tx = as_int(xa + t * (xb - xa))
@@ -152,15 +164,24 @@ def _shadow_deposit(lo, hi, points, offsets, order, widths, basis, frame, first,
 
 
 @njit(**parallel.KERNEL)
-def _segment_shadows(lo, hi,
-    points, offsets, order, drawn, light, sh_basis, sh_frame, sh_maps, head_frame, sh_head, out
-):  # fmt: skip
+def _segment_shadows(lo, hi, points, offsets, order, drawn, every, light,
+                     sh_basis, sh_frame, sh_maps, head_frame, sh_head, out):  # fmt: skip
     """out[i, light]: the transmittance at the midpoint of segment i where drawn[i] >= 0 (one
-    light per call, the strands in spatial order, so neighbouring lookups share the cache)."""
+    light per call, the strands in spatial order, so neighbouring lookups share the cache).
+    With `every` = 2, only every other segment of a strand (its first, third, ..., and its
+    last) is looked up, where it or a neighbour is drawn; a drawn segment between two of
+    them takes their mean."""
     for k in range(lo, hi):
         s = order[k]
-        for i in range(offsets[s], offsets[s + 1] - 1):
-            if drawn[i] < 0:
+        first = offsets[s]
+        last = offsets[s + 1] - 2
+        for i in range(first, last + 1):
+            if every == 2 and (i - first) % 2 == 1 and i < last:
+                continue
+            if drawn[i] < 0 and not (
+                every == 2
+                and ((i > first and drawn[i - 1] >= 0) or (i < last and drawn[i + 1] >= 0))
+            ):
                 continue
             out[i, light] = _transmittance(
                 0.5 * (points[i, 0] + points[i + 1, 0]),
@@ -173,6 +194,10 @@ def _segment_shadows(lo, hi,
                 head_frame,
                 sh_head,
             )
+        if every == 2:
+            for i in range(first + 1, last, 2):
+                if drawn[i] >= 0:
+                    out[i, light] = 0.5 * (out[i - 1, light] + out[i + 1, light])
 
 
 @njit(**parallel.KERNEL)
@@ -525,23 +550,28 @@ def build_shadow_maps(
         maps[..., _FIRST] = np.inf
         maps[..., _LAYERS:] = 1.0
         return ShadowMaps(basis, frame, maps, head_frame, head_depth)
+    # a dense groom's coverage: every other strand at twice the cover (SAMPLED_SHADOW_STRANDS)
+    sampled = order.shape[0] >= SAMPLED_SHADOW_STRANDS
+    deposit_order = np.ascontiguousarray(order[::2]) if sampled else order
+    weight = 2.0 if sampled else 1.0
+    every = 2 if sampled else 1
     chunks = np.empty((SHADOW_CHUNKS, res, res, OPACITY_LAYERS), dtype=np.float32)
     chunk_first = np.empty((SHADOW_CHUNKS, res, res), dtype=np.float32)
     parallel.over(res, _zero, chunks, grain=8)  # later lights': zeroed by _shadow_blur_rows
     for light in range(n_lights):
         b = basis[light]
         chunk_first.fill(np.inf)
-        parallel.over(SHADOW_CHUNKS, _shadow_first_depth, pts, offs, order, b, frame[light],
-                      chunk_first)  # fmt: skip
+        parallel.over(SHADOW_CHUNKS, _shadow_first_depth, pts, offs, order, b,
+                      frame[light], chunk_first)  # fmt: skip
         parallel.over(res, _shadow_dilate_first, chunk_first.min(axis=0), maps[light], grain=8)
         first = np.ascontiguousarray(maps[light, ..., _FIRST])  # 4 MB, not strided over 75
-        parallel.over(SHADOW_CHUNKS, _shadow_deposit, pts, offs, order, widths, b, frame[light],
-                      first, chunks)  # fmt: skip
+        parallel.over(SHADOW_CHUNKS, _shadow_deposit, pts, offs, deposit_order, widths, weight, b,
+                      frame[light], first, chunks)  # fmt: skip
         parallel.over(res, _shadow_blur_rows, chunks, maps[light], grain=8)
         parallel.over(min(res, 16), _shadow_blur_cols_accumulate, maps[light])
         if segment_shadows is not None:
             drawn = np.zeros(pts.shape[0], np.int32) if segment_drawn is None else segment_drawn
-            parallel.over(len(order), _segment_shadows, pts, offs, order, drawn, light, basis,
-                          frame, maps, head_frame, head_depth, segment_shadows,
+            parallel.over(len(order), _segment_shadows, pts, offs, order, drawn, every, light,
+                          basis, frame, maps, head_frame, head_depth, segment_shadows,
                           grain=16)  # fmt: skip
     return ShadowMaps(basis, frame, maps, head_frame, head_depth)
