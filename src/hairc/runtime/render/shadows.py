@@ -7,7 +7,9 @@ light left before each layer (Beer-Lambert). The head's shadow is a depth map of
 the head alone (`head_shadow_planes`): it depends on the head and the lights, not on the hair,
 so a process keeps it between frames. `_transmittance` reads both at a point: at the midpoint
 of every drawn hair segment (`_segment_shadows`, before shading); every head pixel reads the
-head's map filtered over a disc (`_head_soft_lit`) and the hair's (composite.py).
+head's map filtered over a disc (`_head_soft_lit`) and the hair's (composite.py). A dense
+groom is sampled: every other strand's coverage, every other segment's lookup
+(SAMPLED_SHADOW_STRANDS).
 """
 
 from __future__ import annotations
