@@ -1,6 +1,7 @@
 """Benchmark §5 rendering: a synthetic 50k x 300 groom on a sphere head.
 
     .venv/bin/python bench/render.py [--strands 50000] [--vertices 300] [--png out/bench.png]
+                                     [--kernels]
 
 Prints a table of stage timings for the target frame (1024x1024, supersample 3, Kajiya-Kay,
 deep-opacity shadows) and the same frame without shadows, and the numba compile time (a
@@ -179,6 +180,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeat", type=int, default=2)
     ap.add_argument("--png", type=str, default="")
     ap.add_argument("--no-compile", action="store_true", help="skip the compile-time probe")
+    ap.add_argument(
+        "--kernels", action="store_true", help="then one more shadowed frame, timed per kernel"
+    )
     args = ap.parse_args(argv)
 
     import numba
@@ -225,7 +229,35 @@ def main(argv: list[str] | None = None) -> int:
     for name, total, st in rows:
         cells = " ".join(f"{st.get(s, 0.0):12.3f}" for s in stages)
         print(f"{name:<12} {total:8.3f} {total / base:6.2f}  {cells}")
+    if args.kernels:
+        print()
+        for name, seconds in _per_kernel(groom, head, target_settings()):
+            print(f"{name:<32} {seconds:7.3f} s")
     return 0
+
+
+def _per_kernel(groom: Strands, head: TriangleMesh, settings: ir.Render) -> list[tuple[str, float]]:
+    """(kernel, seconds) of one frame, slowest first: every `parallel.over` call timed (the
+    kernels run through it; what runs outside one, numpy's work, is not listed)."""
+    from hairc.runtime import parallel
+
+    spent: dict[str, float] = {}
+    over = parallel.over
+
+    def timed(n, kernel, *args, **kwargs):
+        t = time.perf_counter()
+        try:
+            return over(n, kernel, *args, **kwargs)
+        finally:
+            name = getattr(kernel, "__name__", str(kernel))
+            spent[name] = spent.get(name, 0.0) + time.perf_counter() - t
+
+    parallel.over = timed
+    try:
+        render(groom, head, settings, seed=7)
+    finally:
+        parallel.over = over
+    return sorted(spent.items(), key=lambda item: -item[1])
 
 
 if __name__ == "__main__":
