@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from numba import njit
 
-from hairc.runtime.kernel_ops import as_int, empty, max2, min2, zeros
+from hairc.runtime.kernel_ops import as_int, empty, max2, min2, prefetch, zeros
 
 _FLOATS = (0.0, -0.0, 1.5, -2.5, 1e300, -1e-300, math.inf, -math.inf, math.nan)
 _INTS = (0, 1, -7, 2**40)
@@ -94,6 +94,30 @@ def test_empty_and_zeros_make_numpys_arrays() -> None:
     assert c.tobytes() == bytes(c.nbytes)
     with pytest.raises(ValueError, match="negative dimensions"):
         _negative(-1)
+
+
+@njit(cache=False)
+def _gathered(table, index, ahead):
+    total = 0.0
+    for e in range(index.shape[0]):
+        if ahead and e + ahead < index.shape[0]:
+            prefetch(table, table.shape[1] * index[e + ahead])
+            prefetch(table, table.size - 1)  # the last element
+        total += table[index[e], 0] * (e + 1)
+    return total
+
+
+def test_prefetch_is_a_hint_that_changes_no_value() -> None:
+    """GIVEN a table and a random list of its rows WHEN a kernel sums the rows' first
+    elements, asking for the row 16 entries on (and for the table's last element) at each,
+    and the same kernel without asking THEN both give the same bits, and the table is
+    unchanged."""
+    rng = np.random.default_rng(3)
+    table = rng.random((100_000, 4))
+    index = rng.integers(0, len(table), 50_000)
+    before = table.copy()
+    assert _gathered(table, index, 16) == _gathered(table, index, 0)
+    np.testing.assert_array_equal(table, before)
 
 
 _FALLBACK = r"""

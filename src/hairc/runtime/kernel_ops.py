@@ -17,6 +17,10 @@ so they give the same bits and compile nothing:
   truncated to intp.
 - `empty(shape, dtype)`, `zeros(shape, dtype)`: numpy's `np.empty(shape, dtype)` and
   `np.zeros(shape, dtype)` (C order; the dtype is not optional).
+- `prefetch(arr, index)`: no Python counterpart: a hint that the element at flat index
+  `index` of a C-ordered array is read soon (LLVM's prefetch; it changes no value). The hair
+  raster reads its segments through a list in depth order, one cache miss each, and asks for
+  the one 16 entries on while it draws (25 % of the raster, docs/PERFORMANCE.md).
 
 They run only inside kernels (numba types them); Python code keeps the builtins.
 
@@ -129,6 +133,30 @@ def _constructor(zeroed: bool):
         return signature(result, shape, dtype), codegen
 
     return typer
+
+
+@intrinsic
+def prefetch(typingctx, arr, index):
+    """Ask the CPU to bring the cache line of arr's element at flat index `index` (C order)
+    into its caches, for a read soon (LLVM's prefetch: no effect on any value, no fault)."""
+    if not isinstance(arr, types.Array) or not isinstance(index, types.Integer):
+        return None
+
+    def codegen(context, builder, sig, args):
+        from llvmlite import binding
+        from llvmlite import ir as llir
+
+        ary = context.make_array(sig.args[0])(context, builder, args[0])
+        ptr = builder.bitcast(builder.gep(ary.data, [args[1]]), llir.IntType(8).as_pointer())
+        i32 = llir.IntType(32)
+        fnty = llir.FunctionType(llir.VoidType(), [ptr.type, i32, i32, i32])
+        # the intrinsic's name carries its pointer type: opaque from LLVM 17, i8* before
+        name = "llvm.prefetch.p0" if binding.llvm_version_info[0] >= 17 else "llvm.prefetch.p0i8"
+        fn = cgutils.get_or_insert_function(builder.module, fnty, name)
+        builder.call(fn, [ptr, i32(0), i32(3), i32(1)])  # read, keep in every level, data
+        return context.get_dummy_value()
+
+    return signature(types.void, arr, index), codegen
 
 
 empty = intrinsic(_constructor(zeroed=False))

@@ -18,7 +18,7 @@ from numba import njit
 
 from hairc.runtime import parallel
 from hairc.runtime.camera import NEAR
-from hairc.runtime.kernel_ops import ENTRY, HELPER, as_int, max2, min2
+from hairc.runtime.kernel_ops import ENTRY, HELPER, as_int, max2, min2, prefetch
 
 BAND_ROWS = 32  # rows of the supersampled image per raster band
 DEPTH_BUCKETS = 2048  # front-to-back ordering resolution within a band
@@ -26,6 +26,7 @@ BIN_CHUNKS = 4
 OPAQUE = 0.9995  # a pixel this opaque takes no more hair
 HAIR_DEPTH_BIAS = 0.001  # metres: hair this close behind the head surface still shows
 _TILE = 8  # supersampled pixels per side of the head-occlusion tiles
+_AHEAD = 16  # entries: how far ahead the hair raster prefetches a segment's vertices
 
 
 # ---------------------------------------------------------------- strand order
@@ -390,7 +391,13 @@ def _raster_hair(lo, hi, proj, seg_rgb, entries, band_start, order, band_rows, h
         band = order[k]
         r0 = band * band_rows
         r1 = min2(height, r0 + band_rows)
-        for e in range(band_start[band], band_start[band + 1]):
+        e_end = band_start[band + 1]
+        for e in range(band_start[band], e_end):
+            if e + _AHEAD < e_end:  # the segment drawn _AHEAD entries on: its rows' lines
+                j = entries[e + _AHEAD]
+                prefetch(proj, 4 * j)
+                prefetch(proj, 4 * j + 7)
+                prefetch(seg_rgb, seg_rgb.shape[1] * j)
             i = entries[e]
             _draw_segment(
                 acc,
