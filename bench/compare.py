@@ -4,7 +4,7 @@ or one process, to the next: only runs minutes apart compare).
 
     git worktree add /tmp/before REV                        # the code to compare against
     .venv/bin/python bench/compare.py /tmp/before [--rounds 2] [--hairs 50000] [--pause 3]
-                                      [STYLE ...]
+                                      [--render] [STYLE ...]
 
 For each round and each style it runs
 
@@ -16,6 +16,8 @@ the two wrote the same bytes. One warm-up build of each version first (a worktre
 of its own to compile: the cache keys them on their files' paths). Prints a Markdown table: the
 runs of each version, the faster run of each, and the change; a last row sums the faster runs.
 A run that compiled a kernel anew (far slower than the other) shows in the runs column.
+With `--render` each run is `hairc render stdlib:STYLE --hairs 50000 -o OUT.png` instead
+(the build, the style's picture and the PNG): the renderer's changes as a user meets them.
 """
 
 from __future__ import annotations
@@ -38,7 +40,9 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--rounds", type=int, default=2)
     parser.add_argument("--hairs", type=int, default=50_000)
     parser.add_argument("--pause", type=float, default=0.0, help=PAUSE_HELP)
+    parser.add_argument("--render", action="store_true", help="time `hairc render` instead")
     opts = parser.parse_intermixed_args(argv)
+    verb, suffix = ("render", ".png") if opts.render else ("build", ".hair")
     before = (opts.before / "src").resolve()
     if not (before / "hairc" / "__init__.py").is_file():
         parser.error(f"{opts.before} holds no src/hairc")
@@ -48,18 +52,18 @@ def main(argv: list[str]) -> int:
     versions = {"before": before, "after": HERE}
     runs: dict[tuple[str, str], list[tuple[float, float]]] = {}
     with tempfile.TemporaryDirectory() as tmp:
-        outs = {name: Path(tmp) / f"{name}.hair" for name in versions}
+        outs = {name: Path(tmp) / f"{name}{suffix}" for name in versions}
         for name, src in versions.items():  # warm each version's kernels
-            _process(styles[0], 1000, outs[name], src)
+            _process(styles[0], 1000, outs[name], src, verb=verb)
         for _ in range(opts.rounds):
             for style in styles:
                 for name, src in versions.items():
                     runs.setdefault((style, name), []).append(
-                        _process(style, opts.hairs, outs[name], src, opts.pause)
+                        _process(style, opts.hairs, outs[name], src, opts.pause, verb=verb)
                     )
                 if not filecmp.cmp(outs["before"], outs["after"], shallow=False):
                     print(f"note: {style}: the two versions wrote different files")
-    print(f"# hairc build stdlib:STYLE --hairs {opts.hairs}, whole process, {opts.rounds} "
+    print(f"# hairc {verb} stdlib:STYLE --hairs {opts.hairs}, whole process, {opts.rounds} "
           f"rounds alternating, {opts.pause:g} s pause before each; "
           f"before: {opts.before}")  # fmt: skip
     print("| style | before, runs | after, runs | before, faster | after, faster | change "

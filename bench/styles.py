@@ -60,17 +60,19 @@ def _process(
     src: Path | None = None,
     pause: float = 0.0,
     file: Path | None = None,
+    verb: str = "build",
 ) -> tuple[float, float]:
     """(wall seconds, peak RSS MiB) of one `hairc build` process (os.wait4: its own rusage):
     the installed `hairc`, or with `src` the hairc in that folder (first on PYTHONPATH, its
     own bytecode read; bench/compare.py); started `pause` seconds after the call (PAUSE_HELP).
     With `file` (a script or compiled IR, bench/floor.py) it builds that, as it is, instead
-    of stdlib:STYLE at `hairs` hairs."""
+    of stdlib:STYLE at `hairs` hairs. `verb` "render" runs `hairc render` instead (`out` a
+    picture)."""
     time.sleep(pause)
     if file is None:
-        command = ["build", f"stdlib:{style}", "--hairs", str(hairs), "-o", str(out)]
+        command = [verb, f"stdlib:{style}", "--hairs", str(hairs), "-o", str(out)]
     else:
-        command = ["build", str(file), "-o", str(out)]
+        command = [verb, str(file), "-o", str(out)]
     env = None
     if src is None:
         argv = [str(HAIRC), *command]
