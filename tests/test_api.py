@@ -157,7 +157,9 @@ def _cli(argv: list[str]) -> tuple[int, str, str]:
 
 def test_piped_commands_show_no_progress_and_verbose_shows_the_stages(tmp_path) -> None:
     """GIVEN build and render with standard error not a terminal WHEN run THEN they print
-    nothing; WITH --verbose they print each stage with its seconds, and nothing else."""
+    nothing; WITH --verbose they print each stage with its seconds, and nothing else; the
+    render's own stages (shadows, raster, ... and the picture's write) indented under it,
+    within its seconds."""
     argv = ["stdlib:buzz_cut", "--hairs", "200", "--set", "render.size=(32,32)"]
     assert _cli(["build", *argv, "-o", str(tmp_path / "a.npz")]) == (0, "", "")
     assert _cli(["render", *argv, "-q", "-o", str(tmp_path / "a.png")]) == (0, "", "")
@@ -168,6 +170,18 @@ def test_piped_commands_show_no_progress_and_verbose_shows_the_stages(tmp_path) 
         names = [name for name, _ in stages]
         assert names[:3] == ["compile+imports", "head", "scalp"] and names[-2:] == [last, "total"]
         assert {"collision", "shearing", "sweeps", "trace", "offset+cluster"} <= set(names)
+        parts = re.findall(r"^    (\S.*?) +(\d+\.\d{3}) s$", stderr, re.M)
+        if command == "build":
+            assert parts == []
+            continue
+        # the renderer's own stages, under the render and within its seconds
+        assert [name for name, _ in parts] == ["head", "attributes", "projection", "shadows",
+                                               "shading", "binning", "raster",
+                                               "composite + filter", "write"]  # fmt: skip
+        lines = stderr.splitlines()
+        at = lines.index(next(line for line in lines if line.startswith("  render ")))
+        assert all(line.startswith("    ") for line in lines[at + 1 : at + 1 + len(parts)])
+        assert sum(float(t) for _, t in parts) <= float(dict(stages)["render"]) + 0.01
     code, _, stderr = _cli(["build", *argv, "-q", "-v", "-o", str(tmp_path / "c.npz")])
     assert code == 2 and "not allowed with" in stderr
 

@@ -275,13 +275,18 @@ def render(
     style: Style | None = None,
     engine: str = "builtin",
     spp: int | None = None,
+    stats: dict[str, float] | None = None,
 ) -> np.ndarray:
     """The groom's picture by its style's render settings: linear RGBA float32 (height,
     width, 4), alpha premultiplied. With `path` it is also written there (.png, .exr, .tif,
     with hairc's metadata), as `hairc render` writes it. `style`: the same script compiled
     with other `render.*` settings (another camera, a smaller picture), rendered without
     growing again. `engine`: "builtin" (the rasteriser) or "mitsuba" (the path tracer, `spp`
-    samples per pixel; `pip install 'hairc[mitsuba]'`)."""
+    samples per pixel; `pip install 'hairc[mitsuba]'`). `stats`, a dict, receives the
+    built-in renderer's seconds per stage (head, attributes, projection, shadows, shading,
+    binning, raster, composite + filter) and the picture's write ("write")."""
+    import time
+
     from .runtime import pipeline
 
     grown = _runtime_groom(groom, style)
@@ -289,8 +294,9 @@ def render(
     if engine == "mitsuba":
         image = pipeline.render_groom_mitsuba(grown, spp)
     else:
-        image = pipeline.render_groom(grown)
+        image = pipeline.render_groom(grown, stats=stats)
     if path is not None:
+        start = time.perf_counter()
         from .runtime.image_io import write_image
 
         metadata = pipeline.image_metadata(grown.style)
@@ -305,6 +311,8 @@ def render(
                 }
             )
         write_image(path, image, metadata)
+        if stats is not None:
+            stats["write"] = time.perf_counter() - start
     return image
 
 

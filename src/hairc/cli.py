@@ -614,8 +614,12 @@ def cmd_render(opts: argparse.Namespace) -> int:
     ahead = _compile_ahead(_render_parts(style)) if opts.engine == "builtin" else None
     with ahead or contextlib.nullcontext(), stages:
         groom = _runtime(lambda: api.grow(style, on_stage=stages.done))
+        parts: dict[str, float] = {}  # the built-in renderer's own stages, for --verbose
         with stages.timed("render"):
-            _runtime(lambda: api.render(groom, opts.output, engine=opts.engine, spp=spp))
+            _runtime(lambda: api.render(groom, opts.output, engine=opts.engine, spp=spp,
+                                        stats=parts))  # fmt: skip
+        if parts:
+            stages.parts["render"] = parts
     _timings(opts, stages)
     return EXIT_OK
 

@@ -23,12 +23,14 @@ def wanted(quiet: bool) -> bool:
 
 class Stages:
     """A bar over `stages` (the names, in order); `done(name, seconds)` as each ends, or
-    `timed(name)` around one. `timings` holds every stage's seconds."""
+    `timed(name)` around one. `timings` holds every stage's seconds, `parts` a stage's own
+    parts' seconds where it has them (the render's: `--verbose` lists them under it)."""
 
     def __init__(self, title: str, stages: Sequence[str], show: bool):
         self.title = title
         self.stages = list(stages)
         self.timings: dict[str, float] = {}
+        self.parts: dict[str, dict[str, float]] = {}
         self._bar: Any = None
         self._task: Any = None
         self._show = show
@@ -71,10 +73,17 @@ class Stages:
             self._bar.stop()
 
     def report(self) -> str:
-        """The stages' seconds, one a line (`--verbose`)."""
+        """The stages' seconds, one a line, each stage's parts indented under it (within its
+        seconds: the total counts the stages alone) (`--verbose`)."""
         total = sum(self.timings.values())
         width = max((len(n) for n in self.timings), default=5)
-        lines = [f"  {name:<{width}} {t:8.3f} s" for name, t in self.timings.items()]
+        part_width = max((len(n) for p in self.parts.values() for n in p), default=0)
+        width = max(width, part_width + 2)
+        lines = []
+        for name, t in self.timings.items():
+            lines.append(f"  {name:<{width}} {t:8.3f} s")
+            for part, seconds in self.parts.get(name, {}).items():
+                lines.append(f"    {part:<{width - 2}} {seconds:8.3f} s")
         return "\n".join([*lines, f"  {'total':<{width}} {total:8.3f} s"]) + "\n"
 
 

@@ -355,8 +355,12 @@ def render_settings(groom: Groom) -> ir.Render:
     return dataclasses.replace(settings, camera=camera, lights=lights)
 
 
-def render_groom(groom: Groom, cache: StageCache | None = None) -> np.ndarray:
-    """The groom's picture; with a `cache`, the groom is `grow(groom.style, cache=cache)`'s."""
+def render_groom(
+    groom: Groom, cache: StageCache | None = None, stats: dict[str, float] | None = None
+) -> np.ndarray:
+    """The groom's picture; with a `cache`, the groom is `grow(groom.style, cache=cache)`'s.
+    `stats` receives the renderer's seconds per stage (`render`'s), none when the cache
+    had the picture."""
     from .render import render
 
     jit.ahead("render")  # a first run: its kernels from the second process (jit.CompileAhead)
@@ -368,6 +372,7 @@ def render_groom(groom: Groom, cache: StageCache | None = None) -> np.ndarray:
         stage(style.seed, "render"),
         face_colours=scalp_face_colours(style, groom.head, groom.centroid),
         hairs=style.hairs,
+        stats=stats,
     ))  # fmt: skip
 
 
