@@ -552,11 +552,12 @@ def build_shadow_maps(
         maps[..., _FIRST] = np.inf
         maps[..., _LAYERS:] = 1.0
         return ShadowMaps(basis, frame, maps, head_frame, head_depth)
-    # a dense groom's coverage: every other strand at twice the cover (SAMPLED_SHADOW_STRANDS)
-    sampled = order.shape[0] >= SAMPLED_SHADOW_STRANDS
-    deposit_order = np.ascontiguousarray(order[::2]) if sampled else order
-    weight = 2.0 if sampled else 1.0
-    every = 2 if sampled else 1
+    # a dense groom is sampled (SAMPLED_SHADOW_STRANDS): the coverage of every `stride`-th
+    # strand at `stride` times the cover, the lookups at every `stride`-th segment
+    stride = 2 if order.shape[0] >= SAMPLED_SHADOW_STRANDS else 1
+    deposit_order = np.ascontiguousarray(order[::stride])
+    if segment_shadows is not None and segment_drawn is None:
+        segment_drawn = np.zeros(pts.shape[0], np.int32)
     chunks = np.empty((SHADOW_CHUNKS, res, res, OPACITY_LAYERS), dtype=np.float32)
     chunk_first = np.empty((SHADOW_CHUNKS, res, res), dtype=np.float32)
     parallel.over(res, _zero, chunks, grain=8)  # later lights': zeroed by _shadow_blur_rows
@@ -567,13 +568,12 @@ def build_shadow_maps(
                       frame[light], chunk_first)  # fmt: skip
         parallel.over(res, _shadow_dilate_first, chunk_first.min(axis=0), maps[light], grain=8)
         first = np.ascontiguousarray(maps[light, ..., _FIRST])  # 4 MB, not strided over 75
-        parallel.over(SHADOW_CHUNKS, _shadow_deposit, pts, offs, deposit_order, widths, weight, b,
-                      frame[light], first, chunks)  # fmt: skip
+        parallel.over(SHADOW_CHUNKS, _shadow_deposit, pts, offs, deposit_order, widths,
+                      float(stride), b, frame[light], first, chunks)  # fmt: skip
         parallel.over(res, _shadow_blur_rows, chunks, maps[light], grain=8)
         parallel.over(min(res, 16), _shadow_blur_cols_accumulate, maps[light])
         if segment_shadows is not None:
-            drawn = np.zeros(pts.shape[0], np.int32) if segment_drawn is None else segment_drawn
-            parallel.over(len(order), _segment_shadows, pts, offs, order, drawn, every, light,
-                          basis, frame, maps, head_frame, head_depth, segment_shadows,
+            parallel.over(len(order), _segment_shadows, pts, offs, order, segment_drawn, stride,
+                          light, basis, frame, maps, head_frame, head_depth, segment_shadows,
                           grain=16)  # fmt: skip
     return ShadowMaps(basis, frame, maps, head_frame, head_depth)
